@@ -1,0 +1,129 @@
+//! The trait a co-simulation model implements. It knows nothing of the C ABI:
+//! the instance state machine (`instance.rs`) and the export macro
+//! (`export.rs`) wrap it into the FMI 2.0 CS entry points.
+
+use crate::serial::{Reader, SerialError, Writer};
+use crate::vars::{ModelInfo, VariableTable};
+use std::path::Path;
+
+/// Severity of a model error, mapped onto fmi2Status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Severity {
+    /// fmi2Warning: the call did its work, the message is worth reading.
+    Warning,
+    /// fmi2Discard: the request was refused, the instance is unchanged and usable.
+    Discard,
+    /// fmi2Error: the request was refused; the instance stays usable where
+    /// the state machine allows (e.g. a rejected set leaves the old value).
+    Error,
+}
+
+/// An error a model reports; the instance logs `message` and returns the status.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelError {
+    pub severity: Severity,
+    pub message: String,
+}
+
+impl ModelError {
+    pub fn error(message: impl Into<String>) -> Self {
+        ModelError { severity: Severity::Error, message: message.into() }
+    }
+    pub fn discard(message: impl Into<String>) -> Self {
+        ModelError { severity: Severity::Discard, message: message.into() }
+    }
+}
+
+impl std::fmt::Display for ModelError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+pub type ModelResult<T> = Result<T, ModelError>;
+
+/// How a communication step ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepOutcome {
+    /// Reached `t + h`.
+    Completed,
+    /// A terminal event (e.g. the robot fell) at `time` < `t + h`: the model
+    /// stopped there; outputs describe the state at `time`. The instance
+    /// returns fmi2Discard, answers `fmi2Terminated = true` and
+    /// `fmi2LastSuccessfulTime = time`.
+    Terminated { time: f64, reason: String },
+}
+
+/// Messages a model wants logged, with their FMI logging category.
+pub trait Log {
+    /// `category` is one of the names the model declares in [`CoSimModel::LOG_CATEGORIES`]
+    /// (or the layer's own `logStatusError`, `logEvents`, ...).
+    fn log(&mut self, category: &str, message: &str);
+}
+
+/// A model that co-simulates with a fixed variable table.
+///
+/// Value references passed to the getters/setters have already been checked
+/// against the table by the instance (they exist and have the right type;
+/// setters only see variables whose causality/variability permits the write
+/// in the current state). Values passed to real setters are finite unless
+/// the model accepts otherwise: the instance refuses NaN and infinity.
+pub trait CoSimModel: Clone + Send + 'static {
+    /// Static description (identifier, GUID, units, default experiment).
+    fn info() -> ModelInfo;
+
+    /// The variable table, the single source of truth of value references.
+    fn variables() -> &'static VariableTable;
+
+    /// Log categories of this model beyond the layer's standard ones, with descriptions.
+    const LOG_CATEGORIES: &'static [(&'static str, &'static str)] = &[];
+
+    /// A new instance with every variable at its start value. `resources` is
+    /// the unpacked `resources/` folder, if the master gave one.
+    fn instantiate(resources: Option<&Path>) -> ModelResult<Self>;
+
+    fn get_real(&self, vr: u32) -> f64;
+    fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()>;
+    fn get_integer(&self, _vr: u32) -> i32 {
+        0
+    }
+    fn set_integer(&mut self, _vr: u32, _value: i32) -> ModelResult<()> {
+        Ok(())
+    }
+    fn get_boolean(&self, _vr: u32) -> bool {
+        false
+    }
+    fn set_boolean(&mut self, _vr: u32, _value: bool) -> ModelResult<()> {
+        Ok(())
+    }
+    fn get_string(&self, _vr: u32) -> &str {
+        ""
+    }
+    fn set_string(&mut self, _vr: u32, _value: &str) -> ModelResult<()> {
+        Ok(())
+    }
+
+    /// `fmi2SetupExperiment`.
+    fn setup_experiment(&mut self, _tolerance: Option<f64>, _start_time: f64, _stop_time: Option<f64>) -> ModelResult<()> {
+        Ok(())
+    }
+
+    /// `fmi2ExitInitializationMode`: validate parameters (naming the offending
+    /// variable in the message), compute the initial state and outputs.
+    fn exit_initialization(&mut self, log: &mut dyn Log) -> ModelResult<()>;
+
+    /// Advance from `t` to `t + h` (`h > 0`, `t` the current communication point).
+    fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> ModelResult<StepOutcome>;
+
+    /// `fmi2Reset`: back to the freshly instantiated state (start values).
+    fn reset(&mut self) -> ModelResult<()>;
+
+    /// Format version of [`CoSimModel::serialize`]; bump it whenever the layout changes.
+    const STATE_VERSION: u32 = 1;
+
+    /// Write the complete state (parameters, inputs, continuous and discrete state).
+    fn serialize(&self, w: &mut Writer);
+
+    /// Read what `serialize` wrote (same `STATE_VERSION`); reject anything else.
+    fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError>;
+}

@@ -1,0 +1,370 @@
+//! The variable table: the single source of truth for one FMU's variables.
+//!
+//! The same table gives the value references the code dispatches on, the
+//! `ModelVariables` / `ModelStructure` of `modelDescription.xml` and the
+//! generated documentation page.
+
+/// FMI 2.0 base type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum VarType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+/// FMI 2.0 causality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+    Independent,
+}
+
+/// FMI 2.0 variability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+/// FMI 2.0 `initial` attribute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+/// A start value; its variant must agree with the variable's [`VarType`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum Start {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(String),
+}
+
+/// One model variable.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variable {
+    /// Structured name, e.g. `q[1]` (`variableNamingConvention="structured"`).
+    pub name: String,
+    /// Value reference, unique within the variables of the same [`VarType`]
+    /// (this crate keeps them unique across all types).
+    pub vr: u32,
+    pub ty: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// `None` where the standard forbids the attribute (inputs, independent).
+    pub initial: Option<Initial>,
+    /// `None` only where the standard forbids a start value (`initial="calculated"`).
+    pub start: Option<Start>,
+    /// Unit name; must be one of [`ModelInfo::units`] (Real only).
+    pub unit: Option<&'static str>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    pub description: String,
+}
+
+impl Variable {
+    fn new(name: impl Into<String>, vr: u32, ty: VarType, description: impl Into<String>) -> Self {
+        Variable {
+            name: name.into(),
+            vr,
+            ty,
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            initial: None,
+            start: None,
+            unit: None,
+            min: None,
+            max: None,
+            description: description.into(),
+        }
+    }
+
+    /// A Real parameter (`causality="parameter" variability="fixed" initial="exact"`).
+    pub fn real_parameter(name: impl Into<String>, vr: u32, start: f64, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+        Variable {
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            initial: Some(Initial::Exact),
+            start: Some(Start::Real(start)),
+            unit,
+            ..Self::new(name, vr, VarType::Real, description)
+        }
+    }
+
+    /// An Integer parameter (fixed, exact).
+    pub fn integer_parameter(name: impl Into<String>, vr: u32, start: i32, description: impl Into<String>) -> Self {
+        Variable {
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            initial: Some(Initial::Exact),
+            start: Some(Start::Integer(start)),
+            ..Self::new(name, vr, VarType::Integer, description)
+        }
+    }
+
+    /// A Boolean parameter (fixed, exact).
+    pub fn boolean_parameter(name: impl Into<String>, vr: u32, start: bool, description: impl Into<String>) -> Self {
+        Variable {
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            initial: Some(Initial::Exact),
+            start: Some(Start::Boolean(start)),
+            ..Self::new(name, vr, VarType::Boolean, description)
+        }
+    }
+
+    /// A String parameter (fixed, exact).
+    pub fn string_parameter(name: impl Into<String>, vr: u32, start: &str, description: impl Into<String>) -> Self {
+        Variable {
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            initial: Some(Initial::Exact),
+            start: Some(Start::String(start.to_string())),
+            ..Self::new(name, vr, VarType::String, description)
+        }
+    }
+
+    /// A continuous Real input (inputs carry a start value and no `initial`).
+    pub fn real_input(name: impl Into<String>, vr: u32, start: f64, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+        Variable {
+            causality: Causality::Input,
+            variability: Variability::Continuous,
+            start: Some(Start::Real(start)),
+            unit,
+            ..Self::new(name, vr, VarType::Real, description)
+        }
+    }
+
+    /// A discrete Integer input.
+    pub fn integer_input(name: impl Into<String>, vr: u32, start: i32, description: impl Into<String>) -> Self {
+        Variable {
+            causality: Causality::Input,
+            variability: Variability::Discrete,
+            start: Some(Start::Integer(start)),
+            ..Self::new(name, vr, VarType::Integer, description)
+        }
+    }
+
+    /// A continuous Real output, `initial="calculated"` (no start value).
+    pub fn real_output(name: impl Into<String>, vr: u32, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+        Variable {
+            causality: Causality::Output,
+            variability: Variability::Continuous,
+            initial: Some(Initial::Calculated),
+            unit,
+            ..Self::new(name, vr, VarType::Real, description)
+        }
+    }
+
+    /// A discrete Real output (piecewise constant, e.g. an event time).
+    pub fn real_discrete_output(name: impl Into<String>, vr: u32, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+        Variable { variability: Variability::Discrete, ..Self::real_output(name, vr, unit, description) }
+    }
+
+    /// A discrete Integer output, `initial="calculated"`.
+    pub fn integer_output(name: impl Into<String>, vr: u32, description: impl Into<String>) -> Self {
+        Variable {
+            causality: Causality::Output,
+            variability: Variability::Discrete,
+            initial: Some(Initial::Calculated),
+            ..Self::new(name, vr, VarType::Integer, description)
+        }
+    }
+
+    /// A discrete Boolean output, `initial="calculated"`.
+    pub fn boolean_output(name: impl Into<String>, vr: u32, description: impl Into<String>) -> Self {
+        Variable {
+            causality: Causality::Output,
+            variability: Variability::Discrete,
+            initial: Some(Initial::Calculated),
+            ..Self::new(name, vr, VarType::Boolean, description)
+        }
+    }
+
+    /// Builder: set `min`.
+    pub fn with_min(mut self, min: f64) -> Self {
+        self.min = Some(min);
+        self
+    }
+
+    /// Builder: set `max`.
+    pub fn with_max(mut self, max: f64) -> Self {
+        self.max = Some(max);
+        self
+    }
+
+    /// Builder: make a parameter tunable (settable between steps).
+    pub fn tunable(mut self) -> Self {
+        self.variability = Variability::Tunable;
+        self
+    }
+
+    /// May this variable be written in initialisation mode or before it?
+    pub fn settable_before_step_mode(&self) -> bool {
+        matches!(self.causality, Causality::Input | Causality::Parameter)
+            || (self.initial == Some(Initial::Exact) || self.initial == Some(Initial::Approx))
+                && self.variability != Variability::Constant
+    }
+
+    /// May this variable be written between communication steps?
+    pub fn settable_in_step_mode(&self) -> bool {
+        self.causality == Causality::Input
+            || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
+    }
+}
+
+/// A unit of `UnitDefinitions`: name and SI base-unit exponents.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnitDef {
+    pub name: &'static str,
+    pub kg: i32,
+    pub m: i32,
+    pub s: i32,
+    pub rad: i32,
+}
+
+impl UnitDef {
+    pub const fn new(name: &'static str, kg: i32, m: i32, s: i32, rad: i32) -> Self {
+        UnitDef { name, kg, m, s, rad }
+    }
+}
+
+/// The units this project's FMUs use, in SI.
+pub fn si_units() -> Vec<UnitDef> {
+    vec![
+        UnitDef::new("s", 0, 0, 1, 0),
+        UnitDef::new("m", 0, 1, 0, 0),
+        UnitDef::new("kg", 1, 0, 0, 0),
+        UnitDef::new("kg.m2", 1, 2, 0, 0),
+        UnitDef::new("rad", 0, 0, 0, 1),
+        UnitDef::new("rad/s", 0, 0, -1, 1),
+        UnitDef::new("m/s", 0, 1, -1, 0),
+        UnitDef::new("m/s2", 0, 1, -2, 0),
+        UnitDef::new("N", 1, 1, -2, 0),
+        UnitDef::new("N.m", 1, 2, -2, 0),
+        UnitDef::new("N.m/rad", 1, 2, -2, -1),
+        UnitDef::new("J", 1, 2, -2, 0),
+        UnitDef::new("1", 0, 0, 0, 0),
+    ]
+}
+
+/// `DefaultExperiment` of modelDescription.xml.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DefaultExperiment {
+    pub start_time: f64,
+    pub stop_time: f64,
+    pub tolerance: f64,
+    pub step_size: f64,
+}
+
+/// Everything about an FMU that is not a variable.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelInfo {
+    pub model_name: &'static str,
+    /// Also the name of the shared library and of the `.fmu` file.
+    pub model_identifier: &'static str,
+    /// `{xxxxxxxx-xxxx-xxxx-xxxx-xxxxxxxxxxxx}`; checked by `fmi2Instantiate`.
+    pub guid: &'static str,
+    pub description: &'static str,
+    pub version: &'static str,
+    pub author: &'static str,
+    pub units: Vec<UnitDef>,
+    pub default_experiment: DefaultExperiment,
+    /// Whether the FMU needs files from `resources/` (read via `fmuResourceLocation`).
+    pub needs_resources: bool,
+}
+
+/// A model's variable table with lookups.
+#[derive(Debug, Clone)]
+pub struct VariableTable {
+    vars: Vec<Variable>,
+}
+
+impl VariableTable {
+    /// Builds the table, checking what the standard requires of it.
+    ///
+    /// # Panics
+    /// On a malformed table (duplicate name or value reference, a start value
+    /// of the wrong type, ...): a programming error of the model, caught by its
+    /// unit tests, never at run time across the C ABI.
+    pub fn new(vars: Vec<Variable>) -> Self {
+        if let Err(e) = Self::check(&vars) {
+            panic!("malformed variable table: {e}");
+        }
+        VariableTable { vars }
+    }
+
+    fn check(vars: &[Variable]) -> Result<(), String> {
+        let mut names = std::collections::HashSet::new();
+        let mut vrs = std::collections::HashSet::new();
+        for v in vars {
+            if !names.insert(v.name.as_str()) {
+                return Err(format!("duplicate name {}", v.name));
+            }
+            if !vrs.insert(v.vr) {
+                return Err(format!("duplicate value reference {} ({})", v.vr, v.name));
+            }
+            let ok = match (&v.start, v.ty) {
+                (None, _) => true,
+                (Some(Start::Real(_)), VarType::Real) => true,
+                (Some(Start::Integer(_)), VarType::Integer) => true,
+                (Some(Start::Boolean(_)), VarType::Boolean) => true,
+                (Some(Start::String(_)), VarType::String) => true,
+                _ => false,
+            };
+            if !ok {
+                return Err(format!("start value of {} does not match its type", v.name));
+            }
+            if v.initial == Some(Initial::Calculated) && v.start.is_some() {
+                return Err(format!("{} is initial=calculated and must not have a start value", v.name));
+            }
+            if v.unit.is_some() && v.ty != VarType::Real {
+                return Err(format!("{} has a unit but is not Real", v.name));
+            }
+            if v.description.trim().is_empty() {
+                return Err(format!("{} has no description", v.name));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &Variable> {
+        self.vars.iter()
+    }
+
+    pub fn as_slice(&self) -> &[Variable] {
+        &self.vars
+    }
+
+    pub fn by_vr(&self, vr: u32) -> Option<&Variable> {
+        self.vars.iter().find(|v| v.vr == vr)
+    }
+
+    pub fn by_name(&self, name: &str) -> Option<&Variable> {
+        self.vars.iter().find(|v| v.name == name)
+    }
+
+    /// Value reference of a variable by name.
+    ///
+    /// # Panics
+    /// If the name is not in the table (a programming error).
+    pub fn vr(&self, name: &str) -> u32 {
+        self.by_name(name).unwrap_or_else(|| panic!("no variable named {name}")).vr
+    }
+
+    /// The outputs, in table order (for `ModelStructure/Outputs`).
+    pub fn outputs(&self) -> impl Iterator<Item = &Variable> {
+        self.vars.iter().filter(|v| v.causality == Causality::Output)
+    }
+}

@@ -1,0 +1,1 @@
+//! The biped plant (placeholder: being written).

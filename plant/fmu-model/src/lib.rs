@@ -1,1 +1,517 @@
+//! The biped plant as an FMI 2.0 co-simulation model.
+//!
+//! [`SLOTS`] is the single source of truth of the FMU's variables: the value
+//! reference of a variable is its index in that table, and the same entries
+//! give `modelDescription.xml`, the documentation page and the dispatch of
+//! `get_real`/`set_real` below. The physics is the `plant` crate's; this file
+//! only maps variables onto it.
 
+use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
+use fmi::serial::{Reader, SerialError, Writer};
+use fmi::vars::{si_units, DefaultExperiment, ModelInfo, VarType, Variable, VariableTable};
+use plant::hybrid::{Biped, Failure, FootContact, HybridState, Knee};
+use plant::params::Params;
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// Paper's zero-velocity stance (q2 = -1.3, the sign typo of the printed
+/// vector corrected) with the swing knee flexed by 0.3 rad and the swing foot
+/// kept parallel to the ground, 5 cm above it.
+pub const DEFAULT_Q0: [f64; 6] = [std::f64::consts::PI, -1.3, -0.6, -3.68, -0.3, 2.14];
+pub const DEFAULT_QD0: [f64; 6] = [0.0; 6];
+/// Default integrator tolerance (relative and absolute).
+pub const DEFAULT_TOL: f64 = 1e-9;
+
+/// What a value reference stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slot {
+    Tau(usize),
+    D(usize),
+    Q(usize),
+    Qd(usize),
+    Phase,
+    Step,
+    Fallen,
+    Failure,
+    Energy,
+    Fri,
+    GrfT,
+    GrfN,
+    GrMoment,
+    HipY,
+    HipZ,
+    ComY,
+    ComZ,
+    ToeY,
+    LastEvent,
+    Mass(usize),
+    Length(usize),
+    Com(usize),
+    Inertia(usize),
+    K0,
+    KM,
+    Phi,
+    G0,
+    Mu,
+    FallHeight,
+    Q0(usize),
+    Qd0(usize),
+    Tol,
+}
+
+const BODY: [&str; 6] = [
+    "stance foot",
+    "stance leg (thigh and shank, knee locked)",
+    "torso",
+    "swing thigh",
+    "swing shank",
+    "swing foot",
+];
+
+const COM_FROM: [&str; 6] = [
+    "from the stance toe (foot midpoint)",
+    "from the hip along the stance leg",
+    "from the hip along the torso",
+    "from the hip along the swing thigh",
+    "from the knee along the swing shank",
+    "from the swing heel (foot midpoint)",
+];
+
+const JOINT: [&str; 6] = [
+    "stance toe (unactuated)",
+    "stance ankle",
+    "hip, between stance leg and torso",
+    "hip, between stance leg and swing thigh",
+    "swing knee",
+    "swing ankle",
+];
+
+const COORD: [&str; 6] = [
+    "absolute angle of the stance foot (toe to heel) from the +Y axis along the slope; pi is flat",
+    "stance ankle: stance leg relative to the stance foot",
+    "torso relative to the stance leg",
+    "swing thigh relative to the stance leg",
+    "swing knee: shank relative to thigh (<= 0, flexes backwards only)",
+    "swing ankle: swing foot (heel to toe) relative to the swing shank",
+];
+
+/// The slot table. A value reference is the index into this list.
+pub fn slots() -> &'static [(Slot, Variable)] {
+    static TABLE: OnceLock<Vec<(Slot, Variable)>> = OnceLock::new();
+    TABLE.get_or_init(build_slots)
+}
+
+fn build_slots() -> Vec<(Slot, Variable)> {
+    let p = Params::default();
+    let mut s: Vec<(Slot, Box<dyn Fn(u32) -> Variable>)> = Vec::new();
+    for i in 0..6 {
+        let n = i + 1;
+        let desc = if i == 0 {
+            format!("Joint torque at the {}: has no effect, the toe is never actuated", JOINT[i])
+        } else {
+            format!("Joint torque at the {} (joint {n}), acting on q[{n}]", JOINT[i])
+        };
+        s.push((Slot::Tau(i), Box::new(move |vr| Variable::real_input(format!("tau[{n}]"), vr, 0.0, Some("N.m"), desc.clone()))));
+    }
+    for i in 0..6 {
+        let n = i + 1;
+        s.push((
+            Slot::D(i),
+            Box::new(move |vr| {
+                Variable::real_input(
+                    format!("d[{n}]"),
+                    vr,
+                    0.0,
+                    Some("N.m"),
+                    format!("Disturbance torque on q[{n}] (eq 22, 28); unlike tau[1], d[1] acts"),
+                )
+            }),
+        ));
+    }
+    for i in 0..6 {
+        let n = i + 1;
+        s.push((Slot::Q(i), Box::new(move |vr| Variable::real_output(format!("q[{n}]"), vr, Some("rad"), format!("q{n}: {}", COORD[i])))));
+    }
+    for i in 0..6 {
+        let n = i + 1;
+        s.push((Slot::Qd(i), Box::new(move |vr| Variable::real_output(format!("qd[{n}]"), vr, Some("rad/s"), format!("Rate of q[{n}]")))));
+    }
+    let outs: Vec<(Slot, Box<dyn Fn(u32) -> Variable>)> = vec![
+        (Slot::Phase, Box::new(|vr| Variable::integer_output("phase", vr, "Swing sub-phase: 1 stance foot flat, 2 rotation about the stance toe, 3 swing knee locked"))),
+        (Slot::Step, Box::new(|vr| Variable::integer_output("step", vr, "Ground collisions (steps) so far"))),
+        (Slot::Fallen, Box::new(|vr| Variable::boolean_output("fallen", vr, "True once the run ended in a failure (see failure); the FMU then reports fmi2Terminated"))),
+        (Slot::Failure, Box::new(|vr| Variable::integer_output("failure", vr, "0 none, 1 fall, 2 swing-foot scuff, 3 stance-foot lift-off, 4 slip, 5 rotation about the heel, 6 heel-first contact, 7 infeasible impact"))),
+        (Slot::Energy, Box::new(|vr| Variable::real_output("E", vr, Some("J"), "Total energy: kinetic + gravitational (slope frame, z = 0 at the ground) + ankle-spring potential"))),
+        (Slot::Fri, Box::new(|vr| Variable::real_output("fri", vr, Some("m"), "Foot Rotation Indicator along the slope from the stance toe (<= 0 under the foot, > 0 ahead of the toe)"))),
+        (Slot::GrfT, Box::new(|vr| Variable::real_output("grf_t", vr, Some("N"), "Ground reaction force on the stance foot, tangential (+Y, downhill)"))),
+        (Slot::GrfN, Box::new(|vr| Variable::real_output("grf_n", vr, Some("N"), "Ground reaction force on the stance foot, normal (+Z)"))),
+        (Slot::GrMoment, Box::new(|vr| Variable::real_output("grm", vr, Some("N.m"), "Ground reaction moment about the stance toe (zero while the foot rotates about the toe)"))),
+        (Slot::HipY, Box::new(|vr| Variable::real_output("hip_y", vr, Some("m"), "Hip position along the slope (world slope frame)"))),
+        (Slot::HipZ, Box::new(|vr| Variable::real_output("hip_z", vr, Some("m"), "Hip height above the ground"))),
+        (Slot::ComY, Box::new(|vr| Variable::real_output("com_y", vr, Some("m"), "Centre of mass along the slope (world slope frame)"))),
+        (Slot::ComZ, Box::new(|vr| Variable::real_output("com_z", vr, Some("m"), "Centre of mass height above the ground"))),
+        (Slot::ToeY, Box::new(|vr| Variable::real_discrete_output("toe_y", vr, Some("m"), "Stance toe position along the slope (world slope frame); jumps by the step length at each collision"))),
+        (Slot::LastEvent, Box::new(|vr| Variable::real_discrete_output("t_event", vr, Some("s"), "Time of the last event (foot rotation, heel contact, knee strike, ground collision)"))),
+    ];
+    s.extend(outs);
+    let pm = p.m;
+    let pl = p.l;
+    let pc = p.c;
+    let pi = p.inertia;
+    for i in 0..6 {
+        let n = i + 1;
+        s.push((Slot::Mass(i), Box::new(move |vr| Variable::real_parameter(format!("m[{n}]"), vr, pm[i], Some("kg"), format!("Mass of the {} (Table 1)", BODY[i])).with_min(0.0))));
+    }
+    for i in 0..6 {
+        let n = i + 1;
+        s.push((Slot::Length(i), Box::new(move |vr| Variable::real_parameter(format!("l[{n}]"), vr, pl[i], Some("m"), format!("Length of the {} (Table 1)", BODY[i])).with_min(0.0))));
+    }
+    for i in 0..6 {
+        let n = i + 1;
+        s.push((
+            Slot::Com(i),
+            Box::new(move |vr| {
+                Variable::real_parameter(format!("c[{n}]"), vr, pc[i], Some("m"), format!("Centre of mass of the {}, {} (Table 1)", BODY[i], COM_FROM[i])).with_min(0.0)
+            }),
+        ));
+    }
+    for i in 0..6 {
+        let n = i + 1;
+        s.push((
+            Slot::Inertia(i),
+            Box::new(move |vr| {
+                Variable::real_parameter(format!("I[{n}]"), vr, pi[i], Some("kg.m2"), format!("Moment of inertia of the {} about its centre of mass (Table 1)", BODY[i])).with_min(0.0)
+            }),
+        ));
+    }
+    let (k0, km, phi, g0, mu, fh) = (p.k0, p.km, p.phi, p.g0, p.mu, p.fall_height);
+    let more: Vec<(Slot, Box<dyn Fn(u32) -> Variable>)> = vec![
+        (Slot::K0, Box::new(move |vr| Variable::real_parameter("K0", vr, k0, Some("N.m"), "Ankle spring preload (eq 2: tau_M = K0 - KM*q2 on the stance ankle)"))),
+        (Slot::KM, Box::new(move |vr| Variable::real_parameter("KM", vr, km, Some("N.m/rad"), "Ankle spring stiffness (eq 2)"))),
+        (Slot::Phi, Box::new(move |vr| Variable::real_parameter("phi", vr, phi, Some("rad"), "Ground slope (downhill along +Y)"))),
+        (Slot::G0, Box::new(move |vr| Variable::real_parameter("g0", vr, g0, Some("m/s2"), "Gravitational acceleration").with_min(0.0))),
+        (Slot::Mu, Box::new(move |vr| Variable::real_parameter("mu", vr, mu, Some("1"), "Coulomb friction coefficient between stance foot and ground").with_min(0.0))),
+        (Slot::FallHeight, Box::new(move |vr| Variable::real_parameter("fall_height", vr, fh, Some("m"), "The robot has fallen when the hip comes below this height").with_min(0.0))),
+    ];
+    s.extend(more);
+    for i in 0..6 {
+        let n = i + 1;
+        let start = DEFAULT_Q0[i];
+        s.push((Slot::Q0(i), Box::new(move |vr| Variable::real_parameter(format!("q0[{n}]"), vr, start, Some("rad"), format!("Initial value of q[{n}]")))));
+    }
+    for i in 0..6 {
+        let n = i + 1;
+        let start = DEFAULT_QD0[i];
+        s.push((Slot::Qd0(i), Box::new(move |vr| Variable::real_parameter(format!("qd0[{n}]"), vr, start, Some("rad/s"), format!("Initial value of qd[{n}]")))));
+    }
+    s.push((
+        Slot::Tol,
+        Box::new(|vr| Variable::real_parameter("tol", vr, DEFAULT_TOL, Some("1"), "Integrator tolerance (relative and absolute, Dormand-Prince 5(4))").with_min(0.0)),
+    ));
+    s.into_iter().enumerate().map(|(i, (slot, mk))| (slot, mk(i as u32))).collect()
+}
+
+fn table() -> &'static VariableTable {
+    static TABLE: OnceLock<VariableTable> = OnceLock::new();
+    TABLE.get_or_init(|| VariableTable::new(slots().iter().map(|(_, v)| v.clone()).collect()))
+}
+
+fn slot(vr: u32) -> Slot {
+    slots()[vr as usize].0
+}
+
+/// The plant FMU model.
+#[derive(Clone, Debug)]
+pub struct PlantFmu {
+    params: Params,
+    q0: [f64; 6],
+    qd0: [f64; 6],
+    tol: f64,
+    tau: [f64; 6],
+    d: [f64; 6],
+    /// The running simulation; `None` before `fmi2ExitInitializationMode`.
+    sim: Option<Biped>,
+}
+
+impl Default for PlantFmu {
+    fn default() -> Self {
+        PlantFmu { params: Params::default(), q0: DEFAULT_Q0, qd0: DEFAULT_QD0, tol: DEFAULT_TOL, tau: [0.0; 6], d: [0.0; 6], sim: None }
+    }
+}
+
+fn log_events(sim: &mut Biped, log: &mut dyn Log) {
+    for e in sim.drain_events() {
+        log.log("logEvents", &format!("t = {:.12} s: {}", e.t, e.message));
+    }
+}
+
+impl PlantFmu {
+    /// The state the outputs describe: the simulation's, or the initial one before it starts.
+    fn q_qd(&self) -> ([f64; 6], [f64; 6]) {
+        match &self.sim {
+            Some(s) => (s.state.q, s.state.qd),
+            None => (self.q0, self.qd0),
+        }
+    }
+
+    fn output(&self, s: Slot) -> f64 {
+        let Some(sim) = &self.sim else {
+            return match s {
+                Slot::Q(i) => self.q0[i],
+                Slot::Qd(i) => self.qd0[i],
+                _ => 0.0,
+            };
+        };
+        match s {
+            Slot::Q(i) => sim.state.q[i],
+            Slot::Qd(i) => sim.state.qd[i],
+            Slot::Energy => sim.energy(),
+            Slot::Fri => sim.ground_reaction(&self.tau, &self.d).fri,
+            Slot::GrfT => sim.ground_reaction(&self.tau, &self.d).f_t,
+            Slot::GrfN => sim.ground_reaction(&self.tau, &self.d).f_n,
+            Slot::GrMoment => sim.ground_reaction(&self.tau, &self.d).moment,
+            Slot::HipY => sim.hip_position()[0],
+            Slot::HipZ => sim.hip_position()[1],
+            Slot::ComY => sim.com_position()[0],
+            Slot::ComZ => sim.com_position()[1],
+            Slot::ToeY => sim.state.toe_y,
+            Slot::LastEvent => sim.state.last_event_time,
+            _ => 0.0,
+        }
+    }
+}
+
+impl CoSimModel for PlantFmu {
+    fn info() -> ModelInfo {
+        ModelInfo {
+            model_name: "biped_plant",
+            model_identifier: "biped_plant",
+            guid: "{5b1e2a4c-7d0f-4c1b-9a36-b1bed0a1a001}",
+            description: "Planar 6-DOF biped with torso, knees and feet on a slope (Siqueira, Terra, Tubota): \
+                          foot-flat, toe-rotation and knee-locked swing sub-phases, knee strike and rigid ground collision \
+                          with relabelling, ankle torsional spring. Inputs: joint and disturbance torques.",
+            version: env!("CARGO_PKG_VERSION"),
+            author: "biped co-simulation kit contributors",
+            units: si_units(),
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 2.0, tolerance: DEFAULT_TOL, step_size: 1e-3 },
+            needs_resources: false,
+        }
+    }
+
+    fn variables() -> &'static VariableTable {
+        table()
+    }
+
+    fn instantiate(_resources: Option<&Path>) -> ModelResult<Self> {
+        Ok(PlantFmu::default())
+    }
+
+    fn get_real(&self, vr: u32) -> f64 {
+        let p = &self.params;
+        match slot(vr) {
+            Slot::Tau(i) => self.tau[i],
+            Slot::D(i) => self.d[i],
+            Slot::Mass(i) => p.m[i],
+            Slot::Length(i) => p.l[i],
+            Slot::Com(i) => p.c[i],
+            Slot::Inertia(i) => p.inertia[i],
+            Slot::K0 => p.k0,
+            Slot::KM => p.km,
+            Slot::Phi => p.phi,
+            Slot::G0 => p.g0,
+            Slot::Mu => p.mu,
+            Slot::FallHeight => p.fall_height,
+            Slot::Q0(i) => self.q0[i],
+            Slot::Qd0(i) => self.qd0[i],
+            Slot::Tol => self.tol,
+            s => self.output(s),
+        }
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()> {
+        let p = &mut self.params;
+        match slot(vr) {
+            Slot::Tau(i) => self.tau[i] = value,
+            Slot::D(i) => self.d[i] = value,
+            Slot::Mass(i) => p.m[i] = value,
+            Slot::Length(i) => p.l[i] = value,
+            Slot::Com(i) => p.c[i] = value,
+            Slot::Inertia(i) => p.inertia[i] = value,
+            Slot::K0 => p.k0 = value,
+            Slot::KM => p.km = value,
+            Slot::Phi => p.phi = value,
+            Slot::G0 => p.g0 = value,
+            Slot::Mu => p.mu = value,
+            Slot::FallHeight => p.fall_height = value,
+            Slot::Q0(i) => self.q0[i] = value,
+            Slot::Qd0(i) => self.qd0[i] = value,
+            Slot::Tol => self.tol = value,
+            _ => return Err(ModelError::error(format!("{} is an output and cannot be set", table().as_slice()[vr as usize].name))),
+        }
+        Ok(())
+    }
+
+    fn get_integer(&self, vr: u32) -> i32 {
+        let Some(sim) = &self.sim else {
+            return match slot(vr) {
+                Slot::Phase => 1,
+                _ => 0,
+            };
+        };
+        match slot(vr) {
+            Slot::Phase => sim.phase(),
+            Slot::Step => sim.state.step as i32,
+            Slot::Failure => sim.state.failure.map_or(0, Failure::code),
+            _ => 0,
+        }
+    }
+
+    fn get_boolean(&self, vr: u32) -> bool {
+        match slot(vr) {
+            Slot::Fallen => self.sim.as_ref().is_some_and(|s| s.state.failure.is_some()),
+            _ => false,
+        }
+    }
+
+    fn exit_initialization(&mut self, log: &mut dyn Log) -> ModelResult<()> {
+        if !(self.tol > 0.0 && self.tol < 1.0) {
+            return Err(ModelError::error(format!("tol = {} must lie in (0, 1)", self.tol)));
+        }
+        let mut sim = Biped::new(self.params.clone(), self.q0, self.qd0, self.tol).map_err(|e| ModelError::error(e.to_string()))?;
+        let (q, _) = self.q_qd();
+        log.log(
+            "logEvents",
+            &format!("initial state q0 = {q:?}: phase {} ({:?} foot, {:?} knee)", sim.phase(), sim.state.foot, sim.state.knee),
+        );
+        log_events(&mut sim, log);
+        self.sim = Some(sim);
+        Ok(())
+    }
+
+    fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> ModelResult<StepOutcome> {
+        let Some(sim) = self.sim.as_mut() else {
+            return Err(ModelError::error("fmi2DoStep before the simulation was initialised"));
+        };
+        let (tau, d) = (self.tau, self.d);
+        let result = sim.advance(t + h, &mut |_, _, _| (tau, d));
+        log_events(sim, log);
+        match result {
+            Ok(()) => Ok(StepOutcome::Completed),
+            Err(f) => Ok(StepOutcome::Terminated { time: sim.state.t, reason: format!("{} at t = {:.12} s", f.describe(), sim.state.t) }),
+        }
+    }
+
+    fn reset(&mut self) -> ModelResult<()> {
+        *self = PlantFmu::default();
+        Ok(())
+    }
+
+    const STATE_VERSION: u32 = 1;
+
+    fn serialize(&self, w: &mut Writer) {
+        let p = &self.params;
+        for a in [&p.m, &p.l, &p.c, &p.inertia] {
+            w.f64s(a);
+        }
+        for x in [p.k0, p.km, p.phi, p.g0, p.mu, p.fall_height, self.tol] {
+            w.f64(x);
+        }
+        for a in [&self.q0, &self.qd0, &self.tau, &self.d] {
+            w.f64s(a);
+        }
+        match &self.sim {
+            None => w.bool(false),
+            Some(sim) => {
+                w.bool(true);
+                let s = &sim.state;
+                w.f64(s.t);
+                w.f64s(&s.q);
+                w.f64s(&s.qd);
+                w.u8(s.foot.code());
+                w.u8(s.knee.code());
+                w.u32(s.step);
+                w.f64(s.toe_y);
+                w.f64(s.last_event_time);
+                w.i32(s.failure.map_or(0, Failure::code));
+                w.f64(sim.step_size_hint());
+            }
+        }
+    }
+
+    fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError> {
+        let mut p = Params::default();
+        for a in [&mut p.m, &mut p.l, &mut p.c, &mut p.inertia] {
+            r.f64_into(a)?;
+        }
+        for x in [&mut p.k0, &mut p.km, &mut p.phi, &mut p.g0, &mut p.mu, &mut p.fall_height] {
+            *x = r.f64()?;
+        }
+        let mut m = PlantFmu { params: p, tol: r.f64()?, ..PlantFmu::default() };
+        for a in [&mut m.q0, &mut m.qd0, &mut m.tau, &mut m.d] {
+            r.f64_into(a)?;
+        }
+        if r.bool()? {
+            let mut state = HybridState {
+                t: r.f64()?,
+                q: [0.0; 6],
+                qd: [0.0; 6],
+                foot: FootContact::Flat,
+                knee: Knee::Free,
+                step: 0,
+                toe_y: 0.0,
+                last_event_time: 0.0,
+                failure: None,
+            };
+            r.f64_into(&mut state.q)?;
+            r.f64_into(&mut state.qd)?;
+            state.foot = FootContact::from_code(r.u8()?).ok_or_else(|| SerialError::Invalid("foot contact code".into()))?;
+            state.knee = Knee::from_code(r.u8()?).ok_or_else(|| SerialError::Invalid("knee code".into()))?;
+            state.step = r.u32()?;
+            state.toe_y = r.f64()?;
+            state.last_event_time = r.f64()?;
+            state.failure = match r.i32()? {
+                0 => None,
+                c => Some(Failure::from_code(c).ok_or_else(|| SerialError::Invalid(format!("failure code {c}")))?),
+            };
+            let h = r.f64()?;
+            let all_finite = state.q.iter().chain(&state.qd).chain([&state.t, &state.toe_y, &h]).all(|x| x.is_finite());
+            if !all_finite {
+                return Err(SerialError::Invalid("non-finite state value".into()));
+            }
+            m.sim = Some(Biped::restore(m.params.clone(), m.tol, state, h));
+        }
+        Ok(m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_is_consistent_and_names_are_the_papers() {
+        let t = table();
+        for (i, (_, v)) in slots().iter().enumerate() {
+            assert_eq!(v.vr as usize, i);
+        }
+        for n in 1..=6 {
+            for prefix in ["q", "qd", "tau", "d", "m", "l", "c", "I", "q0", "qd0"] {
+                assert!(t.by_name(&format!("{prefix}[{n}]")).is_some(), "{prefix}[{n}] missing");
+            }
+        }
+        for name in ["phase", "step", "fallen", "E", "fri", "grf_t", "grf_n", "hip_y", "com_z", "K0", "KM", "phi", "g0", "mu", "tol"] {
+            assert!(t.by_name(name).is_some(), "{name} missing");
+        }
+        assert_eq!(t.by_name("phase").unwrap().ty, VarType::Integer);
+        assert_eq!(t.by_name("fallen").unwrap().ty, VarType::Boolean);
+    }
+
+    #[test]
+    fn getters_and_setters_round_trip() {
+        let mut m = PlantFmu::default();
+        let vr = table().vr("K0");
+        m.set_real(vr, -35.0).unwrap();
+        assert_eq!(m.get_real(vr), -35.0);
+        assert!(m.set_real(table().vr("q[1]"), 1.0).is_err());
+    }
+}

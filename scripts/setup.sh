@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Installs what the project needs on a fresh Debian machine of this kind:
+# Debian packages (C compiler, BLAS/LAPACK) and a Python venv (.venv) with
+# fmpy, pytest, numpy and matplotlib. Idempotent: quick when all is there.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+apt_packages=(gcc libc6-dev make pkg-config libopenblas-dev)
+missing=()
+for p in "${apt_packages[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing Debian packages: ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+if [ ! -x .venv/bin/python ]; then
+  echo "setup: creating the Python venv .venv"
+  python3 -m venv .venv
+fi
+if ! .venv/bin/python -c "import fmpy, pytest, numpy, matplotlib" 2>/dev/null; then
+  echo "setup: installing Python packages into .venv"
+  .venv/bin/pip install -q -r tests/python/requirements.txt
+fi

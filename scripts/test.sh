@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Runs every test: cargo test (workspace), the C ABI program, pytest with fmpy.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+
+echo "== cargo test"
+cargo test --workspace --release 2>&1
+
+echo "== cargo xtask fmu"
+cargo xtask fmu
+
+echo "== C ABI check"
+bash tests/c/run.sh
+
+echo "== pytest (fmpy)"
+.venv/bin/python -m pytest -q tests/python

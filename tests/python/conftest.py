@@ -1,0 +1,87 @@
+"""Shared fixtures: the FMUs built by `cargo xtask fmu`, and a logging FMU2Slave factory."""
+import pathlib
+import shutil
+import subprocess
+from ctypes import byref
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
+    fmi2CallbackFreeMemoryTYPE, calloc, free
+from fmpy.logging import addLoggerProxy
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FMU_DIR = ROOT / "target" / "fmu"
+
+
+def fmu_path(identifier: str) -> pathlib.Path:
+    path = FMU_DIR / f"{identifier}.fmu"
+    if not path.exists():
+        subprocess.run(["cargo", "xtask", "fmu"], cwd=ROOT, check=True)
+    return path
+
+
+@pytest.fixture(scope="session")
+def plant_fmu() -> pathlib.Path:
+    return fmu_path("biped_plant")
+
+
+class Slave:
+    """An FMU2Slave with a logger that keeps every message, and name-based access."""
+
+    def __init__(self, path: pathlib.Path, tmpdir: pathlib.Path):
+        self.md = read_model_description(str(path))
+        self.unzipdir = extract(str(path), unzipdir=str(tmpdir))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.var = {v.name: v for v in self.md.modelVariables}
+        self.messages: list[tuple[int, str, str]] = []
+
+        def logger(_env, _name, status, category, message):
+            self.messages.append((status, category.decode(), message.decode()))
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.logger = self._logger
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(self._callbacks))
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="test")
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+
+    def set(self, **values):
+        for name, value in values.items():
+            self.fmu.setReal([self.vr[name]], [value])
+
+    def real(self, *names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def reals(self, prefix):
+        return self.real(*[f"{prefix}[{i}]" for i in range(1, 7)])
+
+    def text(self) -> str:
+        return "\n".join(m for _, _, m in self.messages)
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:
+            pass
+        self.fmu.freeInstance()
+        shutil.rmtree(self.unzipdir, ignore_errors=True)
+
+
+@pytest.fixture
+def slave_factory(tmp_path):
+    made = []
+
+    def make(path):
+        d = tmp_path / f"fmu{len(made)}"
+        d.mkdir()
+        s = Slave(path, d)
+        made.append(s)
+        return s
+
+    yield make
+    for s in made:
+        s.close()

@@ -1,1 +1,9 @@
-//! The biped plant (placeholder: being written).
+//! Planar 6-DOF biped with feet, knees and torso (Siqueira, Terra & Tubota, "Nonlinear H-infinity
+//! control applied to biped robots", Section 2): dynamics, contacts, impacts, hybrid automaton and an
+//! event-locating Dormand-Prince integrator. See `docs/model.md` for the model as implemented.
+
+pub mod params;
+pub mod kinematics;
+pub mod dynamics;
+pub mod contact;
+pub mod integrate;

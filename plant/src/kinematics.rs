@@ -1,0 +1,279 @@
+//! Planar kinematics in the stance frame: origin at the stance toe, Y along the ground (walking
+//! direction, downhill), Z normal to it.
+//!
+//! Absolute segment angles `th = S q` (measured from +Y):
+//! `th1 = q1` (stance foot, toe->heel), `th2 = th1 + q2` (stance leg, ankle->hip),
+//! `th3 = th2 + q3` (torso, hip->top), `th4 = th2 + q4` (swing thigh, hip->knee),
+//! `th5 = th4 + q5` (swing shank, knee->ankle), `th6 = th5 + q6` (swing foot, heel->toe).
+//! Every body point is `p = sum_j a_j e(th_j)` with constant coefficients `a_j` and
+//! `e(th) = (cos th, sin th)`, which makes positions, velocities and accelerations cheap.
+
+use crate::params::Params;
+
+/// Unit vector of an absolute angle, (Y, Z).
+#[inline]
+pub fn e(th: f64) -> [f64; 2] {
+    [th.cos(), th.sin()]
+}
+
+/// Absolute angles (or rates, or accelerations: the map is linear) `S q`.
+#[inline]
+pub fn abs_angles(q: &[f64; 6]) -> [f64; 6] {
+    let t2 = q[0] + q[1];
+    let t4 = t2 + q[3];
+    let t5 = t4 + q[4];
+    [q[0], t2, t2 + q[2], t4, t5, t5 + q[5]]
+}
+
+/// Relative coordinates from absolute angles, `S^-1 th`.
+#[inline]
+pub fn rel_angles(th: &[f64; 6]) -> [f64; 6] {
+    [th[0], th[1] - th[0], th[2] - th[1], th[3] - th[1], th[4] - th[3], th[5] - th[4]]
+}
+
+/// `S^T v`: generalised forces on `q` from generalised forces on the absolute angles.
+#[inline]
+pub fn st_mul(v: &[f64; 6]) -> [f64; 6] {
+    let f6 = v[5];
+    let f5 = v[4] + f6;
+    let f4 = v[3] + f5;
+    let f3 = v[2];
+    let f2 = v[1] + f3 + f4;
+    [v[0] + f2, f2, f3, f4, f5, f6]
+}
+
+/// `S^T X S` for a 6x6 matrix in absolute coordinates.
+#[inline]
+pub fn st_x_s(x: &[[f64; 6]; 6]) -> [[f64; 6]; 6] {
+    // columns: X S
+    let mut xs = [[0.0; 6]; 6];
+    for i in 0..6 {
+        let r = &x[i];
+        let c5 = r[5];
+        let c4 = r[4] + c5;
+        let c3 = r[3] + c4;
+        let c2 = r[2];
+        let c1 = r[1] + c2 + c3;
+        xs[i] = [r[0] + c1, c1, c2, c3, c4, c5];
+    }
+    // rows: S^T (X S)
+    let mut out = [[0.0; 6]; 6];
+    for j in 0..6 {
+        let col = [xs[0][j], xs[1][j], xs[2][j], xs[3][j], xs[4][j], xs[5][j]];
+        let r = st_mul(&col);
+        for i in 0..6 {
+            out[i][j] = r[i];
+        }
+    }
+    out
+}
+
+/// Named body points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BodyPoint {
+    StanceToe,
+    /// Stance heel = stance ankle.
+    StanceHeel,
+    Hip,
+    TorsoTop,
+    SwingKnee,
+    /// Swing heel = swing ankle.
+    SwingHeel,
+    SwingToe,
+    /// Centre of mass of segment `k` (0..6).
+    Com(usize),
+}
+
+impl BodyPoint {
+    pub const JOINTS: [BodyPoint; 7] = [
+        BodyPoint::StanceToe,
+        BodyPoint::StanceHeel,
+        BodyPoint::Hip,
+        BodyPoint::TorsoTop,
+        BodyPoint::SwingKnee,
+        BodyPoint::SwingHeel,
+        BodyPoint::SwingToe,
+    ];
+}
+
+/// Coefficients `a_j` of a body point, `p = sum_j a_j e(th_j)`.
+pub fn coeffs(p: &Params, bp: BodyPoint) -> [f64; 6] {
+    let l = &p.l;
+    match bp {
+        BodyPoint::StanceToe => [0.0; 6],
+        BodyPoint::StanceHeel => [l[0], 0.0, 0.0, 0.0, 0.0, 0.0],
+        BodyPoint::Hip => [l[0], l[1], 0.0, 0.0, 0.0, 0.0],
+        BodyPoint::TorsoTop => [l[0], l[1], l[2], 0.0, 0.0, 0.0],
+        BodyPoint::SwingKnee => [l[0], l[1], 0.0, l[3], 0.0, 0.0],
+        BodyPoint::SwingHeel => [l[0], l[1], 0.0, l[3], l[4], 0.0],
+        BodyPoint::SwingToe => [l[0], l[1], 0.0, l[3], l[4], l[5]],
+        BodyPoint::Com(k) => com_coeffs(p)[k.min(5)],
+    }
+}
+
+/// Coefficients of the six segment COMs (rows: segment).
+pub fn com_coeffs(p: &Params) -> [[f64; 6]; 6] {
+    let (l, c) = (&p.l, &p.c);
+    [
+        [c[0], 0.0, 0.0, 0.0, 0.0, 0.0],
+        [l[0], l[1] - c[1], 0.0, 0.0, 0.0, 0.0],
+        [l[0], l[1], c[2], 0.0, 0.0, 0.0],
+        [l[0], l[1], 0.0, c[3], 0.0, 0.0],
+        [l[0], l[1], 0.0, l[3], c[4], 0.0],
+        [l[0], l[1], 0.0, l[3], l[4], c[5]],
+    ]
+}
+
+/// Sines and cosines of the absolute angles.
+#[derive(Clone, Copy, Debug)]
+pub struct Trig {
+    pub c: [f64; 6],
+    pub s: [f64; 6],
+}
+
+impl Trig {
+    #[inline]
+    pub fn new(th: &[f64; 6]) -> Self {
+        let mut c = [0.0; 6];
+        let mut s = [0.0; 6];
+        for j in 0..6 {
+            let (sj, cj) = th[j].sin_cos();
+            s[j] = sj;
+            c[j] = cj;
+        }
+        Trig { c, s }
+    }
+    pub fn from_q(q: &[f64; 6]) -> Self {
+        Trig::new(&abs_angles(q))
+    }
+}
+
+#[inline]
+pub fn point_pos(a: &[f64; 6], t: &Trig) -> [f64; 2] {
+    let mut p = [0.0; 2];
+    for j in 0..6 {
+        p[0] += a[j] * t.c[j];
+        p[1] += a[j] * t.s[j];
+    }
+    p
+}
+
+#[inline]
+pub fn point_vel(a: &[f64; 6], t: &Trig, thd: &[f64; 6]) -> [f64; 2] {
+    let mut v = [0.0; 2];
+    for j in 0..6 {
+        let w = a[j] * thd[j];
+        v[0] -= w * t.s[j];
+        v[1] += w * t.c[j];
+    }
+    v
+}
+
+#[inline]
+pub fn point_acc(a: &[f64; 6], t: &Trig, thd: &[f64; 6], thdd: &[f64; 6]) -> [f64; 2] {
+    let mut acc = [0.0; 2];
+    for j in 0..6 {
+        let w2 = a[j] * thd[j] * thd[j];
+        let al = a[j] * thdd[j];
+        acc[0] += -al * t.s[j] - w2 * t.c[j];
+        acc[1] += al * t.c[j] - w2 * t.s[j];
+    }
+    acc
+}
+
+/// Position of a body point in the stance frame.
+pub fn position(p: &Params, q: &[f64; 6], bp: BodyPoint) -> [f64; 2] {
+    point_pos(&coeffs(p, bp), &Trig::from_q(q))
+}
+
+/// Velocity of a body point in the stance frame (stance toe fixed).
+pub fn velocity(p: &Params, q: &[f64; 6], qd: &[f64; 6], bp: BodyPoint) -> [f64; 2] {
+    point_vel(&coeffs(p, bp), &Trig::from_q(q), &abs_angles(qd))
+}
+
+/// Acceleration of a body point in the stance frame (stance toe fixed).
+pub fn acceleration(p: &Params, q: &[f64; 6], qd: &[f64; 6], qdd: &[f64; 6], bp: BodyPoint) -> [f64; 2] {
+    point_acc(&coeffs(p, bp), &Trig::from_q(q), &abs_angles(qd), &abs_angles(qdd))
+}
+
+/// Whole-body centre of mass in the stance frame.
+pub fn com(p: &Params, q: &[f64; 6]) -> [f64; 2] {
+    let t = Trig::from_q(q);
+    let cc = com_coeffs(p);
+    let mut r = [0.0; 2];
+    for k in 0..6 {
+        let pk = point_pos(&cc[k], &t);
+        r[0] += p.m[k] * pk[0];
+        r[1] += p.m[k] * pk[1];
+    }
+    let mt = p.total_mass();
+    [r[0] / mt, r[1] / mt]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn s_maps_are_consistent() {
+        let q = [3.0, -1.2, 0.3, -3.5, -0.2, 1.9];
+        let th = abs_angles(&q);
+        let back = rel_angles(&th);
+        for i in 0..6 {
+            assert!((back[i] - q[i]).abs() < 1e-15);
+        }
+        // S^T v == explicit transpose product
+        let v = [0.3, -1.0, 2.0, 0.5, -0.7, 1.1];
+        let stv = st_mul(&v);
+        // S as explicit matrix
+        let mut s = [[0.0; 6]; 6];
+        for k in 0..6 {
+            let mut ek = [0.0; 6];
+            ek[k] = 1.0;
+            let col = abs_angles(&ek);
+            for i in 0..6 {
+                s[i][k] = col[i];
+            }
+        }
+        for a in 0..6 {
+            let mut acc = 0.0;
+            for i in 0..6 {
+                acc += s[i][a] * v[i];
+            }
+            assert!((acc - stv[a]).abs() < 1e-15);
+        }
+        let mut x = [[0.0; 6]; 6];
+        for i in 0..6 {
+            for j in 0..6 {
+                x[i][j] = (i * 7 + j * 3) as f64 * 0.1 - 1.0;
+            }
+        }
+        let y = st_x_s(&x);
+        for a in 0..6 {
+            for b in 0..6 {
+                let mut acc = 0.0;
+                for i in 0..6 {
+                    for j in 0..6 {
+                        acc += s[i][a] * x[i][j] * s[j][b];
+                    }
+                }
+                assert!((acc - y[a][b]).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn standing_pose_geometry() {
+        let p = Params::default();
+        // flat foot, vertical stance leg and torso
+        let q = [std::f64::consts::PI, -std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::PI, 0.0, std::f64::consts::FRAC_PI_2];
+        let hip = position(&p, &q, BodyPoint::Hip);
+        assert!((hip[0] + 0.1).abs() < 1e-12 && (hip[1] - 0.8).abs() < 1e-12);
+        let heel = position(&p, &q, BodyPoint::SwingHeel);
+        assert!((heel[0] + 0.1).abs() < 1e-12 && heel[1].abs() < 1e-12);
+        let toe = position(&p, &q, BodyPoint::SwingToe);
+        assert!(toe[0].abs() < 1e-12 && toe[1].abs() < 1e-12);
+        let top = position(&p, &q, BodyPoint::TorsoTop);
+        assert!((top[1] - 1.425).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,165 @@
+//! Physical parameters of the biped (Table 1 of the paper, plus the ankle spring, slope, friction
+//! and failure thresholds). Every field is settable; [`Params::validate`] names the offending field.
+
+use std::fmt;
+
+/// Index convention for the six segments: 0 stance foot, 1 stance leg, 2 torso, 3 swing thigh,
+/// 4 swing shank, 5 swing foot (the paper's i = 1..6).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Params {
+    /// Segment masses, kg.
+    pub m: [f64; 6],
+    /// Segment lengths, m. `l[1]` must equal `l[3] + l[4]` and `l[0]` must equal `l[5]`
+    /// (the legs and feet swap roles at every step).
+    pub l: [f64; 6],
+    /// Centre-of-mass distances, m (stance foot from the toe, stance leg from the HIP, torso and
+    /// swing thigh from the hip, shank from the knee, swing foot from the heel).
+    pub c: [f64; 6],
+    /// Moments of inertia about the segment COMs, kg m^2.
+    pub inertia: [f64; 6],
+    /// Ankle spring (eq. 2) `tau_M = k0 - km * q2`, N m and N m / rad.
+    pub k0: f64,
+    pub km: f64,
+    /// Ground slope, rad (positive: walking downhill along +Y).
+    pub phi: f64,
+    /// Gravitational acceleration, m/s^2.
+    pub g0: f64,
+    /// Coulomb friction coefficient at the stance foot.
+    pub mu: f64,
+    /// The hip below this height (normal to the ground) is a fall, m.
+    pub fall_height: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            m: [0.5, 10.0, 20.0, 6.8, 3.2, 0.5],
+            l: [0.1, 0.8, 0.625, 0.4, 0.4, 0.1],
+            c: [0.05, 0.28, 0.2, 0.163, 0.128, 0.05],
+            inertia: [0.329, 2.06, 1.42, 0.899, 0.878, 0.329],
+            k0: -10.0,
+            km: 30.0,
+            phi: 3.0_f64.to_radians(),
+            g0: 9.81,
+            mu: 0.8,
+            fall_height: 0.4,
+        }
+    }
+}
+
+impl Params {
+    /// The stable reference-gait preset of the project notes (K0 = -35, KM = 50).
+    pub fn reference_gait() -> Self {
+        Params { k0: -35.0, km: 50.0, ..Params::default() }
+    }
+
+    pub fn total_mass(&self) -> f64 {
+        self.m.iter().sum()
+    }
+
+    /// Checks every parameter; the error names the first offending one (e.g. `"m[2]"`).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for i in 0..6 {
+            check(&format!("m[{i}]"), self.m[i], |v| v > 0.0, "must be a finite mass > 0 kg")?;
+            check(&format!("l[{i}]"), self.l[i], |v| v > 0.0, "must be a finite length > 0 m")?;
+            check(&format!("c[{i}]"), self.c[i], |v| v >= 0.0, "must be finite and >= 0 m")?;
+            check(&format!("inertia[{i}]"), self.inertia[i], |v| v > 0.0, "must be finite and > 0 kg m^2")?;
+        }
+        for i in 0..6 {
+            if self.c[i] > self.l[i] {
+                return Err(ParamError::new(
+                    &format!("c[{i}]"),
+                    &format!("COM distance {} exceeds the segment length l[{i}] = {}", self.c[i], self.l[i]),
+                ));
+            }
+        }
+        let leg = self.l[3] + self.l[4];
+        if (self.l[1] - leg).abs() > 1e-9 * self.l[1] {
+            return Err(ParamError::new(
+                "l[1]",
+                &format!("stance leg length {} must equal thigh + shank l[3] + l[4] = {} (legs swap at each step)", self.l[1], leg),
+            ));
+        }
+        if (self.l[0] - self.l[5]).abs() > 1e-9 * self.l[0] {
+            return Err(ParamError::new(
+                "l[5]",
+                &format!("swing foot length {} must equal the stance foot length l[0] = {} (feet swap at each step)", self.l[5], self.l[0]),
+            ));
+        }
+        check("k0", self.k0, |_| true, "must be finite")?;
+        check("km", self.km, |_| true, "must be finite")?;
+        check("phi", self.phi, |v| v.abs() < std::f64::consts::FRAC_PI_4, "slope must be finite and |phi| < pi/4 rad")?;
+        check("g0", self.g0, |v| v > 0.0, "must be finite and > 0 m/s^2")?;
+        check("mu", self.mu, |v| v >= 0.0, "friction coefficient must be finite and >= 0")?;
+        check("fall_height", self.fall_height, |v| v >= 0.0 && v < self.l[1] + self.l[0], "must be finite, >= 0 and below the leg length")?;
+        Ok(())
+    }
+}
+
+fn check(name: &str, v: f64, ok: impl Fn(f64) -> bool, msg: &str) -> Result<(), ParamError> {
+    if v.is_finite() && ok(v) {
+        Ok(())
+    } else {
+        Err(ParamError::new(name, &format!("{msg} (got {v})")))
+    }
+}
+
+/// A rejected parameter or initial-state value. `name` is the variable, e.g. `"m[2]"`, `"phi"`, `"q0[1]"`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamError {
+    pub name: String,
+    pub message: String,
+}
+
+impl ParamError {
+    pub fn new(name: &str, message: &str) -> Self {
+        ParamError { name: name.to_string(), message: message.to_string() }
+    }
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "invalid {}: {}", self.name, self.message)
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_table1() {
+        let p = Params::default();
+        p.validate().unwrap();
+        assert_eq!(p.total_mass(), 41.0);
+        assert!((p.phi - 0.05235987755982988).abs() < 1e-17);
+    }
+
+    #[test]
+    fn errors_name_the_variable() {
+        let cases: Vec<(Box<dyn Fn(&mut Params)>, &str)> = vec![
+            (Box::new(|p: &mut Params| p.m[2] = -1.0), "m[2]"),
+            (Box::new(|p: &mut Params| p.m[0] = f64::NAN), "m[0]"),
+            (Box::new(|p: &mut Params| p.l[4] = 0.0), "l[4]"),
+            (Box::new(|p: &mut Params| p.l[1] = 0.9), "l[1]"),
+            (Box::new(|p: &mut Params| p.l[5] = 0.12), "l[5]"),
+            (Box::new(|p: &mut Params| p.c[3] = 0.5), "c[3]"),
+            (Box::new(|p: &mut Params| p.inertia[5] = 0.0), "inertia[5]"),
+            (Box::new(|p: &mut Params| p.k0 = f64::INFINITY), "k0"),
+            (Box::new(|p: &mut Params| p.km = f64::NAN), "km"),
+            (Box::new(|p: &mut Params| p.phi = 1.0), "phi"),
+            (Box::new(|p: &mut Params| p.g0 = 0.0), "g0"),
+            (Box::new(|p: &mut Params| p.mu = -0.1), "mu"),
+            (Box::new(|p: &mut Params| p.fall_height = 2.0), "fall_height"),
+        ];
+        for (f, name) in cases {
+            let mut p = Params::default();
+            f(&mut p);
+            let e = p.validate().unwrap_err();
+            assert_eq!(e.name, name, "{e}");
+            assert!(e.to_string().contains(name));
+        }
+    }
+}

@@ -7,3 +7,9 @@ pub mod kinematics;
 pub mod dynamics;
 pub mod contact;
 pub mod integrate;
+pub mod impact;
+pub mod hybrid;
+
+pub use contact::GroundReaction;
+pub use hybrid::{Biped, Event, EventKind, Failure, FootContact, HybridState, Knee};
+pub use params::{ParamError, Params};

@@ -15,10 +15,13 @@
 extern crate self as fmi;
 
 pub mod abi;
+pub mod docs;
 pub mod export;
+pub mod import;
 pub mod instance;
 pub mod logging;
 pub mod model;
 pub mod serial;
 pub mod snapshot;
 pub mod vars;
+pub mod xml;

@@ -318,7 +318,7 @@ impl<M: CoSimModel> Instance<M> {
         self.resources.as_deref()
     }
 
-    /// Logs the `logAll` trace line of a call.
+    /// Logs the `logCalls` trace line of a call.
     pub fn trace(&mut self, call: &str) {
         self.logger.trace(call);
     }

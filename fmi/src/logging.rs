@@ -12,8 +12,11 @@
 //!   only when its category is enabled.
 //! * `loggingOn` of `fmi2Instantiate` enables or disables every category;
 //!   `fmi2SetDebugLogging` then switches all of them (`nCategories == 0`)
-//!   or the named ones. `logAll` enables every category at once and adds a
-//!   trace line for each `fmi2*` call.
+//!   or the named ones. `logAll` passes every category's messages.
+//! * Exception: `logCalls`, a trace line for each `fmi2*` call, is only
+//!   switched when named explicitly in `fmi2SetDebugLogging` (neither by
+//!   `loggingOn` nor by `nCategories == 0` nor by `logAll`): it would
+//!   flood a master that merely asked for debug messages.
 
 use crate::abi::*;
 use std::ffi::CString;
@@ -25,11 +28,14 @@ pub const STANDARD_CATEGORIES: &[(&str, &str)] = &[
     ("logStatusDiscard", "Messages of calls that return fmi2Discard"),
     ("logStatusError", "Messages of calls that return fmi2Error"),
     ("logStatusFatal", "Messages of calls that return fmi2Fatal"),
-    ("logAll", "Every message of every category, and a trace line for each fmi2 function call"),
+    ("logAll", "Every message of every category (except logCalls)"),
+    ("logCalls", "A trace line for each fmi2 function call (only when named in fmi2SetDebugLogging)"),
 ];
 
-/// The category of the call trace (and the switch of everything).
+/// The category that switches every other one (but [`LOG_CALLS`]).
 pub const LOG_ALL: &str = "logAll";
+/// The category of the call trace.
+pub const LOG_CALLS: &str = "logCalls";
 
 /// The category of a status message.
 pub fn status_category(status: fmi2Status) -> &'static str {
@@ -110,7 +116,7 @@ impl Logger {
     pub fn new(sink: Sink, instance_name: &str, model_categories: &[(&'static str, &'static str)], logging_on: bool) -> Self {
         let categories = all_categories(model_categories)
             .into_iter()
-            .map(|(name, description)| Category { name, description, enabled: logging_on })
+            .map(|(name, description)| Category { name, description, enabled: logging_on && name != LOG_CALLS })
             .collect();
         Logger { sink, instance_name: c_string(instance_name), categories }
     }
@@ -126,7 +132,7 @@ impl Logger {
     }
 
     /// Is `category` passed on (it, or `logAll`, is enabled)? Unknown
-    /// categories follow `logAll`.
+    /// categories follow `logAll`; `logCalls` only follows itself.
     pub fn enabled(&self, category: &str) -> bool {
         let mut all = false;
         let mut this = false;
@@ -138,14 +144,14 @@ impl Logger {
                 this = c.enabled;
             }
         }
-        this || all
+        this || (all && category != LOG_CALLS)
     }
 
     /// `fmi2SetDebugLogging`: switch every category (`names` empty) or the
     /// named ones. Unknown names are refused before anything changes.
     pub fn set_debug_logging(&mut self, on: bool, names: &[&str]) -> Result<(), String> {
         if names.is_empty() {
-            self.categories.iter_mut().for_each(|c| c.enabled = on);
+            self.categories.iter_mut().filter(|c| c.name != LOG_CALLS).for_each(|c| c.enabled = on);
             return Ok(());
         }
         if let Some(bad) = names.iter().find(|n| !self.categories.iter().any(|c| c.name == **n)) {
@@ -191,10 +197,10 @@ impl Logger {
         }
     }
 
-    /// Trace line of a call (only under `logAll`).
+    /// Trace line of a call (only under `logCalls`).
     pub fn trace(&mut self, message: &str) {
-        if self.enabled(LOG_ALL) {
-            self.emit(fmi2OK, LOG_ALL, message);
+        if self.enabled(LOG_CALLS) {
+            self.emit(fmi2OK, LOG_CALLS, message);
         }
     }
 }
@@ -247,6 +253,9 @@ mod tests {
         assert_eq!(got.lock().unwrap().len(), 2);
         l.set_debug_logging(true, &[]).unwrap();
         l.log(fmi2OK, "logPhysics", "shown 3");
+        l.trace("trace hidden: logCalls must be named");
+        assert_eq!(got.lock().unwrap().len(), 3);
+        l.set_debug_logging(true, &["logCalls"]).unwrap();
         l.trace("trace");
         assert_eq!(got.lock().unwrap().len(), 4);
         assert!(l.set_debug_logging(false, &["logEvents", "nope"]).is_err());

@@ -223,7 +223,7 @@ impl CoSimModel for Oscillator {
         }
         let end = t + h;
         let stop_at = if self.t_terminate < end { self.t_terminate.max(t) } else { end };
-        let n = ((stop_at - t) / 1e-3).ceil().max(1.0) as usize;
+        let n = ((stop_at - t) / 1e-3 - 1e-9).ceil().max(1.0) as usize;
         let dt = (stop_at - t) / n as f64;
         let force = self.f * (1 + self.mode) as f64;
         for _ in 0..n {

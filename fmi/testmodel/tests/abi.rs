@@ -11,7 +11,8 @@ use std::sync::Arc;
 fn so_path() -> PathBuf {
     let exe = std::env::current_exe().expect("current_exe");
     let deps = exe.parent().expect("deps dir");
-    for dir in [deps.parent().expect("profile dir"), deps] {
+    // deps/ first: cargo refreshes it for the test build; the uplifted copy may be stale.
+    for dir in [deps, deps.parent().expect("profile dir")] {
         let p = dir.join("libfmi_testmodel.so");
         if p.exists() {
             return p;
@@ -312,7 +313,11 @@ fn booleans_strings_and_logging_switches() {
     assert_eq!(i.set_debug_logging(true, &[]), Status::OK);
     assert_eq!(i.do_step(0.02, 0.01, false), Status::OK);
     let m = i.take_messages();
-    assert!(m.iter().any(|m| m.category == "logPhysics") && m.iter().any(|m| m.category == "logAll"), "{m:?}");
+    assert!(m.iter().any(|m| m.category == "logPhysics") && m.iter().all(|m| m.category != "logCalls"), "{m:?}");
+    assert_eq!(i.set_debug_logging(true, &["logCalls"]), Status::OK);
+    assert_eq!(i.do_step(0.03, 0.01, false), Status::OK);
+    let m = i.take_messages();
+    assert!(m.iter().any(|m| m.category == "logCalls" && m.message == "fmi2DoStep"), "{m:?}");
 }
 
 #[test]

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Compiles tests/c/abi_check.c (C11, -Wall -Werror) against the cbindgen
+# header and runs it on the FMU shared libraries: the test oscillator
+# always, the plant when its release library has been built (by
+# `cargo xtask fmu`). Ends with "c-abi: N passed, M failed"; exits non-zero
+# on any failure.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+root=$PWD
+target=${CARGO_TARGET_DIR:-$root/target}
+build=$root/tests/c/build
+mkdir -p "$build"
+
+gcc -std=c11 -Wall -Wextra -Werror -pedantic -O1 -I"$root/include" -I"$root/tests/c" \
+    "$root/tests/c/abi_check.c" -o "$build/abi_check" -ldl -lm
+echo "compiled $build/abi_check"
+
+cargo build --quiet --release -p fmi-testmodel
+total_pass=0
+total_fail=0
+run() { # run ID LIB XTASK-FEATURE-ARGS...
+  local id=$1 lib=$2 line args
+  shift 2
+  read -ra args <<<"$(cargo run --quiet --release -p xtask "$@" -- c-args "$id")"
+  echo "== abi_check $lib"
+  set +e
+  "$build/abi_check" "$lib" "${args[@]}" | tee "$build/$id.log"
+  set -e
+  line=$(grep -E '^abi_check: [0-9]+ passed, [0-9]+ failed$' "$build/$id.log" | tail -1 || true)
+  if [[ -z $line ]]; then
+    total_fail=$((total_fail + 1))
+    echo "abi_check on $lib did not finish"
+    return
+  fi
+  read -r _ p _ f _ <<<"$line"
+  total_pass=$((total_pass + p))
+  total_fail=$((total_fail + ${f%,}))
+}
+
+# The test FMU does not need the plant to compile.
+run fmi_testmodel "$target/release/libfmi_testmodel.so" --no-default-features
+if [[ -f $target/release/libbiped_plant.so ]]; then
+  run biped_plant "$target/release/libbiped_plant.so"
+else
+  echo "note: $target/release/libbiped_plant.so not built (run cargo xtask fmu); plant not checked"
+fi
+echo "c-abi: $total_pass passed, $total_fail failed"
+[[ $total_fail -eq 0 ]]

@@ -17,6 +17,8 @@
 //! `tests/c/abi_check.c` with `__builtin_types_compatible_p`); the size and
 //! passing convention are those of `int` either way.
 
+#![warn(missing_docs)]
+
 #![allow(non_camel_case_types, non_upper_case_globals, non_snake_case)]
 
 use libc::{c_char, c_double, c_int, c_uint, c_void, size_t};

@@ -1,6 +1,8 @@
 //! Generated documentation of an FMU: `documentation/index.html` and a
 //! Markdown table of the same variables, both from the variable table.
 
+#![warn(missing_docs)]
+
 use crate::model::CoSimModel;
 use crate::vars::{Start, Variable};
 use crate::xml::{causality_name, type_name, variability_name};

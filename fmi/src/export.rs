@@ -20,6 +20,8 @@
 //! file that cbindgen reads to generate `include/fmi2_biped.h`; the build
 //! script wraps it into the macro, so there is one copy of the signatures.
 
+#![warn(missing_docs)]
+
 use crate::abi::*;
 use crate::instance::{InstantiateArgs, Instance};
 use crate::logging::{Logger, Sink};
@@ -38,7 +40,7 @@ fn live() -> std::sync::MutexGuard<'static, Vec<(usize, TypeId)>> {
 
 fn is_live<M: 'static>(c: fmi2Component) -> bool {
     let key = (c as usize, TypeId::of::<M>());
-    live().iter().any(|e| *e == key)
+    live().contains(&key)
 }
 
 /// Text of a panic payload.

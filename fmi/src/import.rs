@@ -26,6 +26,8 @@
 //! format `"%s"` (what this crate's FMUs always send) are taken from it;
 //! any other format is reported as the format text itself, unformatted.
 
+#![warn(missing_docs)]
+
 use crate::abi::*;
 use crate::vars::{Causality, Initial, VarType, Variability};
 use std::ffi::{c_void, CStr, CString};

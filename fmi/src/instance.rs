@@ -29,6 +29,8 @@
 //! step then starts at the master's value, so no drift accumulates between
 //! the two clocks.
 
+#![warn(missing_docs)]
+
 use crate::abi::*;
 use crate::logging::{Logger, ModelLog};
 use crate::model::{CoSimModel, ModelError, Severity, StepOutcome};

@@ -18,6 +18,8 @@
 //!   `loggingOn` nor by `nCategories == 0` nor by `logAll`): it would
 //!   flood a master that merely asked for debug messages.
 
+#![warn(missing_docs)]
+
 use crate::abi::*;
 use std::ffi::CString;
 

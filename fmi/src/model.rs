@@ -21,14 +21,18 @@ pub enum Severity {
 /// An error a model reports; the instance logs `message` and returns the status.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelError {
+    /// How the instance reports it (fmi2Warning, fmi2Discard or fmi2Error).
     pub severity: Severity,
+    /// Logged by the instance, prefixed with the FMI function's name.
     pub message: String,
 }
 
 impl ModelError {
+    /// An fmi2Error.
     pub fn error(message: impl Into<String>) -> Self {
         ModelError { severity: Severity::Error, message: message.into() }
     }
+    /// An fmi2Discard.
     pub fn discard(message: impl Into<String>) -> Self {
         ModelError { severity: Severity::Discard, message: message.into() }
     }
@@ -40,6 +44,7 @@ impl std::fmt::Display for ModelError {
     }
 }
 
+/// Result of a model operation.
 pub type ModelResult<T> = Result<T, ModelError>;
 
 /// How a communication step ended.
@@ -51,7 +56,12 @@ pub enum StepOutcome {
     /// stopped there; outputs describe the state at `time`. The instance
     /// returns fmi2Discard, answers `fmi2Terminated = true` and
     /// `fmi2LastSuccessfulTime = time`.
-    Terminated { time: f64, reason: String },
+    Terminated {
+        /// When the model stopped (within the step).
+        time: f64,
+        /// Why; logged with the fmi2Discard.
+        reason: String,
+    },
 }
 
 /// Messages a model wants logged, with their FMI logging category.
@@ -82,23 +92,31 @@ pub trait CoSimModel: Clone + Send + 'static {
     /// the unpacked `resources/` folder, if the master gave one.
     fn instantiate(resources: Option<&Path>) -> ModelResult<Self>;
 
+    /// Value of the Real variable `vr` (any causality; checked by the instance).
     fn get_real(&self, vr: u32) -> f64;
+    /// Writes the Real `vr` (an input or parameter the instance allows now; finite).
     fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()>;
+    /// Value of the Integer variable `vr`.
     fn get_integer(&self, _vr: u32) -> i32 {
         0
     }
+    /// Writes the Integer `vr`.
     fn set_integer(&mut self, _vr: u32, _value: i32) -> ModelResult<()> {
         Ok(())
     }
+    /// Value of the Boolean variable `vr`.
     fn get_boolean(&self, _vr: u32) -> bool {
         false
     }
+    /// Writes the Boolean `vr`.
     fn set_boolean(&mut self, _vr: u32, _value: bool) -> ModelResult<()> {
         Ok(())
     }
+    /// Value of the String variable `vr`.
     fn get_string(&self, _vr: u32) -> &str {
         ""
     }
+    /// Writes the String `vr`.
     fn set_string(&mut self, _vr: u32, _value: &str) -> ModelResult<()> {
         Ok(())
     }

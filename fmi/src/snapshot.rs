@@ -22,6 +22,8 @@
 //! trailing bytes), checksum (corruption), model identifier and GUID
 //! (bytes of another FMU), model state version, then the payload itself.
 
+#![warn(missing_docs)]
+
 use crate::instance::{Core, Snapshot, State};
 use crate::model::CoSimModel;
 use crate::serial::{Reader, SerialError, Writer};

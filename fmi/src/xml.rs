@@ -12,6 +12,8 @@
 //!   start, min or max is an error (XML Schema would read "inf" as text).
 //! * The capability flags match what the layer implements.
 
+#![warn(missing_docs)]
+
 use crate::logging::all_categories;
 use crate::model::CoSimModel;
 use crate::vars::{Causality, Initial, Start, VarType, Variability, Variable};

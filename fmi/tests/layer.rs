@@ -371,7 +371,7 @@ mod xml {
 
     #[test]
     fn reals_round_trip_and_non_finite_is_refused() {
-        for x in [0.1, 1.0 / 3.0, 1e-300, -2.5e17, f64::MIN_POSITIVE, 123456789.123456789] {
+        for x in [0.1, 1.0 / 3.0, 1e-300, -2.5e17, f64::MIN_POSITIVE, 123_456_789.123_456_79] {
             assert_eq!(fmi::xml::real(x).unwrap().parse::<f64>().unwrap(), x);
         }
         assert!(fmi::xml::real(f64::INFINITY).is_err());

@@ -657,6 +657,18 @@ impl Biped {
 
     /// Handles guards that are already violated at a mode entry (immediate events).
     fn settle(&mut self, model: &Model, input: &mut Input<'_>) -> Result<(), Failure> {
+        // a heel on the ground (toe phase, q1 = pi, not lifting) that the free dynamics would push
+        // into the ground is an active heel contact
+        if self.state.foot == FootContact::Toe && (self.state.q[0] - PI).abs() <= FLAT_EPS && self.state.qd[0] >= 0.0 {
+            let (tau, d) = self.inputs_now(input);
+            let held = model.accel(&self.state.q, &self.state.qd, &tau, &d, Constraints { foot: true, knee: self.state.knee == Knee::Locked });
+            // clearly pressed (the holding moment is below the zero band); inside the band the
+            // pending heel-contact guard decides from the motion
+            if self.state.qd[0] > 0.0 || held.lambda_foot < -self.eps(model, G::FootRotation) {
+                self.state.last_event_time = self.state.t;
+                self.heel_contact(model, input)?;
+            }
+        }
         for _ in 0..16 {
             let y = join(&self.state.q, &self.state.qd);
             let gv = self.guards(model, input, self.state.t, &y);
@@ -828,7 +840,9 @@ impl Biped {
         let toe = kinematics::position(p, &q, BodyPoint::SwingToe);
         let e_before = model.energy(&q, &qd);
         let qdp = [col.xd[2], col.xd[3], col.xd[4], col.xd[5], col.xd[6], col.xd[7]];
-        let (nq, nqd) = impact::relabel(&q, &qdp);
+        let (nq, mut nqd) = impact::relabel(&q, &qdp);
+        // the swing foot's angular velocity is constrained to zero by the impact: make it exact
+        nqd[0] = 0.0;
         self.state.q = nq;
         self.state.qd = nqd;
         self.state.toe_y += toe[0];

@@ -1,4 +1,8 @@
+//! Hybrid automaton: scenarios, event timing, mode derivation, failures, API behaviour.
+
+use plant::dynamics::{Constraints, Model};
 use plant::hybrid::*;
+use plant::kinematics::BodyPoint;
 use plant::params::Params;
 use std::f64::consts::PI;
 
@@ -6,63 +10,512 @@ fn zero(_t: f64, _q: &[f64; 6], _qd: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
     ([0.0; 6], [0.0; 6])
 }
 
+/// The test's PD controller (torso on tau3, swing foot on tau6).
+fn pd_with(th3_d: f64, th6_d: f64) -> impl FnMut(f64, &[f64; 6], &[f64; 6]) -> ([f64; 6], [f64; 6]) {
+    move |_t, q, qd| {
+        let th3 = q[0] + q[1] + q[2];
+        let th3d = qd[0] + qd[1] + qd[2];
+        let th6 = plant::impact::wrap_pi(q[0] + q[1] + q[3] + q[4] + q[5]);
+        let th6d = qd[0] + qd[1] + qd[3] + qd[4] + qd[5];
+        let mut tau = [0.0; 6];
+        tau[2] = 150.0 * (th3_d - th3) - 100.0 * th3d;
+        tau[5] = 80.0 * (th6_d - th6) - 10.0 * th6d;
+        (tau, [0.0; 6])
+    }
+}
+
+const FIXED_POINT: [f64; 12] = [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
+
+fn split(x: &[f64; 12]) -> ([f64; 6], [f64; 6]) {
+    let mut q = [0.0; 6];
+    let mut qd = [0.0; 6];
+    q.copy_from_slice(&x[..6]);
+    qd.copy_from_slice(&x[6..]);
+    (q, qd)
+}
+
+fn gait_biped() -> Biped {
+    let (q0, qd0) = split(&FIXED_POINT);
+    Biped::new(Params::reference_gait(), q0, qd0, 1e-10).unwrap()
+}
+
 #[test]
-fn scenario_unforced_falls() {
+fn scenario_unforced_is_physical_and_fails() {
     let q0 = [PI, -1.3, -0.6, -3.68, -0.3, 2.14];
     let mut b = Biped::new(Params::default(), q0, [0.0; 6], 1e-10).unwrap();
-    println!("initial phase {} foot {:?} knee {:?} E {}", b.phase(), b.state.foot, b.state.knee, b.energy());
+    assert_eq!(b.phase(), 1);
     let e0 = b.energy();
     let mut t = 0.0;
+    let mut impact_seen = false;
     let mut res = Ok(());
+    let mut max_drift: f64 = 0.0;
     while t < 5.0 {
-        t += 0.01;
+        t += 0.005;
         res = b.advance(t, &mut zero);
-        let ev = b.drain_events();
-        for e in &ev {
-            println!("{:.6} {:?} {}", e.t, e.kind, e.message);
+        for e in b.drain_events() {
+            println!("{:.9} {:?} {}", e.t, e.kind, e.message);
+            if matches!(e.kind, EventKind::KneeStrike | EventKind::HeelContact | EventKind::GroundCollision) {
+                impact_seen = true;
+            }
+        }
+        if !impact_seen {
+            max_drift = max_drift.max((b.energy() - e0).abs() / e0.abs());
         }
         if res.is_err() {
             break;
         }
     }
-    println!("result {:?} at t {} E {} (E0 {})", res, b.state.t, b.energy(), e0);
-}
-
-fn pd(_t: f64, q: &[f64; 6], qd: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
-    let th3 = q[0] + q[1] + q[2];
-    let th3d = qd[0] + qd[1] + qd[2];
-    let th6 = q[0] + q[1] + q[3] + q[4] + q[5];
-    let th6d = qd[0] + qd[1] + qd[3] + qd[4] + qd[5];
-    let th6 = plant::impact::wrap_pi(th6);
-    let mut tau = [0.0; 6];
-    tau[2] = 150.0 * (1.75 - th3) - 100.0 * th3d;
-    tau[5] = 80.0 * (0.0 - th6) - 10.0 * th6d;
-    (tau, [0.0; 6])
+    println!("result {:?} at t = {:.9}, energy drift before the first impact {:.2e}", res, b.state.t, max_drift);
+    let f = res.expect_err("the unforced robot must fail");
+    assert_eq!(b.state.failure, Some(f));
+    assert_eq!(b.state.last_event_time, b.state.t);
+    assert!(max_drift < 1e-7, "{max_drift}");
+    // the failure is located: the swing foot is on the ground (scuff) or the hip at fall height
+    match f {
+        Failure::Scuff => {
+            let z = b.point_position(BodyPoint::SwingToe)[1].min(b.point_position(BodyPoint::SwingHeel)[1]);
+            assert!(z.abs() < 1e-9, "{z}");
+        }
+        Failure::Fall => assert!(b.hip_position()[1] < b.params.fall_height + 1e-9),
+        _ => {}
+    }
+    // calling again returns the failure at once, without moving
+    let st = b.state.clone();
+    assert_eq!(b.advance(10.0, &mut zero), Err(f));
+    assert_eq!(b.state, st);
 }
 
 #[test]
-fn reference_gait_one_step() {
-    let x = [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
-    let mut q0 = [0.0; 6];
-    let mut qd0 = [0.0; 6];
-    q0.copy_from_slice(&x[..6]);
-    qd0.copy_from_slice(&x[6..]);
-    let mut b = Biped::new(Params::reference_gait(), q0, qd0, 1e-10).unwrap();
-    println!("initial phase {} foot {:?} knee {:?} E {}", b.phase(), b.state.foot, b.state.knee, b.energy());
-    let mut t = 0.0;
-    for _ in 0..5 {
-        let start_step = b.state.step;
-        while b.state.step == start_step && t < 10.0 {
-            t += 0.01;
-            let r = b.advance(t, &mut pd);
-            for e in b.drain_events() {
-                println!("{:.6} {:?} {}", e.t, e.kind, e.message);
+fn reference_gait_one_step_report() {
+    let mut b = gait_biped();
+    let mut pd = pd_with(1.75, 0.0);
+    println!("initial: phase {} foot {:?} knee {:?}", b.phase(), b.state.foot, b.state.knee);
+    let mut knee_t = f64::NAN;
+    let mut fail = None;
+    loop {
+        match b.advance_to_event(5.0, &mut pd) {
+            Ok(Some(EventKind::GroundCollision)) => break,
+            Ok(Some(k)) => {
+                if k == EventKind::KneeStrike {
+                    knee_t = b.state.t;
+                }
             }
-            if r.is_err() {
-                println!("failed {:?} at {}", r, b.state.t);
-                return;
+            Ok(None) => break,
+            Err(f) => {
+                fail = Some(f);
+                break;
             }
         }
-        println!("after collision: q {:?}\n qd {:?}", b.state.q, b.state.qd);
+    }
+    for e in b.drain_events() {
+        println!("{:.9} {:?} {}", e.t, e.kind, e.message);
+    }
+    println!("failure: {fail:?}");
+    println!("step time {:.6} s, knee strike {:.6} s, step length {:.6} m", b.state.t, knee_t, b.state.toe_y);
+    println!("state after the collision vs the notes' fixed point:");
+    let x: Vec<f64> = b.state.q.iter().chain(b.state.qd.iter()).copied().collect();
+    for i in 0..12 {
+        println!("  x[{i:2}] = {:+.6}   fixed point {:+.6}   diff {:+.2e}", x[i], FIXED_POINT[i], x[i] - FIXED_POINT[i]);
+    }
+    assert!(fail.is_none());
+    assert_eq!(b.state.step, 1);
+    // then a few more steps
+    let mut t_prev = b.state.t;
+    for _ in 0..4 {
+        loop {
+            match b.advance_to_event(t_prev + 5.0, &mut pd) {
+                Ok(Some(EventKind::GroundCollision)) | Ok(None) => break,
+                Ok(Some(_)) => {}
+                Err(f) => panic!("failed {f:?}"),
+            }
+        }
+        let x: Vec<f64> = b.state.q.iter().chain(b.state.qd.iter()).copied().collect();
+        let dist = x.iter().zip(FIXED_POINT.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        println!("step {}: period {:.6} s, max |x - x*| = {:.3e}", b.state.step, b.state.t - t_prev, dist);
+        t_prev = b.state.t;
+    }
+    b.drain_events();
+}
+
+/// Computed-torque input through the disturbance channel (`d`, which also acts on q1): the
+/// closed loop is exactly `qdd = a` in the given mode.
+fn computed(p: &Params, a: [f64; 6], cons: Constraints) -> impl FnMut(f64, &[f64; 6], &[f64; 6]) -> ([f64; 6], [f64; 6]) {
+    let m = Model::new(p);
+    let p = p.clone();
+    move |_t, q, qd| {
+        let mm = m.mass_matrix(q);
+        let c = m.coriolis_matrix(q, qd);
+        let g = m.gravity_vector(q);
+        let mut d = [0.0; 6];
+        for i in 0..6 {
+            if cons.held(i) {
+                continue;
+            }
+            let mut s = g[i];
+            for j in 0..6 {
+                s += mm[i][j] * a[j] + c[i][j] * qd[j];
+            }
+            d[i] = s;
+        }
+        d[1] -= p.k0 - p.km * q[1];
+        ([0.0; 6], d)
+    }
+}
+
+#[test]
+fn knee_strike_time_is_located_exactly() {
+    let p = Params::default();
+    // toe phase, swing leg well clear of the ground
+    let q0 = [3.0, -1.5, 0.1, -2.7, -0.3, 1.5];
+    let qd0 = [0.0, 0.0, 0.0, 0.0, 0.1, 0.0];
+    let mut b = Biped::new(p.clone(), q0, qd0, 1e-10).unwrap();
+    assert_eq!(b.state.foot, FootContact::Toe);
+    assert_eq!(b.state.knee, Knee::Free);
+    let acc = 2.0;
+    let mut input = computed(&p, [0.0, 0.0, 0.0, 0.0, acc, 0.0], Constraints::NONE);
+    // q5(t) = -0.3 + 0.1 t + t^2  => 0
+    let exact = (-0.1 + (0.01f64 + 4.0 * 0.3 * acc / 2.0).sqrt()) / acc;
+    let mut t = 0.0;
+    let mut found = None;
+    while t < 2.0 && found.is_none() {
+        t += 0.05;
+        b.advance(t, &mut input).unwrap();
+        for e in b.drain_events() {
+            if e.kind == EventKind::KneeStrike {
+                found = Some(e.t);
+            }
+        }
+    }
+    let te = found.expect("knee strike");
+    println!("knee strike at {te:.15}, exact {exact:.15}, error {:.2e}", te - exact);
+    assert!((te - exact).abs() <= 1e-10, "{}", te - exact);
+    assert_eq!(b.state.knee, Knee::Locked);
+    assert_eq!(b.phase(), 3);
+    assert_eq!(b.state.q[4], 0.0);
+    assert_eq!(b.state.qd[4], 0.0);
+}
+
+#[test]
+fn heel_contact_time_is_located_and_foot_lands() {
+    let p = Params::default();
+    let q0 = [PI - 0.02, -1.5, 0.1, -2.7, -0.3, 1.5];
+    let qd0 = [0.05, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let mut b = Biped::new(p.clone(), q0, qd0, 1e-10).unwrap();
+    assert_eq!(b.state.foot, FootContact::Toe);
+    let acc = 0.5;
+    let mut input = computed(&p, [acc, 0.0, 0.0, 0.0, 0.0, 0.0], Constraints::NONE);
+    // q1(t) = pi - 0.02 + 0.05 t + acc t^2 / 2 = pi
+    let exact = (-0.05 + (0.0025f64 + 2.0 * acc * 0.02).sqrt()) / acc;
+    let e_before;
+    let mut t = 0.0;
+    loop {
+        t += 0.01;
+        let prev = b.clone();
+        b.advance(t, &mut input).unwrap();
+        let ev = b.drain_events();
+        if let Some(e) = ev.iter().find(|e| e.kind == EventKind::HeelContact) {
+            println!("{:.12} {}", e.t, e.message);
+            assert!((e.t - exact).abs() <= 1e-10, "{} vs {exact}", e.t);
+            e_before = prev.energy();
+            break;
+        }
+        assert!(t < 1.0);
+    }
+    // after the inelastic heel strike the heel is at rest on the ground
+    let mut c = b.clone();
+    let mut ev = None;
+    let mut bb = gait_like_from(&b);
+    let _ = &mut bb;
+    // re-run to stop exactly at the event
+    let (q0b, qd0b) = (q0, qd0);
+    let mut b2 = Biped::new(p.clone(), q0b, qd0b, 1e-10).unwrap();
+    let mut input2 = computed(&p, [acc, 0.0, 0.0, 0.0, 0.0, 0.0], Constraints::NONE);
+    if let Ok(Some(k)) = b2.advance_to_event(1.0, &mut input2) {
+        ev = Some(k);
+    }
+    assert_eq!(ev, Some(EventKind::HeelContact));
+    assert_eq!(b2.state.q[0], PI);
+    assert_eq!(b2.state.qd[0], 0.0);
+    assert!(b2.energy() < e_before + 1e-9);
+    // the foot is flat iff the flat-foot FRI is inside the foot
+    let (tau, d) = input2(b2.state.t, &b2.state.q, &b2.state.qd);
+    let r = b2.ground_reaction(&tau, &d);
+    println!("after heel strike: foot {:?}, FRI {:.4}", b2.state.foot, r.fri);
+    c.drain_events();
+}
+
+fn gait_like_from(b: &Biped) -> Biped {
+    b.clone()
+}
+
+#[test]
+fn modes_are_derived_from_the_initial_state() {
+    let p = Params::default();
+    let m = Model::new(&p);
+    let base = [PI, -1.3, -0.6, -3.68, -0.3, 2.14];
+    let z = [0.0; 6];
+    let b = Biped::new(p.clone(), base, z, 1e-9).unwrap();
+    assert_eq!((b.state.foot, b.state.knee, b.phase()), (FootContact::Flat, Knee::Free, 1));
+    // heel up
+    let mut q = base;
+    q[0] = 3.0;
+    let b = Biped::new(p.clone(), q, z, 1e-9).unwrap();
+    assert_eq!((b.state.foot, b.phase()), (FootContact::Toe, 2));
+    // flat angle but heel lifting
+    let mut qd = z;
+    qd[0] = -0.1;
+    let b = Biped::new(p.clone(), base, qd, 1e-9).unwrap();
+    assert_eq!(b.state.foot, FootContact::Toe);
+    // within 1e-12 of pi counts as flat
+    let mut q = base;
+    q[0] = PI - 5e-13;
+    let b = Biped::new(p.clone(), q, z, 1e-9).unwrap();
+    assert_eq!(b.state.foot, FootContact::Flat);
+    assert_eq!(b.state.q[0], PI);
+    // flat, but the FRI ahead of the toe: a strong ankle spring pushing forward
+    for k0 in [-40.0, -10.0, 10.0, 30.0] {
+        let pk = Params { k0, ..p.clone() };
+        let b = Biped::new(pk.clone(), base, z, 1e-9).unwrap();
+        let mk = Model::new(&pk);
+        let r = plant::contact::ground_reaction(&mk, &base, &z, &z, &z, true, false);
+        let inside = r.fri <= 0.0 && r.fri >= -pk.l[0];
+        println!("k0 {k0}: flat FRI {:.4} -> {:?}", r.fri, b.state.foot);
+        assert_eq!(b.state.foot == FootContact::Flat, inside);
+    }
+    // knee rule
+    let q = [PI, -1.5, 0.0, -3.4, 0.0, 1.758];
+    let mut qd = z;
+    qd[4] = 0.5;
+    assert_eq!(Biped::new(p.clone(), q, qd, 1e-9).unwrap().state.knee, Knee::Locked);
+    qd[4] = -0.5;
+    assert_eq!(Biped::new(p.clone(), q, qd, 1e-9).unwrap().state.knee, Knee::Free);
+    for q4 in [-3.4, -3.3, -3.6, -3.9] {
+        let mut qq = q;
+        qq[3] = q4;
+        let Ok(b) = Biped::new(p.clone(), qq, z, 1e-9) else { continue };
+        let a = m.accel(&b.state.q, &z, &z, &z, Constraints { foot: b.state.foot == FootContact::Flat, knee: false });
+        let expect = if a.qdd[4] <= 0.0 { Knee::Free } else { Knee::Locked };
+        println!("q4 {q4}: free qdd5 {:.4} -> {:?}", a.qdd[4], b.state.knee);
+        assert_eq!(b.state.knee, expect);
+    }
+    // the reference fixed point starts in toe rotation with the knee free
+    let b = gait_biped();
+    assert_eq!((b.state.foot, b.state.knee), (FootContact::Toe, Knee::Free));
+}
+
+#[test]
+fn initial_state_errors_name_the_variable() {
+    let p = Params::default();
+    let base = [PI, -1.3, -0.6, -3.68, -0.3, 2.14];
+    let z = [0.0; 6];
+    let err = |q: [f64; 6], qd: [f64; 6], tol: f64| Biped::new(p.clone(), q, qd, tol).unwrap_err().name;
+    let mut q = base;
+    q[0] = 3.3;
+    assert_eq!(err(q, z, 1e-9), "q0[0]");
+    let mut q = base;
+    q[4] = 0.1;
+    assert_eq!(err(q, z, 1e-9), "q0[4]");
+    let mut q = base;
+    q[2] = f64::NAN;
+    assert_eq!(err(q, z, 1e-9), "q0[2]");
+    let mut qd = z;
+    qd[3] = f64::INFINITY;
+    assert_eq!(err(base, qd, 1e-9), "qd0[3]");
+    assert_eq!(err(base, z, 0.0), "tol");
+    assert_eq!(err(base, z, f64::NAN), "tol");
+    // swing foot below the ground
+    let mut q = base;
+    q[3] = -3.4;
+    let e = Biped::new(p.clone(), q, z, 1e-9).unwrap_err();
+    assert_eq!(e.name, "q0");
+    assert!(e.message.contains("swing"), "{}", e.message);
+    // stance leg pointing into the ground
+    let mut q = base;
+    q[1] = -PI - 0.5;
+    let e = Biped::new(p.clone(), q, z, 1e-9).unwrap_err();
+    assert!(e.message.contains("hip"), "{}", e.message);
+    // parameters
+    let mut pp = p.clone();
+    pp.m[2] = 0.0;
+    assert_eq!(Biped::new(pp, base, z, 1e-9).unwrap_err().name, "m[2]");
+    let mut pp = p.clone();
+    pp.mu = f64::NAN;
+    assert_eq!(Biped::new(pp, base, z, 1e-9).unwrap_err().name, "mu");
+}
+
+#[test]
+fn codes_round_trip() {
+    for f in Failure::ALL {
+        assert_eq!(Failure::from_code(f.code()), Some(f));
+        assert!((1..=7).contains(&f.code()));
+        assert!(!f.describe().is_empty());
+    }
+    assert_eq!(Failure::from_code(0), None);
+    assert_eq!(Failure::from_code(8), None);
+    for c in [FootContact::Flat, FootContact::Toe] {
+        assert_eq!(FootContact::from_code(c.code()), Some(c));
+    }
+    for k in [Knee::Free, Knee::Locked] {
+        assert_eq!(Knee::from_code(k.code()), Some(k));
+    }
+    assert_eq!(Knee::from_code(2), None);
+}
+
+#[test]
+fn nan_inputs_do_not_crash_and_keep_the_state() {
+    let mut b = gait_biped();
+    let st = b.state.clone();
+    let mut bad = |_t: f64, _q: &[f64; 6], _qd: &[f64; 6]| ([0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0], [0.0; 6]);
+    let r = b.advance(0.1, &mut bad);
+    assert!(r.is_ok());
+    assert!(b.state.q.iter().chain(b.state.qd.iter()).all(|v| v.is_finite()));
+    assert_eq!(b.state, st);
+    // NaN t_end: nothing happens
+    let mut pd = pd_with(1.75, 0.0);
+    assert!(b.advance(f64::NAN, &mut pd).is_ok());
+    assert_eq!(b.state, st);
+    // and it still works afterwards
+    b.advance(0.1, &mut pd).unwrap();
+    assert_eq!(b.state.t, 0.1);
+}
+
+#[test]
+fn communication_steps_do_not_change_the_solution() {
+    let mut pd = pd_with(1.75, 0.0);
+    let mut a = gait_biped();
+    a.advance(0.6, &mut pd).unwrap();
+    let mut b = gait_biped();
+    let mut t = 0.0;
+    for _ in 0..600 {
+        t += 0.001;
+        b.advance(t, &mut pd).unwrap();
+        assert_eq!(b.state.t, t); // ends exactly at t_end
+    }
+    let d = (0..6).map(|i| (a.state.q[i] - b.state.q[i]).abs().max((a.state.qd[i] - b.state.qd[i]).abs())).fold(0.0, f64::max);
+    println!("1 call vs 600 calls: max state difference {d:.2e}");
+    assert!(d < 1e-7, "{d}");
+    assert_eq!(a.state.t, 0.6);
+}
+
+#[test]
+fn world_positions_are_continuous_across_the_collision() {
+    let mut b = gait_biped();
+    let mut pd = pd_with(1.75, 0.0);
+    loop {
+        let before = b.clone();
+        match b.advance_to_event(3.0, &mut pd).unwrap() {
+            Some(EventKind::GroundCollision) => {
+                // re-run the last segment and compare just before / just after
+                let hip_b = {
+                    let mut c = before.clone();
+                    c.advance(b.state.t - 1e-9, &mut pd).unwrap();
+                    c.hip_position()
+                };
+                let hip_a = b.hip_position();
+                assert!((hip_a[0] - hip_b[0]).abs() < 1e-8 && (hip_a[1] - hip_b[1]).abs() < 1e-8, "{hip_a:?} {hip_b:?}");
+                let com_b = {
+                    let mut c = before.clone();
+                    c.advance(b.state.t - 1e-9, &mut pd).unwrap();
+                    (c.com_position(), c.energy())
+                };
+                let com_a = b.com_position();
+                assert!((com_a[0] - com_b.0[0]).abs() < 1e-3 && (com_a[1] - com_b.0[1]).abs() < 1e-3);
+                assert!(b.state.toe_y > 0.3 && b.state.toe_y < 0.6);
+                assert_eq!(b.state.step, 1);
+                assert_eq!(b.state.last_event_time, b.state.t);
+                assert_eq!(b.state.q[4], 0.0);
+                assert_eq!(b.state.qd[4], 0.0);
+                assert_eq!(b.state.qd[0], 0.0);
+                break;
+            }
+            Some(_) => {}
+            None => panic!("no collision"),
+        }
+    }
+    let ev = b.drain_events();
+    assert!(ev.iter().any(|e| e.kind == EventKind::GroundCollision));
+    assert!(b.drain_events().is_empty());
+}
+
+#[test]
+fn failures_are_detected() {
+    // slip: no friction
+    let mut p = Params::reference_gait();
+    p.mu = 0.01;
+    let (q0, qd0) = split(&FIXED_POINT);
+    let mut b = Biped::new(p, q0, qd0, 1e-10).unwrap();
+    let mut pd = pd_with(1.75, 0.0);
+    assert_eq!(b.advance(1.0, &mut pd), Err(Failure::Slip));
+    // heel-first contact: swing foot controlled heel-down
+    let mut b = gait_biped();
+    let mut pd_heel = pd_with(1.75, 0.25);
+    let r = b.advance(3.0, &mut pd_heel);
+    println!("heel-down swing foot: {r:?} at {:.4}", b.state.t);
+    assert!(matches!(r, Err(Failure::HeelFirstContact) | Err(Failure::Scuff)));
+    // heel rotation: the spring pulls the stance leg back hard with a flat foot
+    let p = Params { k0: -80.0, ..Params::default() };
+    let base = [PI, -1.3, -0.6, -3.68, -0.3, 2.14];
+    let mut b = Biped::new(p, base, [0.0; 6], 1e-10).unwrap();
+    let r = b.advance(1.0, &mut zero);
+    println!("strong backward spring: {r:?} at {:.6}", b.state.t);
+    assert_eq!(r, Err(Failure::HeelRotation));
+    // unforced reference state: the torso falls
+    let mut b = gait_biped();
+    let r = b.advance(5.0, &mut zero);
+    println!("reference state, no control: {r:?} at {:.4}", b.state.t);
+    assert!(r.is_err());
+    for e in b.drain_events() {
+        println!("  {:.6} {:?} {}", e.t, e.kind, e.message);
+    }
+    // fall: computed torque rotates the stance leg backwards, q2(t) = -1.5 + t^2, everything else
+    // frozen; the hip reaches fall_height = 0.4 m at a known time
+    let p = Params::default();
+    let q0 = [3.0, -1.5, 0.1, -2.7, -0.3, 1.5];
+    let mut b = Biped::new(p.clone(), q0, [0.0; 6], 1e-10).unwrap();
+    let mut input = computed(&p, [0.0, 2.0, 0.0, 0.0, 0.0, 0.0], Constraints::NONE);
+    let r = b.advance(5.0, &mut input);
+    // 0.1 sin(3) + 0.8 sin(1.5 + t^2) = 0.4 with 1.5 + t^2 in (pi/2, pi)
+    let th2 = PI - ((0.4 - 0.1 * 3.0f64.sin()) / 0.8).asin();
+    let exact = (th2 - 1.5).sqrt();
+    println!("computed fall: {r:?} at {:.12} (exact {exact:.12})", b.state.t);
+    assert_eq!(r, Err(Failure::Fall));
+    assert!((b.state.t - exact).abs() < 1e-9);
+    assert!((b.hip_position()[1] - 0.4).abs() < 1e-9);
+}
+
+#[test]
+fn collision_energy_balance_with_consistent_leg_parameters() {
+    // with c2, I2 equal to the combined swing leg's, the world-frame energy changes at the
+    // collision only by the impact's kinetic loss and the jump of the stance-ankle spring potential
+    let mut p = Params::reference_gait();
+    p.c[1] = (p.m[3] * p.c[3] + p.m[4] * (p.l[3] + p.c[4])) / (p.m[3] + p.m[4]);
+    p.inertia[1] = p.inertia[3] + p.m[3] * (p.c[3] - p.c[1]).powi(2) + p.inertia[4] + p.m[4] * (p.l[3] + p.c[4] - p.c[1]).powi(2);
+    let (q0, qd0) = split(&FIXED_POINT);
+    let mut b = Biped::new(p.clone(), q0, qd0, 1e-10).unwrap();
+    let mut pd = pd_with(1.75, 0.0);
+    let m = Model::new(&p);
+    loop {
+        let before = b.clone();
+        match b.advance_to_event(3.0, &mut pd).unwrap() {
+            Some(EventKind::GroundCollision) => {
+                let mut c = before.clone();
+                // state at the collision time, before the impact (advance to just before and
+                // extrapolate nothing: the event time is within 1e-12 s of the located root)
+                let ev = b.drain_events();
+                let te = ev.last().unwrap().t;
+                c.advance(te - 1e-12, &mut pd).unwrap();
+                let (q, qd) = (c.state.q, c.state.qd);
+                let col = plant::impact::ground_collision(&m, &q, &qd).unwrap();
+                let dke = col.kinetic_after - col.kinetic_before;
+                let dvs = m.spring_potential(&b.state.q) - m.spring_potential(&q);
+                let de = b.energy() - c.energy();
+                println!("dE {de:.9} = dKE {dke:.9} + dVs {dvs:.9} (residual {:.2e})", de - dke - dvs);
+                assert!(dke < 0.0);
+                assert!((de - dke - dvs).abs() < 1e-6, "{}", de - dke - dvs);
+                break;
+            }
+            Some(_) => {}
+            None => panic!("no collision"),
+        }
     }
 }

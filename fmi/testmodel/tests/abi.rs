@@ -205,6 +205,39 @@ fn calls() -> Vec<(&'static str, Call, &'static [St])> {
         ),
         ("fmi2GetRealStatus", |i| i.last_successful_time().map_or_else(|s| s, |_| Status::OK), STATUS),
         ("fmi2GetBooleanStatus", |i| i.terminated().map_or_else(|s| s, |_| Status::OK), STATUS),
+        ("fmi2SetFMUstate", |i| i.set_state(&FmuState::default()), ALL),
+        ("fmi2FreeFMUstate", |i| i.free_state(&mut FmuState::default()), ALL),
+        ("fmi2SerializedFMUstateSize", |i| i.serialize_state(&FmuState::default()).map_or_else(|s| s, |_| Status::OK), ALL),
+        ("fmi2DeSerializeFMUstate", |i| i.deserialize_state(b"junk", &mut FmuState::default()), ALL),
+        (
+            "fmi2SerializeFMUstate",
+            |i| unsafe { (i.raw().0.serialize_fmu_state)(i.raw().1, std::ptr::null_mut(), [0i8; 4].as_mut_ptr(), 4) }.into(),
+            ALL,
+        ),
+        (
+            "fmi2GetIntegerStatus",
+            |i| {
+                let mut v = 0;
+                unsafe { (i.raw().0.get_integer_status)(i.raw().1, fmi2Terminated, &mut v) }.into()
+            },
+            STATUS,
+        ),
+        (
+            "fmi2GetStringStatus",
+            |i| {
+                let mut v: fmi2String = std::ptr::null();
+                unsafe { (i.raw().0.get_string_status)(i.raw().1, fmi2PendingStatus, &mut v) }.into()
+            },
+            STATUS,
+        ),
+        (
+            "fmi2GetDirectionalDerivative",
+            |i| unsafe {
+                (i.raw().0.get_directional_derivative)(i.raw().1, std::ptr::null(), 0, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut())
+            }
+            .into(),
+            GET,
+        ),
         (
             "fmi2GetRealOutputDerivatives",
             |i| unsafe { (i.raw().0.get_real_output_derivatives)(i.raw().1, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()) }.into(),
@@ -221,6 +254,12 @@ fn calls() -> Vec<(&'static str, Call, &'static [St])> {
 #[test]
 fn every_function_in_a_wrong_state_returns_error_and_says_why() {
     use St::*;
+    let mut covered: Vec<&str> = calls().iter().map(|c| c.0).collect();
+    covered.extend(["fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2Instantiate", "fmi2FreeInstance"]);
+    covered.sort();
+    let mut all = fmi::import::FUNCTION_NAMES.to_vec();
+    all.sort();
+    assert_eq!(covered, all, "every state-dependent function is in the matrix");
     for s in [Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, Fatal] {
         for (name, call, allowed) in calls() {
             let mut i = in_state(s);

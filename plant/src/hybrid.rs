@@ -385,6 +385,28 @@ impl Biped {
         }
     }
 
+    /// Rebuilds a simulation from serialised data (no validation: the caller restores a state that
+    /// was produced by a valid simulation). `h` is the integrator's step-size hint
+    /// ([`Biped::step_size_hint`]); 0 or a non-finite value means "choose afresh".
+    pub fn restore(params: Params, tol: f64, state: HybridState, h: f64) -> Self {
+        Biped {
+            params,
+            tol,
+            state,
+            h: if h.is_finite() && h > 0.0 { h } else { 0.0 },
+            events: Vec::new(),
+            foot_events: Vec::new(),
+            zeno_hold: false,
+            stop_on_event: false,
+        }
+    }
+
+    /// The integrator's proposed next step size, s (0 before the first step): part of the state
+    /// for bit-exact save/restore.
+    pub fn step_size_hint(&self) -> f64 {
+        self.h
+    }
+
     pub fn drain_events(&mut self) -> Vec<Event> {
         std::mem::take(&mut self.events)
     }

@@ -273,6 +273,10 @@ pub struct Biped {
     stop_on_event: bool,
 }
 
+/// Recommended integrator tolerance (relative = absolute, per state component): event times of
+/// the reference gait are then within ~1e-11 s of a 1e-13 reference.
+pub const DEFAULT_TOL: f64 = 1e-9;
+
 /// Zero band of the geometric guards (m, rad).
 const GEO_EPS: f64 = 1e-12;
 /// Tolerance of the initial-state checks for body points below the ground (accepts rounded

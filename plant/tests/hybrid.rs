@@ -206,8 +206,9 @@ fn heel_contact_time_is_located_and_foot_lands() {
     let mut input = computed(&p, [acc, 0.0, 0.0, 0.0, 0.0, 0.0], Constraints::NONE);
     // q1(t) = pi - 0.02 + 0.05 t + acc t^2 / 2 = pi
     let exact = (-0.05 + (0.0025f64 + 2.0 * acc * 0.02).sqrt()) / acc;
-    let e_before;
     let mut t = 0.0;
+    #[allow(unused_assignments)]
+    let mut te = f64::NAN;
     loop {
         t += 0.01;
         let prev = b.clone();
@@ -216,36 +217,31 @@ fn heel_contact_time_is_located_and_foot_lands() {
         if let Some(e) = ev.iter().find(|e| e.kind == EventKind::HeelContact) {
             println!("{:.12} {}", e.t, e.message);
             assert!((e.t - exact).abs() <= 1e-10, "{} vs {exact}", e.t);
-            e_before = prev.energy();
+            te = e.t;
+            let _ = prev;
             break;
         }
         assert!(t < 1.0);
     }
-    // after the inelastic heel strike the heel is at rest on the ground
-    let mut c = b.clone();
-    let mut ev = None;
-    let mut bb = gait_like_from(&b);
-    let _ = &mut bb;
-    // re-run to stop exactly at the event
-    let (q0b, qd0b) = (q0, qd0);
-    let mut b2 = Biped::new(p.clone(), q0b, qd0b, 1e-10).unwrap();
+    // re-run and stop exactly at the event: after the inelastic heel strike the heel is at rest
+    let mut b2 = Biped::new(p.clone(), q0, qd0, 1e-10).unwrap();
     let mut input2 = computed(&p, [acc, 0.0, 0.0, 0.0, 0.0, 0.0], Constraints::NONE);
-    if let Ok(Some(k)) = b2.advance_to_event(1.0, &mut input2) {
-        ev = Some(k);
-    }
-    assert_eq!(ev, Some(EventKind::HeelContact));
+    assert_eq!(b2.advance_to_event(1.0, &mut input2), Ok(Some(EventKind::HeelContact)));
     assert_eq!(b2.state.q[0], PI);
     assert_eq!(b2.state.qd[0], 0.0);
-    assert!(b2.energy() < e_before + 1e-9);
+    // the impact dissipates: kinetic energy just before vs just after
+    let mut pre = Biped::new(p.clone(), q0, qd0, 1e-10).unwrap();
+    pre.advance(te - 1e-12, &mut input2).unwrap();
+    let m = Model::new(&p);
+    let (k0, k1) = (m.kinetic_energy(&pre.state.q, &pre.state.qd), m.kinetic_energy(&b2.state.q, &b2.state.qd));
+    println!("kinetic energy at heel strike {k0:.6} -> {k1:.6}");
+    assert!(k1 < k0);
     // the foot is flat iff the flat-foot FRI is inside the foot
     let (tau, d) = input2(b2.state.t, &b2.state.q, &b2.state.qd);
     let r = b2.ground_reaction(&tau, &d);
     println!("after heel strike: foot {:?}, FRI {:.4}", b2.state.foot, r.fri);
-    c.drain_events();
-}
-
-fn gait_like_from(b: &Biped) -> Biped {
-    b.clone()
+    assert_eq!(b2.state.foot == FootContact::Flat, r.fri <= 0.0 && r.fri >= -p.l[0]);
+    assert_eq!(b2.phase(), if b2.state.foot == FootContact::Flat { 1 } else { 2 });
 }
 
 #[test]
@@ -517,5 +513,37 @@ fn collision_energy_balance_with_consistent_leg_parameters() {
             Some(_) => {}
             None => panic!("no collision"),
         }
+    }
+}
+
+#[test]
+fn event_times_converge_with_the_tolerance() {
+    let run = |tol: f64| {
+        let (q0, qd0) = split(&FIXED_POINT);
+        let mut b = Biped::new(Params::reference_gait(), q0, qd0, tol).unwrap();
+        let mut pd = pd_with(1.75, 0.0);
+        let (mut tk, mut tc) = (f64::NAN, f64::NAN);
+        loop {
+            match b.advance_to_event(3.0, &mut pd) {
+                Ok(Some(EventKind::KneeStrike)) => tk = b.state.t,
+                Ok(Some(EventKind::GroundCollision)) => {
+                    tc = b.state.t;
+                    break;
+                }
+                Ok(Some(_)) => {}
+                _ => break,
+            }
+        }
+        (tk, tc, b.state.q, b.state.qd)
+    };
+    let (tk_ref, tc_ref, q_ref, _) = run(1e-13);
+    for tol in [1e-8, 1e-9, 1e-10, 1e-11] {
+        let (tk, tc, q, _) = run(tol);
+        let dq = (0..6).map(|i| (q[i] - q_ref[i]).abs()).fold(0.0, f64::max);
+        println!("tol {tol:.0e}: knee strike {tk:.12} ({:+.1e}), collision {tc:.12} ({:+.1e}), |dq| {dq:.1e}", tk - tk_ref, tc - tc_ref);
+        if tol <= 1e-10 {
+            assert!((tk - tk_ref).abs() < 1e-10 && (tc - tc_ref).abs() < 1e-10);
+        }
+        assert!((tk - tk_ref).abs() < 1e3 * tol && (tc - tc_ref).abs() < 1e3 * tol);
     }
 }

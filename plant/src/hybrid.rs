@@ -555,10 +555,13 @@ impl Biped {
         let model = Model::new(&self.params);
         let dp = Dopri5::new(self.tol);
         let n0 = self.events.len();
-        self.settle(&model, input)?;
+        let mut g_start = self.settle(&model, input)?;
         if self.stop_on_event && self.events.len() > n0 {
             return Ok(());
         }
+        // safeguard against event loops that make no progress in time
+        let mut same_time = 0u32;
+        let mut last_event_t = f64::NAN;
         'segment: while self.state.t < t_end {
             let cons = cons_of(self.state.foot, self.state.knee);
             let mut t = self.state.t;
@@ -573,7 +576,7 @@ impl Biped {
                 self.h = dp.initial_step(&mut f, t, &y, &k1);
             }
             // guard states at the segment start
-            let g0 = self.guards(&model, input, t, &y);
+            let g0 = g_start;
             let mut gs = [GState::Inactive; NG];
             for &g in GUARDS.iter() {
                 if self.active(g) {
@@ -596,10 +599,11 @@ impl Biped {
                         return Ok(());
                     }
                 };
-                // sample the guards on the dense output
-                let samples = [st.t0 + 0.5 * st.h, st.t1()];
+                // sample the guards on the dense output (one sample per 2.5 ms, at least the end)
+                let ns = ((st.h / 2.5e-3).ceil() as usize).clamp(1, 4);
                 let mut fired: Option<(f64, G)> = None;
-                for &ts in samples.iter() {
+                for js in 1..=ns {
+                    let ts = if js == ns { st.t1() } else { st.t0 + st.h * js as f64 / ns as f64 };
                     let ys = st.eval(ts);
                     let gv = self.guards(&model, input, ts, &ys);
                     for &g in GUARDS.iter() {
@@ -654,8 +658,18 @@ impl Biped {
                     self.state.q = q;
                     self.state.qd = qd;
                     self.h = h_next.min(self.h.max(1e-6));
+                    if te == last_event_t {
+                        same_time += 1;
+                        if same_time > 1000 {
+                            // no progress: keep the state (documented defensive behaviour)
+                            return Ok(());
+                        }
+                    } else {
+                        same_time = 0;
+                        last_event_t = te;
+                    }
                     self.apply(&model, input, g)?;
-                    self.settle(&model, input)?;
+                    g_start = self.settle(&model, input)?;
                     if self.stop_on_event {
                         return Ok(());
                     }
@@ -681,8 +695,9 @@ impl Biped {
         Ok(())
     }
 
-    /// Handles guards that are already violated at a mode entry (immediate events).
-    fn settle(&mut self, model: &Model, input: &mut Input<'_>) -> Result<(), Failure> {
+    /// Handles guards that are already violated at a mode entry (immediate events). Returns the
+    /// guard values at the settled state.
+    fn settle(&mut self, model: &Model, input: &mut Input<'_>) -> Result<[f64; NG], Failure> {
         // a heel on the ground (toe phase, q1 = pi, not lifting) that the free dynamics would push
         // into the ground is an active heel contact
         if self.state.foot == FootContact::Toe && (self.state.q[0] - PI).abs() <= FLAT_EPS && self.state.qd[0] >= 0.0 {
@@ -707,11 +722,12 @@ impl Biped {
                 }
             }
             match hit {
-                None => return Ok(()),
+                None => return Ok(gv),
                 Some(g) => self.apply(model, input, g)?,
             }
         }
-        Ok(())
+        let y = join(&self.state.q, &self.state.qd);
+        Ok(self.guards(model, input, self.state.t, &y))
     }
 
     fn inputs_now(&self, input: &mut Input<'_>) -> ([f64; 6], [f64; 6]) {

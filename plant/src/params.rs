@@ -60,10 +60,10 @@ impl Params {
     /// Checks every parameter; the error names the first offending one (e.g. `"m[2]"`).
     pub fn validate(&self) -> Result<(), ParamError> {
         for i in 0..6 {
-            check(&format!("m[{i}]"), self.m[i], |v| v > 0.0, "must be a finite mass > 0 kg")?;
-            check(&format!("l[{i}]"), self.l[i], |v| v > 0.0, "must be a finite length > 0 m")?;
-            check(&format!("c[{i}]"), self.c[i], |v| v >= 0.0, "must be finite and >= 0 m")?;
-            check(&format!("inertia[{i}]"), self.inertia[i], |v| v > 0.0, "must be finite and > 0 kg m^2")?;
+            check_i("m", i, self.m[i], |v| v > 0.0, "must be a finite mass > 0 kg")?;
+            check_i("l", i, self.l[i], |v| v > 0.0, "must be a finite length > 0 m")?;
+            check_i("c", i, self.c[i], |v| v >= 0.0, "must be finite and >= 0 m")?;
+            check_i("inertia", i, self.inertia[i], |v| v > 0.0, "must be finite and > 0 kg m^2")?;
         }
         for i in 0..6 {
             if self.c[i] > self.l[i] {
@@ -93,6 +93,14 @@ impl Params {
         check("mu", self.mu, |v| v >= 0.0, "friction coefficient must be finite and >= 0")?;
         check("fall_height", self.fall_height, |v| v >= 0.0 && v < self.l[1] + self.l[0], "must be finite, >= 0 and below the leg length")?;
         Ok(())
+    }
+}
+
+fn check_i(name: &str, i: usize, v: f64, ok: impl Fn(f64) -> bool, msg: &str) -> Result<(), ParamError> {
+    if v.is_finite() && ok(v) {
+        Ok(())
+    } else {
+        Err(ParamError::new(&format!("{name}[{i}]"), &format!("{msg} (got {v})")))
     }
 }
 

@@ -18,10 +18,13 @@ echo "compiled $build/abi_check"
 cargo build --quiet --release -p fmi-testmodel
 total_pass=0
 total_fail=0
-run() { # run ID LIB XTASK-FEATURE-ARGS...
+c_args() { # ID: abi_check arguments from the variable table (xtask)
+  cargo run --quiet --release -p xtask -- c-args "$1" 2>/dev/null ||
+    cargo run --quiet --release -p xtask --no-default-features -- c-args "$1" # without the plant
+}
+run() { # run ID LIB
   local id=$1 lib=$2 line args
-  shift 2
-  read -ra args <<<"$(cargo run --quiet --release -p xtask "$@" -- c-args "$id")"
+  read -ra args <<<"$(c_args "$id")"
   echo "== abi_check $lib"
   set +e
   "$build/abi_check" "$lib" "${args[@]}" | tee "$build/$id.log"
@@ -37,8 +40,7 @@ run() { # run ID LIB XTASK-FEATURE-ARGS...
   total_fail=$((total_fail + ${f%,}))
 }
 
-# The test FMU does not need the plant to compile.
-run fmi_testmodel "$target/release/libfmi_testmodel.so" --no-default-features
+run fmi_testmodel "$target/release/libfmi_testmodel.so"
 if [[ -f $target/release/libbiped_plant.so ]]; then
   run biped_plant "$target/release/libbiped_plant.so"
 else

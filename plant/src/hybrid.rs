@@ -3,7 +3,8 @@
 
 use std::f64::consts::PI;
 
-use crate::contact::{self, reaction_force, GroundReaction};
+use crate::contact::{self, reaction_force};
+pub use crate::contact::GroundReaction;
 use crate::dynamics::{Accel, Constraints, Model};
 use crate::impact;
 use crate::integrate::{dp_step, find_root, Dopri5, StepError};
@@ -599,8 +600,8 @@ impl Biped {
                         return Ok(());
                     }
                 };
-                // sample the guards on the dense output (one sample per 2.5 ms, at least the end)
-                let ns = ((st.h / 2.5e-3).ceil() as usize).clamp(1, 4);
+                // sample the guards on the dense output (the end, and the middle of steps longer than 2.5 ms)
+                let ns = if st.h > 2.5e-3 { 2 } else { 1 };
                 let mut fired: Option<(f64, G)> = None;
                 for js in 1..=ns {
                     let ts = if js == ns { st.t1() } else { st.t0 + st.h * js as f64 / ns as f64 };

@@ -328,6 +328,7 @@ pub fn solve<const N: usize>(
 }
 
 #[cfg(test)]
+#[allow(clippy::type_complexity)]
 mod tests {
     use super::*;
 

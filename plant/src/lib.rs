@@ -2,6 +2,8 @@
 //! control applied to biped robots", Section 2): dynamics, contacts, impacts, hybrid automaton and an
 //! event-locating Dormand-Prince integrator. See `docs/model.md` for the model as implemented.
 
+#![allow(clippy::needless_range_loop, clippy::unnecessary_map_or, clippy::too_many_arguments, clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod params;
 pub mod kinematics;
 pub mod dynamics;

@@ -134,6 +134,7 @@ impl fmt::Display for ParamError {
 impl std::error::Error for ParamError {}
 
 #[cfg(test)]
+#[allow(clippy::type_complexity)]
 mod tests {
     use super::*;
 

@@ -1,5 +1,7 @@
 //! Dynamics: M, C, g checked against independent computations; energy conservation per mode; FRI.
 
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
 mod common;
 use common::*;
 
@@ -16,13 +18,15 @@ fn to_na(m: &[[f64; 6]; 6]) -> M6 {
 }
 
 fn param_sets() -> Vec<Params> {
-    let mut odd = Params::default();
-    odd.m = [0.7, 12.0, 15.0, 5.0, 4.0, 0.3];
-    odd.c = [0.03, 0.35, 0.3, 0.2, 0.1, 0.07];
-    odd.inertia = [0.01, 1.5, 2.0, 0.3, 0.2, 0.02];
-    odd.phi = -0.1;
-    odd.k0 = 5.0;
-    odd.km = 12.0;
+    let odd = Params {
+        m: [0.7, 12.0, 15.0, 5.0, 4.0, 0.3],
+        c: [0.03, 0.35, 0.3, 0.2, 0.1, 0.07],
+        inertia: [0.01, 1.5, 2.0, 0.3, 0.2, 0.02],
+        phi: -0.1,
+        k0: 5.0,
+        km: 12.0,
+        ..Params::default()
+    };
     vec![Params::default(), odd]
 }
 

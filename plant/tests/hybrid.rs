@@ -1,5 +1,7 @@
 //! Hybrid automaton: scenarios, event timing, mode derivation, failures, API behaviour.
 
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
 use plant::dynamics::{Constraints, Model};
 use plant::hybrid::*;
 use plant::kinematics::BodyPoint;

@@ -1,6 +1,8 @@
 //! Impacts and relabelling: conserved momenta, zeroed constrained velocities, no energy gain, and
 //! the relabelling keeps every body point in place with the same velocity.
 
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
 mod common;
 use common::*;
 

@@ -23,7 +23,7 @@ impl Rng {
     /// A walking-like configuration (not necessarily above the ground).
     pub fn config(&mut self) -> [f64; 6] {
         [
-            self.uniform(2.6, 3.14159),
+            self.uniform(2.6, std::f64::consts::PI),
             self.uniform(-2.0, -1.0),
             self.uniform(-0.6, 0.6),
             self.uniform(-4.4, -2.6),

@@ -227,9 +227,21 @@ pub fn mode_accel(model: &Model, foot: FootContact, knee: Knee, q: &[f64; 6], qd
 
 #[inline]
 fn rhs12(model: &Model, cons: Constraints, input: &mut Input<'_>, t: f64, y: &Y, dy: &mut Y) {
+    rhs12_acc(model, cons, input, t, y, dy);
+}
+
+/// Right-hand side that also returns the constrained accelerations (for reuse by the guards).
+#[inline]
+fn rhs12_acc(model: &Model, cons: Constraints, input: &mut Input<'_>, t: f64, y: &Y, dy: &mut Y) -> Accel {
     let (q, qd) = split(y);
     let (tau, d) = input(t, &q, &qd);
     let a = model.accel(&q, &qd, &tau, &d, cons);
+    deriv_from(&a, &qd, cons, dy);
+    a
+}
+
+#[inline]
+fn deriv_from(a: &Accel, qd: &[f64; 6], cons: Constraints, dy: &mut Y) {
     for i in 0..6 {
         dy[i] = qd[i];
         dy[6 + i] = if a.ok { a.qdd[i] } else { f64::NAN };
@@ -508,11 +520,21 @@ impl Biped {
 
     /// All guard values at `(t, y)` in the current mode (safe side > 0).
     fn guards(&self, model: &Model, input: &mut Input<'_>, t: f64, y: &Y) -> [f64; NG] {
+        self.eval(model, input, t, y).0
+    }
+
+    /// Guard values and accelerations at `(t, y)` in the current mode.
+    fn eval(&self, model: &Model, input: &mut Input<'_>, t: f64, y: &Y) -> ([f64; NG], Accel) {
         let s = &self.state;
         let (q, qd) = split(y);
         let (tau, d) = input(t, &q, &qd);
         let a = model.accel(&q, &qd, &tau, &d, cons_of(s.foot, s.knee));
-        let f = reaction_force(model, &a);
+        (self.guards_from(model, &q, &a), a)
+    }
+
+    /// Guard values from an evaluated acceleration of the current mode.
+    fn guards_from(&self, model: &Model, q: &[f64; 6], a: &Accel) -> [f64; NG] {
+        let f = reaction_force(model, a);
         let tr = &a.trig;
         let p = &model.p;
         let z = |bp: BodyPoint| point_pos(&coeffs(p, bp), tr)[1];
@@ -568,8 +590,9 @@ impl Biped {
             let mut t = self.state.t;
             let mut y = join(&self.state.q, &self.state.qd);
             let mut k1 = [0.0; 12];
-            rhs12(&model, cons, input, t, &y, &mut k1);
-            if !k1.iter().all(|v| v.is_finite()) {
+            let (g0, acc0) = g_start;
+            deriv_from(&acc0, &self.state.qd, cons, &mut k1);
+            if !acc0.ok || !k1.iter().all(|v| v.is_finite()) {
                 return Ok(()); // keep the state
             }
             if !(self.h > 0.0 && self.h.is_finite()) {
@@ -577,7 +600,6 @@ impl Biped {
                 self.h = dp.initial_step(&mut f, t, &y, &k1);
             }
             // guard states at the segment start
-            let g0 = g_start;
             let mut gs = [GState::Inactive; NG];
             for &g in GUARDS.iter() {
                 if self.active(g) {
@@ -586,8 +608,14 @@ impl Biped {
                 }
             }
             loop {
+                // the last right-hand side evaluated is the FSAL stage at the accepted step's end:
+                // keep its accelerations for the guards there
+                let mut last: Option<(f64, Accel)> = None;
                 let step = {
-                    let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12(&model, cons, input, tt, yy, dy);
+                    let mut f = |tt: f64, yy: &Y, dy: &mut Y| {
+                        let a = rhs12_acc(&model, cons, input, tt, yy, dy);
+                        last = Some((tt, a));
+                    };
                     dp.step(&mut f, t, &y, &k1, self.h, t_end - t)
                 };
                 let (st, h_next) = match step {
@@ -606,7 +634,13 @@ impl Biped {
                 for js in 1..=ns {
                     let ts = if js == ns { st.t1() } else { st.t0 + st.h * js as f64 / ns as f64 };
                     let ys = st.eval(ts);
-                    let gv = self.guards(&model, input, ts, &ys);
+                    let gv = match &last {
+                        Some((tl, a)) if js == ns && *tl == ts => {
+                            let (q, _) = split(&ys);
+                            self.guards_from(&model, &q, a)
+                        }
+                        _ => self.guards(&model, input, ts, &ys),
+                    };
                     for &g in GUARDS.iter() {
                         let k = g as usize;
                         let v = gv[k];
@@ -698,7 +732,7 @@ impl Biped {
 
     /// Handles guards that are already violated at a mode entry (immediate events). Returns the
     /// guard values at the settled state.
-    fn settle(&mut self, model: &Model, input: &mut Input<'_>) -> Result<[f64; NG], Failure> {
+    fn settle(&mut self, model: &Model, input: &mut Input<'_>) -> Result<([f64; NG], Accel), Failure> {
         // a heel on the ground (toe phase, q1 = pi, not lifting) that the free dynamics would push
         // into the ground is an active heel contact
         if self.state.foot == FootContact::Toe && (self.state.q[0] - PI).abs() <= FLAT_EPS && self.state.qd[0] >= 0.0 {
@@ -713,7 +747,7 @@ impl Biped {
         }
         for _ in 0..16 {
             let y = join(&self.state.q, &self.state.qd);
-            let gv = self.guards(model, input, self.state.t, &y);
+            let (gv, acc) = self.eval(model, input, self.state.t, &y);
             let mut hit = None;
             for &g in ENTRY_PRIORITY.iter() {
                 let thr = if is_geometric(g) { INIT_GEO_TOL } else { self.eps(model, g) };
@@ -723,12 +757,12 @@ impl Biped {
                 }
             }
             match hit {
-                None => return Ok(gv),
+                None => return Ok((gv, acc)),
                 Some(g) => self.apply(model, input, g)?,
             }
         }
         let y = join(&self.state.q, &self.state.qd);
-        Ok(self.guards(model, input, self.state.t, &y))
+        Ok(self.eval(model, input, self.state.t, &y))
     }
 
     fn inputs_now(&self, input: &mut Input<'_>) -> ([f64; 6], [f64; 6]) {

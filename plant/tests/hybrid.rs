@@ -549,3 +549,17 @@ fn event_times_converge_with_the_tolerance() {
         assert!((tk - tk_ref).abs() < 1e3 * tol && (tc - tc_ref).abs() < 1e3 * tol);
     }
 }
+
+#[test]
+fn restore_continues_bit_exactly() {
+    let mut pd = pd_with(1.75, 0.0);
+    let mut a = gait_biped();
+    a.advance(0.5, &mut pd).unwrap();
+    let saved = (a.params.clone(), a.tol, a.state.clone(), a.step_size_hint());
+    assert!(saved.3 > 0.0);
+    let mut b = Biped::restore(saved.0, saved.1, saved.2, saved.3);
+    a.advance(1.5, &mut pd).unwrap();
+    b.advance(1.5, &mut pd).unwrap();
+    assert_eq!(a.state, b.state);
+    assert_eq!(a.state.step, 1);
+}

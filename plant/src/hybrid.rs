@@ -366,6 +366,14 @@ impl Biped {
         let z = [0.0; 6];
         b.state.foot = b.derive_foot(&model, &z, &z);
         b.state.knee = b.derive_knee(&model, &z, &z);
+        if b.state.knee == Knee::Locked && b.state.qd[4] != 0.0 {
+            // q5 = 0 with qd5 > 0: the knee is striking right now (impact at t = 0)
+            b.state.knee = Knee::Free;
+            let mut zero = |_t: f64, _q: &[f64; 6], _qd: &[f64; 6]| ([0.0; 6], [0.0; 6]);
+            if let Err(f) = b.knee_strike(&model, &mut zero) {
+                b.state.failure = Some(f);
+            }
+        }
         Ok(b)
     }
 
@@ -830,9 +838,6 @@ impl Biped {
             Some(p) => p,
             None => return self.fail(Failure::ImpactInfeasible, "singular heel-strike impact".into()),
         };
-        if pr.ground[1] < -1e-9 {
-            return self.fail(Failure::ImpactInfeasible, format!("negative normal impulse at heel strike ({:.3e} N s)", pr.ground[1]));
-        }
         self.state.qd = pr.qd;
         self.state.qd[0] = 0.0;
         self.note_foot_event();
@@ -845,7 +850,12 @@ impl Biped {
         if zeno && !self.zeno_hold {
             self.zeno_hold = true;
         }
-        let msg = format!("heel strike (qd1- = {qd1:.4e} rad/s, heel moment impulse {:.4e} N m s), FRI {:.4} m", pr.impulse[0], lam / f[1]);
+        let msg = format!(
+            "heel strike (qd1- = {qd1:.4e} rad/s, heel moment impulse {:.4e} N m s, stance normal impulse {:.4e} N s), FRI {:.4} m",
+            pr.impulse[0],
+            pr.ground[1],
+            lam / f[1]
+        );
         if lam < -p_l0(model) * f[1] - eps {
             self.log(EventKind::HeelContact, msg);
             return self.fail(Failure::HeelRotation, "FRI behind the heel right after heel strike".into());
@@ -881,18 +891,17 @@ impl Biped {
                 };
                 self.state.foot = FootContact::Toe;
                 note = "; the impulse lifts the heel: toe rotation".into();
-            } else if pr.impulse[0] < -l1 * pr.ground[1] - 1e-12 {
-                self.state.qd = pr.qd;
-                return self.fail(Failure::HeelRotation, "knee-strike impulse rotates the foot about the heel".into());
+            } else if pr.impulse[0] < -l1 * pr.ground[1] {
+                note = "; impulse moment behind the heel (logged only)".into();
             }
-        }
-        if pr.ground[1] < -1e-9 {
-            return self.fail(Failure::ImpactInfeasible, format!("negative normal impulse at knee strike ({:.3e} N s)", pr.ground[1]));
         }
         self.state.qd = pr.qd;
         self.state.qd[4] = 0.0;
         self.state.knee = Knee::Locked;
-        self.log(EventKind::KneeStrike, format!("knee strike (qd5- = {qd5:.4} rad/s, lock impulse {:.4e} N m s){note}", pr.impulse[4]));
+        self.log(
+            EventKind::KneeStrike,
+            format!("knee strike (qd5- = {qd5:.4} rad/s, lock impulse {:.4e} N m s, stance normal impulse {:.4e} N s){note}", pr.impulse[4], pr.ground[1]),
+        );
         Ok(())
     }
 

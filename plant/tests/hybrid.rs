@@ -563,3 +563,132 @@ fn restore_continues_bit_exactly() {
     assert_eq!(a.state, b.state);
     assert_eq!(a.state.step, 1);
 }
+
+#[test]
+fn initial_knee_strike_is_applied() {
+    let p = Params::default();
+    let q = [PI, -1.5, 0.0, -3.4, 0.0, 1.758];
+    let qd = [0.0, 0.0, 0.0, 0.0, 0.8, 0.0];
+    let mut b = Biped::new(p, q, qd, 1e-9).unwrap();
+    for e in b.clone().drain_events() {
+        println!("{:?} {}", e.kind, e.message);
+    }
+    assert_eq!(b.state.failure, None);
+    assert_eq!(b.state.knee, Knee::Locked);
+    assert_eq!(b.state.qd[4], 0.0);
+    let ev = b.drain_events();
+    assert_eq!(ev.len(), 1);
+    assert_eq!(ev[0].kind, EventKind::KneeStrike);
+    assert_eq!(ev[0].t, 0.0);
+}
+
+#[test]
+fn knee_strike_with_flat_foot_is_consistent() {
+    // flat foot, knee extended by a knee torque (plus a stance-ankle torque that keeps the FRI
+    // inside); the impact keeps the foot flat (qd1 = 0) or lifts the heel (toe phase, qd1 < 0)
+    // consistently with the sign of the foot impulse
+    let p = Params::default();
+    let m = Model::new(&p);
+    let mut strikes = 0;
+    for q4 in [-3.3, -3.5, -3.7] {
+        for tau5 in [5.0, 15.0, 40.0] {
+            let q0 = [PI, -1.5, 0.0, q4, -0.4, 0.4 - (PI - 1.5 + q4)];
+            let Ok(mut b) = Biped::new(p.clone(), q0, [0.0; 6], 1e-10) else { continue };
+            let mut input = move |_t: f64, q: &[f64; 6], qd: &[f64; 6]| {
+                let mut tau = [0.0; 6];
+                tau[1] = 60.0 * (-1.5 - q[1]) - 20.0 * qd[1];
+                tau[2] = 100.0 * (0.0 - q[2]) - 20.0 * qd[2];
+                tau[3] = 100.0 * (q4 - q[3]) - 20.0 * qd[3];
+                tau[4] = tau5;
+                (tau, [0.0; 6])
+            };
+            let mut res = None;
+            for _ in 0..5 {
+                let before = b.clone();
+                match b.advance_to_event(2.0, &mut input) {
+                    Ok(Some(EventKind::KneeStrike)) => {
+                        res = Some(before);
+                        break;
+                    }
+                    Ok(Some(_)) => {}
+                    _ => break,
+                }
+            }
+            let Some(before) = res else { continue };
+            let te = b.state.t;
+            let mut pre = before.clone();
+            pre.advance(te - 1e-12, &mut input).unwrap();
+            let flat_before = pre.state.foot == FootContact::Flat;
+            println!("q4 {q4}, tau5 {tau5}: knee strike at {te:.6}, foot {:?} -> {:?}, qd1 {:.3e}", pre.state.foot, b.state.foot, b.state.qd[0]);
+            for e in b.drain_events() {
+                println!("   {}", e.message);
+            }
+            if !flat_before {
+                continue;
+            }
+            strikes += 1;
+            let mut q = pre.state.q;
+            q[4] = 0.0;
+            let held = plant::impact::knee_strike(&m, &q, &pre.state.qd, true).unwrap();
+            assert_eq!(b.state.knee, Knee::Locked);
+            if held.impulse[0] <= 0.0 {
+                assert_eq!(b.state.foot, FootContact::Flat);
+                assert_eq!(b.state.qd[0], 0.0);
+            } else {
+                assert_eq!(b.state.foot, FootContact::Toe);
+                assert!(b.state.qd[0] < 0.0);
+            }
+            assert!(m.kinetic_energy(&b.state.q, &b.state.qd) < m.kinetic_energy(&pre.state.q, &pre.state.qd));
+        }
+    }
+    assert!(strikes > 0, "no flat-foot knee strike reproduced");
+}
+
+#[test]
+fn infeasible_ground_collision_is_reported() {
+    // search a knee-locked state with the swing toe on the ground ahead, moving down, whose impact
+    // would pull the old stance toe into the ground
+    let p = Params { mu: 100.0, ..Params::default() };
+    let m = Model::new(&p);
+    let mut seed = 12345u64;
+    let mut rnd = |a: f64, b: f64| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        a + (b - a) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let mut tested = 0;
+    for _ in 0..20000 {
+        let th2 = rnd(1.1, 1.5);
+        let th4 = rnd(-1.5, -1.2);
+        let q1 = rnd(2.9, PI - 0.01);
+        let mut q = [q1, th2 - q1, rnd(-0.3, 0.3), th4 - th2, 0.0, 0.0];
+        let ankle = plant::kinematics::position(&p, &q, BodyPoint::SwingHeel);
+        if !(ankle[1] > 0.0 && ankle[1] < 0.09) {
+            continue;
+        }
+        let th6 = -(ankle[1] / p.l[5]).asin();
+        q[5] = th6 - th4;
+        let mut qd = [rnd(-1.0, 0.0), rnd(-2.0, 2.0), rnd(-2.0, 2.0), rnd(-2.0, 2.0), 0.0, rnd(-2.0, 2.0)];
+        qd[0] = qd[0].min(0.0);
+        let vt = plant::kinematics::velocity(&p, &q, &qd, BodyPoint::SwingToe);
+        if vt[1] >= -0.05 {
+            continue;
+        }
+        let Some(c) = plant::impact::ground_collision(&m, &q, &qd) else { continue };
+        if c.old_toe_vz > -1e-3 && c.impulse[1] > 0.0 {
+            continue;
+        }
+        let Ok(mut b) = Biped::new(p.clone(), q, qd, 1e-10) else { continue };
+        b.state.knee = Knee::Locked;
+        let r = b.advance(0.01, &mut zero);
+        tested += 1;
+        if r == Err(Failure::ImpactInfeasible) {
+            let ev = b.drain_events();
+            println!("{}", ev.last().unwrap().message);
+            assert_eq!(b.state.t, 0.0);
+            return;
+        }
+    }
+    panic!("no infeasible impact reproduced ({tested} candidates)");
+}

@@ -313,21 +313,21 @@ impl Biped {
         }
         for i in 0..6 {
             if !q0[i].is_finite() {
-                return Err(ParamError::new(&format!("q0[{i}]"), &format!("must be finite (got {})", q0[i])));
+                return Err(ParamError::new(&format!("q0[{}]", i + 1), &format!("must be finite (got {})", q0[i])));
             }
             if !qd0[i].is_finite() {
-                return Err(ParamError::new(&format!("qd0[{i}]"), &format!("must be finite (got {})", qd0[i])));
+                return Err(ParamError::new(&format!("qd0[{}]", i + 1), &format!("must be finite (got {})", qd0[i])));
             }
         }
         let mut q0 = q0;
         if !(q0[0] > 0.0 && q0[0] <= PI + FLAT_EPS) {
-            return Err(ParamError::new("q0[0]", &format!("stance foot angle must be in (0, pi]: q0[0] > pi puts the heel below the ground (got {})", q0[0])));
+            return Err(ParamError::new("q0[1]", &format!("stance foot angle must be in (0, pi]: q0[1] > pi puts the heel below the ground (got {})", q0[0])));
         }
         if (q0[0] - PI).abs() <= FLAT_EPS {
             q0[0] = PI;
         }
         if q0[4] > 0.0 {
-            return Err(ParamError::new("q0[4]", &format!("knee angle must be <= 0 (the knee flexes backwards only; got {})", q0[4])));
+            return Err(ParamError::new("q0[5]", &format!("knee angle must be <= 0 (the knee flexes backwards only; got {})", q0[4])));
         }
         let t = Trig::from_q(&q0);
         for (bp, name) in [

@@ -57,37 +57,38 @@ impl Params {
         self.m.iter().sum()
     }
 
-    /// Checks every parameter; the error names the first offending one (e.g. `"m[2]"`).
+    /// Checks every parameter; the error names the first offending one by its FMU variable name
+    /// (1-based like the paper: `"m[2]"` is `m[1]` here, `"I[3]"` is `inertia[2]`).
     pub fn validate(&self) -> Result<(), ParamError> {
         for i in 0..6 {
             check_i("m", i, self.m[i], |v| v > 0.0, "must be a finite mass > 0 kg")?;
             check_i("l", i, self.l[i], |v| v > 0.0, "must be a finite length > 0 m")?;
             check_i("c", i, self.c[i], |v| v >= 0.0, "must be finite and >= 0 m")?;
-            check_i("inertia", i, self.inertia[i], |v| v > 0.0, "must be finite and > 0 kg m^2")?;
+            check_i("I", i, self.inertia[i], |v| v > 0.0, "must be finite and > 0 kg m^2")?;
         }
         for i in 0..6 {
             if self.c[i] > self.l[i] {
                 return Err(ParamError::new(
-                    &format!("c[{i}]"),
-                    &format!("COM distance {} exceeds the segment length l[{i}] = {}", self.c[i], self.l[i]),
+                    &format!("c[{}]", i + 1),
+                    &format!("COM distance {} exceeds the segment length l[{}] = {}", self.c[i], i + 1, self.l[i]),
                 ));
             }
         }
         let leg = self.l[3] + self.l[4];
         if (self.l[1] - leg).abs() > 1e-9 * self.l[1] {
             return Err(ParamError::new(
-                "l[1]",
-                &format!("stance leg length {} must equal thigh + shank l[3] + l[4] = {} (legs swap at each step)", self.l[1], leg),
+                "l[2]",
+                &format!("stance leg length {} must equal thigh + shank l[4] + l[5] = {} (legs swap at each step)", self.l[1], leg),
             ));
         }
         if (self.l[0] - self.l[5]).abs() > 1e-9 * self.l[0] {
             return Err(ParamError::new(
-                "l[5]",
-                &format!("swing foot length {} must equal the stance foot length l[0] = {} (feet swap at each step)", self.l[5], self.l[0]),
+                "l[6]",
+                &format!("swing foot length {} must equal the stance foot length l[1] = {} (feet swap at each step)", self.l[5], self.l[0]),
             ));
         }
-        check("k0", self.k0, |_| true, "must be finite")?;
-        check("km", self.km, |_| true, "must be finite")?;
+        check("K0", self.k0, |_| true, "must be finite")?;
+        check("KM", self.km, |_| true, "must be finite")?;
         check("phi", self.phi, |v| v.abs() < std::f64::consts::FRAC_PI_4, "slope must be finite and |phi| < pi/4 rad")?;
         check("g0", self.g0, |v| v > 0.0, "must be finite and > 0 m/s^2")?;
         check("mu", self.mu, |v| v >= 0.0, "friction coefficient must be finite and >= 0")?;
@@ -100,7 +101,7 @@ fn check_i(name: &str, i: usize, v: f64, ok: impl Fn(f64) -> bool, msg: &str) ->
     if v.is_finite() && ok(v) {
         Ok(())
     } else {
-        Err(ParamError::new(&format!("{name}[{i}]"), &format!("{msg} (got {v})")))
+        Err(ParamError::new(&format!("{name}[{}]", i + 1), &format!("{msg} (got {v})")))
     }
 }
 
@@ -149,15 +150,15 @@ mod tests {
     #[test]
     fn errors_name_the_variable() {
         let cases: Vec<(Box<dyn Fn(&mut Params)>, &str)> = vec![
-            (Box::new(|p: &mut Params| p.m[2] = -1.0), "m[2]"),
-            (Box::new(|p: &mut Params| p.m[0] = f64::NAN), "m[0]"),
-            (Box::new(|p: &mut Params| p.l[4] = 0.0), "l[4]"),
-            (Box::new(|p: &mut Params| p.l[1] = 0.9), "l[1]"),
-            (Box::new(|p: &mut Params| p.l[5] = 0.12), "l[5]"),
-            (Box::new(|p: &mut Params| p.c[3] = 0.5), "c[3]"),
-            (Box::new(|p: &mut Params| p.inertia[5] = 0.0), "inertia[5]"),
-            (Box::new(|p: &mut Params| p.k0 = f64::INFINITY), "k0"),
-            (Box::new(|p: &mut Params| p.km = f64::NAN), "km"),
+            (Box::new(|p: &mut Params| p.m[2] = -1.0), "m[3]"),
+            (Box::new(|p: &mut Params| p.m[0] = f64::NAN), "m[1]"),
+            (Box::new(|p: &mut Params| p.l[4] = 0.0), "l[5]"),
+            (Box::new(|p: &mut Params| p.l[1] = 0.9), "l[2]"),
+            (Box::new(|p: &mut Params| p.l[5] = 0.12), "l[6]"),
+            (Box::new(|p: &mut Params| p.c[3] = 0.5), "c[4]"),
+            (Box::new(|p: &mut Params| p.inertia[5] = 0.0), "I[6]"),
+            (Box::new(|p: &mut Params| p.k0 = f64::INFINITY), "K0"),
+            (Box::new(|p: &mut Params| p.km = f64::NAN), "KM"),
             (Box::new(|p: &mut Params| p.phi = 1.0), "phi"),
             (Box::new(|p: &mut Params| p.g0 = 0.0), "g0"),
             (Box::new(|p: &mut Params| p.mu = -0.1), "mu"),

@@ -309,16 +309,16 @@ fn initial_state_errors_name_the_variable() {
     let err = |q: [f64; 6], qd: [f64; 6], tol: f64| Biped::new(p.clone(), q, qd, tol).unwrap_err().name;
     let mut q = base;
     q[0] = 3.3;
-    assert_eq!(err(q, z, 1e-9), "q0[0]");
+    assert_eq!(err(q, z, 1e-9), "q0[1]");
     let mut q = base;
     q[4] = 0.1;
-    assert_eq!(err(q, z, 1e-9), "q0[4]");
+    assert_eq!(err(q, z, 1e-9), "q0[5]");
     let mut q = base;
     q[2] = f64::NAN;
-    assert_eq!(err(q, z, 1e-9), "q0[2]");
+    assert_eq!(err(q, z, 1e-9), "q0[3]");
     let mut qd = z;
     qd[3] = f64::INFINITY;
-    assert_eq!(err(base, qd, 1e-9), "qd0[3]");
+    assert_eq!(err(base, qd, 1e-9), "qd0[4]");
     assert_eq!(err(base, z, 0.0), "tol");
     assert_eq!(err(base, z, f64::NAN), "tol");
     // swing foot below the ground
@@ -335,7 +335,7 @@ fn initial_state_errors_name_the_variable() {
     // parameters
     let mut pp = p.clone();
     pp.m[2] = 0.0;
-    assert_eq!(Biped::new(pp, base, z, 1e-9).unwrap_err().name, "m[2]");
+    assert_eq!(Biped::new(pp, base, z, 1e-9).unwrap_err().name, "m[3]");
     let mut pp = p.clone();
     pp.mu = f64::NAN;
     assert_eq!(Biped::new(pp, base, z, 1e-9).unwrap_err().name, "mu");

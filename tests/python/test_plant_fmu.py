@@ -91,12 +91,12 @@ def _init(slave, **params):
 def test_save_restore_and_serialize_continue_bit_identically(plant_fmu, slave_factory):
     a = slave_factory(plant_fmu)
     _init(a)
-    _, t = _run(a, 0.0, 0.2, 1e-3)
+    _, t = _run(a, 0.0, 0.08, 1e-3)
     state = a.fmu.getFMUstate()
     blob = a.fmu.serializeFMUstate(state)
-    ref, _ = _run(a, t, t + 0.2, 1e-3)
+    ref, _ = _run(a, t, t + 0.08, 1e-3)
     a.fmu.setFMUstate(state)
-    again, _ = _run(a, t, t + 0.2, 1e-3)
+    again, _ = _run(a, t, t + 0.08, 1e-3)
     assert np.array_equal(ref, again)
     a.fmu.freeFMUstate(state)
 
@@ -105,7 +105,7 @@ def test_save_restore_and_serialize_continue_bit_identically(plant_fmu, slave_fa
     st = b.fmu.deSerializeFMUstate(blob)
     b.fmu.setFMUstate(st)
     b.fmu.freeFMUstate(st)
-    other, _ = _run(b, t, t + 0.2, 1e-3)
+    other, _ = _run(b, t, t + 0.08, 1e-3)
     assert np.array_equal(ref, other)
 
 

@@ -8,7 +8,7 @@
 
 use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
 use fmi::serial::{Reader, SerialError, Writer};
-use fmi::vars::{si_units, DefaultExperiment, ModelInfo, VarType, Variable, VariableTable};
+use fmi::vars::{si_units, DefaultExperiment, ModelInfo, Variable, VariableTable};
 use plant::hybrid::{Biped, Failure, FootContact, HybridState, Knee};
 use plant::params::Params;
 use std::path::Path;
@@ -374,9 +374,6 @@ impl CoSimModel for PlantFmu {
     }
 
     fn exit_initialization(&mut self, log: &mut dyn Log) -> ModelResult<()> {
-        if !(self.tol > 0.0 && self.tol < 1.0) {
-            return Err(ModelError::error(format!("tol = {} must lie in (0, 1)", self.tol)));
-        }
         let mut sim = Biped::new(self.params.clone(), self.q0, self.qd0, self.tol).map_err(|e| ModelError::error(e.to_string()))?;
         let (q, _) = self.q_qd();
         log.log(
@@ -487,6 +484,7 @@ impl CoSimModel for PlantFmu {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fmi::vars::VarType;
 
     #[test]
     fn table_is_consistent_and_names_are_the_papers() {
@@ -504,6 +502,77 @@ mod tests {
         }
         assert_eq!(t.by_name("phase").unwrap().ty, VarType::Integer);
         assert_eq!(t.by_name("fallen").unwrap().ty, VarType::Boolean);
+    }
+
+    struct Quiet(Vec<String>);
+    impl Log for Quiet {
+        fn log(&mut self, _category: &str, message: &str) {
+            self.0.push(message.to_string());
+        }
+    }
+
+    fn started(m: &mut PlantFmu) -> Quiet {
+        let mut log = Quiet(Vec::new());
+        m.exit_initialization(&mut log).unwrap();
+        log
+    }
+
+    fn trajectory(m: &mut PlantFmu, t0: f64, n: usize) -> Vec<f64> {
+        let mut log = Quiet(Vec::new());
+        let mut out = Vec::new();
+        for k in 0..n {
+            let t = t0 + k as f64 * 1e-3;
+            assert_eq!(m.do_step(t, 1e-3, &mut log).unwrap(), StepOutcome::Completed);
+            out.extend((0..12).map(|i| m.get_real(table().vr(&if i < 6 { format!("q[{}]", i + 1) } else { format!("qd[{}]", i - 5) }))));
+        }
+        out
+    }
+
+    #[test]
+    fn serialised_state_continues_bit_identically() {
+        let mut a = PlantFmu::default();
+        started(&mut a);
+        trajectory(&mut a, 0.0, 80);
+        let mut w = Writer::new();
+        a.serialize(&mut w);
+        let bytes = w.into_bytes();
+        let mut r = Reader::new(&bytes);
+        let mut b = PlantFmu::deserialize(&mut r).unwrap();
+        r.finish().unwrap();
+        assert_eq!(trajectory(&mut a, 0.08, 80), trajectory(&mut b, 0.08, 80));
+        for cut in [0, 1, bytes.len() / 2, bytes.len() - 1] {
+            assert!(PlantFmu::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
+        }
+    }
+
+    #[test]
+    fn non_physical_parameters_are_refused_naming_the_variable() {
+        for (name, value) in [("m[2]", -1.0), ("l[4]", 0.0), ("I[3]", -0.1), ("mu", -1.0), ("tol", 0.0), ("q0[1]", 3.3)] {
+            let mut m = PlantFmu::default();
+            m.set_real(table().vr(name), value).unwrap();
+            let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
+            assert!(err.message.contains(name), "{name}: {}", err.message);
+        }
+    }
+
+    #[test]
+    fn zero_torques_fall_is_a_terminal_outcome() {
+        let mut m = PlantFmu::default();
+        started(&mut m);
+        let mut log = Quiet(Vec::new());
+        let mut t = 0.0;
+        let outcome = loop {
+            match m.do_step(t, 1e-2, &mut log).unwrap() {
+                StepOutcome::Completed => t += 1e-2,
+                o => break o,
+            }
+            assert!(t < 10.0, "the unactuated robot did not fall");
+        };
+        let StepOutcome::Terminated { time, reason } = outcome else { unreachable!() };
+        assert!(time >= t && time < t + 1e-2, "{time} outside the step starting at {t}");
+        assert!(!reason.is_empty());
+        assert!(m.get_boolean(table().vr("fallen")));
+        assert_ne!(m.get_integer(table().vr("failure")), 0);
     }
 
     #[test]

@@ -9,7 +9,9 @@
 use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
 use fmi::serial::{Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, Variable, VariableTable};
+use plant::contact::GroundReaction;
 use plant::hybrid::{Biped, Failure, FootContact, HybridState, Knee};
+use std::cell::OnceCell;
 use plant::params::Params;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -231,11 +233,23 @@ pub struct PlantFmu {
     d: [f64; 6],
     /// The running simulation; `None` before `fmi2ExitInitializationMode`.
     sim: Option<Biped>,
+    /// Outputs derived from the state and the inputs, computed once on the
+    /// first get after a step or an input change.
+    derived: OnceCell<Derived>,
+}
+
+/// Outputs that cost a dynamics evaluation.
+#[derive(Clone, Debug)]
+struct Derived {
+    energy: f64,
+    reaction: GroundReaction,
+    hip: [f64; 2],
+    com: [f64; 2],
 }
 
 impl Default for PlantFmu {
     fn default() -> Self {
-        PlantFmu { params: Params::default(), q0: DEFAULT_Q0, qd0: DEFAULT_QD0, tol: DEFAULT_TOL, tau: [0.0; 6], d: [0.0; 6], sim: None }
+        PlantFmu { params: Params::default(), q0: DEFAULT_Q0, qd0: DEFAULT_QD0, tol: DEFAULT_TOL, tau: [0.0; 6], d: [0.0; 6], sim: None, derived: OnceCell::new() }
     }
 }
 
@@ -246,14 +260,6 @@ fn log_events(sim: &mut Biped, log: &mut dyn Log) {
 }
 
 impl PlantFmu {
-    /// The state the outputs describe: the simulation's, or the initial one before it starts.
-    fn q_qd(&self) -> ([f64; 6], [f64; 6]) {
-        match &self.sim {
-            Some(s) => (s.state.q, s.state.qd),
-            None => (self.q0, self.qd0),
-        }
-    }
-
     fn output(&self, s: Slot) -> f64 {
         let Some(sim) = &self.sim else {
             return match s {
@@ -262,18 +268,24 @@ impl PlantFmu {
                 _ => 0.0,
             };
         };
+        let d = self.derived.get_or_init(|| Derived {
+            energy: sim.energy(),
+            reaction: sim.ground_reaction(&self.tau, &self.d),
+            hip: sim.hip_position(),
+            com: sim.com_position(),
+        });
         match s {
             Slot::Q(i) => sim.state.q[i],
             Slot::Qd(i) => sim.state.qd[i],
-            Slot::Energy => sim.energy(),
-            Slot::Fri => sim.ground_reaction(&self.tau, &self.d).fri,
-            Slot::GrfT => sim.ground_reaction(&self.tau, &self.d).f_t,
-            Slot::GrfN => sim.ground_reaction(&self.tau, &self.d).f_n,
-            Slot::GrMoment => sim.ground_reaction(&self.tau, &self.d).moment,
-            Slot::HipY => sim.hip_position()[0],
-            Slot::HipZ => sim.hip_position()[1],
-            Slot::ComY => sim.com_position()[0],
-            Slot::ComZ => sim.com_position()[1],
+            Slot::Energy => d.energy,
+            Slot::Fri => d.reaction.fri,
+            Slot::GrfT => d.reaction.f_t,
+            Slot::GrfN => d.reaction.f_n,
+            Slot::GrMoment => d.reaction.moment,
+            Slot::HipY => d.hip[0],
+            Slot::HipZ => d.hip[1],
+            Slot::ComY => d.com[0],
+            Slot::ComZ => d.com[1],
             Slot::ToeY => sim.state.toe_y,
             Slot::LastEvent => sim.state.last_event_time,
             _ => 0.0,
@@ -329,6 +341,7 @@ impl CoSimModel for PlantFmu {
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()> {
+        self.derived.take();
         let p = &mut self.params;
         match slot(vr) {
             Slot::Tau(i) => self.tau[i] = value,
@@ -375,13 +388,13 @@ impl CoSimModel for PlantFmu {
 
     fn exit_initialization(&mut self, log: &mut dyn Log) -> ModelResult<()> {
         let mut sim = Biped::new(self.params.clone(), self.q0, self.qd0, self.tol).map_err(|e| ModelError::error(e.to_string()))?;
-        let (q, _) = self.q_qd();
         log.log(
             "logEvents",
-            &format!("initial state q0 = {q:?}: phase {} ({:?} foot, {:?} knee)", sim.phase(), sim.state.foot, sim.state.knee),
+            &format!("initial state q0 = {:?}: phase {} ({:?} foot, {:?} knee)", self.q0, sim.phase(), sim.state.foot, sim.state.knee),
         );
         log_events(&mut sim, log);
         self.sim = Some(sim);
+        self.derived.take();
         Ok(())
     }
 
@@ -390,6 +403,7 @@ impl CoSimModel for PlantFmu {
             return Err(ModelError::error("fmi2DoStep before the simulation was initialised"));
         };
         let (tau, d) = (self.tau, self.d);
+        self.derived.take();
         let result = sim.advance(t + h, &mut |_, _, _| (tau, d));
         log_events(sim, log);
         match result {

@@ -27,6 +27,7 @@ COLUMNS = (
     [f"q[{i}]" for i in range(1, 7)]
     + [f"qd[{i}]" for i in range(1, 7)]
     + ["phase", "step", "fallen", "failure", "E", "fri", "grf_t", "grf_n", "hip_y", "hip_z", "com_y", "com_z", "t_event"]
+    + ["t_collision", "step_length"] + [f"qc[{i}]" for i in range(1, 7)] + [f"qdc[{i}]" for i in range(1, 7)]
 )
 
 # Fixed point of the reference gait just after a ground collision (docs/model.md).

@@ -28,5 +28,11 @@ def test_python_pd_controller_walks_the_plant(plant_fmu, tmp_path):
     # it walks downhill, with the hip at a walking height
     assert res["hip_y"][-1] - res["hip_y"][0] > 0.3 * steps
     assert np.min(res["hip_z"]) > 0.7
+    # the state on the Poincare section stays near the reference gait's fixed point
+    assert abs(res["step_length"][-1] - 0.431) < 0.01, res["step_length"][-1]
+    qc = np.array([res[f"qc[{i}]"][-1] for i in range(1, 7)] + [res[f"qdc[{i}]"][-1] for i in range(1, 7)])
+    assert np.max(np.abs(qc - np.array(simulate_plant.GAIT_X0))) < 0.05, qc
+    # the located collision time lies inside the communication step that reported it
+    assert 0.0 < t_coll[-1] - res["t_collision"][-1] <= 1e-3 + 1e-12
     # every phase of the swing occurs
     assert {2, 3} <= set(np.unique(res["phase"]).astype(int))

@@ -10,7 +10,7 @@ use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
 use fmi::serial::{Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, Variable, VariableTable};
 use plant::contact::GroundReaction;
-use plant::hybrid::{Biped, Failure, FootContact, HybridState, Knee};
+use plant::hybrid::{Biped, EventKind, Failure, FootContact, HybridState, Knee};
 use std::cell::OnceCell;
 use plant::params::Params;
 use std::path::Path;
@@ -46,6 +46,10 @@ pub enum Slot {
     ComZ,
     ToeY,
     LastEvent,
+    CollisionTime,
+    StepLength,
+    Qc(usize),
+    Qdc(usize),
     Mass(usize),
     Length(usize),
     Com(usize),
@@ -154,8 +158,26 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         (Slot::ComZ, Box::new(|vr| Variable::real_output("com_z", vr, Some("m"), "Centre of mass height above the ground"))),
         (Slot::ToeY, Box::new(|vr| Variable::real_discrete_output("toe_y", vr, Some("m"), "Stance toe position along the slope (world slope frame); jumps by the step length at each collision"))),
         (Slot::LastEvent, Box::new(|vr| Variable::real_discrete_output("t_event", vr, Some("s"), "Time of the last event (foot rotation, heel contact, knee strike, ground collision)"))),
+        (Slot::CollisionTime, Box::new(|vr| Variable::real_discrete_output("t_collision", vr, Some("s"), "Time of the last ground collision (the start time before the first)"))),
+        (Slot::StepLength, Box::new(|vr| Variable::real_discrete_output("step_length", vr, Some("m"), "Length of the last step: distance along the slope between the old and the new stance toe (0 before the first)"))),
     ];
     s.extend(outs);
+    for i in 0..6 {
+        let n = i + 1;
+        s.push((
+            Slot::Qc(i),
+            Box::new(move |vr| {
+                Variable::real_discrete_output(format!("qc[{n}]"), vr, Some("rad"), format!("q[{n}] just after the last ground collision and relabelling (the initial q[{n}] before the first): a point of the Poincare section"))
+            }),
+        ));
+    }
+    for i in 0..6 {
+        let n = i + 1;
+        s.push((
+            Slot::Qdc(i),
+            Box::new(move |vr| Variable::real_discrete_output(format!("qdc[{n}]"), vr, Some("rad/s"), format!("qd[{n}] just after the last ground collision (the initial qd[{n}] before the first)"))),
+        ));
+    }
     let pm = p.m;
     let pl = p.l;
     let pc = p.c;
@@ -233,9 +255,26 @@ pub struct PlantFmu {
     d: [f64; 6],
     /// The running simulation; `None` before `fmi2ExitInitializationMode`.
     sim: Option<Biped>,
+    /// The state just after the last ground collision (the initial state before the first).
+    collision: CollisionRecord,
     /// Outputs derived from the state and the inputs, computed once on the
     /// first get after a step or an input change.
     derived: OnceCell<Derived>,
+}
+
+/// The state on the Poincare section: just after a ground collision.
+#[derive(Clone, Debug, PartialEq)]
+struct CollisionRecord {
+    t: f64,
+    q: [f64; 6],
+    qd: [f64; 6],
+    step_length: f64,
+}
+
+impl CollisionRecord {
+    fn initial(q: [f64; 6], qd: [f64; 6]) -> Self {
+        CollisionRecord { t: 0.0, q, qd, step_length: 0.0 }
+    }
 }
 
 /// Outputs that cost a dynamics evaluation.
@@ -249,7 +288,7 @@ struct Derived {
 
 impl Default for PlantFmu {
     fn default() -> Self {
-        PlantFmu { params: Params::default(), q0: DEFAULT_Q0, qd0: DEFAULT_QD0, tol: DEFAULT_TOL, tau: [0.0; 6], d: [0.0; 6], sim: None, derived: OnceCell::new() }
+        PlantFmu { params: Params::default(), q0: DEFAULT_Q0, qd0: DEFAULT_QD0, tol: DEFAULT_TOL, tau: [0.0; 6], d: [0.0; 6], sim: None, collision: CollisionRecord::initial(DEFAULT_Q0, DEFAULT_QD0), derived: OnceCell::new() }
     }
 }
 
@@ -263,11 +302,19 @@ impl PlantFmu {
     fn output(&self, s: Slot) -> f64 {
         let Some(sim) = &self.sim else {
             return match s {
-                Slot::Q(i) => self.q0[i],
-                Slot::Qd(i) => self.qd0[i],
+                Slot::Q(i) | Slot::Qc(i) => self.q0[i],
+                Slot::Qd(i) | Slot::Qdc(i) => self.qd0[i],
                 _ => 0.0,
             };
         };
+        let c = &self.collision;
+        match s {
+            Slot::CollisionTime => return c.t,
+            Slot::StepLength => return c.step_length,
+            Slot::Qc(i) => return c.q[i],
+            Slot::Qdc(i) => return c.qd[i],
+            _ => {}
+        }
         let d = self.derived.get_or_init(|| Derived {
             energy: sim.energy(),
             reaction: sim.ground_reaction(&self.tau, &self.d),
@@ -393,6 +440,7 @@ impl CoSimModel for PlantFmu {
             &format!("initial state q0 = {:?}: phase {} ({:?} foot, {:?} knee)", self.q0, sim.phase(), sim.state.foot, sim.state.knee),
         );
         log_events(&mut sim, log);
+        self.collision = CollisionRecord { t: sim.state.t, ..CollisionRecord::initial(sim.state.q, sim.state.qd) };
         self.sim = Some(sim);
         self.derived.take();
         Ok(())
@@ -404,9 +452,26 @@ impl CoSimModel for PlantFmu {
         };
         let (tau, d) = (self.tau, self.d);
         self.derived.take();
-        let result = sim.advance(t + h, &mut |_, _, _| (tau, d));
+        let t_end = t + h;
+        // Step event by event, to record the state on the Poincare section.
+        let result = loop {
+            let toe_before = sim.state.toe_y;
+            match sim.advance_to_event(t_end, &mut |_, _, _| (tau, d)) {
+                Ok(Some(EventKind::GroundCollision)) => {
+                    let s = &sim.state;
+                    self.collision = CollisionRecord { t: s.t, q: s.q, qd: s.qd, step_length: s.toe_y - toe_before };
+                }
+                Ok(Some(_)) => {}
+                Ok(None) => break Ok(()),
+                Err(f) => break Err(f),
+            }
+        };
         log_events(sim, log);
         match result {
+            Ok(()) if sim.state.t < t_end => Err(ModelError::error(format!(
+                "the integration could not proceed past t = {} s (non-finite dynamics); the state is kept",
+                sim.state.t
+            ))),
             Ok(()) => Ok(StepOutcome::Completed),
             Err(f) => Ok(StepOutcome::Terminated { time: sim.state.t, reason: format!("{} at t = {:.12} s", f.describe(), sim.state.t) }),
         }
@@ -447,6 +512,11 @@ impl CoSimModel for PlantFmu {
                 w.f64(sim.step_size_hint());
             }
         }
+        let c = &self.collision;
+        w.f64(c.t);
+        w.f64s(&c.q);
+        w.f64s(&c.qd);
+        w.f64(c.step_length);
     }
 
     fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError> {
@@ -491,6 +561,10 @@ impl CoSimModel for PlantFmu {
             }
             m.sim = Some(Biped::restore(m.params.clone(), m.tol, state, h));
         }
+        m.collision.t = r.f64()?;
+        r.f64_into(&mut m.collision.q)?;
+        r.f64_into(&mut m.collision.qd)?;
+        m.collision.step_length = r.f64()?;
         Ok(m)
     }
 }

@@ -1,1 +1,79 @@
-//! Control laws (being written).
+//! Control laws of the biped (Siqueira, Terra & Tubota, section 3).
+//!
+//! * [`pd`]: the PD loops of eq. 15 on the torso (`tau3`) and the swing foot (`tau6`);
+//! * [`gravity_comp`]: the gravity compensation of eq. 16-18, which makes a gait designed for
+//!   slope `phi0` run on slope `phi` (exact only where every compensated coordinate is actuated
+//!   or held, see the module);
+//! * [`WalkingController`]: their sum, the controller that `controller/fmu-model` exports as the
+//!   FMU `biped_controller`.
+//!
+//! Plain Rust, no FMI. The law is static (no internal state): torques are a function of
+//! `(q, qd, phase)`. See `controller/README.md`.
+
+pub mod gravity_comp;
+pub mod params;
+pub mod pd;
+
+pub use gravity_comp::gravity_compensation;
+pub use params::ControllerParams;
+pub use pd::pd_torques;
+
+/// Controller mode codes (the FMU output `mode`).
+pub mod modes {
+    /// PD (eq. 15) + gravity compensation (eq. 18).
+    pub const PD_GRAVITY: i32 = 1;
+    /// Reserved: nonlinear H-infinity (section 3.1), not implemented yet.
+    pub const H_INFINITY: i32 = 2;
+}
+
+/// The walking controller: PD of eq. 15 plus, if enabled, the gravity compensation of eq. 18.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WalkingController {
+    pub params: ControllerParams,
+}
+
+/// The two parts of the torque, for diagnostics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorqueParts {
+    /// Eq. 15.
+    pub pd: [f64; 6],
+    /// Eq. 18 (zero if the compensation is off or `phi == phi0`).
+    pub gc: [f64; 6],
+    /// `pd + gc`, with `total[0] = 0`.
+    pub total: [f64; 6],
+}
+
+impl WalkingController {
+    pub fn new(params: ControllerParams) -> Self {
+        WalkingController { params }
+    }
+
+    /// PD and gravity-compensation parts and their sum.
+    pub fn torque_parts(&self, q: &[f64; 6], qd: &[f64; 6], phase: i32) -> TorqueParts {
+        let pd = pd_torques(&self.params, q, qd);
+        let gc = if self.params.gravity_compensation { gravity_compensation(&self.params, q, phase) } else { [0.0; 6] };
+        let mut total: [f64; 6] = std::array::from_fn(|i| pd[i] + gc[i]);
+        total[0] = 0.0;
+        TorqueParts { pd, gc, total }
+    }
+
+    /// Joint torques `pd + gc` for the state `(q, qd)` in `phase` (1 flat, 2 toe, 3 knee
+    /// locked; the plant's `phase` output). `tau[0]` (the toe) is always 0.
+    pub fn torques(&self, q: &[f64; 6], qd: &[f64; 6], phase: i32) -> [f64; 6] {
+        self.torque_parts(q, qd, phase).total
+    }
+
+    /// Always [`modes::PD_GRAVITY`] (1); 2 is reserved for the H-infinity controller.
+    pub fn mode(&self) -> i32 {
+        modes::PD_GRAVITY
+    }
+}
+
+impl Default for WalkingController {
+    fn default() -> Self {
+        WalkingController::new(ControllerParams::default())
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,1 @@
+//! The walking gait (being written).

@@ -1,4 +1,19 @@
-//! The master library (being written).
+//! The biped co-simulation master: loads FMI 2.0 co-simulation FMUs (the
+//! plant and a controller), connects them by name, steps them in
+//! Gauss-Seidel order with a fixed communication step ([`system::CoSim`]),
+//! records and plots the run, and searches limit cycles of the return map
+//! ([`system::CoSimMap`], [`poincare`]).
+
+pub mod cli;
+pub mod csv;
+pub mod defaults;
+pub mod plot;
+pub mod record;
+pub mod simulate;
+pub mod system;
+
 pub mod poincare;
 pub mod inprocess;
 pub mod gait;
+
+pub use system::{CoSim, CoSimMap, CoSimOptions, Connection, Snapshot, StepStatus};

@@ -1,0 +1,27 @@
+//! CSV output of a [`Recording`].
+
+use crate::record::Recording;
+use std::io::Write;
+use std::path::Path;
+
+/// Writes the header row of names and one row per communication point
+/// (shortest round-trip formatting of the numbers; Integers and Booleans as
+/// integers).
+pub fn write_csv(path: &Path, rec: &Recording) -> Result<(), String> {
+    let f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut w = std::io::BufWriter::new(f);
+    let io = |e: std::io::Error| format!("{}: {e}", path.display());
+    writeln!(w, "{}", rec.names.join(",")).map_err(io)?;
+    for i in 0..rec.rows() {
+        let mut first = true;
+        for x in rec.row(i) {
+            if !first {
+                w.write_all(b",").map_err(io)?;
+            }
+            first = false;
+            write!(w, "{x}").map_err(io)?;
+        }
+        w.write_all(b"\n").map_err(io)?;
+    }
+    w.flush().map_err(io)
+}

@@ -52,6 +52,8 @@ macro_rules! fmu {
 const FMUS: &[FmuSpec] = &[
     #[cfg(feature = "plant")]
     fmu!("biped_plant", "plant/fmu", false, biped_plant_model::PlantFmu),
+    #[cfg(feature = "controller")]
+    fmu!("biped_controller", "controller/fmu", false, biped_controller_model::ControllerFmu),
     fmu!("fmi-testmodel", "fmi/testmodel", true, fmi_testmodel::Oscillator),
 ];
 

@@ -1,1 +1,402 @@
+//! The walking controller as an FMI 2.0 co-simulation model (FMU `biped_controller`).
+//!
+//! [`slots`] is the single source of truth of the FMU's variables: a value reference is the
+//! index into that table, and the same entries give `modelDescription.xml`, the documentation
+//! page and the dispatch of the getters and setters below. The control law is the `controller`
+//! crate's; this file only maps variables onto it.
+//!
+//! The controller is a static law with direct feedthrough: its outputs are computed from the
+//! *current* inputs whenever they are read, so a master can set `q`, `qd`, `phase`, read `tau`
+//! and then step the plant (Gauss-Seidel). `fmi2DoStep` only advances time.
 
+use controller::params::ControllerParams;
+use controller::pd;
+use controller::{TorqueParts, WalkingController};
+use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
+use fmi::serial::{Reader, SerialError, Writer};
+use fmi::vars::{si_units, DefaultExperiment, ModelInfo, UnitDef, Variable, VariableTable};
+use plant::impact::wrap_pi;
+use std::cell::OnceCell;
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// What a value reference stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slot {
+    Q(usize),
+    Qd(usize),
+    Phase,
+    Step,
+    Tau(usize),
+    Mode,
+    ThetaTorso,
+    ThetaSwingFoot,
+    ETorso,
+    TauGc(usize),
+    Kp4,
+    Kd4,
+    Kp6,
+    Kd6,
+    Theta4d,
+    Theta6d,
+    Phi,
+    Phi0,
+    GravityCompensation,
+    Mass(usize),
+    Length(usize),
+    Com(usize),
+    Inertia(usize),
+    G0,
+}
+
+const BODY: [&str; 6] = ["stance foot", "stance leg", "torso", "swing thigh", "swing shank", "swing foot"];
+
+const COM_FROM: [&str; 6] = [
+    "from the stance toe (foot midpoint)",
+    "from the hip along the stance leg",
+    "from the hip along the torso",
+    "from the hip along the swing thigh",
+    "from the knee along the swing shank",
+    "from the swing heel (foot midpoint)",
+];
+
+const TAU: [&str; 6] = [
+    "Torque at the stance toe: always 0, the toe is never actuated",
+    "Torque at the stance ankle (q[2]): gravity compensation only",
+    "Torque between stance leg and torso (q[3]): the torso PD of eq 15 (the paper's tau4) plus gravity compensation",
+    "Torque between stance leg and swing thigh (q[4]): gravity compensation only",
+    "Torque at the swing knee (q[5]): gravity compensation only, 0 while the knee is locked (phase 3)",
+    "Torque at the swing ankle (q[6]): the swing-foot PD of eq 15 plus gravity compensation",
+];
+
+/// Extra unit of the derivative gains.
+const GAIN_D_UNIT: &str = "N.m.s/rad";
+
+type Maker = Box<dyn Fn(u32) -> Variable>;
+
+/// The slot table. A value reference is the index into this list.
+pub fn slots() -> &'static [(Slot, Variable)] {
+    static TABLE: OnceLock<Vec<(Slot, Variable)>> = OnceLock::new();
+    TABLE.get_or_init(build_slots)
+}
+
+fn six(s: &mut Vec<(Slot, Maker)>, slot: fn(usize) -> Slot, mk: impl Fn(usize, u32) -> Variable + Clone + 'static) {
+    for i in 0..6 {
+        let mk = mk.clone();
+        s.push((slot(i), Box::new(move |vr| mk(i, vr))));
+    }
+}
+
+fn build_slots() -> Vec<(Slot, Variable)> {
+    let p = ControllerParams::default();
+    let mut s: Vec<(Slot, Maker)> = Vec::new();
+    six(&mut s, Slot::Q, |i, vr| {
+        Variable::real_input(format!("q[{}]", i + 1), vr, 0.0, Some("rad"), format!("Plant coordinate q{} (connect to the plant's output q[{}])", i + 1, i + 1))
+    });
+    six(&mut s, Slot::Qd, |i, vr| Variable::real_input(format!("qd[{}]", i + 1), vr, 0.0, Some("rad/s"), format!("Rate of q[{}] (connect to the plant's output qd[{}])", i + 1, i + 1)));
+    s.push((
+        Slot::Phase,
+        Box::new(|vr| {
+            Variable::integer_input(
+                "phase",
+                vr,
+                1,
+                "Plant sub-phase (connect to the plant's phase): 1 foot flat, 2 toe rotation, 3 knee locked; selects the gravity-compensated joints (other values are refused)",
+            )
+        }),
+    ));
+    s.push((Slot::Step, Box::new(|vr| Variable::integer_input("step", vr, 0, "Plant step count (connect to the plant's step); recorded, not used by the PD + gravity-compensation law"))));
+    six(&mut s, Slot::Tau, |i, vr| Variable::real_output(format!("tau[{}]", i + 1), vr, Some("N.m"), TAU[i]));
+    let outs: Vec<(Slot, Maker)> = vec![
+        (Slot::Mode, Box::new(|vr| Variable::integer_output("mode", vr, "Controller mode: 1 PD (eq 15) + gravity compensation (eq 18); 2 reserved for H-infinity"))),
+        (Slot::ThetaTorso, Box::new(|vr| Variable::real_output("theta_torso", vr, Some("rad"), "Absolute torso angle q1+q2+q3 from +Y (the paper's theta4), wrapped to (-pi, pi]"))),
+        (
+            Slot::ThetaSwingFoot,
+            Box::new(|vr| Variable::real_output("theta_swing_foot", vr, Some("rad"), "Absolute swing-foot angle q1+q2+q4+q5+q6 (heel to toe) from +Y, wrapped to (-pi, pi]; 0 is parallel to the ground")),
+        ),
+        (Slot::ETorso, Box::new(|vr| Variable::real_output("e_torso", vr, Some("rad"), "Torso set-point error theta4d - theta_torso, wrapped to (-pi, pi]"))),
+    ];
+    s.extend(outs);
+    six(&mut s, Slot::TauGc, |i, vr| {
+        Variable::real_output(
+            format!("tau_gc[{}]", i + 1),
+            vr,
+            Some("N.m"),
+            format!("Gravity-compensation part of tau[{}]: g(q; phi) - g(q; phi0) on the compensated joints (eq 18), 0 when phi = phi0 or gravity_compensation is false{}", i + 1, if i == 0 { "; always 0 (unactuated toe)" } else { "" }),
+        )
+    });
+    let (kp4, kd4, kp6, kd6, th4, th6, phi, phi0, g0) = (p.kp4, p.kd4, p.kp6, p.kd6, p.torso_setpoint, p.theta6_setpoint, p.phi, p.phi0, p.model.g0);
+    let gains: Vec<(Slot, Maker)> = vec![
+        (Slot::Kp4, Box::new(move |vr| Variable::real_parameter("Kp4", vr, kp4, Some("N.m/rad"), "Torso PD proportional gain (eq 15; paper 150)").with_min(0.0))),
+        (Slot::Kd4, Box::new(move |vr| Variable::real_parameter("Kd4", vr, kd4, Some(GAIN_D_UNIT), "Torso PD derivative gain (eq 15; paper 100)").with_min(0.0))),
+        (Slot::Kp6, Box::new(move |vr| Variable::real_parameter("Kp6", vr, kp6, Some("N.m/rad"), "Swing-foot PD proportional gain (eq 15; paper 80)").with_min(0.0))),
+        (Slot::Kd6, Box::new(move |vr| Variable::real_parameter("Kd6", vr, kd6, Some(GAIN_D_UNIT), "Swing-foot PD derivative gain (eq 15; paper 10)").with_min(0.0))),
+        (
+            Slot::Theta4d,
+            Box::new(move |vr| Variable::real_parameter("theta4d", vr, th4, Some("rad"), "Torso set point: absolute torso angle q1+q2+q3 (1.75 rad walks with the reference gait; the paper's 80 deg = 1.3963 rad does not)")),
+        ),
+        (Slot::Theta6d, Box::new(move |vr| Variable::real_parameter("theta6d", vr, th6, Some("rad"), "Swing-foot set point: absolute swing-foot angle (0 = parallel to the ground)"))),
+        (Slot::Phi, Box::new(move |vr| Variable::real_parameter("phi", vr, phi, Some("rad"), "Actual ground slope (set it equal to the plant's phi)"))),
+        (
+            Slot::Phi0,
+            Box::new(move |vr| Variable::real_parameter("phi0", vr, phi0, Some("rad"), "Slope the gait was designed for; the gravity compensation makes the robot feel this slope (eq 16-18)")),
+        ),
+        (
+            Slot::GravityCompensation,
+            Box::new(|vr| Variable::boolean_parameter("gravity_compensation", vr, true, "Apply the gravity compensation of eq 18 (exact in phase 1, inexact by the unactuated toe term in phases 2 and 3 with the foot rotating)")),
+        ),
+    ];
+    s.extend(gains);
+    let m = p.model;
+    let (pm, pl, pc, pi) = (m.m, m.l, m.c, m.inertia);
+    let copy = "the controller's model copy, used by the gravity compensation; may differ from the plant's";
+    six(&mut s, Slot::Mass, move |i, vr| Variable::real_parameter(format!("m[{}]", i + 1), vr, pm[i], Some("kg"), format!("Mass of the {} ({copy})", BODY[i])).with_min(0.0));
+    six(&mut s, Slot::Length, move |i, vr| Variable::real_parameter(format!("l[{}]", i + 1), vr, pl[i], Some("m"), format!("Length of the {} ({copy})", BODY[i])).with_min(0.0));
+    six(&mut s, Slot::Com, move |i, vr| {
+        Variable::real_parameter(format!("c[{}]", i + 1), vr, pc[i], Some("m"), format!("Centre of mass of the {}, {} ({copy})", BODY[i], COM_FROM[i])).with_min(0.0)
+    });
+    six(&mut s, Slot::Inertia, move |i, vr| {
+        Variable::real_parameter(format!("I[{}]", i + 1), vr, pi[i], Some("kg.m2"), format!("Moment of inertia of the {} about its centre of mass ({copy})", BODY[i])).with_min(0.0)
+    });
+    s.push((Slot::G0, Box::new(move |vr| Variable::real_parameter("g0", vr, g0, Some("m/s2"), format!("Gravitational acceleration ({copy})")).with_min(0.0))));
+    s.into_iter().enumerate().map(|(i, (slot, mk))| (slot, mk(i as u32))).collect()
+}
+
+fn table() -> &'static VariableTable {
+    static TABLE: OnceLock<VariableTable> = OnceLock::new();
+    TABLE.get_or_init(|| VariableTable::new(slots().iter().map(|(_, v)| v.clone()).collect()))
+}
+
+fn slot(vr: u32) -> Slot {
+    slots()[vr as usize].0
+}
+
+fn name(vr: u32) -> &'static str {
+    &table().as_slice()[vr as usize].name
+}
+
+/// The controller FMU model.
+#[derive(Clone, Debug)]
+pub struct ControllerFmu {
+    controller: WalkingController,
+    q: [f64; 6],
+    qd: [f64; 6],
+    phase: i32,
+    step: i32,
+    /// The torques for the current inputs and parameters, computed on the first get after a set.
+    parts: OnceCell<TorqueParts>,
+}
+
+impl Default for ControllerFmu {
+    fn default() -> Self {
+        ControllerFmu { controller: WalkingController::default(), q: [0.0; 6], qd: [0.0; 6], phase: 1, step: 0, parts: OnceCell::new() }
+    }
+}
+
+impl ControllerFmu {
+    /// The controller's parameters (for tests and in-process masters).
+    pub fn params(&self) -> &ControllerParams {
+        &self.controller.params
+    }
+
+    fn parts(&self) -> &TorqueParts {
+        self.parts.get_or_init(|| self.controller.torque_parts(&self.q, &self.qd, self.phase))
+    }
+}
+
+impl CoSimModel for ControllerFmu {
+    fn info() -> ModelInfo {
+        let mut units = si_units();
+        units.push(UnitDef::new(GAIN_D_UNIT, 1, 2, -1, -1));
+        ModelInfo {
+            model_name: "biped_controller",
+            model_identifier: "biped_controller",
+            guid: "{9c3f6d2e-41a8-4e57-b0c2-c0a7b011e001}",
+            description: "Walking controller of the biped (Siqueira, Terra, Tubota, section 3): PD loops on the absolute torso \
+                          angle (tau3) and the swing-foot angle (tau6), eq 15, plus the gravity compensation of eq 16-18. \
+                          Static law with direct feedthrough: inputs q, qd, phase from the plant; outputs the joint torques.",
+            version: env!("CARGO_PKG_VERSION"),
+            author: "biped co-simulation kit contributors",
+            units,
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, tolerance: 1e-9, step_size: 1e-3 },
+            needs_resources: false,
+        }
+    }
+
+    fn variables() -> &'static VariableTable {
+        table()
+    }
+
+    fn instantiate(_resources: Option<&Path>) -> ModelResult<Self> {
+        Ok(ControllerFmu::default())
+    }
+
+    fn get_real(&self, vr: u32) -> f64 {
+        let p = &self.controller.params;
+        match slot(vr) {
+            Slot::Q(i) => self.q[i],
+            Slot::Qd(i) => self.qd[i],
+            Slot::Tau(i) => self.parts().total[i],
+            Slot::TauGc(i) => self.parts().gc[i],
+            Slot::ThetaTorso => wrap_pi(pd::torso_angle(&self.q)),
+            Slot::ThetaSwingFoot => wrap_pi(pd::swing_foot_angle(&self.q)),
+            Slot::ETorso => pd::torso_error(p, &self.q),
+            Slot::Kp4 => p.kp4,
+            Slot::Kd4 => p.kd4,
+            Slot::Kp6 => p.kp6,
+            Slot::Kd6 => p.kd6,
+            Slot::Theta4d => p.torso_setpoint,
+            Slot::Theta6d => p.theta6_setpoint,
+            Slot::Phi => p.phi,
+            Slot::Phi0 => p.phi0,
+            Slot::Mass(i) => p.model.m[i],
+            Slot::Length(i) => p.model.l[i],
+            Slot::Com(i) => p.model.c[i],
+            Slot::Inertia(i) => p.model.inertia[i],
+            Slot::G0 => p.model.g0,
+            _ => 0.0,
+        }
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()> {
+        self.parts.take();
+        let p = &mut self.controller.params;
+        match slot(vr) {
+            Slot::Q(i) => self.q[i] = value,
+            Slot::Qd(i) => self.qd[i] = value,
+            Slot::Kp4 => p.kp4 = value,
+            Slot::Kd4 => p.kd4 = value,
+            Slot::Kp6 => p.kp6 = value,
+            Slot::Kd6 => p.kd6 = value,
+            Slot::Theta4d => p.torso_setpoint = value,
+            Slot::Theta6d => p.theta6_setpoint = value,
+            Slot::Phi => {
+                p.phi = value;
+                p.model.phi = value;
+            }
+            Slot::Phi0 => p.phi0 = value,
+            Slot::Mass(i) => p.model.m[i] = value,
+            Slot::Length(i) => p.model.l[i] = value,
+            Slot::Com(i) => p.model.c[i] = value,
+            Slot::Inertia(i) => p.model.inertia[i] = value,
+            Slot::G0 => p.model.g0 = value,
+            _ => return Err(ModelError::error(format!("{} is an output and cannot be set", name(vr)))),
+        }
+        Ok(())
+    }
+
+    fn get_integer(&self, vr: u32) -> i32 {
+        match slot(vr) {
+            Slot::Phase => self.phase,
+            Slot::Step => self.step,
+            Slot::Mode => self.controller.mode(),
+            _ => 0,
+        }
+    }
+
+    fn set_integer(&mut self, vr: u32, value: i32) -> ModelResult<()> {
+        self.parts.take();
+        match slot(vr) {
+            Slot::Phase if (1..=3).contains(&value) => self.phase = value,
+            Slot::Phase => return Err(ModelError::error(format!("phase must be 1, 2 or 3 (the plant's phase output), got {value}"))),
+            Slot::Step => self.step = value,
+            _ => return Err(ModelError::error(format!("{} is an output and cannot be set", name(vr)))),
+        }
+        Ok(())
+    }
+
+    fn get_boolean(&self, vr: u32) -> bool {
+        match slot(vr) {
+            Slot::GravityCompensation => self.controller.params.gravity_compensation,
+            _ => false,
+        }
+    }
+
+    fn set_boolean(&mut self, vr: u32, value: bool) -> ModelResult<()> {
+        self.parts.take();
+        match slot(vr) {
+            Slot::GravityCompensation => self.controller.params.gravity_compensation = value,
+            _ => return Err(ModelError::error(format!("{} cannot be set", name(vr)))),
+        }
+        Ok(())
+    }
+
+    fn exit_initialization(&mut self, log: &mut dyn Log) -> ModelResult<()> {
+        let p = &self.controller.params;
+        p.validate().map_err(|e| ModelError::error(e.to_string()))?;
+        log.log(
+            "logEvents",
+            &format!(
+                "PD Kp4 = {}, Kd4 = {}, Kp6 = {}, Kd6 = {}, theta4d = {} rad, theta6d = {} rad; gravity compensation {} (phi = {} rad, phi0 = {} rad, beta = {} rad)",
+                p.kp4,
+                p.kd4,
+                p.kp6,
+                p.kd6,
+                p.torso_setpoint,
+                p.theta6_setpoint,
+                if p.gravity_compensation { "on" } else { "off" },
+                p.phi,
+                p.phi0,
+                p.beta()
+            ),
+        );
+        self.parts.take();
+        Ok(())
+    }
+
+    fn do_step(&mut self, _t: f64, _h: f64, _log: &mut dyn Log) -> ModelResult<StepOutcome> {
+        // A static law: nothing to integrate (the layer keeps the time).
+        Ok(StepOutcome::Completed)
+    }
+
+    fn reset(&mut self) -> ModelResult<()> {
+        *self = ControllerFmu::default();
+        Ok(())
+    }
+
+    const STATE_VERSION: u32 = 1;
+
+    fn serialize(&self, w: &mut Writer) {
+        let p = &self.controller.params;
+        for x in [p.kp4, p.kd4, p.kp6, p.kd6, p.torso_setpoint, p.theta6_setpoint, p.phi, p.phi0] {
+            w.f64(x);
+        }
+        w.bool(p.gravity_compensation);
+        for a in [&p.model.m, &p.model.l, &p.model.c, &p.model.inertia] {
+            w.f64s(a);
+        }
+        w.f64(p.model.g0);
+        w.f64s(&self.q);
+        w.f64s(&self.qd);
+        w.i32(self.phase);
+        w.i32(self.step);
+    }
+
+    fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError> {
+        let mut m = ControllerFmu::default();
+        let p = &mut m.controller.params;
+        for x in [&mut p.kp4, &mut p.kd4, &mut p.kp6, &mut p.kd6, &mut p.torso_setpoint, &mut p.theta6_setpoint, &mut p.phi, &mut p.phi0] {
+            *x = r.f64()?;
+        }
+        p.model.phi = p.phi;
+        p.gravity_compensation = r.bool()?;
+        for a in [&mut p.model.m, &mut p.model.l, &mut p.model.c, &mut p.model.inertia] {
+            r.f64_into(a)?;
+        }
+        p.model.g0 = r.f64()?;
+        r.f64_into(&mut m.q)?;
+        r.f64_into(&mut m.qd)?;
+        m.phase = r.i32()?;
+        m.step = r.i32()?;
+        if !(1..=3).contains(&m.phase) {
+            return Err(SerialError::Invalid(format!("phase {}", m.phase)));
+        }
+        if !m.q.iter().chain(&m.qd).all(|x| x.is_finite()) {
+            return Err(SerialError::Invalid("non-finite input value".into()));
+        }
+        Ok(m)
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,198 @@
+use super::*;
+use fmi::vars::{Causality, VarType};
+
+struct Quiet(Vec<String>);
+impl Log for Quiet {
+    fn log(&mut self, _category: &str, message: &str) {
+        self.0.push(message.to_string());
+    }
+}
+
+fn vr(n: &str) -> u32 {
+    table().vr(n)
+}
+
+const Q: [f64; 6] = [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437];
+const QD: [f64; 6] = [0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
+
+fn with_inputs(m: &mut ControllerFmu, q: &[f64; 6], qd: &[f64; 6]) {
+    for i in 0..6 {
+        m.set_real(vr(&format!("q[{}]", i + 1)), q[i]).unwrap();
+        m.set_real(vr(&format!("qd[{}]", i + 1)), qd[i]).unwrap();
+    }
+}
+
+fn taus(m: &ControllerFmu, prefix: &str) -> [f64; 6] {
+    std::array::from_fn(|i| m.get_real(vr(&format!("{prefix}[{}]", i + 1))))
+}
+
+#[test]
+fn table_has_the_documented_variables() {
+    let t = table();
+    for (i, (_, v)) in slots().iter().enumerate() {
+        assert_eq!(v.vr as usize, i);
+        assert!(!v.description.is_empty());
+        if v.ty == VarType::Real {
+            let unit = v.unit.unwrap_or_else(|| panic!("{} has no unit", v.name));
+            assert!(ControllerFmu::info().units.iter().any(|u| u.name == unit), "{unit}");
+        }
+    }
+    let kind = |n: &str| {
+        let v = t.by_name(n).unwrap_or_else(|| panic!("{n} missing"));
+        (v.causality, v.ty)
+    };
+    for n in 1..=6 {
+        assert_eq!(kind(&format!("q[{n}]")), (Causality::Input, VarType::Real));
+        assert_eq!(kind(&format!("qd[{n}]")), (Causality::Input, VarType::Real));
+        assert_eq!(kind(&format!("tau[{n}]")), (Causality::Output, VarType::Real));
+        assert_eq!(kind(&format!("tau_gc[{n}]")), (Causality::Output, VarType::Real));
+        for p in ["m", "l", "c", "I"] {
+            assert_eq!(kind(&format!("{p}[{n}]")), (Causality::Parameter, VarType::Real));
+        }
+    }
+    assert_eq!(kind("phase"), (Causality::Input, VarType::Integer));
+    assert_eq!(kind("step"), (Causality::Input, VarType::Integer));
+    assert_eq!(kind("mode"), (Causality::Output, VarType::Integer));
+    for n in ["theta_torso", "theta_swing_foot", "e_torso"] {
+        assert_eq!(kind(n), (Causality::Output, VarType::Real));
+    }
+    for n in ["Kp4", "Kd4", "Kp6", "Kd6", "theta4d", "theta6d", "phi", "phi0", "g0"] {
+        assert_eq!(kind(n), (Causality::Parameter, VarType::Real));
+    }
+    assert_eq!(kind("gravity_compensation"), (Causality::Parameter, VarType::Boolean));
+    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25);
+    // the xml and documentation generate
+    fmi::xml::try_model_description::<ControllerFmu>().unwrap();
+}
+
+#[test]
+fn outputs_follow_the_current_inputs() {
+    let mut m = ControllerFmu::default();
+    let c = WalkingController::default();
+    // before initialisation too (initial = calculated outputs)
+    with_inputs(&mut m, &Q, &QD);
+    assert_eq!(taus(&m, "tau"), c.torques(&Q, &QD, 1));
+    m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
+    let expected_tau3 = 150.0 * (1.75 - (Q[0] + Q[1] + Q[2])) - 100.0 * (QD[0] + QD[1] + QD[2]);
+    assert!((m.get_real(vr("tau[3]")) - expected_tau3).abs() < 1e-12);
+    assert!((m.get_real(vr("theta_torso")) - (Q[0] + Q[1] + Q[2])).abs() < 1e-15);
+    assert!((m.get_real(vr("e_torso")) - (1.75 - (Q[0] + Q[1] + Q[2]))).abs() < 1e-15);
+    let th6 = Q[0] + Q[1] + Q[3] + Q[4] + Q[5];
+    assert!((m.get_real(vr("theta_swing_foot")) - th6).abs() < 1e-15);
+    // new inputs, no step in between: new outputs (direct feedthrough)
+    let mut q2 = Q;
+    q2[2] += 0.1;
+    m.set_real(vr("q[3]"), q2[2]).unwrap();
+    assert!((m.get_real(vr("tau[3]")) - (expected_tau3 - 15.0)).abs() < 1e-9);
+    assert_eq!(m.get_integer(vr("mode")), 1);
+    // do_step accepts any h and changes nothing
+    let before = taus(&m, "tau");
+    for h in [1e-9, 1e-3, 10.0] {
+        assert_eq!(m.do_step(0.0, h, &mut Quiet(Vec::new())).unwrap(), StepOutcome::Completed);
+    }
+    assert_eq!(taus(&m, "tau"), before);
+}
+
+#[test]
+fn gravity_compensation_through_the_variables() {
+    let mut m = ControllerFmu::default();
+    with_inputs(&mut m, &Q, &QD);
+    m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
+    assert_eq!(taus(&m, "tau_gc"), [0.0; 6], "phi == phi0");
+    let mut m = ControllerFmu::default();
+    with_inputs(&mut m, &Q, &QD);
+    m.set_real(vr("phi"), 0.0).unwrap();
+    m.set_integer(vr("phase"), 2).unwrap();
+    m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
+    let gc = taus(&m, "tau_gc");
+    let p = ControllerParams { phi: 0.0, model: plant::params::Params { phi: 0.0, ..plant::params::Params::reference_gait() }, ..ControllerParams::default() };
+    assert_eq!(gc, controller::gravity_compensation(&p, &Q, 2));
+    assert!(gc[1].abs() > 1.0 && gc[0] == 0.0 && m.get_real(vr("tau[1]")) == 0.0);
+    let tau = taus(&m, "tau");
+    let pd = controller::pd_torques(&p, &Q, &QD);
+    for i in 1..6 {
+        assert!((tau[i] - pd[i] - gc[i]).abs() < 1e-12);
+    }
+    // phase 3: the knee is not compensated
+    m.set_integer(vr("phase"), 3).unwrap();
+    assert_eq!(m.get_real(vr("tau_gc[5]")), 0.0);
+    // a mismatched model copy changes the compensation
+    m.set_integer(vr("phase"), 2).unwrap();
+    let mut m2 = m.clone();
+    m2.set_real(vr("m[3]"), 25.0).unwrap();
+    assert!((m2.get_real(vr("tau_gc[3]")) - gc[2]).abs() > 1e-3);
+    // switched off
+    m.set_boolean(vr("gravity_compensation"), false).unwrap();
+    assert_eq!(taus(&m, "tau_gc"), [0.0; 6]);
+    assert_eq!(taus(&m, "tau"), pd);
+}
+
+#[test]
+fn getters_and_setters_round_trip_and_refuse() {
+    let mut m = ControllerFmu::default();
+    for (n, v) in [("Kp4", 1.0), ("Kd4", 2.0), ("Kp6", 3.0), ("Kd6", 4.0), ("theta4d", 1.5), ("theta6d", 0.1), ("phi", 0.01), ("phi0", 0.02), ("m[2]", 9.0), ("l[3]", 0.7), ("c[4]", 0.1), ("I[5]", 0.5), ("g0", 9.8), ("q[4]", -3.0), ("qd[6]", 0.3)] {
+        m.set_real(vr(n), v).unwrap();
+        assert_eq!(m.get_real(vr(n)), v, "{n}");
+    }
+    assert_eq!(m.params().phi, 0.01);
+    assert_eq!(m.params().model.phi, 0.01);
+    m.set_integer(vr("step"), 7).unwrap();
+    assert_eq!(m.get_integer(vr("step")), 7);
+    m.set_integer(vr("phase"), 3).unwrap();
+    assert_eq!(m.get_integer(vr("phase")), 3);
+    for bad in [0, 4, -1] {
+        let e = m.set_integer(vr("phase"), bad).unwrap_err();
+        assert!(e.message.contains("phase"));
+        assert_eq!(m.get_integer(vr("phase")), 3);
+    }
+    assert!(m.set_real(vr("tau[2]"), 1.0).is_err());
+    assert!(m.set_integer(vr("mode"), 2).is_err());
+    m.reset().unwrap();
+    assert_eq!(m.get_real(vr("Kp4")), 150.0);
+    assert_eq!(m.get_integer(vr("phase")), 1);
+}
+
+#[test]
+fn invalid_parameters_are_refused_naming_the_variable() {
+    for (name, value) in [("Kp4", -1.0), ("Kd6", -0.1), ("phi", 1.0), ("phi0", -0.8), ("m[3]", 0.0), ("l[2]", 0.5), ("c[5]", 1.0), ("I[6]", 0.0), ("g0", -9.81)] {
+        let mut m = ControllerFmu::default();
+        m.set_real(vr(name), value).unwrap();
+        let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
+        assert!(err.message.contains(name), "{name}: {}", err.message);
+    }
+    let mut log = Quiet(Vec::new());
+    ControllerFmu::default().exit_initialization(&mut log).unwrap();
+    assert!(log.0[0].contains("phi0"));
+}
+
+#[test]
+fn serialised_state_round_trips() {
+    let mut a = ControllerFmu::default();
+    with_inputs(&mut a, &Q, &QD);
+    for (n, v) in [("Kp4", 120.0), ("phi", 0.0), ("phi0", 0.06), ("m[3]", 18.0), ("g0", 9.7), ("theta4d", 1.7)] {
+        a.set_real(vr(n), v).unwrap();
+    }
+    a.set_integer(vr("phase"), 3).unwrap();
+    a.set_integer(vr("step"), 4).unwrap();
+    a.set_boolean(vr("gravity_compensation"), false).unwrap();
+    let mut w = Writer::new();
+    a.serialize(&mut w);
+    let bytes = w.into_bytes();
+    let mut r = Reader::new(&bytes);
+    let mut b = ControllerFmu::deserialize(&mut r).unwrap();
+    r.finish().unwrap();
+    for v in table().iter() {
+        match v.ty {
+            VarType::Real => assert_eq!(a.get_real(v.vr).to_bits(), b.get_real(v.vr).to_bits(), "{}", v.name),
+            VarType::Integer => assert_eq!(a.get_integer(v.vr), b.get_integer(v.vr), "{}", v.name),
+            VarType::Boolean => assert_eq!(a.get_boolean(v.vr), b.get_boolean(v.vr), "{}", v.name),
+            VarType::String => {}
+        }
+    }
+    assert_eq!(a.params(), b.params());
+    b.set_boolean(vr("gravity_compensation"), true).unwrap();
+    assert_ne!(a.get_real(vr("tau[2]")), b.get_real(vr("tau[2]")));
+    for cut in [0, 1, bytes.len() / 2, bytes.len() - 1] {
+        assert!(ControllerFmu::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
+    }
+}

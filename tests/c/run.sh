@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Compiles tests/c/abi_check.c (C11, -Wall -Werror) against the cbindgen
 # header and runs it on the FMU shared libraries: the test oscillator
-# always, the plant when its release library has been built (by
+# always, the plant and the controller when their release libraries have been built (by
 # `cargo xtask fmu`). Ends with "c-abi: N passed, M failed"; exits non-zero
 # on any failure.
 set -euo pipefail
@@ -41,10 +41,12 @@ run() { # run ID LIB
 }
 
 run fmi_testmodel "$target/release/libfmi_testmodel.so"
-if [[ -f $target/release/libbiped_plant.so ]]; then
-  run biped_plant "$target/release/libbiped_plant.so"
-else
-  echo "note: $target/release/libbiped_plant.so not built (run cargo xtask fmu); plant not checked"
-fi
+for id in biped_plant biped_controller; do
+  if [[ -f $target/release/lib$id.so ]]; then
+    run $id "$target/release/lib$id.so"
+  else
+    echo "note: $target/release/lib$id.so not built (run cargo xtask fmu); $id not checked"
+  fi
+done
 echo "c-abi: $total_pass passed, $total_fail failed"
 [[ $total_fail -eq 0 ]]

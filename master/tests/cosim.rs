@@ -1,0 +1,266 @@
+//! Integration tests of the co-simulation master through the FMUs.
+//!
+//! The FMUs are built once per test run with `cargo xtask fmu` from the
+//! workspace root (into `$CARGO_TARGET_DIR/fmu`, or `target/fmu`); set
+//! `BIPED_FMU_DIR` to use FMUs built elsewhere instead. Without cargo the
+//! tests are skipped with a message.
+
+use master::{CoSim, CoSimOptions, StepStatus};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
+}
+
+/// The directory with the built FMUs, or `None` (skip) when cargo is unavailable.
+fn fmu_dir() -> Option<&'static Path> {
+    static DIR: OnceLock<Option<PathBuf>> = OnceLock::new();
+    DIR.get_or_init(|| {
+        if let Some(d) = std::env::var_os("BIPED_FMU_DIR") {
+            return Some(PathBuf::from(d));
+        }
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        match Command::new(&cargo).args(["xtask", "fmu"]).current_dir(root()).status() {
+            Err(e) => {
+                eprintln!("SKIPPED: cannot run `{cargo} xtask fmu` ({e}); set BIPED_FMU_DIR to a directory with the FMUs");
+                None
+            }
+            Ok(s) => {
+                assert!(s.success(), "`cargo xtask fmu` failed ({s})");
+                let target = match std::env::var_os("CARGO_TARGET_DIR") {
+                    Some(d) if Path::new(&d).is_absolute() => PathBuf::from(d),
+                    Some(d) => root().join(d),
+                    None => root().join("target"),
+                };
+                Some(target.join("fmu"))
+            }
+        }
+    })
+    .as_deref()
+}
+
+fn plant() -> Option<PathBuf> {
+    let p = fmu_dir()?.join("biped_plant.fmu");
+    assert!(p.exists(), "{} missing after the FMU build", p.display());
+    Some(p)
+}
+
+fn controller() -> Option<PathBuf> {
+    let p = fmu_dir()?.join("biped_controller.fmu");
+    if !p.exists() {
+        eprintln!("SKIPPED: {} does not exist (the controller FMU is not built by `cargo xtask fmu` yet)", p.display());
+        return None;
+    }
+    Some(p)
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("biped-cosim-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `biped` with `args`; returns (exit status success, stdout, stderr).
+fn biped(args: &[&str], cwd: Option<&Path>) -> (bool, String, String) {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_biped"));
+    c.args(args);
+    if let Some(d) = cwd {
+        c.current_dir(d);
+    }
+    let o = c.output().expect("run biped");
+    (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+fn simulate_json(extra: &[&str]) -> Value {
+    let mut args = vec!["simulate", "--json"];
+    args.extend_from_slice(extra);
+    let (ok, out, err) = biped(&args, None);
+    assert!(ok, "biped {args:?} failed: {err}");
+    let lines: Vec<&str> = out.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "--json must print one line, got {out:?}");
+    serde_json::from_str(lines[0]).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"))
+}
+
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+}
+
+#[test]
+fn closed_loop_walks_ten_seconds() {
+    let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    let v = simulate_json(&["--stop", "10", "--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()]);
+    assert_eq!(v["fallen"], Value::Bool(false), "{v}");
+    assert_eq!(v["failure"].as_i64(), Some(0), "{v}");
+    let steps = v["steps"].as_i64().expect("steps is an integer");
+    assert!(steps >= 7, "only {steps} steps: {v}");
+    let times = numbers(&v["step_times"]);
+    let lengths = numbers(&v["step_lengths"]);
+    assert_eq!(times.len() as i64, steps);
+    assert_eq!(lengths.len() as i64, steps);
+    let diffs: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let period = diffs.iter().sum::<f64>() / diffs.len() as f64;
+    assert!((1.0..=1.25).contains(&period), "mean step period {period} s: {v}");
+    assert!((v["period_mean"].as_f64().unwrap() - period).abs() < 1e-12);
+    for l in &lengths {
+        assert!((0.38..=0.48).contains(l), "step length {l} m: {v}");
+    }
+    assert!((v["t_end"].as_f64().unwrap() - 10.0).abs() < 1e-9);
+    assert!(v["mean_speed"].as_f64().unwrap() > 0.2, "{v}");
+    // Connected by name: the torques one way, the joint states the other.
+    let conns = v["connections"].as_array().unwrap();
+    let has = |from: &str, name: &str| conns.iter().any(|c| c["from"] == from && c["name"] == name);
+    for i in 1..=6 {
+        assert!(has("plant", &format!("q[{i}]")) && has("plant", &format!("qd[{i}]")), "{conns:?}");
+    }
+    assert!(has("controller", "tau[2]"), "{conns:?}");
+}
+
+#[test]
+fn plant_alone_falls_and_that_is_a_result() {
+    let Some(p) = plant() else { return };
+    let v = simulate_json(&["--stop", "10", "--plant", p.to_str().unwrap(), "--controller", "none"]);
+    assert_eq!(v["fallen"], Value::Bool(true), "{v}");
+    assert_ne!(v["failure"].as_i64(), Some(0), "{v}");
+    let t_end = v["t_end"].as_f64().unwrap();
+    assert!(t_end > 0.0 && t_end < 10.0, "{v}");
+    assert!(v["failure_reason"].as_str().is_some_and(|s| !s.is_empty()), "{v}");
+    assert_eq!(v["connections"].as_array().unwrap().len(), 0);
+}
+
+#[test]
+fn csv_has_a_header_and_one_row_per_communication_point() {
+    let Some(p) = plant() else { return };
+    let c = controller();
+    let d = tmp("csv");
+    let csv = d.join("run.csv");
+    let cpath = c.as_ref().map_or("none".to_string(), |c| c.to_str().unwrap().to_string());
+    let v = simulate_json(&["--stop", "0.5", "--plant", p.to_str().unwrap(), "--controller", &cpath, "--out", csv.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "time");
+    for n in ["q[1]", "qd[6]", "phase", "step", "fallen", "failure", "hip_y", "t_collision", "step_length", "qc[3]", "qdc[6]"] {
+        assert!(header.contains(&n), "{n} not in {header:?}");
+    }
+    if c.is_some() {
+        assert!(header.contains(&"tau[2]"), "controller outputs missing: {header:?}");
+    }
+    let rows: Vec<&str> = lines.collect();
+    let n = v["communication_steps"].as_u64().unwrap() as usize;
+    assert_eq!(rows.len(), n + 1, "one row per communication point, including t = 0 and the end");
+    if c.is_some() {
+        assert_eq!(n, 500);
+    }
+    for r in &rows {
+        assert_eq!(r.split(',').count(), header.len());
+    }
+    let first: Vec<f64> = rows[0].split(',').map(|x| x.parse().unwrap()).collect();
+    assert_eq!(first[0], 0.0);
+    let last: f64 = rows[rows.len() - 1].split(',').next().unwrap().parse().unwrap();
+    assert!((last - v["t_end"].as_f64().unwrap()).abs() < 1e-12);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn plots_are_written() {
+    let Some(p) = plant() else { return };
+    let c = controller();
+    let d = tmp("plot");
+    let cpath = c.as_ref().map_or("none".to_string(), |c| c.to_str().unwrap().to_string());
+    let stop = if c.is_some() { "2.5" } else { "1" };
+    let (ok, _, err) = biped(&["simulate", "--stop", stop, "--plant", p.to_str().unwrap(), "--controller", &cpath, "--plot", d.to_str().unwrap()], None);
+    assert!(ok, "{err}");
+    for f in ["joints.svg", "phase_planes.svg", "stick.svg"] {
+        let s = std::fs::read_to_string(d.join(f)).unwrap();
+        assert!(s.starts_with("<svg") && s.contains("<polyline"), "{f}: not an SVG with lines");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn missing_default_controller_is_a_clear_error() {
+    let d = tmp("nocontroller");
+    let (ok, _, err) = biped(&["simulate", "--plant", "nonexistent.fmu"], Some(&d));
+    assert!(!ok);
+    assert!(err.contains("nonexistent.fmu"), "{err}");
+    if let Some(p) = plant() {
+        let (ok, _, err) = biped(&["simulate", "--plant", p.to_str().unwrap()], Some(&d));
+        assert!(!ok);
+        assert!(err.contains("--controller none"), "{err}");
+    }
+    let (ok, _, err) = biped(&["simulate", "--set", "q0[1]"], Some(&d));
+    assert!(!ok && err.contains("NAME=VALUE"), "{err}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+fn states(c: &CoSim) -> Vec<f64> {
+    (1..=6).flat_map(|i| [c.plant_real(&format!("q[{i}]")).unwrap(), c.plant_real(&format!("qd[{i}]")).unwrap()]).collect()
+}
+
+#[test]
+fn save_restore_and_reinitialise_are_reproducible() {
+    let Some(p) = plant() else { return };
+    let c = controller();
+    let opts = CoSimOptions { plant_start: master::defaults::walking_plant_start(), ..CoSimOptions::default() };
+    let mut s = CoSim::new(&p, c.as_deref(), opts).unwrap();
+    s.initialize(Some(&master::defaults::DEFAULT_GAIT_X0)).unwrap();
+    assert_eq!(s.plant_real("q[2]").unwrap(), master::defaults::DEFAULT_GAIT_X0[1]);
+    assert_eq!(s.plant_real("K0").unwrap(), -35.0);
+    for _ in 0..100 {
+        assert_eq!(s.step().unwrap(), StepStatus::Ok);
+    }
+    let snap = s.save().unwrap();
+    let run = |s: &mut CoSim| {
+        let mut v = Vec::new();
+        for _ in 0..150 {
+            if let StepStatus::Terminated { time, .. } = s.step().unwrap() {
+                v.push(time);
+                break;
+            }
+            v.extend(states(s));
+        }
+        (v, s.time())
+    };
+    let a = run(&mut s);
+    s.restore(&snap).unwrap();
+    assert!((s.time() - 0.1).abs() < 1e-12);
+    let b = run(&mut s);
+    assert_eq!(a, b, "restore does not continue identically");
+    s.free_snapshot(snap).unwrap();
+    // Re-initialisation (fmi2Reset) gives the same run again.
+    s.initialize(Some(&master::defaults::DEFAULT_GAIT_X0)).unwrap();
+    assert_eq!(s.time(), 0.0);
+    for _ in 0..100 {
+        s.step().unwrap();
+    }
+    assert_eq!(run(&mut s), a);
+}
+
+#[test]
+fn plant_alone_terminates_with_the_located_time() {
+    let Some(p) = plant() else { return };
+    let mut s = CoSim::new(&p, None, CoSimOptions { step: 1e-2, ..CoSimOptions::default() }).unwrap();
+    assert!(s.connections().is_empty());
+    s.initialize(None).unwrap();
+    let mut last_ok = 0.0;
+    let (time, reason) = loop {
+        match s.step().unwrap() {
+            StepStatus::Ok => last_ok = s.time(),
+            StepStatus::Terminated { time, reason } => break (time, reason),
+        }
+        assert!(s.time() < 10.0, "the unactuated robot did not fall");
+    };
+    assert!(time >= last_ok && time < last_ok + 1e-2, "{time} outside the step from {last_ok}");
+    assert!(!reason.is_empty());
+    assert_eq!(s.time(), time);
+    assert!(s.plant_boolean("fallen").unwrap());
+    assert_ne!(s.plant_integer("failure").unwrap(), 0);
+    // Stepping on after the end repeats the termination instead of failing.
+    assert!(matches!(s.step().unwrap(), StepStatus::Terminated { .. }));
+    assert!(s.plant_real("nonexistent").unwrap_err().contains("nonexistent"));
+    assert!(CoSim::new(&p, None, CoSimOptions { plant_start: vec![("nope".into(), 1.0)], ..CoSimOptions::default() }).err().unwrap().contains("nope"));
+}

@@ -26,6 +26,11 @@ def plant_fmu() -> pathlib.Path:
     return fmu_path("biped_plant")
 
 
+@pytest.fixture(scope="session")
+def controller_fmu() -> pathlib.Path:
+    return fmu_path("biped_controller")
+
+
 class Slave:
     """An FMU2Slave with a logger that keeps every message, and name-based access."""
 

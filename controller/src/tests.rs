@@ -207,3 +207,25 @@ fn zero_order_hold_at_one_millisecond_also_walks() {
         assert!(t < 12.0);
     }
 }
+
+/// Report: the reference gait (designed at 3 deg) on other slopes, with and without the
+/// compensation (run with `--nocapture`).
+#[test]
+fn other_slopes_report() {
+    for deg in [3.0, 2.9, 2.5, 2.0, 1.0, 0.0, 3.5, 4.0] {
+        let phi = f64::to_radians(deg);
+        let mut line = format!("slope {deg:>4} deg:");
+        let mut runs = Vec::new();
+        for gc in [true, false] {
+            let c = WalkingController::new(ControllerParams { phi, gravity_compensation: gc, ..ControllerParams::default() });
+            let (steps, failure, t) = walk(&c, phi, 11.5);
+            line += &format!("  gc {}: {steps} steps, {:?} at {t:.3} s;", if gc { "on " } else { "off" }, failure);
+            runs.push((steps, failure, t));
+        }
+        println!("{line}");
+        if deg == 3.0 {
+            assert_eq!(runs[0], runs[1], "on the design slope the compensation is zero");
+            assert_eq!(runs[0].1, None);
+        }
+    }
+}

@@ -116,7 +116,8 @@ mod tests {
 
     #[test]
     fn errors_name_the_fmu_variable() {
-        let cases: Vec<(fn(&mut ControllerParams), &str)> = vec![
+        type Case = (fn(&mut ControllerParams), &'static str);
+        let cases: Vec<Case> = vec![
             (|p| p.kp4 = -1.0, "Kp4"),
             (|p| p.kd4 = f64::NAN, "Kd4"),
             (|p| p.kp6 = f64::INFINITY, "Kp6"),

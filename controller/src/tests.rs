@@ -97,6 +97,7 @@ fn compensation_equals_gravity_on_the_design_slope() {
 }
 
 /// Accelerations of the plant on `slope` under `tau` in the given mode.
+#[allow(clippy::too_many_arguments)]
 fn accel(p: &ControllerParams, slope: f64, foot: FootContact, knee: Knee, q: &[f64; 6], qd: &[f64; 6], tau: &[f64; 6], d: &[f64; 6]) -> plant::dynamics::Accel {
     let a = mode_accel(&plant_on(p, slope), foot, knee, q, qd, tau, d);
     assert!(a.ok);

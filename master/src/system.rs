@@ -36,6 +36,10 @@ use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
 use std::path::Path;
 
+/// Plant Real outputs read after every step besides the connected ones: a
+/// change of these tells that an event (or a ground collision) happened.
+pub const WATCHED: &[&str] = &["t_event", "t_collision"];
+
 /// Options of a [`CoSim`].
 #[derive(Debug, Clone)]
 pub struct CoSimOptions {
@@ -123,7 +127,15 @@ struct Unit {
     start: Vec<(u32, VarType, f64)>,
     real_vrs: Vec<u32>,
     real_names: Vec<String>,
-    reals: Vec<f64>,
+    reals: RefCell<Vec<f64>>,
+    /// Whether a Real output is read after every step (connected or
+    /// watched); the others are read on demand.
+    is_hot: Vec<bool>,
+    hot_idx: Vec<usize>,
+    hot_vrs: Vec<u32>,
+    hot_buf: Vec<f64>,
+    /// The Real outputs that are not hot are out of date.
+    cold_stale: Cell<bool>,
     int_vrs: Vec<u32>,
     int_names: Vec<String>,
     ints: RefCell<Vec<i32>>,
@@ -173,7 +185,12 @@ impl Unit {
             start: Vec::new(),
             real_vrs: Vec::new(),
             real_names: Vec::new(),
-            reals: Vec::new(),
+            reals: RefCell::new(Vec::new()),
+            is_hot: Vec::new(),
+            hot_idx: Vec::new(),
+            hot_vrs: Vec::new(),
+            hot_buf: Vec::new(),
+            cold_stale: Cell::new(true),
             int_vrs: Vec::new(),
             int_names: Vec::new(),
             ints: RefCell::new(Vec::new()),
@@ -209,7 +226,8 @@ impl Unit {
             };
             u.outputs.insert(v.name.clone(), (v.ty, idx));
         }
-        u.reals = vec![0.0; u.real_vrs.len()];
+        *u.reals.get_mut() = vec![0.0; u.real_vrs.len()];
+        u.is_hot = vec![false; u.real_vrs.len()];
         *u.ints.get_mut() = vec![0; u.int_vrs.len()];
         *u.bools.get_mut() = vec![false; u.bool_vrs.len()];
         for (n, x) in start {
@@ -255,10 +273,51 @@ impl Unit {
         self.check(&format!("setting {name} = {x}"), st)
     }
 
+    /// Makes every Real output hot (read after each step).
+    fn all_hot(&mut self) {
+        for i in 0..self.real_vrs.len() {
+            self.set_hot(i);
+        }
+    }
+
+    /// Makes Real output `i` hot.
+    fn set_hot(&mut self, i: usize) {
+        if !self.is_hot[i] {
+            self.is_hot[i] = true;
+            self.hot_idx.push(i);
+            self.hot_vrs.push(self.real_vrs[i]);
+            self.hot_buf.push(0.0);
+        }
+    }
+
+    /// After a step or an input change: reads the hot Real outputs (one
+    /// fmi2GetReal, no allocation) and marks the rest out of date.
     fn refresh_reals(&mut self) -> Result<(), String> {
-        let st = self.inst.get_mut().get_real_into(&self.real_vrs, &mut self.reals);
         self.discrete_stale.set(true);
-        self.check("fmi2GetReal of the outputs", st)
+        self.cold_stale.set(true);
+        if self.hot_idx.len() == self.real_vrs.len() {
+            let st = self.inst.get_mut().get_real_into(&self.real_vrs, self.reals.get_mut());
+            self.cold_stale.set(false);
+            return self.check("fmi2GetReal of the outputs", st);
+        }
+        let st = self.inst.get_mut().get_real_into(&self.hot_vrs, &mut self.hot_buf);
+        self.check("fmi2GetReal of the outputs", st)?;
+        let r = self.reals.get_mut();
+        for (&i, &x) in self.hot_idx.iter().zip(&self.hot_buf) {
+            r[i] = x;
+        }
+        Ok(())
+    }
+
+    /// Reads every Real output if some are out of date.
+    fn refresh_all_reals(&self) -> Result<(), String> {
+        if !self.cold_stale.get() {
+            return Ok(());
+        }
+        let st = self.inst.borrow_mut().get_real_into(&self.real_vrs, &mut self.reals.borrow_mut());
+        self.check("fmi2GetReal of the outputs", st)?;
+        self.cold_stale.set(false);
+        Ok(())
     }
 
     fn refresh_discrete(&self) -> Result<(), String> {
@@ -299,7 +358,10 @@ impl Unit {
 
     fn real(&self, name: &str) -> Result<f64, String> {
         if let Some(&(VarType::Real, i)) = self.outputs.get(name) {
-            return Ok(self.reals[i]);
+            if !self.is_hot[i] {
+                self.refresh_all_reals()?;
+            }
+            return Ok(self.reals.borrow()[i]);
         }
         let vr = self.var(name, VarType::Real)?;
         let r = self.inst.borrow_mut().get_real(&[vr]);
@@ -392,9 +454,11 @@ impl Links {
     /// Copies the source's cached Real outputs (and reads its Integer and
     /// Boolean ones) into the destination's inputs.
     fn transfer(&mut self, src: &Unit, dst: &mut Unit) -> Result<(), String> {
+        let r = src.reals.borrow();
         for (b, &i) in self.real_buf.iter_mut().zip(&self.real_src) {
-            *b = src.reals[i];
+            *b = r[i];
         }
+        drop(r);
         if !self.real_dst.is_empty() {
             let st = dst.inst.get_mut().set_real(&self.real_dst, &self.real_buf);
             dst.check("fmi2SetReal of the connected inputs", st)?;
@@ -450,12 +514,40 @@ impl CoSim {
                 None
             }
         };
+        let mut plant = plant;
+        let mut controller = controller;
         let mut connections = Vec::new();
         let (to_controller, to_plant) = match &controller {
             Some(c) => (Links::build(&plant, c, Side::Plant, &mut connections)?, Links::build(c, &plant, Side::Controller, &mut connections)?),
             None => (Links::default(), Links::default()),
         };
+        // The plant's connected Real outputs and the discrete ones that tell
+        // an event happened are read after every step; the rest (some cost
+        // a dynamics evaluation in the plant) on demand.
+        for &i in &to_controller.real_src {
+            plant.set_hot(i);
+        }
+        for n in WATCHED {
+            if let Some(&(VarType::Real, i)) = plant.outputs.get(*n) {
+                plant.set_hot(i);
+            }
+        }
+        if let Some(c) = controller.as_mut() {
+            c.all_hot();
+        }
         Ok(CoSim { plant, controller, to_controller, to_plant, connections, opts, initialized: false, k: 0, terminated: None, exchanged: false, t0_offset: 0.0 })
+    }
+
+    /// Reads these plant Real outputs after every step too (they are read on
+    /// demand otherwise, all at once, at the first access after a step).
+    pub fn watch_plant(&mut self, names: &[&str]) -> Result<(), String> {
+        for n in names {
+            match self.plant.outputs.get(*n) {
+                Some(&(VarType::Real, i)) => self.plant.set_hot(i),
+                _ => return Err(format!("plant has no Real output {n:?}")),
+            }
+        }
+        Ok(())
     }
 
     /// The connections made (plant -> controller first).
@@ -565,6 +657,8 @@ impl CoSim {
             c.refresh_reals()?;
             if self.terminated.is_none() {
                 self.to_plant.transfer(c, &mut self.plant)?;
+                // Outputs such as the ground reaction depend on the inputs.
+                self.plant.cold_stale.set(true);
             }
         }
         self.exchanged = true;
@@ -679,7 +773,8 @@ impl CoSim {
     /// Booleans as numbers) to `row`.
     pub fn output_values(&self, row: &mut Vec<f64>) -> Result<(), String> {
         for u in std::iter::once(&self.plant).chain(self.controller.as_ref()) {
-            row.extend_from_slice(&u.reals);
+            u.refresh_all_reals()?;
+            row.extend_from_slice(&u.reals.borrow());
             u.refresh_discrete()?;
             row.extend(u.ints.borrow().iter().map(|&i| i as f64));
             row.extend(u.bools.borrow().iter().map(|&b| b as u8 as f64));

@@ -59,7 +59,8 @@ mod controller_params {
     }
 }
 
-/// The control law (same math as `controller::WalkingController`).
+/// The control law: the same math as `controller::WalkingController` (PD of eq. 15 plus the
+/// gravity compensation `g(q; phi) - g(q; phi0)` on `q2..q6`, without `q5` in phase 3).
 #[derive(Clone, Debug)]
 pub struct Law {
     p: ControllerParams,
@@ -80,7 +81,7 @@ impl Law {
 
     /// Joint torques `[tau1..tau6]` (`tau1 = 0`: the toe is unactuated).
     #[inline]
-    pub fn torques(&self, q: &[f64; 6], qd: &[f64; 6], _phase: i32) -> [f64; 6] {
+    pub fn torques(&self, q: &[f64; 6], qd: &[f64; 6], phase: i32) -> [f64; 6] {
         let p = &self.p;
         let th3 = q[0] + q[1] + q[2];
         let th3d = qd[0] + qd[1] + qd[2];
@@ -92,7 +93,11 @@ impl Law {
         if let Some((ma, mb)) = &self.m_phi {
             let ga = ma.gravity_vector(q);
             let gb = mb.gravity_vector(q);
+            // q2..q6; not q5 in phase 3 (knee locked: tau5 would only load the lock), never q1
             for i in 1..6 {
+                if i == 4 && phase == 3 {
+                    continue;
+                }
                 tau[i] += ga[i] - gb[i];
             }
         }
@@ -159,6 +164,9 @@ impl StepEvents {
         }
     }
 }
+
+/// Integrator tolerance for multi-step walks (`plant::hybrid::DEFAULT_TOL`).
+pub const WALK_TOL: f64 = plant::hybrid::DEFAULT_TOL;
 
 /// Step horizon: a step longer than this is reported as a failure (the robot stands still).
 pub const MAX_STEP_TIME: f64 = 5.0;

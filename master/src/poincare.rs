@@ -90,7 +90,7 @@ impl Section {
         let th2 = q1 + q2;
         let th4 = th2 + q4;
         let s = -(l[0] * th1.sin() + l[1] * th2.sin() + (l[3] + l[4]) * th4.sin()) / l[5];
-        if !(s.abs() <= 1.0) {
+        if s.is_nan() || s.abs() > 1.0 {
             return Err(format!("section: the swing toe cannot reach the ground (sin th6 = {s:.4})"));
         }
         let th6 = s.asin();

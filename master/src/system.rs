@@ -494,6 +494,8 @@ pub struct CoSim {
     terminated: Option<(f64, String)>,
     /// Inputs already exchanged at the current time.
     exchanged: bool,
+    /// Value references of the plant's `q0[1..6]`, `qd0[1..6]`.
+    x0_vrs: Option<[u32; 12]>,
     /// Time offset for a state restored from a snapshot saved at a time that is not `k*step` (always 0 now).
     t0_offset: f64,
 }
@@ -535,7 +537,11 @@ impl CoSim {
         if let Some(c) = controller.as_mut() {
             c.all_hot();
         }
-        Ok(CoSim { plant, controller, to_controller, to_plant, connections, opts, initialized: false, k: 0, terminated: None, exchanged: false, t0_offset: 0.0 })
+        let x0_names = (1..=6).map(|i| format!("q0[{i}]")).chain((1..=6).map(|i| format!("qd0[{i}]")));
+        let x0_vrs: Option<Vec<u32>> = x0_names.map(|n| plant.var(&n, VarType::Real).ok()).collect();
+        let x0_vrs = x0_vrs.map(|v| std::array::from_fn(|i| v[i]));
+        Ok(CoSim {
+            x0_vrs, plant, controller, to_controller, to_plant, connections, opts, initialized: false, k: 0, terminated: None, exchanged: false, t0_offset: 0.0 })
     }
 
     /// Reads these plant Real outputs after every step too (they are read on
@@ -596,11 +602,9 @@ impl CoSim {
         // Any failure below leaves the FMUs in a state that needs a reset.
         self.initialized = true;
         if let Some(x) = x0 {
-            for i in 0..12 {
-                let name = if i < 6 { format!("q0[{}]", i + 1) } else { format!("qd0[{}]", i - 5) };
-                let vr = self.plant.var(&name, VarType::Real)?;
-                self.plant.set_value(vr, VarType::Real, x[i], &name)?;
-            }
+            let vrs = self.x0_vrs.as_ref().ok_or("the plant FMU has no Real parameters q0[1..6], qd0[1..6] for the initial state")?;
+            let st = self.plant.inst.get_mut().set_real(vrs, x);
+            self.plant.check(&format!("setting the initial state q0, qd0 = {x:?}"), st)?;
         }
         for u in std::iter::once(&mut self.plant).chain(self.controller.as_mut()) {
             let st = u.inst.get_mut().enter_initialization_mode();
@@ -857,8 +861,12 @@ pub struct CoSimMap {
 }
 
 impl CoSimMap {
-    /// Wraps `cosim`; reads the plant's segment lengths `l[1..6]` for the section.
-    pub fn new(cosim: CoSim) -> Result<Self, String> {
+    /// Wraps `cosim`; initialises it (plant defaults) to read the plant's
+    /// segment lengths `l[1..6]` for the section.
+    pub fn new(mut cosim: CoSim) -> Result<Self, String> {
+        if !cosim.initialized {
+            cosim.initialize(None)?;
+        }
         let mut lengths = [0.0; 6];
         for (i, l) in lengths.iter_mut().enumerate() {
             *l = cosim.plant_real(&format!("l[{}]", i + 1))?;

@@ -1,7 +1,7 @@
 //! Integration tests of the co-simulation master through the FMUs.
 //!
 //! The FMUs are built once per test run with `cargo xtask fmu` from the
-//! workspace root (into `$CARGO_TARGET_DIR/fmu`, or `target/fmu`); set
+//! workspace root (into `target/fmu`); set
 //! `BIPED_FMU_DIR` to use FMUs built elsewhere instead. Without cargo the
 //! tests are skipped with a message.
 
@@ -30,12 +30,8 @@ fn fmu_dir() -> Option<&'static Path> {
             }
             Ok(s) => {
                 assert!(s.success(), "`cargo xtask fmu` failed ({s})");
-                let target = match std::env::var_os("CARGO_TARGET_DIR") {
-                    Some(d) if Path::new(&d).is_absolute() => PathBuf::from(d),
-                    Some(d) => root().join(d),
-                    None => root().join("target"),
-                };
-                Some(target.join("fmu"))
+                // xtask always writes the FMUs to <root>/target/fmu.
+                Some(root().join("target").join("fmu"))
             }
         }
     })
@@ -263,4 +259,26 @@ fn plant_alone_terminates_with_the_located_time() {
     assert!(matches!(s.step().unwrap(), StepStatus::Terminated { .. }));
     assert!(s.plant_real("nonexistent").unwrap_err().contains("nonexistent"));
     assert!(CoSim::new(&p, None, CoSimOptions { plant_start: vec![("nope".into(), 1.0)], ..CoSimOptions::default() }).err().unwrap().contains("nope"));
+}
+
+#[test]
+fn limit_cycle_through_the_fmus_is_stable() {
+    let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    let (ok, out, err) = biped(&["limit-cycle", "--slope", "3", "--json", "--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()], None);
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"));
+    let x = numbers(&v["fixed_point"]);
+    assert_eq!(x.len(), 12);
+    // Near the notes' fixed point.
+    for (a, b) in x.iter().zip(master::defaults::DEFAULT_GAIT_X0) {
+        assert!((a - b).abs() < 0.02, "{x:?}");
+    }
+    let period = v["period"].as_f64().unwrap();
+    assert!((1.0..=1.25).contains(&period), "{v}");
+    assert!((0.38..=0.48).contains(&v["step_length"].as_f64().unwrap()), "{v}");
+    let eig = v["eigenvalues"].as_array().unwrap();
+    assert!(!eig.is_empty() && eig.iter().all(|e| e.as_array().is_some_and(|p| p.len() == 2)), "{v}");
+    let m = v["max_abs_eigenvalue"].as_f64().unwrap();
+    assert!(m > 0.0 && m < 1.0, "not stable: {v}");
+    assert_eq!(v["slope_deg"].as_f64(), Some(3.0));
 }

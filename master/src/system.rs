@@ -453,7 +453,8 @@ impl Links {
 
     /// Copies the source's cached Real outputs (and reads its Integer and
     /// Boolean ones) into the destination's inputs.
-    fn transfer(&mut self, src: &Unit, dst: &mut Unit) -> Result<(), String> {
+    /// `discrete`: also the Integer and Boolean connections.
+    fn transfer(&mut self, src: &Unit, dst: &mut Unit, discrete: bool) -> Result<(), String> {
         let r = src.reals.borrow();
         for (b, &i) in self.real_buf.iter_mut().zip(&self.real_src) {
             *b = r[i];
@@ -463,13 +464,13 @@ impl Links {
             let st = dst.inst.get_mut().set_real(&self.real_dst, &self.real_buf);
             dst.check("fmi2SetReal of the connected inputs", st)?;
         }
-        if !self.int_src.is_empty() {
+        if discrete && !self.int_src.is_empty() {
             let v = src.inst.borrow_mut().get_integer(&self.int_src);
             let v = v.map_err(|st| src.err("fmi2GetInteger of the connected outputs", st))?;
             let st = dst.inst.get_mut().set_integer(&self.int_dst, &v);
             dst.check("fmi2SetInteger of the connected inputs", st)?;
         }
-        if !self.bool_src.is_empty() {
+        if discrete && !self.bool_src.is_empty() {
             let v = src.inst.borrow_mut().get_boolean(&self.bool_src);
             let v = v.map_err(|st| src.err("fmi2GetBoolean of the connected outputs", st))?;
             let st = dst.inst.get_mut().set_boolean(&self.bool_dst, &v);
@@ -494,6 +495,12 @@ pub struct CoSim {
     terminated: Option<(f64, String)>,
     /// Inputs already exchanged at the current time.
     exchanged: bool,
+    /// Indices (into the plant's Real outputs) of [`WATCHED`] and their
+    /// values at the last transfer of the plant's Integer/Boolean outputs.
+    event_idx: Vec<usize>,
+    event_seen: Vec<f64>,
+    /// The plant's Integer/Boolean outputs must be transferred at the next exchange.
+    discrete_dirty: bool,
     /// Value references of the plant's `q0[1..6]`, `qd0[1..6]`.
     x0_vrs: Option<[u32; 12]>,
     /// Time offset for a state restored from a snapshot saved at a time that is not `k*step` (always 0 now).
@@ -529,10 +536,16 @@ impl CoSim {
         for &i in &to_controller.real_src {
             plant.set_hot(i);
         }
+        let mut event_idx = Vec::new();
         for n in WATCHED {
             if let Some(&(VarType::Real, i)) = plant.outputs.get(*n) {
                 plant.set_hot(i);
+                event_idx.push(i);
             }
+        }
+        if event_idx.len() != WATCHED.len() {
+            // Not this project's plant: transfer the discrete outputs at every step.
+            event_idx.clear();
         }
         if let Some(c) = controller.as_mut() {
             c.all_hot();
@@ -541,7 +554,7 @@ impl CoSim {
         let x0_vrs: Option<Vec<u32>> = x0_names.map(|n| plant.var(&n, VarType::Real).ok()).collect();
         let x0_vrs = x0_vrs.map(|v| std::array::from_fn(|i| v[i]));
         Ok(CoSim {
-            x0_vrs, plant, controller, to_controller, to_plant, connections, opts, initialized: false, k: 0, terminated: None, exchanged: false, t0_offset: 0.0 })
+            x0_vrs, plant, controller, to_controller, to_plant, connections, opts, initialized: false, k: 0, terminated: None, exchanged: false, t0_offset: 0.0, event_seen: vec![0.0; event_idx.len()], event_idx, discrete_dirty: true })
     }
 
     /// Reads these plant Real outputs after every step too (they are read on
@@ -618,6 +631,7 @@ impl CoSim {
         self.t0_offset = t0;
         self.terminated = None;
         self.exchanged = false;
+        self.discrete_dirty = true;
         self.plant.refresh_reals()?;
         if let Some(c) = self.controller.as_mut() {
             c.refresh_reals()?;
@@ -657,10 +671,26 @@ impl CoSim {
             return Ok(());
         }
         if let Some(c) = self.controller.as_mut() {
-            self.to_controller.transfer(&self.plant, c)?;
+            // The plant's Integer and Boolean outputs (phase, step, ...)
+            // change only at events, and an event changes t_event (or
+            // t_collision): read them only then (fmi::import's
+            // get_integer allocates).
+            let discrete = self.discrete_dirty || self.event_idx.is_empty() || {
+                let r = self.plant.reals.borrow();
+                self.event_idx.iter().zip(&self.event_seen).any(|(&i, &seen)| r[i] != seen)
+            };
+            self.to_controller.transfer(&self.plant, c, discrete)?;
+            if discrete {
+                let r = self.plant.reals.borrow();
+                for (seen, &i) in self.event_seen.iter_mut().zip(&self.event_idx) {
+                    *seen = r[i];
+                }
+                drop(r);
+                self.discrete_dirty = false;
+            }
             c.refresh_reals()?;
             if self.terminated.is_none() {
-                self.to_plant.transfer(c, &mut self.plant)?;
+                self.to_plant.transfer(c, &mut self.plant, true)?;
                 // Outputs such as the ground reaction depend on the inputs.
                 self.plant.cold_stale.set(true);
             }
@@ -832,6 +862,7 @@ impl CoSim {
         self.t0_offset = s.t0_offset;
         self.terminated = s.terminated.clone();
         self.exchanged = false;
+        self.discrete_dirty = true;
         self.initialized = true;
         self.plant.refresh_reals()
     }

@@ -11,6 +11,27 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
+/// Counts the allocations of the current thread while `COUNTING` is set.
+struct CountingAlloc;
+thread_local! {
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    static ALLOCS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+// SAFETY: forwards to the system allocator.
+unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, l: std::alloc::Layout) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCS.with(|a| a.set(a.get() + 1));
+        }
+        unsafe { std::alloc::System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
 }
@@ -281,4 +302,33 @@ fn limit_cycle_through_the_fmus_is_stable() {
     let m = v["max_abs_eigenvalue"].as_f64().unwrap();
     assert!(m > 0.0 && m < 1.0, "not stable: {v}");
     assert_eq!(v["slope_deg"].as_f64(), Some(3.0));
+}
+
+#[test]
+fn the_stepping_loop_does_not_allocate() {
+    let Some(p) = plant() else { return };
+    let c = controller();
+    let opts = CoSimOptions { plant_start: master::defaults::walking_plant_start(), ..CoSimOptions::default() };
+    let mut s = CoSim::new(&p, c.as_deref(), opts).unwrap();
+    s.initialize(Some(&master::defaults::DEFAULT_GAIT_X0)).unwrap();
+    for _ in 0..10 {
+        s.step().unwrap();
+    }
+    COUNTING.with(|c| c.set(true));
+    // 3000 steps: through foot rotation, knee strike and two collisions.
+    let mut ok = true;
+    for _ in 0..3000 {
+        ok &= s.step().unwrap() == StepStatus::Ok;
+        ok &= s.plant_real("t_collision").unwrap().is_finite();
+    }
+    COUNTING.with(|c| c.set(false));
+    let n = ALLOCS.with(|a| a.get());
+    assert!(ok);
+    if c.is_some() {
+        assert!(s.plant_integer("step").unwrap() >= 2);
+    }
+    // Events (phase changes, collisions) read the plant's Integer outputs
+    // through fmi::import, which allocates a Vec: a few per event, none per step.
+    eprintln!("{n} allocations in 3000 steps");
+    assert!(n <= 40, "{n} allocations in 3000 steps");
 }

@@ -20,6 +20,23 @@ fn col(rec: &Recording, name: &str) -> Result<Vec<f64>, String> {
     rec.column(name).ok_or_else(|| format!("plot: the recording has no column {name}"))
 }
 
+/// Row ranges between the ground collisions (where `step` increments), so
+/// that the jumps of the relabelling are not drawn as lines.
+fn pieces(rec: &Recording) -> Vec<std::ops::Range<usize>> {
+    let n = rec.rows();
+    let Some(steps) = rec.column("step") else { return vec![0..n] };
+    let mut v = Vec::new();
+    let mut a = 0;
+    for i in 1..n {
+        if steps[i] > steps[i - 1] {
+            v.push(a..i);
+            a = i;
+        }
+    }
+    v.push(a..n);
+    v
+}
+
 fn range(vs: &[&[f64]]) -> (f64, f64) {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
@@ -73,11 +90,12 @@ fn joints(path: &Path, rec: &Recording) -> Result<(), String> {
         for (i, v) in series.iter().enumerate() {
             let c = Palette99::pick(i).to_rgba();
             let name = if k == 0 { format!("q[{}]", i + 1) } else { format!("qd[{}]", i + 1) };
-            chart
-                .draw_series(LineSeries::new(t.iter().copied().zip(v.iter().copied()), c.stroke_width(1)))
-                .map_err(err(path))?
-                .label(name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
+            for (m, r) in pieces(rec).into_iter().enumerate() {
+                let a = chart.draw_series(LineSeries::new(r.map(|j| (t[j], v[j])), c.stroke_width(1))).map_err(err(path))?;
+                if m == 0 {
+                    a.label(name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
+                }
+            }
         }
         chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err(path))?;
     }
@@ -101,7 +119,9 @@ fn phase_planes(path: &Path, rec: &Recording) -> Result<(), String> {
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err(path))?;
         chart.configure_mesh().x_desc(format!("q[{i}] (rad)")).y_desc(format!("qd[{i}] (rad/s)")).draw().map_err(err(path))?;
-        chart.draw_series(LineSeries::new(q.iter().copied().zip(qd.iter().copied()), BLUE.stroke_width(1))).map_err(err(path))?;
+        for r in pieces(rec) {
+            chart.draw_series(LineSeries::new(r.map(|j| (q[j], qd[j])), BLUE.stroke_width(1))).map_err(err(path))?;
+        }
     }
     root.present().map_err(err(path))
 }

@@ -31,6 +31,13 @@ def controller_fmu() -> pathlib.Path:
     return fmu_path("biped_controller")
 
 
+# fmpy's addLoggerProxy keeps ONE global C pointer to the Python logger it was last given, which
+# fmpy's default callbacks (simulate_fmu) also call through. A logger that is garbage-collected
+# leaves it dangling and the next FMU that logs crashes the interpreter, so every logger installed
+# here lives as long as the test session.
+_LOGGERS_KEPT_ALIVE = []
+
+
 class Slave:
     """An FMU2Slave with a logger that keeps every message, and name-based access."""
 
@@ -50,6 +57,7 @@ class Slave:
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(self._callbacks))
+        _LOGGERS_KEPT_ALIVE.append((self._callbacks, self._logger, self))
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="test")
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)

@@ -81,21 +81,8 @@ def test_simulate_alone_at_start_values(controller_fmu):
     assert np.allclose(res["e_torso"], 1.75)
 
 
-# conftest's Slave installs its logger through fmpy's addLoggerProxy, which keeps ONE global C
-# pointer, also used by fmpy's default callbacks (simulate_fmu). When a Slave is garbage-collected
-# that pointer dangles and the next FMU that logs through the default callbacks crashes the
-# interpreter (seen: test_plant_fmu's simulate_fmu after these tests). Keep every logger alive.
-_KEEP_LOGGERS_ALIVE = []
-
-
-def _slave(slave_factory, path):
-    s = slave_factory(path)
-    _KEEP_LOGGERS_ALIVE.append(s)
-    return s
-
-
 def _ready(slave_factory, path, reals=None, integers=None, booleans=None):
-    s = _slave(slave_factory, path)
+    s = slave_factory(path)
     s.fmu.setupExperiment(startTime=0.0)
     s.fmu.enterInitializationMode()
     for name, x in (reals or {}).items():
@@ -161,7 +148,7 @@ def test_gravity_compensation_zero_on_design_slope_and_eq18_otherwise(controller
 
 
 def test_invalid_parameter_is_refused_naming_it(controller_fmu, slave_factory):
-    s = _slave(slave_factory, controller_fmu)
+    s = slave_factory(controller_fmu)
     s.fmu.setupExperiment(startTime=0.0)
     s.fmu.enterInitializationMode()
     s.fmu.setReal([s.vr["phi0"]], [1.0])

@@ -24,7 +24,7 @@ fn col(rec: &Recording, name: &str) -> Result<Vec<f64>, String> {
 /// that the jumps of the relabelling are not drawn as lines.
 fn pieces(rec: &Recording) -> Vec<std::ops::Range<usize>> {
     let n = rec.rows();
-    let Some(steps) = rec.column("step") else { return vec![0..n] };
+    let Some(steps) = rec.column("step") else { return std::iter::once(0..n).collect() };
     let mut v = Vec::new();
     let mut a = 0;
     for i in 1..n {

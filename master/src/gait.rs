@@ -93,7 +93,7 @@ pub const SAMPLE_DT: f64 = 5e-4;
 
 /// Runs one continuous in-process step from `x` and measures the swing clearance.
 pub fn step_geometry(plant: &Params, ctrl: &ControllerParams, x: &[f64; 12], tol: f64) -> StepGeometry {
-    let law = Law::new(ctrl);
+    let law = Law::new(ctrl.clone());
     let (mut q, mut qd) = ([0.0; 6], [0.0; 6]);
     q.copy_from_slice(&x[..6]);
     qd.copy_from_slice(&x[6..]);

@@ -12,98 +12,13 @@
 //!   with the same held input). The communication grid starts at the initial state (`t = 0`).
 
 use crate::poincare::{Crossing, ReturnMap, Section};
-use plant::dynamics::Model;
 use plant::{Biped, EventKind, Params};
 
-pub use controller_params::ControllerParams;
+pub use controller::ControllerParams;
 
-mod controller_params {
-    use plant::Params;
-
-    /// Parameters of the walking controller (mirror of `controller::params::ControllerParams`):
-    /// PD of eq. 15 on the torso (through `tau3`) and the swing foot (through `tau6`), and the
-    /// gravity compensation of eq. 16-18.
-    #[derive(Clone, Debug, PartialEq)]
-    pub struct ControllerParams {
-        pub kp4: f64,
-        pub kd4: f64,
-        pub kp6: f64,
-        pub kd6: f64,
-        /// Desired absolute torso angle `q1+q2+q3`, rad.
-        pub torso_setpoint: f64,
-        /// Desired absolute swing-foot angle `q1+..+q6` (except q3), rad.
-        pub theta6_setpoint: f64,
-        /// Slope the robot walks on (rad) and the slope whose gait it reproduces (rad).
-        pub phi: f64,
-        pub phi0: f64,
-        pub gravity_compensation: bool,
-        /// The model used for the compensation (its `phi` is overridden by `phi` / `phi0`).
-        pub model: Params,
-    }
-
-    impl Default for ControllerParams {
-        fn default() -> Self {
-            ControllerParams {
-                kp4: 150.0,
-                kd4: 100.0,
-                kp6: 80.0,
-                kd6: 10.0,
-                torso_setpoint: 1.75,
-                theta6_setpoint: 0.0,
-                phi: 3.0_f64.to_radians(),
-                phi0: 3.0_f64.to_radians(),
-                gravity_compensation: true,
-                model: Params::reference_gait(),
-            }
-        }
-    }
-}
-
-/// The control law: the same math as `controller::WalkingController` (PD of eq. 15 plus the
-/// gravity compensation `g(q; phi) - g(q; phi0)` on `q2..q6`, without `q5` in phase 3).
-#[derive(Clone, Debug)]
-pub struct Law {
-    p: ControllerParams,
-    m_phi: Option<(Model, Model)>,
-}
-
-impl Law {
-    pub fn new(p: &ControllerParams) -> Self {
-        let m_phi = if p.gravity_compensation && p.phi != p.phi0 {
-            let a = Params { phi: p.phi, ..p.model.clone() };
-            let b = Params { phi: p.phi0, ..p.model.clone() };
-            Some((Model::new(&a), Model::new(&b)))
-        } else {
-            None
-        };
-        Law { p: p.clone(), m_phi }
-    }
-
-    /// Joint torques `[tau1..tau6]` (`tau1 = 0`: the toe is unactuated).
-    #[inline]
-    pub fn torques(&self, q: &[f64; 6], qd: &[f64; 6], phase: i32) -> [f64; 6] {
-        let p = &self.p;
-        let th3 = q[0] + q[1] + q[2];
-        let th3d = qd[0] + qd[1] + qd[2];
-        let th6 = q[0] + q[1] + q[3] + q[4] + q[5];
-        let th6d = qd[0] + qd[1] + qd[3] + qd[4] + qd[5];
-        let mut tau = [0.0; 6];
-        tau[2] = p.kp4 * (p.torso_setpoint - th3) - p.kd4 * th3d;
-        tau[5] = p.kp6 * (p.theta6_setpoint - th6) - p.kd6 * th6d;
-        if let Some((ma, mb)) = &self.m_phi {
-            let ga = ma.gravity_vector(q);
-            let gb = mb.gravity_vector(q);
-            // q2..q6; not q5 in phase 3 (knee locked: tau5 would only load the lock), never q1
-            for i in 1..6 {
-                if i == 4 && phase == 3 {
-                    continue;
-                }
-                tau[i] += ga[i] - gb[i];
-            }
-        }
-        tau
-    }
-}
+/// The control law of both loops: the controller crate's [`controller::WalkingController`]
+/// (PD of eq. 15 plus the gravity compensation of eq. 18), the same law the controller FMU exports.
+pub type Law = controller::WalkingController;
 
 /// Per-step record of a closed-loop run.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -276,7 +191,7 @@ fn crossing(r: StepRecord) -> Crossing {
 
 impl ReturnMap for InProcessMap {
     fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, String> {
-        let law = Law::new(&self.ctrl);
+        let law = Law::new(self.ctrl.clone());
         let mut b = new_biped(&self.plant, x, self.tol)?;
         step_continuous(&mut b, &law).map(crossing)
     }
@@ -297,7 +212,7 @@ pub struct ZohMap {
 
 impl ReturnMap for ZohMap {
     fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, String> {
-        let law = Law::new(&self.ctrl);
+        let law = Law::new(self.ctrl.clone());
         let mut b = new_biped(&self.plant, x, self.tol)?;
         let mut k = 0;
         let mut hold = None;
@@ -327,7 +242,7 @@ fn walk(plant: &Params, x0: &[f64; 12], tol: f64, n_steps: usize, mut step: impl
 
 /// Walks up to `n_steps` steps with the continuous in-process loop from `x0`.
 pub fn simulate_inprocess(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12], n_steps: usize, tol: f64) -> Result<WalkSummary, String> {
-    let law = Law::new(ctrl);
+    let law = Law::new(ctrl.clone());
     walk(plant, x0, tol, n_steps, |b| step_continuous(b, &law))
 }
 
@@ -335,29 +250,8 @@ pub fn simulate_inprocess(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12
 /// The grid `t_k = k dt` runs on through the collisions (as in a co-simulation): the torque held
 /// across a collision was computed before it.
 pub fn simulate_zoh(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12], n_steps: usize, tol: f64, dt: f64) -> Result<WalkSummary, String> {
-    let law = Law::new(ctrl);
+    let law = Law::new(ctrl.clone());
     let mut k = 0;
     let mut hold = None;
     walk(plant, x0, tol, n_steps, |b| step_zoh(b, &law, dt, &mut k, &mut hold))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn zero_compensation_when_slopes_agree() {
-        let c = ControllerParams::default();
-        let law = Law::new(&c);
-        let q = [3.1, -1.4, 0.1, -3.6, -0.2, 1.3];
-        let qd = [0.1, -0.9, 1.0, 0.1, -0.2, -0.7];
-        let t = law.torques(&q, &qd, 2);
-        let th3 = q[0] + q[1] + q[2];
-        let th3d = qd[0] + qd[1] + qd[2];
-        assert!((t[2] - (150.0 * (1.75 - th3) - 100.0 * th3d)).abs() < 1e-12);
-        assert_eq!([t[0], t[1], t[3], t[4]], [0.0; 4]);
-        let comp = Law::new(&ControllerParams { phi: 0.0, ..c });
-        let t2 = comp.torques(&q, &qd, 2);
-        assert!(t2[1] != 0.0 && t2[0] == 0.0);
-    }
 }

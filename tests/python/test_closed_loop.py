@@ -1,0 +1,75 @@
+"""The closed loop stepped by fmpy's FMU2Slave reproduces the Rust master's trajectory.
+
+Both masters use the same Gauss-Seidel order at a fixed communication step:
+plant outputs (q, qd, phase, step) -> controller inputs; controller outputs
+(tau, direct feedthrough) -> plant inputs; fmi2DoStep(plant); fmi2DoStep(controller).
+"""
+import csv
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, fmu_path
+
+STOP, H = 3.0, 1e-3
+# the walking preset that `biped simulate` sets on the plant (plant::Params::reference_gait())
+PRESET = {"K0": -35.0, "KM": 50.0}
+
+
+@pytest.fixture(scope="module")
+def master_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("master") / "run.csv"
+    subprocess.run(
+        ["cargo", "run", "--quiet", "--release", "-p", "biped", "--", "simulate",
+         "--plant", str(fmu_path("biped_plant")), "--controller", str(fmu_path("biped_controller")),
+         "--stop", str(STOP), "--step", str(H), "--out", str(out)],
+        cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    with open(out) as f:
+        rows = list(csv.reader(f))
+    header, data = rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def test_fmpy_gauss_seidel_loop_matches_the_rust_master(master_run, slave_factory):
+    ref = master_run
+    plant = slave_factory(fmu_path("biped_plant"))
+    ctrl = slave_factory(fmu_path("biped_controller"))
+    names6 = lambda p: [f"{p}[{i}]" for i in range(1, 7)]  # noqa: E731
+    plant.fmu.setupExperiment(startTime=0.0)
+    plant.fmu.enterInitializationMode()
+    plant.set(**PRESET)
+    plant.set(**{f"q0[{i}]": ref[f"q[{i}]"][0] for i in range(1, 7)})
+    plant.set(**{f"qd0[{i}]": ref[f"qd[{i}]"][0] for i in range(1, 7)})
+    plant.fmu.exitInitializationMode()
+    ctrl.fmu.setupExperiment(startTime=0.0)
+    ctrl.fmu.enterInitializationMode()
+    ctrl.fmu.exitInitializationMode()
+
+    pv = lambda s, ns: [s.vr[n] for n in ns]  # noqa: E731
+    p_out = pv(plant, names6("q") + names6("qd"))
+    c_in = pv(ctrl, names6("q") + names6("qd"))
+    p_int = pv(plant, ["phase", "step"])
+    c_int = pv(ctrl, ["phase", "step"])
+    c_tau, p_tau = pv(ctrl, names6("tau")), pv(plant, names6("tau"))
+    n = int(round(STOP / H))
+    traj = np.empty((n + 1, 12))
+    t = 0.0
+    for k in range(n + 1):
+        x = plant.fmu.getReal(p_out)
+        traj[k] = x
+        if k == n:
+            break
+        ctrl.fmu.setReal(c_in, x)
+        ctrl.fmu.setInteger(c_int, plant.fmu.getInteger(p_int))
+        plant.fmu.setReal(p_tau, ctrl.fmu.getReal(c_tau))
+        plant.fmu.doStep(t, H)
+        ctrl.fmu.doStep(t, H)
+        t = (k + 1) * H
+    assert len(ref["time"]) == n + 1
+    assert np.allclose(ref["time"], np.arange(n + 1) * H, rtol=0, atol=1e-12)
+    master = np.column_stack([ref[c] for c in names6("q") + names6("qd")])
+    assert plant.fmu.getInteger([plant.vr["step"]])[0] >= 2, "the loop must walk through collisions"
+    err = np.max(np.abs(master - traj))
+    print(f"max deviation between the fmpy loop and the Rust master: {err:.3e}")
+    assert err <= 1e-9, f"max deviation {err}"

@@ -289,6 +289,8 @@ pub struct ModelInfo {
 #[derive(Debug, Clone)]
 pub struct VariableTable {
     vars: Vec<Variable>,
+    /// `(vr, index into vars)`, sorted by `vr`: `by_vr` is on every get/set's path.
+    by_vr: Vec<(u32, usize)>,
 }
 
 impl VariableTable {
@@ -302,7 +304,9 @@ impl VariableTable {
         if let Err(e) = Self::check(&vars) {
             panic!("malformed variable table: {e}");
         }
-        VariableTable { vars }
+        let mut by_vr: Vec<(u32, usize)> = vars.iter().enumerate().map(|(i, v)| (v.vr, i)).collect();
+        by_vr.sort_unstable();
+        VariableTable { vars, by_vr }
     }
 
     fn check(vars: &[Variable]) -> Result<(), String> {
@@ -348,7 +352,8 @@ impl VariableTable {
     }
 
     pub fn by_vr(&self, vr: u32) -> Option<&Variable> {
-        self.vars.iter().find(|v| v.vr == vr)
+        let i = self.by_vr.binary_search_by_key(&vr, |&(r, _)| r).ok()?;
+        Some(&self.vars[self.by_vr[i].1])
     }
 
     pub fn by_name(&self, name: &str) -> Option<&Variable> {

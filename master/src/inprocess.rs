@@ -63,14 +63,30 @@ fn split(x: &[f64; 12]) -> ([f64; 6], [f64; 6]) {
 }
 
 /// Tracks the events of one step.
-#[derive(Default)]
 struct StepEvents {
     t0: f64,
+    toe0: f64,
     foot: Option<f64>,
     knee: Option<f64>,
 }
 
 impl StepEvents {
+    fn start(b: &Biped) -> Self {
+        StepEvents { t0: b.state.t, toe0: b.state.toe_y, foot: None, knee: None }
+    }
+
+    /// The record of the step that `b`'s ground collision just ended.
+    fn record(&self, b: &Biped) -> StepRecord {
+        StepRecord {
+            t_collision: b.state.t,
+            period: b.state.t - self.t0,
+            step_length: b.state.toe_y - self.toe0,
+            t_foot_rotation: self.foot,
+            t_knee_strike: self.knee,
+            x: x_of(b),
+        }
+    }
+
     fn note(&mut self, kind: EventKind, t: f64) {
         match kind {
             EventKind::FootRotation if self.foot.is_none() => self.foot = Some(t - self.t0),
@@ -88,22 +104,14 @@ pub const MAX_STEP_TIME: f64 = 5.0;
 
 /// Advances the continuous closed loop until the next ground collision.
 fn step_continuous(b: &mut Biped, law: &Law) -> Result<StepRecord, String> {
-    let mut ev = StepEvents { t0: b.state.t, ..Default::default() };
-    let toe0 = b.state.toe_y;
+    let mut ev = StepEvents::start(b);
     let t_max = b.state.t + MAX_STEP_TIME;
     loop {
         let phase = b.phase();
         let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
         match b.advance_to_event(t_max, &mut input) {
             Ok(Some(EventKind::GroundCollision)) => {
-                return Ok(StepRecord {
-                    t_collision: b.state.t,
-                    period: b.state.t - ev.t0,
-                    step_length: b.state.toe_y - toe0,
-                    t_foot_rotation: ev.foot,
-                    t_knee_strike: ev.knee,
-                    x: x_of(b),
-                });
+                return Ok(ev.record(b));
             }
             Ok(Some(k)) => ev.note(k, b.state.t),
             Ok(None) => {
@@ -122,8 +130,7 @@ fn step_continuous(b: &mut Biped, law: &Law) -> Result<StepRecord, String> {
 /// communication step that contains a ground collision has been started; returns the collision's
 /// record (the state right after it). `hold` carries the torque held over the current step.
 fn step_zoh(b: &mut Biped, law: &Law, dt: f64, k: &mut u64, hold: &mut Option<(f64, [f64; 6])>) -> Result<StepRecord, String> {
-    let mut ev = StepEvents { t0: b.state.t, ..Default::default() };
-    let toe0 = b.state.toe_y;
+    let mut ev = StepEvents::start(b);
     let t_max = b.state.t + MAX_STEP_TIME;
     loop {
         // communication point
@@ -143,14 +150,7 @@ fn step_zoh(b: &mut Biped, law: &Law, dt: f64, k: &mut u64, hold: &mut Option<(f
         let mut input = |_t: f64, _q: &[f64; 6], _qd: &[f64; 6]| (tau, [0.0; 6]);
         match b.advance_to_event(t_end, &mut input) {
             Ok(Some(EventKind::GroundCollision)) => {
-                return Ok(StepRecord {
-                    t_collision: b.state.t,
-                    period: b.state.t - ev.t0,
-                    step_length: b.state.toe_y - toe0,
-                    t_foot_rotation: ev.foot,
-                    t_knee_strike: ev.knee,
-                    x: x_of(b),
-                });
+                return Ok(ev.record(b));
             }
             Ok(Some(kind)) => ev.note(kind, b.state.t),
             Ok(None) => {

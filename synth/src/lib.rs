@@ -1,0 +1,1 @@
+//! LMI synthesis (being written).

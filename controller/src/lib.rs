@@ -11,8 +11,10 @@
 //! `(q, qd, phase)`. See `controller/README.md`.
 
 pub mod gravity_comp;
+pub mod lpv;
 pub mod params;
 pub mod pd;
+pub mod reference;
 
 pub use gravity_comp::gravity_compensation;
 pub use params::ControllerParams;

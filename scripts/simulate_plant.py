@@ -3,7 +3,8 @@
 
 Two runs:
   fall  the plant alone with zero torques from the paper's zero-velocity stance
-        (swing knee flexed): it collapses and the failure is reported;
+        (swing knee flexed, the paper's K0 = -10, KM = 30): it collapses and the
+        failure is reported;
   walk  the plant driven by the paper's PD controller (eq 15), written here in
         Python and stepped with fmpy's FMU2Slave at a fixed communication
         step, from the reference gait of docs/model.md (K0 = -35, KM = 50,
@@ -94,8 +95,15 @@ def walk(fmu_path, stop, h, tmp):
     return np.array([tuple(r) for r in rows], dtype=dtype)
 
 
+# The paper's zero-velocity stance (q2 = -1.3) with the swing knee flexed by 0.3 rad and the swing
+# foot parallel to the ground, 5 cm up, and the paper's spring values.
+FALL_START = {**{f"q0[{i + 1}]": q for i, q in enumerate([math.pi, -1.3, -0.6, -3.68, -0.3, 2.14])},
+              **{f"qd0[{i}]": 0.0 for i in range(1, 7)}, "K0": -10.0, "KM": 30.0}
+
+
 def fall(fmu_path, stop, h):
-    return simulate_fmu(str(fmu_path), stop_time=stop, output_interval=h, output=list(COLUMNS))
+    return simulate_fmu(str(fmu_path), stop_time=stop, output_interval=h, output=list(COLUMNS),
+                        start_values=FALL_START)
 
 
 def write_csv(path, res):

@@ -56,8 +56,11 @@ impl std::error::Error for ReferenceError {}
 pub struct Quintic {
     pub t0: f64,
     pub t1: f64,
-    /// Coefficients in normalised time.
+    /// Coefficients in normalised time `s` (used for `s <= 1/2`).
     pub a: [f64; 6],
+    /// The same polynomial in `r = 1 - s` (used for `s > 1/2`), so that both ends' boundary
+    /// conditions are met to rounding, whatever `T`.
+    pub b: [f64; 6],
     pub start: Boundary,
     pub end: Boundary,
     pub after: AfterEnd,
@@ -73,18 +76,13 @@ impl Quintic {
             return Err(ReferenceError("reference: t1 must be greater than t0"));
         }
         let tt = t1 - t0;
-        let h = end.q - start.q;
         let (v0, v1) = (start.qd * tt, end.qd * tt);
         let (a0, a1) = (start.qdd * tt * tt, end.qdd * tt * tt);
-        let a = [
-            start.q,
-            v0,
-            0.5 * a0,
-            0.5 * (20.0 * h - (8.0 * v1 + 12.0 * v0) - (3.0 * a0 - a1)),
-            0.5 * (-30.0 * h + (14.0 * v1 + 16.0 * v0) + (3.0 * a0 - 2.0 * a1)),
-            0.5 * (12.0 * h - 6.0 * (v1 + v0) + (a1 - a0)),
-        ];
-        Ok(Quintic { t0, t1, a, start, end, after })
+        // p(s) from (q0, V0, A0) at s = 0 to (q1, V1, A1) at s = 1; P(r) = p(1 - r) runs from
+        // (q1, -V1, A1) to (q0, -V0, A0).
+        let a = normalised_coeffs(start.q, v0, a0, end.q, v1, a1);
+        let b = normalised_coeffs(end.q, -v1, a1, start.q, -v0, a0);
+        Ok(Quintic { t0, t1, a, b, start, end, after })
     }
 
     pub fn duration(&self) -> f64 {
@@ -107,12 +105,36 @@ impl Quintic {
         }
         let tt = self.duration();
         let s = (t - self.t0) / tt;
-        let a = &self.a;
-        let q = a[0] + s * (a[1] + s * (a[2] + s * (a[3] + s * (a[4] + s * a[5]))));
-        let dq = a[1] + s * (2.0 * a[2] + s * (3.0 * a[3] + s * (4.0 * a[4] + s * 5.0 * a[5])));
-        let ddq = 2.0 * a[2] + s * (6.0 * a[3] + s * (12.0 * a[4] + s * 20.0 * a[5]));
-        (q, dq / tt, ddq / (tt * tt))
+        if s <= 0.5 {
+            let (q, dq, ddq) = horner(&self.a, s);
+            (q, dq / tt, ddq / (tt * tt))
+        } else {
+            let r = (self.t1 - t) / tt;
+            let (q, dq, ddq) = horner(&self.b, r);
+            (q, -dq / tt, ddq / (tt * tt))
+        }
     }
+}
+
+/// Quintic on `[0, 1]` with value, slope, curvature `(p0, v0, a0)` at 0 and `(p1, v1, a1)` at 1.
+fn normalised_coeffs(p0: f64, v0: f64, a0: f64, p1: f64, v1: f64, a1: f64) -> [f64; 6] {
+    let h = p1 - p0;
+    [
+        p0,
+        v0,
+        0.5 * a0,
+        0.5 * (20.0 * h - (8.0 * v1 + 12.0 * v0) - (3.0 * a0 - a1)),
+        0.5 * (-30.0 * h + (14.0 * v1 + 16.0 * v0) + (3.0 * a0 - 2.0 * a1)),
+        0.5 * (12.0 * h - 6.0 * (v1 + v0) + (a1 - a0)),
+    ]
+}
+
+/// `(p, p', p'')` at `s`.
+fn horner(a: &[f64; 6], s: f64) -> (f64, f64, f64) {
+    let q = a[0] + s * (a[1] + s * (a[2] + s * (a[3] + s * (a[4] + s * a[5]))));
+    let dq = a[1] + s * (2.0 * a[2] + s * (3.0 * a[3] + s * (4.0 * a[4] + s * 5.0 * a[5])));
+    let ddq = 2.0 * a[2] + s * (6.0 * a[3] + s * (12.0 * a[4] + s * 20.0 * a[5]));
+    (q, dq, ddq)
 }
 
 /// Reference values of `N` joints at one time.
@@ -197,10 +219,11 @@ mod tests {
             let (q, qd, qdd) = p.eval(p.t0);
             assert!((q - p.start.q).abs() < 1e-12 && (qd - p.start.qd).abs() < 1e-12 && (qdd - p.start.qdd).abs() < 1e-12, "start {p:?}");
             let (q, qd, qdd) = p.eval(p.t1);
-            let scale = 1.0 / p.duration().powi(2);
-            assert!((q - p.end.q).abs() < 1e-12, "q1 {} vs {}", q, p.end.q);
-            assert!((qd - p.end.qd).abs() < 1e-12 * scale.max(1.0), "qd1 {} vs {}", qd, p.end.qd);
-            assert!((qdd - p.end.qdd).abs() < 1e-12 * scale.max(1.0), "qdd1 {} vs {}", qdd, p.end.qdd);
+            assert!((q - p.end.q).abs() < 1e-12 && (qd - p.end.qd).abs() < 1e-12 && (qdd - p.end.qdd).abs() < 1e-12, "end {p:?}");
+            // both representations agree where they meet (s = 1/2)
+            let (qa, qda, qdda) = horner(&p.a, 0.5);
+            let (qb, qdb, qddb) = horner(&p.b, 0.5);
+            assert!((qa - qb).abs() < 1e-12 && (qda + qdb).abs() < 1e-12 && (qdda - qddb).abs() < 1e-11, "s = 1/2: {} {} {}", qa - qb, qda + qdb, qdda - qddb);
         }
     }
 
@@ -230,6 +253,7 @@ mod tests {
     fn rest_to_rest_is_the_symmetric_minimum_jerk_profile() {
         let p = Quintic::new(2.0, 4.0, Boundary::new(1.0, 0.0, 0.0), Boundary::new(3.0, 0.0, 0.0), AfterEnd::Hold).unwrap();
         assert_eq!(p.a, [1.0, 0.0, 0.0, 20.0, -30.0, 12.0]);
+        assert_eq!(p.b, [3.0, 0.0, 0.0, -20.0, 30.0, -12.0]);
         let (q, qd, qdd) = p.eval(3.0);
         assert!((q - 2.0).abs() < 1e-15);
         assert!((qd - 15.0 / 8.0).abs() < 1e-15); // h/T * 15/8

@@ -22,20 +22,7 @@ pub const MAP_TOL: f64 = 1e-11;
 /// (`[q; qd]`), with [`gait_plant`] and [`gait_controller`]: `K0 = -35`, `KM = 50`, torso set
 /// point 1.75 rad, all else the paper (Table 1, gains 150/100/80/10, `theta6d = 0`, slope 3 deg).
 /// Measured by `find_gait_3deg()` (integrator tol [`MAP_TOL`], Newton tol 1e-10).
-pub const GAIT_3DEG: [f64; 12] = [
-    3.138164122173962,
-    -1.4363604269111279,
-    0.10683242742738643,
-    -3.6697836974568823,
-    0.0,
-    1.376437137735047,
-    0.0,
-    -0.9552894828648294,
-    0.9984079484590372,
-    0.12785649614179315,
-    0.0,
-    -0.707675028299263,
-];
+pub const GAIT_3DEG: [f64; 12] = plant::params::REFERENCE_GAIT_X0;
 
 /// Plant parameters of the gait: `Params::reference_gait()` (`K0 = -35`, `KM = 50`, 3 deg).
 pub fn gait_plant() -> Params {

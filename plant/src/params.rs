@@ -47,6 +47,25 @@ impl Default for Params {
     }
 }
 
+/// The fixed point of the walking gait at 3 degrees (`[q; qd]` just after a ground collision) with
+/// [`Params::reference_gait`] and the walking controller (torso set point 1.75 rad, the paper's
+/// gains), found by the in-process Newton search of `master::gait::find_gait_3deg` and checked
+/// against it by a test there (`docs/results.md`, section 1).
+pub const REFERENCE_GAIT_X0: [f64; 12] = [
+    3.138164122173962,
+    -1.4363604269111279,
+    0.10683242742738643,
+    -3.6697836974568823,
+    0.0,
+    1.376437137735047,
+    0.0,
+    -0.9552894828648294,
+    0.9984079484590372,
+    0.12785649614179315,
+    0.0,
+    -0.707675028299263,
+];
+
 impl Params {
     /// The stable reference-gait preset of the project notes (K0 = -35, KM = 50).
     pub fn reference_gait() -> Self {

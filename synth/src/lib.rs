@@ -1,1 +1,18 @@
-//! LMI synthesis (being written).
+//! Offline H-infinity synthesis for the biped: LMI assembly, SDP solution with Clarabel
+//! (PSD triangle cones), and verification.
+//!
+//! Modules:
+//! * [`svec`]: symmetric matrix <-> vector in Clarabel's convention (column-major upper
+//!   triangle, off-diagonals times sqrt 2);
+//! * [`lmi`]: problem builder (scalar and symmetric matrix variables, LMIs `F(x) <= -eps I` /
+//!   `F(x) >= eps I`, linear objective) and assembly into `A x + s = b`;
+//! * [`solve`]: Clarabel call, status mapping;
+//! * [`verify`]: eigenvalue margins of LMIs at a solution;
+//! * [`hinf_lti`]: LTI state-feedback H-infinity by the LMI of the paper's eq. 21 (constant
+//!   `X`, `C2 = 0`) and by Riccati bisection, as a reference.
+
+pub mod hinf_lti;
+pub mod lmi;
+pub mod solve;
+pub mod svec;
+pub mod verify;

@@ -31,28 +31,17 @@ def master_run(tmp_path_factory):
     return {name: data[:, i] for i, name in enumerate(header)}
 
 
-def test_fmpy_gauss_seidel_loop_matches_the_rust_master(master_run, slave_factory):
-    ref = master_run
-    plant = slave_factory(fmu_path("biped_plant"))
-    ctrl = slave_factory(fmu_path("biped_controller"))
-    names6 = lambda p: [f"{p}[{i}]" for i in range(1, 7)]  # noqa: E731
-    plant.fmu.setupExperiment(startTime=0.0)
-    plant.fmu.enterInitializationMode()
-    plant.set(**PRESET)
-    plant.set(**{f"q0[{i}]": ref[f"q[{i}]"][0] for i in range(1, 7)})
-    plant.set(**{f"qd0[{i}]": ref[f"qd[{i}]"][0] for i in range(1, 7)})
-    plant.fmu.exitInitializationMode()
-    ctrl.fmu.setupExperiment(startTime=0.0)
-    ctrl.fmu.enterInitializationMode()
-    ctrl.fmu.exitInitializationMode()
+def names6(prefix):
+    return [f"{prefix}[{i}]" for i in range(1, 7)]
 
-    pv = lambda s, ns: [s.vr[n] for n in ns]  # noqa: E731
-    p_out = pv(plant, names6("q") + names6("qd"))
-    c_in = pv(ctrl, names6("q") + names6("qd"))
-    p_int = pv(plant, ["phase", "step"])
-    c_int = pv(ctrl, ["phase", "step"])
-    c_tau, p_tau = pv(ctrl, names6("tau")), pv(plant, names6("tau"))
-    n = int(round(STOP / H))
+
+def gauss_seidel(plant, ctrl, stop, h):
+    """Steps the initialised plant and controller slaves; returns [q, qd] at every communication point."""
+    vrs = lambda s, ns: [s.vr[n] for n in ns]  # noqa: E731
+    p_out, c_in = vrs(plant, names6("q") + names6("qd")), vrs(ctrl, names6("q") + names6("qd"))
+    p_int, c_int = vrs(plant, ["phase", "step"]), vrs(ctrl, ["phase", "step"])
+    c_tau, p_tau = vrs(ctrl, names6("tau")), vrs(plant, names6("tau"))
+    n = int(round(stop / h))
     traj = np.empty((n + 1, 12))
     t = 0.0
     for k in range(n + 1):
@@ -63,9 +52,29 @@ def test_fmpy_gauss_seidel_loop_matches_the_rust_master(master_run, slave_factor
         ctrl.fmu.setReal(c_in, x)
         ctrl.fmu.setInteger(c_int, plant.fmu.getInteger(p_int))
         plant.fmu.setReal(p_tau, ctrl.fmu.getReal(c_tau))
-        plant.fmu.doStep(t, H)
-        ctrl.fmu.doStep(t, H)
-        t = (k + 1) * H
+        plant.fmu.doStep(t, h)
+        ctrl.fmu.doStep(t, h)
+        t = (k + 1) * h
+    return traj
+
+
+def initialise(slave, **values):
+    slave.fmu.setupExperiment(startTime=0.0)
+    slave.fmu.enterInitializationMode()
+    slave.set(**values)
+    slave.fmu.exitInitializationMode()
+
+
+def test_fmpy_gauss_seidel_loop_matches_the_rust_master(master_run, slave_factory):
+    ref = master_run
+    plant = slave_factory(fmu_path("biped_plant"))
+    ctrl = slave_factory(fmu_path("biped_controller"))
+    initialise(plant, **PRESET,
+               **{f"q0[{i}]": ref[f"q[{i}]"][0] for i in range(1, 7)},
+               **{f"qd0[{i}]": ref[f"qd[{i}]"][0] for i in range(1, 7)})
+    initialise(ctrl)
+    traj = gauss_seidel(plant, ctrl, STOP, H)
+    n = int(round(STOP / H))
     assert len(ref["time"]) == n + 1
     assert np.allclose(ref["time"], np.arange(n + 1) * H, rtol=0, atol=1e-12)
     master = np.column_stack([ref[c] for c in names6("q") + names6("qd")])
@@ -73,3 +82,13 @@ def test_fmpy_gauss_seidel_loop_matches_the_rust_master(master_run, slave_factor
     err = np.max(np.abs(master - traj))
     print(f"max deviation between the fmpy loop and the Rust master: {err:.3e}")
     assert err <= 1e-9, f"max deviation {err}"
+
+
+def test_the_two_fmus_walk_with_their_default_values(slave_factory):
+    plant = slave_factory(fmu_path("biped_plant"))
+    ctrl = slave_factory(fmu_path("biped_controller"))
+    initialise(plant)
+    initialise(ctrl)
+    gauss_seidel(plant, ctrl, 3.5, H)
+    assert plant.fmu.getInteger([plant.vr["step"]])[0] == 3
+    assert plant.fmu.getBoolean([plant.vr["fallen"]]) == [False]

@@ -37,6 +37,8 @@ def test_model_description_names_and_units(plant_fmu):
 
 def _fall(plant_fmu, **start):
     values = {f"q0[{i + 1}]": q for i, q in enumerate(Q0)}
+    values.update({f"qd0[{i}]": 0.0 for i in range(1, 7)})
+    values.update({"K0": -10.0, "KM": 30.0})  # the paper's spring
     values.update(start)
     out = [f"q[{i}]" for i in range(1, 7)] + ["E", "phase", "step", "fallen", "failure", "t_event", "hip_z"]
     return simulate_fmu(str(plant_fmu), stop_time=5.0, output_interval=1e-3, start_values=values, output=out)

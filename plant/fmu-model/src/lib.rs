@@ -12,15 +12,30 @@ use fmi::vars::{si_units, DefaultExperiment, ModelInfo, Variable, VariableTable}
 use plant::contact::GroundReaction;
 use plant::hybrid::{Biped, EventKind, Failure, FootContact, HybridState, Knee};
 use std::cell::OnceCell;
-use plant::params::Params;
+use plant::params::{Params, REFERENCE_GAIT_X0};
 use std::path::Path;
 use std::sync::OnceLock;
 
-/// Paper's zero-velocity stance (q2 = -1.3, the sign typo of the printed
-/// vector corrected) with the swing knee flexed by 0.3 rad and the swing foot
-/// kept parallel to the ground, 5 cm above it.
-pub const DEFAULT_Q0: [f64; 6] = [std::f64::consts::PI, -1.3, -0.6, -3.68, -0.3, 2.14];
-pub const DEFAULT_QD0: [f64; 6] = [0.0; 6];
+/// Default initial state: the walking gait's fixed point just after a ground collision
+/// ([`plant::params::REFERENCE_GAIT_X0`]), so that the plant with the default controller FMU walks.
+pub const DEFAULT_Q0: [f64; 6] = first6(&REFERENCE_GAIT_X0);
+pub const DEFAULT_QD0: [f64; 6] = last6(&REFERENCE_GAIT_X0);
+
+const fn first6(x: &[f64; 12]) -> [f64; 6] {
+    [x[0], x[1], x[2], x[3], x[4], x[5]]
+}
+
+const fn last6(x: &[f64; 12]) -> [f64; 6] {
+    [x[6], x[7], x[8], x[9], x[10], x[11]]
+}
+
+/// Default parameters: Table 1 with the walking preset of the ankle spring (`K0 = -35` N m,
+/// `KM = 50` N m/rad; the paper's printed `K0 = -10`, `KM = 30` give no stable gait in this model,
+/// docs/results.md).
+fn default_params() -> Params {
+    Params::reference_gait()
+}
+
 /// Default integrator tolerance (relative and absolute).
 pub const DEFAULT_TOL: f64 = 1e-9;
 
@@ -108,7 +123,7 @@ pub fn slots() -> &'static [(Slot, Variable)] {
 }
 
 fn build_slots() -> Vec<(Slot, Variable)> {
-    let p = Params::default();
+    let p = default_params();
     let mut s: Vec<(Slot, Box<dyn Fn(u32) -> Variable>)> = Vec::new();
     for i in 0..6 {
         let n = i + 1;
@@ -210,8 +225,8 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     }
     let (k0, km, phi, g0, mu, fh) = (p.k0, p.km, p.phi, p.g0, p.mu, p.fall_height);
     let more: Vec<(Slot, Box<dyn Fn(u32) -> Variable>)> = vec![
-        (Slot::K0, Box::new(move |vr| Variable::real_parameter("K0", vr, k0, Some("N.m"), "Ankle spring preload (eq 2: tau_M = K0 - KM*q2 on the stance ankle)"))),
-        (Slot::KM, Box::new(move |vr| Variable::real_parameter("KM", vr, km, Some("N.m/rad"), "Ankle spring stiffness (eq 2)"))),
+        (Slot::K0, Box::new(move |vr| Variable::real_parameter("K0", vr, k0, Some("N.m"), "Ankle spring preload (eq 2: tau_M = K0 - KM*q2 on the stance ankle); default: the walking preset, paper -10"))),
+        (Slot::KM, Box::new(move |vr| Variable::real_parameter("KM", vr, km, Some("N.m/rad"), "Ankle spring stiffness (eq 2); default: the walking preset, paper 30"))),
         (Slot::Phi, Box::new(move |vr| Variable::real_parameter("phi", vr, phi, Some("rad"), "Ground slope (downhill along +Y)"))),
         (Slot::G0, Box::new(move |vr| Variable::real_parameter("g0", vr, g0, Some("m/s2"), "Gravitational acceleration").with_min(0.0))),
         (Slot::Mu, Box::new(move |vr| Variable::real_parameter("mu", vr, mu, Some("1"), "Coulomb friction coefficient between stance foot and ground").with_min(0.0))),
@@ -288,7 +303,7 @@ struct Derived {
 
 impl Default for PlantFmu {
     fn default() -> Self {
-        PlantFmu { params: Params::default(), q0: DEFAULT_Q0, qd0: DEFAULT_QD0, tol: DEFAULT_TOL, tau: [0.0; 6], d: [0.0; 6], sim: None, collision: CollisionRecord::initial(DEFAULT_Q0, DEFAULT_QD0), derived: OnceCell::new() }
+        PlantFmu { params: default_params(), q0: DEFAULT_Q0, qd0: DEFAULT_QD0, tol: DEFAULT_TOL, tau: [0.0; 6], d: [0.0; 6], sim: None, collision: CollisionRecord::initial(DEFAULT_Q0, DEFAULT_QD0), derived: OnceCell::new() }
     }
 }
 

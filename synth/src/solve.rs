@@ -1,0 +1,118 @@
+//! Solve an assembled [`Problem`] with Clarabel's interior-point method.
+
+use std::fmt;
+use std::time::{Duration, Instant};
+
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus};
+
+use crate::lmi::{Problem, SymVar, Var};
+
+/// Solver options (mapped onto `clarabel::solver::DefaultSettings`).
+#[derive(Clone, Debug)]
+pub struct SolveOptions {
+    /// Print Clarabel's iteration log.
+    pub verbose: bool,
+    /// Iteration limit.
+    pub max_iter: u32,
+    /// Used for Clarabel's `tol_gap_abs`, `tol_gap_rel` and `tol_feas`.
+    pub tol: f64,
+    /// Accept `AlmostSolved` (reduced accuracy) as a solution instead of an error.
+    pub accept_almost_solved: bool,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        Self { verbose: false, max_iter: 200, tol: 1e-9, accept_almost_solved: false }
+    }
+}
+
+/// A solution reported `Solved` (or `AlmostSolved` if accepted) by Clarabel.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    /// Clarabel's status.
+    pub status: SolverStatus,
+    /// Primal objective `c^T x`.
+    pub objective: f64,
+    /// Dual objective.
+    pub objective_dual: f64,
+    /// Primal solution (all scalar decision variables).
+    pub x: Vec<f64>,
+    /// Clarabel's own solve time (seconds, includes its setup).
+    pub solve_time: f64,
+    /// Wall time of assembly + solver setup + solve.
+    pub wall_time: Duration,
+    /// Interior-point iterations.
+    pub iterations: u32,
+}
+
+impl Solution {
+    /// Value of a scalar variable.
+    pub fn value(&self, v: Var) -> f64 {
+        self.x[v.0]
+    }
+
+    /// Value of a symmetric matrix variable.
+    pub fn sym_value(&self, v: &SymVar) -> nalgebra::DMatrix<f64> {
+        v.value(&self.x)
+    }
+}
+
+/// Why no solution was returned.
+#[derive(Clone, Debug)]
+pub enum SolveError {
+    /// Clarabel refused the data (dimension or settings error).
+    Setup(String),
+    /// Clarabel finished with a status other than `Solved` (e.g. `PrimalInfeasible`:
+    /// the LMIs have no solution with the requested margins).
+    NotSolved {
+        /// The status reported.
+        status: SolverStatus,
+        /// Iterations used.
+        iterations: u32,
+    },
+}
+
+impl fmt::Display for SolveError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SolveError::Setup(e) => write!(f, "Clarabel setup failed: {e}"),
+            SolveError::NotSolved { status, iterations } => {
+                write!(f, "Clarabel finished with status {status:?} after {iterations} iterations")
+            }
+        }
+    }
+}
+
+impl std::error::Error for SolveError {}
+
+/// Assemble `problem` and solve it with Clarabel.
+pub fn solve(problem: &Problem, opts: &SolveOptions) -> Result<Solution, SolveError> {
+    let t0 = Instant::now();
+    let asm = problem.assemble();
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(opts.verbose)
+        .max_iter(opts.max_iter)
+        .tol_gap_abs(opts.tol)
+        .tol_gap_rel(opts.tol)
+        .tol_feas(opts.tol)
+        .build()
+        .map_err(|e| SolveError::Setup(e.to_string()))?;
+    let mut solver = DefaultSolver::new(&asm.p, &asm.q, &asm.a, &asm.b, &asm.cones, settings)
+        .map_err(|e| SolveError::Setup(e.to_string()))?;
+    solver.solve();
+    let s = &solver.solution;
+    let ok = s.status == SolverStatus::Solved
+        || (opts.accept_almost_solved && s.status == SolverStatus::AlmostSolved);
+    if !ok {
+        return Err(SolveError::NotSolved { status: s.status, iterations: s.iterations });
+    }
+    Ok(Solution {
+        status: s.status,
+        objective: s.obj_val,
+        objective_dual: s.obj_val_dual,
+        x: s.x.clone(),
+        solve_time: s.solve_time,
+        wall_time: t0.elapsed(),
+        iterations: s.iterations,
+    })
+}

@@ -293,6 +293,16 @@ pub fn w_from_disturbance(model: &Model, phase: Phase, q: &[f64; 6], qd: &[f64; 
     }
 }
 
+/// The scheduling parameters of a tracking error state: `rho = (q2~, q3~, q4~) = (x~[5], x~[6], x~[7])`.
+pub fn rho_from_error(x: &Vec10) -> [f64; 3] {
+    [x[5], x[6], x[7]]
+}
+
+/// Whether `rho` lies in [`RHO_BOX`] (closed box).
+pub fn rho_in_box(rho: &[f64; 3]) -> bool {
+    (0..3).all(|k| rho[k] >= RHO_BOX[k][0] && rho[k] <= RHO_BOX[k][1])
+}
+
 /// The state at which [`a_of_rho`] evaluates `A`: `q = reference_q` with `q[1..=3] += rho`,
 /// `qd = reference_qd`.
 pub fn scheduling_state(rho: &[f64; 3], reference_q: &[f64; 6], reference_qd: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
@@ -589,6 +599,45 @@ mod tests {
     }
 
     #[test]
+    fn rho_is_the_position_error_of_joints_2_to_4() {
+        let x = Vec10::from_fn(|i, _| i as f64 * 0.01);
+        assert_eq!(rho_from_error(&x), [0.05, 0.06, 0.07]);
+        let q = [9.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+        let x = error_state(&q, &[0.0; 6], &[0.0, 0.9, 2.1, 2.5, 0.0, 0.0], &[0.0; 6]);
+        let rho = rho_from_error(&x);
+        assert!((rho[0] - 0.1).abs() < 1e-15 && (rho[1] + 0.1).abs() < 1e-15 && (rho[2] - 0.5).abs() < 1e-15);
+        assert!(rho_in_box(&rho));
+        assert!(rho_in_box(&[0.3, -0.4, 0.8]));
+        assert!(!rho_in_box(&[0.31, 0.0, 0.0]) && !rho_in_box(&[0.0, -0.41, 0.0]) && !rho_in_box(&[0.0, 0.0, 0.81]));
+    }
+
+    /// `cargo test -p controller --release -- --nocapture fig7_norm_report`: `||A||_F` at the
+    /// notes' fixed point (as reference) for a variation of one error at a time (the paper's Fig. 7).
+    #[test]
+    fn fig7_norm_report() {
+        let model = Model::new(&Params::reference_gait());
+        for phase in [Phase::Flat, Phase::Toe] {
+            let a0 = a_matrix(&model, phase, &FP_Q, &FP_QD).norm();
+            println!("{phase:?}: ||A|| at the fixed point = {a0:.4}");
+            for (name, idx, range, vel) in
+                [("q2~", 1, 0.3, false), ("q3~", 2, 0.4, false), ("q4~", 3, 0.8, false), ("q5~", 4, 0.8, false), ("q6~", 5, 0.8, false), ("q2~'", 1, 1.5, true), ("q3~'", 2, 2.0, true), ("q4~'", 3, 3.0, true), ("q5~'", 4, 3.0, true), ("q6~'", 5, 3.0, true)]
+            {
+                let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
+                for k in -10..=10 {
+                    let (mut q, mut qd) = (FP_Q, FP_QD);
+                    let e = range * k as f64 / 10.0;
+                    if vel { qd[idx] += e } else { q[idx] += e }
+                    let n = a_matrix(&model, phase, &q, &qd).norm();
+                    assert!(n.is_finite());
+                    lo = lo.min(n);
+                    hi = hi.max(n);
+                }
+                println!("  {name:5} in +-{range}: ||A|| in [{lo:.4}, {hi:.4}]");
+            }
+        }
+    }
+
+    #[test]
     fn a_of_rho_evaluates_at_the_shifted_reference() {
         let model = Model::new(&Params::reference_gait());
         let (q_d, qd_d) = (FP_Q, FP_QD);
@@ -600,6 +649,14 @@ mod tests {
                 assert_eq!(a, a_matrix(&model, phase, &q, &qd_d));
                 assert!((a - a_of_rho(&model, phase, &[0.0; 3], &q_d, &qd_d)).abs().max() > 1e-6, "A depends on rho");
             }
+        }
+        // With the foot flat, M_aa and C_aa depend on the differences of the absolute angles
+        // th2..th6 only, which q2 shifts together: A(rho) does not depend on rho[0] = q2~.
+        for r0 in [-0.3, -0.1, 0.2, 0.3] {
+            let e = (a_of_rho(&model, Phase::Flat, &[r0, 0.2, -0.5], &q_d, &qd_d) - a_of_rho(&model, Phase::Flat, &[0.0, 0.2, -0.5], &q_d, &qd_d)).abs().max();
+            assert!(e < 1e-12, "{e}");
+            let e = (a_of_rho(&model, Phase::Toe, &[r0, 0.2, -0.5], &q_d, &qd_d) - a_of_rho(&model, Phase::Toe, &[0.0, 0.2, -0.5], &q_d, &qd_d)).abs().max();
+            assert!(e > 1e-4, "toe: A depends on q2~");
         }
         assert_eq!(RHO_BOX, [[-0.3, 0.3], [-0.4, 0.4], [-0.8, 0.8]]);
         assert_eq!(Phase::from_plant(1), Some(Phase::Flat));

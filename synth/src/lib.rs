@@ -11,6 +11,8 @@
 //! * [`hinf_lti`]: LTI state-feedback H-infinity by the LMI of the paper's eq. 21 (constant
 //!   `X`, `C2 = 0`) and by Riccati bisection, as a reference.
 
+#![warn(missing_docs)]
+
 pub mod hinf_lti;
 pub mod lmi;
 pub mod solve;

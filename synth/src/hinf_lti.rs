@@ -107,9 +107,28 @@ fn add_eq21(p: &mut Problem, plant: &LtiPlant, x: &SymVar, g_term: AffineMat, ep
 /// Eigenvalues of a real square matrix via nalgebra's real Schur form with an iteration cap
 /// (`complex_eigenvalues()` has none and can spin forever on Hamiltonian matrices); `None` if
 /// the QR iteration does not converge.
+/// (With `f64::EPSILON` alone it fails on some 4x4 Hamiltonians, which once made the Riccati
+/// bisection non-monotone: see `tests/hinf_lpv.rs`.)
+///
+/// If the QR iteration stalls, it is retried on similar matrices `T M T^-1` (same eigenvalues)
+/// with fixed, well-conditioned `T = I + 0.1 k S` (`S` a deterministic pattern), which breaks the
+/// structure nalgebra's unshifted-deflation logic gets stuck on.
 pub fn eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
-    nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, 10_000)
-        .map(|s| s.complex_eigenvalues().iter().copied().collect())
+    let n = m.nrows();
+    (0..4).find_map(|k| {
+        let mm = if k == 0 {
+            m.clone()
+        } else {
+            let t = DMatrix::<f64>::identity(n, n)
+                + DMatrix::from_fn(n, n, |i, j| 0.1 * k as f64 * (((3 * i + 7 * j + k) % 5) as f64 - 2.0) / 2.0);
+            let ti = t.clone().try_inverse()?;
+            &t * m * ti
+        };
+        [f64::EPSILON, 1e-14, 1e-12].iter().find_map(|&eps| {
+            nalgebra::linalg::Schur::try_new(mm.clone(), eps, 10_000)
+                .map(|s| s.complex_eigenvalues().iter().copied().collect())
+        })
+    })
 }
 
 /// Result of [`synthesize_lmi`].

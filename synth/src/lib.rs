@@ -9,10 +9,13 @@
 //! * [`solve`]: Clarabel call, status mapping;
 //! * [`verify`]: eigenvalue margins of LMIs at a solution;
 //! * [`hinf_lti`]: LTI state-feedback H-infinity by the LMI of the paper's eq. 21 (constant
-//!   `X`, `C2 = 0`) and by Riccati bisection, as a reference.
+//!   `X`, `C2 = 0`) and by Riccati bisection, as a reference;
+//! * [`hinf_lpv`]: the gridded parameter-dependent version of eq. 21 (basis functions for
+//!   `X(rho)`, rate-box vertices), first version.
 
 #![warn(missing_docs)]
 
+pub mod hinf_lpv;
 pub mod hinf_lti;
 pub mod lmi;
 pub mod solve;

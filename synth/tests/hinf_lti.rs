@@ -73,3 +73,22 @@ fn three_state_lmi_matches_riccati() {
 fn four_state_two_input_lmi_matches_riccati() {
     check("plant_4", &plant_4());
 }
+
+/// Regression: nalgebra's Schur iteration (eps = f64::EPSILON) did not converge on this 4x4
+/// Hamiltonian at gamma = 2 and 2.05, so the bisection treated achievable gammas as infeasible.
+#[test]
+fn eigenvalues_converge_on_stalling_hamiltonian() {
+    let p = LtiPlant::new(
+        DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 2.0, -0.1]),
+        DMatrix::from_row_slice(2, 1, &[0.0, 1.0]),
+        DMatrix::from_row_slice(2, 1, &[0.0, 1.0]),
+        DMatrix::from_row_slice(1, 2, &[1.0, 0.0]),
+    );
+    for g in [1.2, 2.0, 2.05, 3.0] {
+        assert!(synth::hinf_lti::are_solution(&p, g).is_some(), "gamma {g}");
+    }
+    // B1 = B2: the optimum is the degenerate gamma* = 1 (ARE solution unbounded as gamma -> 1).
+    let ric = riccati_bisection(&p, 1e-8).unwrap();
+    let lmi = synthesize_lmi(&p, 1e-9, &SolveOptions::default()).unwrap();
+    assert!((ric.gamma - 1.0).abs() < 1e-6 && (lmi.gamma - 1.0).abs() < 1e-6, "{} {}", ric.gamma, lmi.gamma);
+}

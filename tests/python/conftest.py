@@ -62,6 +62,13 @@ class Slave:
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="test")
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
 
+    def initialise(self, **reals):
+        """setupExperiment at t = 0, then initialisation mode with the given Real start values."""
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(**reals)
+        self.fmu.exitInitializationMode()
+
     def set(self, **values):
         for name, value in values.items():
             self.fmu.setReal([self.vr[name]], [value])

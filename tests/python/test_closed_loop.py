@@ -58,21 +58,14 @@ def gauss_seidel(plant, ctrl, stop, h):
     return traj
 
 
-def initialise(slave, **values):
-    slave.fmu.setupExperiment(startTime=0.0)
-    slave.fmu.enterInitializationMode()
-    slave.set(**values)
-    slave.fmu.exitInitializationMode()
-
-
 def test_fmpy_gauss_seidel_loop_matches_the_rust_master(master_run, slave_factory):
     ref = master_run
     plant = slave_factory(fmu_path("biped_plant"))
     ctrl = slave_factory(fmu_path("biped_controller"))
-    initialise(plant, **PRESET,
+    plant.initialise(**PRESET,
                **{f"q0[{i}]": ref[f"q[{i}]"][0] for i in range(1, 7)},
                **{f"qd0[{i}]": ref[f"qd[{i}]"][0] for i in range(1, 7)})
-    initialise(ctrl)
+    ctrl.initialise()
     traj = gauss_seidel(plant, ctrl, STOP, H)
     n = int(round(STOP / H))
     assert len(ref["time"]) == n + 1
@@ -87,8 +80,8 @@ def test_fmpy_gauss_seidel_loop_matches_the_rust_master(master_run, slave_factor
 def test_the_two_fmus_walk_with_their_default_values(slave_factory):
     plant = slave_factory(fmu_path("biped_plant"))
     ctrl = slave_factory(fmu_path("biped_controller"))
-    initialise(plant)
-    initialise(ctrl)
+    plant.initialise()
+    ctrl.initialise()
     gauss_seidel(plant, ctrl, 3.5, H)
     assert plant.fmu.getInteger([plant.vr["step"]])[0] == 3
     assert plant.fmu.getBoolean([plant.vr["fallen"]]) == [False]

@@ -83,16 +83,9 @@ def _run(slave, t0, t1, h):
     return np.array(rows), t
 
 
-def _init(slave, **params):
-    slave.fmu.setupExperiment(startTime=0.0)
-    slave.fmu.enterInitializationMode()
-    slave.set(**params)
-    slave.fmu.exitInitializationMode()
-
-
 def test_save_restore_and_serialize_continue_bit_identically(plant_fmu, slave_factory):
     a = slave_factory(plant_fmu)
-    _init(a)
+    a.initialise()
     _, t = _run(a, 0.0, 0.08, 1e-3)
     state = a.fmu.getFMUstate()
     blob = a.fmu.serializeFMUstate(state)
@@ -103,7 +96,7 @@ def test_save_restore_and_serialize_continue_bit_identically(plant_fmu, slave_fa
     a.fmu.freeFMUstate(state)
 
     b = slave_factory(plant_fmu)
-    _init(b)
+    b.initialise()
     st = b.fmu.deSerializeFMUstate(blob)
     b.fmu.setFMUstate(st)
     b.fmu.freeFMUstate(st)
@@ -113,7 +106,7 @@ def test_save_restore_and_serialize_continue_bit_identically(plant_fmu, slave_fa
 
 def test_nan_input_is_refused_and_leaves_the_state(plant_fmu, slave_factory):
     s = slave_factory(plant_fmu)
-    _init(s)
+    s.initialise()
     s.fmu.doStep(0.0, 1e-3)
     before = s.reals("q")
     with pytest.raises(FMICallException):
@@ -139,7 +132,7 @@ def test_non_physical_parameters_are_refused_at_initialisation(plant_fmu, slave_
 
 def test_fall_ends_with_discard_and_terminated_status(plant_fmu, slave_factory):
     s = slave_factory(plant_fmu)
-    _init(s)
+    s.initialise()
     t, h = 0.0, 1e-2
     with pytest.raises(FMICallException) as exc:
         for _ in range(1000):

@@ -5,7 +5,7 @@
 
 use crate::model::CoSimModel;
 use crate::vars::{Start, Variable};
-use crate::xml::{causality_name, type_name, variability_name};
+use crate::xml::{causality_name, variability_name};
 use std::fmt::Write;
 
 fn html(s: &str) -> String {
@@ -44,7 +44,7 @@ fn row(v: &Variable) -> [String; 9] {
         v.vr.to_string(),
         causality_name(v.causality).to_string(),
         variability_name(v.variability).to_string(),
-        type_name(v.ty).to_string(),
+        v.ty.name().to_string(),
         start_doc(v),
         v.unit.unwrap_or("").to_string(),
         range_doc(v),

@@ -242,15 +242,6 @@ fn worse(a: fmi2Status, b: fmi2Status) -> fmi2Status {
     a.max(b)
 }
 
-fn type_name(t: VarType) -> &'static str {
-    match t {
-        VarType::Real => "Real",
-        VarType::Integer => "Integer",
-        VarType::Boolean => "Boolean",
-        VarType::String => "String",
-    }
-}
-
 /// A value for one of the typed setters.
 #[derive(Debug, Clone, Copy)]
 enum Value<'a> {
@@ -464,7 +455,7 @@ impl<M: CoSimModel> Instance<M> {
             match table.by_vr(vr) {
                 None => return Err(self.fail(function, &format!("unknown value reference {vr}"))),
                 Some(v) if v.ty != ty => {
-                    return Err(self.fail(function, &format!("value reference {vr} ({}) is of type {}, not {}", v.name, type_name(v.ty), type_name(ty))))
+                    return Err(self.fail(function, &format!("value reference {vr} ({}) is of type {}, not {}", v.name, v.ty.name(), ty.name())))
                 }
                 Some(_) => {}
             }

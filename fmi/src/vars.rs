@@ -13,6 +13,18 @@ pub enum VarType {
     String,
 }
 
+impl VarType {
+    /// The type's element name in modelDescription.xml (`Real`, `Integer`, `Boolean`, `String`).
+    pub fn name(self) -> &'static str {
+        match self {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+            VarType::String => "String",
+        }
+    }
+}
+
 /// FMI 2.0 causality.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {

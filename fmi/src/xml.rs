@@ -83,16 +83,6 @@ pub fn initial_name(i: Initial) -> &'static str {
     }
 }
 
-/// The type element name.
-pub fn type_name(t: VarType) -> &'static str {
-    match t {
-        VarType::Real => "Real",
-        VarType::Integer => "Integer",
-        VarType::Boolean => "Boolean",
-        VarType::String => "String",
-    }
-}
-
 /// A start value as attribute text.
 pub fn start_text(s: &Start) -> Result<String, String> {
     Ok(match s {
@@ -147,7 +137,7 @@ fn scalar_variable(o: &mut String, v: &Variable) -> Result<(), String> {
     if let Some(i) = v.initial.filter(|_| initial_allowed(v)) {
         let _ = write!(o, " initial=\"{}\"", initial_name(i));
     }
-    let _ = write!(o, ">\n      <{}", type_name(v.ty));
+    let _ = write!(o, ">\n      <{}", v.ty.name());
     if let Some(s) = &v.start {
         let _ = write!(o, " start=\"{}\"", start_text(s).map_err(|e| format!("{}: {e}", v.name))?);
     }

@@ -108,15 +108,6 @@ pub struct Snapshot {
     terminated: Option<(f64, String)>,
 }
 
-fn type_name(t: VarType) -> &'static str {
-    match t {
-        VarType::Real => "Real",
-        VarType::Integer => "Integer",
-        VarType::Boolean => "Boolean",
-        VarType::String => "String",
-    }
-}
-
 /// One loaded FMU with its output caches.
 struct Unit {
     name: String,
@@ -351,7 +342,7 @@ impl Unit {
     fn var(&self, name: &str, ty: VarType) -> Result<u32, String> {
         let v = self.md.variable(name).ok_or_else(|| format!("{} FMU has no variable {name:?}", self.name))?;
         if v.ty != ty {
-            return Err(format!("{} variable {name} is a {}, not a {}", self.name, type_name(v.ty), type_name(ty)));
+            return Err(format!("{} variable {name} is a {}, not a {}", self.name, v.ty.name(), ty.name()));
         }
         Ok(v.vr)
     }
@@ -424,10 +415,10 @@ impl Links {
                     "cannot connect {} output {} ({}) to {} input {} ({}): the types differ",
                     src.name,
                     v.name,
-                    type_name(v.ty),
+                    v.ty.name(),
                     dst.name,
                     d.name,
-                    type_name(d.ty)
+                    d.ty.name()
                 ));
             }
             match v.ty {
@@ -445,7 +436,7 @@ impl Links {
                 }
                 VarType::String => continue,
             }
-            list.push(Connection { from, name: v.name.clone(), ty: type_name(v.ty) });
+            list.push(Connection { from, name: v.name.clone(), ty: v.ty.name() });
         }
         l.real_buf = vec![0.0; l.real_src.len()];
         Ok(l)

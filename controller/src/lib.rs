@@ -11,6 +11,7 @@
 //! `(q, qd, phase)`. See `controller/README.md`.
 
 pub mod gravity_comp;
+pub mod hinf;
 pub mod lpv;
 pub mod params;
 pub mod pd;

@@ -245,9 +245,14 @@ impl HinfSchedule {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::lpv::RHO_BOX;
+
+    /// Both phases with `X(rho) = x0_scale I + 0.1 sum_k cos(rho_k) I`.
+    pub fn schedule(x0_scale: f64) -> HinfSchedule {
+        HinfSchedule { flat: HinfGain::new(design(x0_scale)).unwrap(), toe: HinfGain::new(HinfDesign { phase: "toe".into(), ..design(x0_scale) }).unwrap() }
+    }
 
     fn design(x0_scale: f64) -> HinfDesign {
         let mut x = vec![row_major(&(Mat10::identity() * x0_scale))];

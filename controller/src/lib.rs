@@ -10,8 +10,10 @@
 //! Plain Rust, no FMI. The law is static (no internal state): torques are a function of
 //! `(q, qd, phase)`. See `controller/README.md`.
 
+pub mod cycle;
 pub mod gravity_comp;
 pub mod hinf;
+pub mod hybrid;
 pub mod lpv;
 pub mod params;
 pub mod pd;
@@ -25,7 +27,7 @@ pub use pd::pd_torques;
 pub mod modes {
     /// PD (eq. 15) + gravity compensation (eq. 18).
     pub const PD_GRAVITY: i32 = 1;
-    /// Reserved: nonlinear H-infinity (section 3.1), not implemented yet.
+    /// Nonlinear H-infinity tracking (section 3.1), chosen by the hybrid supervisor ([`hybrid`]).
     pub const H_INFINITY: i32 = 2;
 }
 

@@ -1,0 +1,187 @@
+//! Samples of the limit cycle, for the hybrid supervisor (paper eq. 27) and the reference of the
+//! H-infinity controller (section 3.2).
+//!
+//! The file is written by `biped limit-cycle --samples FILE` from the fixed point it found, and
+//! travels in the controller FMU's `resources/` as [`CYCLE_FILE`]. It holds one step of the
+//! cycle from just after a ground collision to just before the next, sampled at a fixed
+//! interval, plus the exact knee-strike state (the end pose of the H-infinity reference).
+
+use serde::{Deserialize, Serialize};
+
+/// File name of the samples in the controller FMU's `resources/`.
+pub const CYCLE_FILE: &str = "limit_cycle.json";
+/// Format version of [`LimitCycleSamples`].
+pub const CYCLE_VERSION: u32 = 1;
+
+/// The state of the cycle at one instant (plant ordering, entry 0 = `q1`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CycleSample {
+    /// Time since the start of the step (just after the collision), s.
+    pub t: f64,
+    /// Positions, rad.
+    pub q: [f64; 6],
+    /// Rates, rad/s.
+    pub qd: [f64; 6],
+    /// Accelerations, rad/s^2.
+    pub qdd: [f64; 6],
+    /// The plant's phase code (1 flat, 2 toe, 3 knee locked).
+    pub phase: i32,
+}
+
+/// One step of the limit cycle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LimitCycleSamples {
+    /// [`CYCLE_VERSION`].
+    pub version: u32,
+    /// What produced the file, for the record.
+    pub generator: String,
+    /// Slope of the cycle, rad.
+    pub slope: f64,
+    /// The fixed point just after the ground collision, `[q; qd]`.
+    pub fixed_point: Vec<f64>,
+    /// Step period, s.
+    pub period: f64,
+    /// Step length, m.
+    pub step_length: f64,
+    /// The state just before the knee strike (`t` = its time in the step).
+    pub knee_strike: CycleSample,
+    /// Samples in time order over `[0, period)`.
+    pub samples: Vec<CycleSample>,
+}
+
+/// Why a samples file was refused.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CycleError(pub String);
+
+impl std::fmt::Display for CycleError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for CycleError {}
+
+fn finite(s: &CycleSample) -> bool {
+    s.t.is_finite() && s.q.iter().chain(&s.qd).chain(&s.qdd).all(|v| v.is_finite())
+}
+
+impl LimitCycleSamples {
+    /// Parse and check (version, at least two samples before the knee strike, times increasing
+    /// inside `[0, period)`, finite values).
+    pub fn from_json(text: &str) -> Result<LimitCycleSamples, CycleError> {
+        let c: LimitCycleSamples = serde_json::from_str(text).map_err(|e| CycleError(format!("limit-cycle file: {e}")))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// See [`LimitCycleSamples::from_json`].
+    pub fn validate(&self) -> Result<(), CycleError> {
+        let err = |m: String| Err(CycleError(format!("limit-cycle file: {m}")));
+        if self.version != CYCLE_VERSION {
+            return err(format!("version {} (this controller reads {CYCLE_VERSION})", self.version));
+        }
+        if !(self.period > 0.0 && self.period.is_finite()) {
+            return err(format!("period {} is not positive", self.period));
+        }
+        let ks = self.knee_strike.t;
+        if !(ks > 0.0 && ks < self.period) || !finite(&self.knee_strike) {
+            return err(format!("knee strike at {ks} s is not inside the step (0, {})", self.period));
+        }
+        if self.samples.iter().filter(|s| s.t < ks).count() < 2 {
+            return err("fewer than two samples before the knee strike".into());
+        }
+        for (i, s) in self.samples.iter().enumerate() {
+            if !finite(s) || s.t < 0.0 || s.t >= self.period {
+                return err(format!("sample {i} (t = {}) is not finite or not inside [0, period)", s.t));
+            }
+            if i > 0 && s.t <= self.samples[i - 1].t {
+                return err(format!("sample {i}: times do not increase"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Eq. 27: the index of the sample nearest to `q` and the distance `min_i |q - q_r(i)|`
+    /// (Euclidean, over all six positions).
+    pub fn nearest(&self, q: &[f64; 6]) -> (usize, f64) {
+        self.nearest_in(q, |_| true)
+    }
+
+    /// The nearest sample among those before the knee strike (the H-infinity controller's
+    /// reference starts there, and its duration is the cycle's remaining time to the strike).
+    pub fn nearest_before_knee_strike(&self, q: &[f64; 6]) -> (usize, f64) {
+        let ks = self.knee_strike.t;
+        self.nearest_in(q, |s| s.t < ks)
+    }
+
+    fn nearest_in(&self, q: &[f64; 6], keep: impl Fn(&CycleSample) -> bool) -> (usize, f64) {
+        let mut best = (0, f64::INFINITY);
+        for (i, s) in self.samples.iter().enumerate().filter(|(_, s)| keep(s)) {
+            let d2: f64 = (0..6).map(|k| (q[k] - s.q[k]).powi(2)).sum();
+            if d2 < best.1 {
+                best = (i, d2);
+            }
+        }
+        (best.0, best.1.sqrt())
+    }
+
+    /// Time the cycle still needs from sample `i` to the knee strike (0 if `i` is after it).
+    pub fn remaining_to_knee_strike(&self, i: usize) -> f64 {
+        (self.knee_strike.t - self.samples[i].t).max(0.0)
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A synthetic cycle: q moves linearly, knee strike at 0.9 s of a 1 s step.
+    pub fn synthetic() -> LimitCycleSamples {
+        let sample = |t: f64| CycleSample { t, q: [t; 6], qd: [1.0; 6], qdd: [0.0; 6], phase: if t < 0.9 { 2 } else { 3 } };
+        LimitCycleSamples {
+            version: CYCLE_VERSION,
+            generator: "test".into(),
+            slope: 0.05,
+            fixed_point: vec![0.0; 12],
+            period: 1.0,
+            step_length: 0.4,
+            knee_strike: sample(0.9),
+            samples: (0..100).map(|k| sample(k as f64 * 0.01)).collect(),
+        }
+    }
+
+    #[test]
+    fn nearest_is_eq_27() {
+        let c = synthetic();
+        let (i, d) = c.nearest(&[0.5; 6]);
+        assert_eq!(i, 50);
+        assert!(d < 1e-12);
+        let (i, d) = c.nearest(&[0.505, 0.505, 0.505, 0.505, 0.505, 0.505]);
+        assert!(i == 50 || i == 51);
+        assert!((d - 0.005 * 6f64.sqrt()).abs() < 1e-12);
+        // After the knee strike the restricted search stops at the last sample before it.
+        let (i, _) = c.nearest_before_knee_strike(&[0.97; 6]);
+        assert_eq!(c.samples[i].t, 0.89);
+        assert!((c.remaining_to_knee_strike(i) - 0.01).abs() < 1e-12);
+        assert_eq!(c.remaining_to_knee_strike(95), 0.0);
+    }
+
+    #[test]
+    fn bad_files_are_refused_with_a_reason() {
+        let text = serde_json::to_string(&synthetic()).unwrap();
+        assert!(LimitCycleSamples::from_json(&text).is_ok());
+        let mut c = synthetic();
+        c.samples.swap(3, 4);
+        assert!(c.validate().unwrap_err().0.contains("do not increase"));
+        let mut c = synthetic();
+        c.knee_strike.t = 2.0;
+        assert!(c.validate().unwrap_err().0.contains("knee strike"));
+        let mut c = synthetic();
+        c.samples[7].qd[2] = f64::NAN;
+        assert!(c.validate().unwrap_err().0.contains("sample 7"));
+        let mut c = synthetic();
+        c.version = 7;
+        assert!(c.validate().unwrap_err().0.contains("version 7"));
+        assert!(LimitCycleSamples::from_json("{}").unwrap_err().0.contains("missing field"));
+    }
+}

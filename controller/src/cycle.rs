@@ -125,6 +125,37 @@ impl LimitCycleSamples {
         (best.0, best.1.sqrt())
     }
 
+    /// The cycle's state at time `tau` of the step, for `tau` up to the knee strike, by cubic
+    /// Hermite interpolation of the samples (positions from `q, qd`, rates from `qd, qdd`; the
+    /// acceleration linear). Before the first sample it is the first sample; after the knee
+    /// strike it continues from the knee-strike state with its velocity (positions linear, zero
+    /// acceleration), like [`crate::reference::AfterEnd::ContinueVelocity`].
+    pub fn state_at(&self, tau: f64) -> CycleSample {
+        let ks = &self.knee_strike;
+        if tau >= ks.t {
+            let dt = tau - ks.t;
+            return CycleSample { t: tau, q: std::array::from_fn(|k| ks.q[k] + ks.qd[k] * dt), qd: ks.qd, qdd: [0.0; 6], phase: ks.phase };
+        }
+        let before: Vec<&CycleSample> = self.samples.iter().filter(|s| s.t < ks.t).collect();
+        if tau <= before[0].t {
+            return CycleSample { t: tau, ..*before[0] };
+        }
+        let j = before.partition_point(|s| s.t <= tau);
+        let a = before[j - 1];
+        let b = if j < before.len() { before[j] } else { ks };
+        let h = b.t - a.t;
+        let s = (tau - a.t) / h;
+        let (h00, h10, h01, h11) = (2.0 * s.powi(3) - 3.0 * s * s + 1.0, s.powi(3) - 2.0 * s * s + s, -2.0 * s.powi(3) + 3.0 * s * s, s.powi(3) - s * s);
+        let herm = |p0: f64, m0: f64, p1: f64, m1: f64| h00 * p0 + h10 * h * m0 + h01 * p1 + h11 * h * m1;
+        CycleSample {
+            t: tau,
+            q: std::array::from_fn(|k| herm(a.q[k], a.qd[k], b.q[k], b.qd[k])),
+            qd: std::array::from_fn(|k| herm(a.qd[k], a.qdd[k], b.qd[k], b.qdd[k])),
+            qdd: std::array::from_fn(|k| a.qdd[k] + s * (b.qdd[k] - a.qdd[k])),
+            phase: a.phase,
+        }
+    }
+
     /// Time the cycle still needs from sample `i` to the knee strike (0 if `i` is after it).
     pub fn remaining_to_knee_strike(&self, i: usize) -> f64 {
         (self.knee_strike.t - self.samples[i].t).max(0.0)
@@ -164,6 +195,23 @@ pub(crate) mod tests {
         assert_eq!(c.samples[i].t, 0.89);
         assert!((c.remaining_to_knee_strike(i) - 0.01).abs() < 1e-12);
         assert_eq!(c.remaining_to_knee_strike(95), 0.0);
+    }
+
+    #[test]
+    fn state_at_interpolates_and_extrapolates() {
+        // A cycle sampled from q = sin t (all joints): Hermite interpolation is 4th-order accurate.
+        let mut c = synthetic();
+        let f = |t: f64| CycleSample { t, q: [t.sin(); 6], qd: [t.cos(); 6], qdd: [-t.sin(); 6], phase: 2 };
+        c.samples = (0..100).map(|k| f(k as f64 * 0.01)).collect();
+        c.knee_strike = f(0.9);
+        for tau in [0.003, 0.4567, 0.8951, 0.8999] {
+            let s = c.state_at(tau);
+            assert!((s.q[0] - tau.sin()).abs() < 1e-10, "{tau}");
+            assert!((s.qd[3] - tau.cos()).abs() < 1e-7, "{tau}");
+        }
+        let s = c.state_at(1.0);
+        assert!((s.q[0] - (0.9f64.sin() + 0.1 * 0.9f64.cos())).abs() < 1e-14);
+        assert_eq!(c.state_at(-1.0).q, c.samples[0].q);
     }
 
     #[test]

@@ -3,10 +3,16 @@
 //!
 //! **Supervisor (eq. 27).** `d = min_i |q - q_r(i)|` over the cycle's samples
 //! ([`LimitCycleSamples::nearest`]). Before the knee strike (plant phase 1 or 2):
-//! * in PD mode, `d > C` switches to H-infinity: a quintic reference ([`QuinticTrajectory`])
-//!   is planned from the current state to the cycle's knee-strike pose, lasting the time the
-//!   cycle still needs from its nearest sample (before the knee strike) to the strike (at least
-//!   [`HybridParams::min_duration`]). Its start acceleration is the nearest sample's;
+//! * in PD mode, `d > C` switches to H-infinity: a reference ([`Plan`]) is planned from the
+//!   current state to the cycle's knee-strike pose, lasting the time the cycle still needs from
+//!   its nearest sample `i` (before the knee strike) to the strike (at least
+//!   [`HybridParams::min_duration`]). Two forms ([`ReferenceKind`]): the paper's literal one, a
+//!   quintic per joint from the current state (start acceleration: sample `i`'s) to the
+//!   knee-strike state; and the default, the cycle itself from sample `i` on plus a quintic that
+//!   takes the departure error `(q - q_c, qd - qd_c, 0)` to zero at the knee strike. Both are
+//!   5th-order polynomials between the departure and the knee-strike pose; the second follows
+//!   the cycle's swing-foot path in between (the gait's swing clearance is about 1 mm, and a
+//!   joint-space quintic across the whole swing ignores it);
 //! * in H-infinity mode the controller keeps tracking that reference until the knee strike (it
 //!   does not switch back when `d` drops below `C`: the paper ends the H-infinity phase at the
 //!   knee strike, "to guarantee a smooth and natural walking").
@@ -32,14 +38,80 @@ use plant::dynamics::Model;
 use crate::cycle::LimitCycleSamples;
 use crate::hinf::HinfSchedule;
 use crate::lpv::{computed_torque, error_state, Phase};
-use crate::reference::{AfterEnd, QuinticTrajectory};
+use crate::reference::{AfterEnd, QuinticTrajectory, RefPoint};
 use crate::{modes, ControllerParams, WalkingController};
+
+/// The form of the H-infinity reference (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ReferenceKind {
+    /// A quintic per joint from the departure state to the knee-strike state.
+    Quintic,
+    /// The cycle from its nearest sample on, plus a quintic taking the departure error to zero.
+    #[default]
+    CycleBlend,
+}
+
+impl ReferenceKind {
+    /// The controller FMU's `reference` parameter: 1 quintic, 2 cycle blend.
+    pub fn code(self) -> i32 {
+        match self {
+            ReferenceKind::Quintic => 1,
+            ReferenceKind::CycleBlend => 2,
+        }
+    }
+
+    /// Inverse of [`ReferenceKind::code`].
+    pub fn from_code(c: i32) -> Option<Self> {
+        match c {
+            1 => Some(ReferenceKind::Quintic),
+            2 => Some(ReferenceKind::CycleBlend),
+            _ => None,
+        }
+    }
+}
+
+/// A planned H-infinity reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plan {
+    /// The quintic: the reference itself ([`ReferenceKind::Quintic`]) or the error added to the
+    /// cycle ([`ReferenceKind::CycleBlend`]), plant ordering (entry 0 = `q1`, for the record).
+    pub poly: QuinticTrajectory<6>,
+    pub kind: ReferenceKind,
+    /// The cycle's time at the departure (the nearest sample's).
+    pub tau0: f64,
+}
+
+impl Plan {
+    /// Start and end time.
+    pub fn t0(&self) -> f64 {
+        self.poly.t0()
+    }
+
+    /// See [`Plan::t0`].
+    pub fn t1(&self) -> f64 {
+        self.poly.t1()
+    }
+
+    /// The reference at `t`.
+    pub fn eval(&self, t: f64, cycle: &LimitCycleSamples) -> RefPoint<6> {
+        let p = self.poly.eval(t);
+        match self.kind {
+            ReferenceKind::Quintic => p,
+            ReferenceKind::CycleBlend => {
+                let c = cycle.state_at(self.tau0 + (t - self.t0()));
+                RefPoint { q: std::array::from_fn(|k| c.q[k] + p.q[k]), qd: std::array::from_fn(|k| c.qd[k] + p.qd[k]), qdd: std::array::from_fn(|k| c.qdd[k] + p.qdd[k]) }
+            }
+        }
+    }
+}
 
 /// Settings of the supervisor.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HybridParams {
     /// Basin size `C` of eq. 27, rad (paper 0.15).
     pub c: f64,
+    /// The form of the reference.
+    pub reference: ReferenceKind,
     /// Shortest duration of a planned reference, s (when the nearest sample is at or just before
     /// the cycle's knee strike).
     pub min_duration: f64,
@@ -47,7 +119,7 @@ pub struct HybridParams {
 
 impl Default for HybridParams {
     fn default() -> Self {
-        HybridParams { c: 0.15, min_duration: 0.05 }
+        HybridParams { c: 0.15, reference: ReferenceKind::default(), min_duration: 0.05 }
     }
 }
 
@@ -56,9 +128,8 @@ impl Default for HybridParams {
 pub enum Mode {
     /// PD (eq. 15) + gravity compensation (eq. 18).
     Pd,
-    /// H-infinity tracking of the planned reference (plant ordering; entry 0 = `q1`, used for
-    /// the record only).
-    Hinf(QuinticTrajectory<6>),
+    /// H-infinity tracking of the planned reference.
+    Hinf(Plan),
 }
 
 /// The supervisor's discrete state.
@@ -119,13 +190,22 @@ impl HybridController {
     }
 
     /// The reference from the state `(q, qd)` at `t` to the cycle's knee-strike pose.
-    pub fn plan(&self, t: f64, q: &[f64; 6], qd: &[f64; 6]) -> QuinticTrajectory<6> {
+    pub fn plan(&self, t: f64, q: &[f64; 6], qd: &[f64; 6]) -> Plan {
         let c = &self.cycle;
         let (i, _) = c.nearest_before_knee_strike(q);
         let duration = c.remaining_to_knee_strike(i).max(self.settings.min_duration);
-        let ks = &c.knee_strike;
-        QuinticTrajectory::new(t, t + duration, q, qd, &c.samples[i].qdd, &ks.q, &ks.qd, &ks.qdd, AfterEnd::ContinueVelocity)
-            .expect("duration >= min_duration > 0")
+        let (ks, si) = (&c.knee_strike, &c.samples[i]);
+        let kind = self.settings.reference;
+        let poly = match kind {
+            ReferenceKind::Quintic => QuinticTrajectory::new(t, t + duration, q, qd, &si.qdd, &ks.q, &ks.qd, &ks.qdd, AfterEnd::ContinueVelocity),
+            ReferenceKind::CycleBlend => {
+                let e0: [f64; 6] = std::array::from_fn(|k| q[k] - si.q[k]);
+                let ed0: [f64; 6] = std::array::from_fn(|k| qd[k] - si.qd[k]);
+                QuinticTrajectory::new(t, t + duration, &e0, &ed0, &[0.0; 6], &[0.0; 6], &[0.0; 6], &[0.0; 6], AfterEnd::Hold)
+            }
+        }
+        .expect("duration >= min_duration > 0");
+        Plan { poly, kind, tau0: si.t }
     }
 
     /// The next supervisor state and the output for the inputs at `t` (see the module docs).
@@ -159,7 +239,7 @@ impl HybridController {
         }
         let pd = |rho_clamped| HybridOutput { tau: self.walking.torques(q, qd, phase), mode: modes::PD_GRAVITY, distance, nearest, rho_clamped };
         let out = match (&next.mode, Phase::from_plant(phase)) {
-            (Mode::Hinf(reference), Some(ph)) => match self.hinf_torques(reference, ph, t, q, qd) {
+            (Mode::Hinf(plan), Some(ph)) => match self.hinf_torques(plan, ph, t, q, qd) {
                 Some((tau, rho_clamped)) => HybridOutput { tau, mode: modes::H_INFINITY, distance, nearest, rho_clamped },
                 None => pd(true),
             },
@@ -170,8 +250,8 @@ impl HybridController {
 
     /// The H-infinity torques tracking `reference` at `t` (`None` if the gain cannot be
     /// evaluated, which a design accepted by [`crate::hinf::HinfGain::new`] excludes).
-    pub fn hinf_torques(&self, reference: &QuinticTrajectory<6>, phase: Phase, t: f64, q: &[f64; 6], qd: &[f64; 6]) -> Option<([f64; 6], bool)> {
-        let r = reference.eval(t);
+    pub fn hinf_torques(&self, plan: &Plan, phase: Phase, t: f64, q: &[f64; 6], qd: &[f64; 6]) -> Option<([f64; 6], bool)> {
+        let r = plan.eval(t, &self.cycle);
         let x = error_state(q, qd, &r.q, &r.qd);
         let (u, clamped) = self.gains.for_phase(phase).input(&x)?;
         Some((computed_torque(&self.model, phase, q, qd, &r.qd, &r.qdd, &u), clamped))
@@ -212,12 +292,13 @@ mod tests {
         assert_eq!(out.mode, modes::H_INFINITY);
         assert_eq!(s.switches, 1);
         let Mode::Hinf(r) = s.mode else { panic!("not H-infinity") };
+        let ev = |t| r.eval(t, &h.cycle);
         // Nearest sample before the strike is t = 0.3 or 0.34 (q2 moved): duration 0.9 - t_i.
         let (i, _) = h.cycle.nearest_before_knee_strike(&q);
         assert!((r.t1() - r.t0() - (0.9 - h.cycle.samples[i].t)).abs() < 1e-12);
         assert_eq!(r.t0(), 2.0);
-        let start = r.eval(2.0);
-        let end = r.eval(r.t1());
+        let start = ev(2.0);
+        let end = ev(r.t1());
         for k in 0..6 {
             assert!((start.q[k] - q[k]).abs() < 1e-12 && (start.qd[k] - qd[k]).abs() < 1e-12);
             assert!((end.q[k] - h.cycle.knee_strike.q[k]).abs() < 1e-9);
@@ -263,7 +344,7 @@ mod tests {
             let (q, qd) = crate::lpv::phase_state(phase, &q, &qd);
             let (tau, _) = h.hinf_torques(&r, phase, 0.05, &q, &qd).unwrap();
             let acc = mode_accel(&model, foot, Knee::Free, &q, &qd, &tau, &[0.0; 6]);
-            let p = r.eval(0.05);
+            let p = r.eval(0.05, &h.cycle);
             let x = error_state(&q, &qd, &p.q, &p.qd);
             let (u, _) = h.gains.for_phase(phase).input(&x).unwrap();
             let want = (crate::lpv::a_matrix(&model, phase, &q, &qd) * x + crate::lpv::b_matrix() * u).fixed_rows::<5>(0).into_owned();

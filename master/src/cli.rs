@@ -20,6 +20,8 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Search the limit cycle (fixed point of the return map) on a slope.
     LimitCycle(LimitCycleArgs),
+    /// The paper's experiments with the hybrid controller (in-process, zero-order hold).
+    Experiment(crate::experiment_cmd::ExperimentArgs),
 }
 
 /// The FMUs and the stepping.
@@ -81,6 +83,15 @@ pub struct LimitCycleArgs {
     /// Maximum Newton iterations.
     #[arg(long, default_value_t = 30)]
     pub max_iter: usize,
+    /// Also write one step of the cycle, sampled, to this file (JSON, the hybrid controller's
+    /// `limit_cycle.json`). The samples come from the in-process loop of the project's plant and
+    /// PD law (re-converged from the fixed point found), so this flag refuses `--set` and
+    /// `--set-controller`.
+    #[arg(long, value_name = "FILE")]
+    pub samples: Option<PathBuf>,
+    /// Sample interval of `--samples`, s.
+    #[arg(long, default_value_t = 0.005)]
+    pub sample_interval: f64,
 }
 
 /// Parses `NAME=VALUE` (VALUE a number, or true/false).
@@ -217,12 +228,24 @@ pub fn limit_cycle(a: &LimitCycleArgs) -> Result<(), String> {
         return Err("limit-cycle needs a controller FMU".into());
     }
     let phi = a.slope.to_radians();
+    if a.samples.is_some() && !(a.fmu.set.is_empty() && a.fmu.set_controller.is_empty()) {
+        return Err("--samples uses the project's in-process model and law: it cannot follow --set or --set-controller".into());
+    }
+    if !(a.sample_interval.is_finite() && a.sample_interval > 0.0) {
+        return Err(format!("--sample-interval must be > 0, not {}", a.sample_interval));
+    }
     let cosim = a.fmu.cosim(&[("phi".into(), phi)], &[("phi".into(), phi)])?;
     let mut map = CoSimMap::new(cosim)?;
     let opts = crate::poincare::NewtonOptions { tol: a.tol, max_iter: a.max_iter, verbose: a.fmu.verbose, ..Default::default() };
     let clock = std::time::Instant::now();
     let lc = crate::poincare::find_limit_cycle(&mut map, DEFAULT_GAIT_X0, &opts)?;
     let wall = clock.elapsed().as_secs_f64();
+    if let Some(path) = &a.samples {
+        write_cycle_samples(path, phi, &lc.fixed_point, a.sample_interval)?;
+        if !a.json {
+            println!("wrote {}", path.display());
+        }
+    }
     if a.json {
         let mut v = serde_json::to_value(&lc).map_err(|e| e.to_string())?;
         if let Some(o) = v.as_object_mut() {
@@ -244,10 +267,24 @@ pub fn limit_cycle(a: &LimitCycleArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// The in-process cycle at slope `phi` near `x0`, sampled every `dt`, written as JSON.
+fn write_cycle_samples(path: &std::path::Path, phi: f64, x0: &[f64; 12], dt: f64) -> Result<(), String> {
+    use crate::gait::{find_gait, gait_controller, gait_newton, gait_plant, MAP_TOL};
+    let mut plant = gait_plant();
+    plant.phi = phi;
+    let mut ctrl = gait_controller();
+    ctrl.phi = phi;
+    let lc = find_gait(&plant, &ctrl, *x0, &gait_newton()).map_err(|e| format!("--samples: the in-process cycle: {e}"))?;
+    let samples = crate::hybrid_loop::cycle_samples(&plant, &ctrl, &lc.fixed_point, dt, MAP_TOL)?;
+    let text = serde_json::to_string_pretty(&samples).map_err(|e| e.to_string())?;
+    std::fs::write(path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// Runs the command line; `Err` is printed by `main` with exit status 1.
 pub fn run(cli: &Cli) -> Result<(), String> {
     match &cli.command {
         Command::Simulate(a) => simulate(a),
         Command::LimitCycle(a) => limit_cycle(a),
+        Command::Experiment(a) => crate::experiment_cmd::run(a),
     }
 }

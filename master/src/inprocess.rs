@@ -63,20 +63,20 @@ fn split(x: &[f64; 12]) -> ([f64; 6], [f64; 6]) {
 }
 
 /// Tracks the events of one step.
-struct StepEvents {
-    t0: f64,
+pub(crate) struct StepEvents {
+    pub(crate) t0: f64,
     toe0: f64,
     foot: Option<f64>,
     knee: Option<f64>,
 }
 
 impl StepEvents {
-    fn start(b: &Biped) -> Self {
+    pub(crate) fn start(b: &Biped) -> Self {
         StepEvents { t0: b.state.t, toe0: b.state.toe_y, foot: None, knee: None }
     }
 
     /// The record of the step that `b`'s ground collision just ended.
-    fn record(&self, b: &Biped) -> StepRecord {
+    pub(crate) fn record(&self, b: &Biped) -> StepRecord {
         StepRecord {
             t_collision: b.state.t,
             period: b.state.t - self.t0,
@@ -87,7 +87,7 @@ impl StepEvents {
         }
     }
 
-    fn note(&mut self, kind: EventKind, t: f64) {
+    pub(crate) fn note(&mut self, kind: EventKind, t: f64) {
         match kind {
             EventKind::FootRotation if self.foot.is_none() => self.foot = Some(t - self.t0),
             EventKind::KneeStrike if self.knee.is_none() => self.knee = Some(t - self.t0),
@@ -163,7 +163,7 @@ fn step_zoh(b: &mut Biped, law: &Law, dt: f64, k: &mut u64, hold: &mut Option<(f
     }
 }
 
-fn new_biped(plant: &Params, x: &[f64; 12], tol: f64) -> Result<Biped, String> {
+pub(crate) fn new_biped(plant: &Params, x: &[f64; 12], tol: f64) -> Result<Biped, String> {
     let (q, qd) = split(x);
     let mut b = Biped::new(plant.clone(), q, qd, tol).map_err(|e| format!("initial state rejected: {}: {}", e.name, e.message))?;
     b.drain_events();

@@ -15,5 +15,8 @@ pub mod system;
 pub mod poincare;
 pub mod inprocess;
 pub mod gait;
+pub mod hybrid_loop;
+pub mod experiment;
+pub mod experiment_cmd;
 
 pub use system::{CoSim, CoSimMap, CoSimOptions, Connection, Snapshot, StepStatus};

@@ -1,0 +1,69 @@
+//! The experiments of sections 4.2-4.3 with the hybrid controller (in process, zero-order hold at
+//! 1 ms). These assert what this model does (docs/results.md, section "Hybrid controller"), which
+//! differs from the paper in places; each difference is explained there.
+
+use master::experiment::{disturbance, zero_velocity, Eq28, Setup, EQ28_AMPLITUDE};
+use master::gait::{gait_controller, gait_plant, MAP_TOL};
+use master::hybrid_loop::cycle_samples;
+
+#[test]
+fn committed_cycle_samples_are_those_of_the_gait() {
+    let s = Setup::builtin().unwrap();
+    let fresh = cycle_samples(&gait_plant(), &gait_controller(), &master::defaults::DEFAULT_GAIT_X0, 0.005, MAP_TOL).unwrap();
+    let c = &s.cycle;
+    assert_eq!(c.samples.len(), fresh.samples.len());
+    assert!((c.knee_strike.t - fresh.knee_strike.t).abs() < 1e-9);
+    for (a, b) in c.samples.iter().zip(&fresh.samples).chain(std::iter::once((&c.knee_strike, &fresh.knee_strike))) {
+        for k in 0..6 {
+            assert!((a.q[k] - b.q[k]).abs() < 1e-8 && (a.qd[k] - b.qd[k]).abs() < 1e-7, "sample at {}: regenerate with `biped limit-cycle --slope 3 --samples controller/resources/limit_cycle.json`", a.t);
+        }
+    }
+}
+
+#[test]
+fn eq_28_peaks_at_t_f_with_the_printed_amplitudes() {
+    let d = Eq28::default();
+    // At t_f = 0.1 s the envelope is 1: d_i = a_i sin(w_i t_f).
+    let at = d.at(0.1);
+    assert_eq!(at[0], 0.0);
+    assert!((at[1] - 0.24 * (7.2 * std::f64::consts::PI * 0.1).sin()).abs() < 1e-15);
+    // Three sigmas away it has decayed to exp(-4.5).
+    let far = d.at(0.1 + 3.0 * d.sigma);
+    for i in 1..6 {
+        assert!(far[i].abs() <= EQ28_AMPLITUDE[i] * (-4.5f64).exp() + 1e-15);
+    }
+}
+
+#[test]
+fn from_zero_velocity_pd_alone_does_not_reach_the_cycle() {
+    let s = Setup::builtin().unwrap();
+    let (o, _) = zero_velocity(&s).unwrap();
+    assert!(!o.pd_only.converged && o.pd_only.fallen, "{:?}", o.pd_only);
+    assert_eq!(o.pd_only.hinf_phases, 0);
+    // The hybrid controller switches to H-infinity at once (the standing state is far from the cycle).
+    assert_eq!(o.hybrid.hinf_starts.first(), Some(&0.0), "{:?}", o.hybrid);
+}
+
+#[test]
+fn the_paper_disturbance_stays_inside_the_basin_and_both_recover() {
+    let s = Setup::builtin().unwrap();
+    let (o, runs) = disturbance(&s, &Eq28::default()).unwrap();
+    for (name, out) in [("hybrid", &o.hybrid), ("pd_only", &o.pd_only)] {
+        assert!(out.converged, "{name}: {out:?}");
+        assert_eq!(out.hinf_phases, 0, "{name}");
+        assert!(out.left_basin_at.is_none(), "{name}");
+    }
+    let dmax = runs.pd_only.samples.iter().map(|x| x.distance).fold(0.0, f64::max);
+    assert!(dmax < s.hybrid.c, "max distance {dmax}");
+}
+
+#[test]
+fn a_larger_disturbance_makes_the_supervisor_switch() {
+    let mut s = Setup::builtin().unwrap();
+    s.hybrid.c = 0.05;
+    let (o, _) = disturbance(&s, &Eq28 { scale: 10.0, ..Eq28::default() }).unwrap();
+    assert!(o.hybrid.hinf_phases >= 1, "{:?}", o.hybrid);
+    assert!(o.hybrid.left_basin_at.is_some());
+    // Without H-infinity the robot does not survive it.
+    assert!(o.pd_only.fallen, "{:?}", o.pd_only);
+}

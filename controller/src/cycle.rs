@@ -136,13 +136,13 @@ impl LimitCycleSamples {
             let dt = tau - ks.t;
             return CycleSample { t: tau, q: std::array::from_fn(|k| ks.q[k] + ks.qd[k] * dt), qd: ks.qd, qdd: [0.0; 6], phase: ks.phase };
         }
-        let before: Vec<&CycleSample> = self.samples.iter().filter(|s| s.t < ks.t).collect();
+        let before = &self.samples[..self.samples.partition_point(|s| s.t < ks.t)];
         if tau <= before[0].t {
-            return CycleSample { t: tau, ..*before[0] };
+            return CycleSample { t: tau, ..before[0] };
         }
         let j = before.partition_point(|s| s.t <= tau);
-        let a = before[j - 1];
-        let b = if j < before.len() { before[j] } else { ks };
+        let a = &before[j - 1];
+        let b = if j < before.len() { &before[j] } else { ks };
         let h = b.t - a.t;
         let s = (tau - a.t) / h;
         let (h00, h10, h01, h11) = (2.0 * s.powi(3) - 3.0 * s * s + 1.0, s.powi(3) - 2.0 * s * s + s, -2.0 * s.powi(3) + 3.0 * s * s, s.powi(3) - s * s);

@@ -79,6 +79,11 @@ pub struct Plan {
     pub kind: ReferenceKind,
     /// The cycle's time at the departure (the nearest sample's).
     pub tau0: f64,
+    /// The departure state (the plan is a function of `t0` and these: see
+    /// [`HybridController::plan`]).
+    pub from_q: [f64; 6],
+    /// See `from_q`.
+    pub from_qd: [f64; 6],
 }
 
 impl Plan {
@@ -205,7 +210,7 @@ impl HybridController {
             }
         }
         .expect("duration >= min_duration > 0");
-        Plan { poly, kind, tau0: si.t }
+        Plan { poly, kind, tau0: si.t, from_q: *q, from_qd: *qd }
     }
 
     /// The next supervisor state and the output for the inputs at `t` (see the module docs).

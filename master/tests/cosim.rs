@@ -332,3 +332,40 @@ fn the_stepping_loop_does_not_allocate() {
     eprintln!("{n} allocations in 3000 steps");
     assert!(n <= 40, "{n} allocations in 3000 steps");
 }
+
+/// The hybrid law (controller FMU `law = 2`, resources from the FMU) through the master gives
+/// the in-process zero-order-hold loop of `master::hybrid_loop` (same semantics), from a state
+/// outside the basin (torso 0.3 rad off the fixed point) so that the H-infinity phase runs.
+#[test]
+fn hybrid_law_through_the_fmus_matches_the_in_process_loop() {
+    let (Some(p), Some(k)) = (plant(), controller()) else { return };
+    let mut x0 = master::defaults::DEFAULT_GAIT_X0;
+    x0[2] += 0.3;
+    let opts = CoSimOptions { plant_start: master::defaults::walking_plant_start(), controller_start: vec![("law".into(), 2.0)], ..CoSimOptions::default() };
+    let mut sim = CoSim::new(&p, Some(&k), opts).unwrap();
+    sim.initialize(Some(&x0)).unwrap();
+    let s = master::experiment::Setup::builtin().unwrap();
+    let mut law = master::hybrid_loop::Hybrid {
+        law: controller::hybrid::HybridController::new(s.controller.clone(), s.hybrid, s.gains.clone(), s.cycle.clone()),
+        state: Default::default(),
+    };
+    let none = |_t: f64| [0.0; 6];
+    let run = master::hybrid_loop::run_zoh(&s.plant, &mut law, &x0, 100, 0.5, 1e-3, s.tol, &none, true, s.hybrid.c).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut modes = 0;
+    for smp in &run.samples {
+        assert!((sim.time() - smp.t).abs() < 1e-12);
+        sim.exchange().unwrap();
+        let mode = sim.controller_integer("mode").unwrap();
+        assert_eq!(mode, smp.mode, "mode at t = {}", smp.t);
+        modes += (mode == 2) as usize;
+        for i in 0..6 {
+            worst = worst.max((sim.plant_real(&format!("q[{}]", i + 1)).unwrap() - smp.q[i]).abs());
+        }
+        if let StepStatus::Terminated { .. } = sim.step().unwrap() {
+            break;
+        }
+    }
+    assert!(modes > 10, "the H-infinity phase ran ({modes} steps)");
+    assert!(worst < 1e-7, "largest position difference {worst}");
+}

@@ -20,8 +20,8 @@ use std::process::{Command, ExitCode};
 struct FmuSpec {
     /// Cargo package of the cdylib.
     package: &'static str,
-    /// Crate directory (its `resources/` folder, if any, is packed).
-    crate_dir: &'static str,
+    /// Folder packed as the FMU's `resources/` (if it exists), relative to the workspace.
+    resources: &'static str,
     /// Test FMUs are packed only on request.
     test_only: bool,
     /// `modelIdentifier`.
@@ -35,10 +35,10 @@ struct FmuSpec {
 }
 
 macro_rules! fmu {
-    ($package:literal, $dir:literal, $test:expr, $model:ty) => {
+    ($package:literal, $resources:literal, $test:expr, $model:ty) => {
         FmuSpec {
             package: $package,
-            crate_dir: $dir,
+            resources: $resources,
             test_only: $test,
             id: || <$model as CoSimModel>::info().model_identifier,
             xml: fmi::xml::try_model_description::<$model>,
@@ -51,10 +51,11 @@ macro_rules! fmu {
 /// Every FMU of the project: add the controller here.
 const FMUS: &[FmuSpec] = &[
     #[cfg(feature = "plant")]
-    fmu!("biped_plant", "plant/fmu", false, biped_plant_model::PlantFmu),
+    fmu!("biped_plant", "plant/fmu/resources", false, biped_plant_model::PlantFmu),
     #[cfg(feature = "controller")]
-    fmu!("biped_controller", "controller/fmu", false, biped_controller_model::ControllerFmu),
-    fmu!("fmi-testmodel", "fmi/testmodel", true, fmi_testmodel::Oscillator),
+    // The H-infinity gains (`biped synth`) and the limit-cycle samples (`biped limit-cycle --samples`).
+    fmu!("biped_controller", "controller/resources", false, biped_controller_model::ControllerFmu),
+    fmu!("fmi-testmodel", "fmi/testmodel/resources", true, fmi_testmodel::Oscillator),
 ];
 
 fn root() -> PathBuf {
@@ -117,7 +118,7 @@ fn pack(spec: &FmuSpec, so: &Path, out: &Path) -> Result<(), String> {
     z.add_directory("documentation/", opts).map_err(e)?;
     z.start_file("documentation/index.html", opts).map_err(e)?;
     z.write_all(html.as_bytes()).map_err(io)?;
-    let res = root().join(spec.crate_dir).join("resources");
+    let res = root().join(spec.resources);
     if res.is_dir() {
         add_tree(&mut z, &res, "resources", opts)?;
     }

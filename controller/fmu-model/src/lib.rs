@@ -5,10 +5,23 @@
 //! page and the dispatch of the getters and setters below. The control law is the `controller`
 //! crate's; this file only maps variables onto it.
 //!
-//! The controller is a static law with direct feedthrough: its outputs are computed from the
-//! *current* inputs whenever they are read, so a master can set `q`, `qd`, `phase`, read `tau`
-//! and then step the plant (Gauss-Seidel). `fmi2DoStep` only advances time.
+//! Two laws, chosen by the parameter `law`:
+//! * `law = 1` (default): PD (eq 15) + gravity compensation (eq 16-18), a static law;
+//! * `law = 2`: the hybrid controller of section 3.2 ([`controller::hybrid`]): the supervisor of
+//!   eq 27 switches to the nonlinear H-infinity tracking controller when the robot is farther
+//!   than `C` from the limit cycle. It needs the FMU's resources: `hinf_gains.json` (from
+//!   `biped synth`) and `limit_cycle.json` (from `biped limit-cycle --samples`), read from
+//!   `fmuResourceLocation` at instantiation.
+//!
+//! Both have direct feedthrough: outputs are computed from the *current* inputs (and, for the
+//! hybrid law, the current communication point and the supervisor's state) whenever they are
+//! read, so a master can set `q`, `qd`, `phase`, `step`, read `tau` and then step the plant
+//! (Gauss-Seidel). `fmi2DoStep(t, h)` commits the supervisor's decision for the inputs at `t`
+//! (the same decision the outputs showed) and advances the time to `t + h`.
 
+use controller::cycle::{LimitCycleSamples, CYCLE_FILE};
+use controller::hinf::{HinfSchedule, GAINS_FILE};
+use controller::hybrid::{HybridController, HybridOutput, HybridParams, Mode, ReferenceKind, SupervisorState};
 use controller::params::ControllerParams;
 use controller::pd;
 use controller::{TorqueParts, WalkingController};
@@ -17,8 +30,9 @@ use fmi::serial::{Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, UnitDef, Variable, VariableTable};
 use plant::impact::wrap_pi;
 use std::cell::OnceCell;
-use std::path::Path;
-use std::sync::OnceLock;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// What a value reference stands for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,6 +61,11 @@ pub enum Slot {
     Com(usize),
     Inertia(usize),
     G0,
+    Law,
+    BasinC,
+    Reference,
+    Distance,
+    HinfPhases,
 }
 
 const BODY: [&str; 6] = ["stance foot", "stance leg", "torso", "swing thigh", "swing shank", "swing foot"];
@@ -105,10 +124,10 @@ fn build_slots() -> Vec<(Slot, Variable)> {
             )
         }),
     ));
-    s.push((Slot::Step, Box::new(|vr| Variable::integer_input("step", vr, 0, "Plant step count (connect to the plant's step); recorded, not used by the PD + gravity-compensation law"))));
+    s.push((Slot::Step, Box::new(|vr| Variable::integer_input("step", vr, 0, "Plant step count (connect to the plant's step): the hybrid supervisor (law 2) recognises a new step by its change; not used by law 1"))));
     six(&mut s, Slot::Tau, |i, vr| Variable::real_output(format!("tau[{}]", i + 1), vr, Some("N.m"), TAU[i]));
     let outs: Vec<(Slot, Maker)> = vec![
-        (Slot::Mode, Box::new(|vr| Variable::integer_output("mode", vr, "Controller mode: 1 PD (eq 15) + gravity compensation (eq 18); 2 reserved for H-infinity"))),
+        (Slot::Mode, Box::new(|vr| Variable::integer_output("mode", vr, "Law acting now: 1 PD (eq 15) + gravity compensation (eq 18); 2 nonlinear H-infinity tracking (law 2, chosen by the supervisor)"))),
         (Slot::ThetaTorso, Box::new(|vr| Variable::real_output("theta_torso", vr, Some("rad"), "Absolute torso angle q1+q2+q3 from +Y (the paper's theta4), wrapped to (-pi, pi]"))),
         (
             Slot::ThetaSwingFoot,
@@ -159,6 +178,35 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         Variable::real_parameter(format!("I[{}]", i + 1), vr, pi[i], Some("kg.m2"), format!("Moment of inertia of the {} about its centre of mass ({copy})", BODY[i])).with_min(0.0)
     });
     s.push((Slot::G0, Box::new(move |vr| Variable::real_parameter("g0", vr, g0, Some("m/s2"), format!("Gravitational acceleration ({copy})")).with_min(0.0))));
+    let h = HybridParams::default();
+    let hybrid: Vec<(Slot, Maker)> = vec![
+        (
+            Slot::Law,
+            Box::new(|vr| {
+                Variable::integer_parameter(
+                    "law",
+                    vr,
+                    LAW_PD,
+                    "Control law: 1 PD + gravity compensation (eq 15-18); 2 hybrid (eq 27 supervisor, nonlinear H-infinity tracking before the knee strike; needs the resources hinf_gains.json and limit_cycle.json)",
+                )
+            }),
+        ),
+        (Slot::BasinC, Box::new(move |vr| Variable::real_parameter("C", vr, h.c, Some("rad"), "Basin size of eq 27 (law 2): H-infinity when the distance to the limit cycle exceeds C (paper 0.15)").with_min(0.0))),
+        (
+            Slot::Reference,
+            Box::new(move |vr| {
+                Variable::integer_parameter(
+                    "reference",
+                    vr,
+                    h.reference.code(),
+                    "H-infinity reference (law 2): 1 a quintic per joint from the departure state to the cycle's knee-strike state; 2 the cycle from its nearest sample plus a quintic taking the departure error to zero at the knee strike",
+                )
+            }),
+        ),
+        (Slot::Distance, Box::new(|vr| Variable::real_output("distance", vr, Some("rad"), "Eq 27: distance of q to the nearest limit-cycle sample (law 2; 0 with law 1)"))),
+        (Slot::HinfPhases, Box::new(|vr| Variable::integer_output("hinf_phases", vr, "Number of H-infinity phases started since the initialisation (law 2)"))),
+    ];
+    s.extend(hybrid);
     s.into_iter().enumerate().map(|(i, (slot, mk))| (slot, mk(i as u32))).collect()
 }
 
@@ -175,6 +223,33 @@ fn name(vr: u32) -> &'static str {
     &table().as_slice()[vr as usize].name
 }
 
+/// `law` values.
+pub const LAW_PD: i32 = 1;
+/// See [`LAW_PD`].
+pub const LAW_HYBRID: i32 = 2;
+
+/// The resources of the hybrid law, loaded once per folder and process (instances and
+/// deserialised FMU states share them).
+#[derive(Debug)]
+pub struct Resources {
+    pub gains: Arc<HinfSchedule>,
+    pub cycle: Arc<LimitCycleSamples>,
+}
+
+fn load_resources(dir: &Path) -> Result<Arc<Resources>, String> {
+    static CACHE: OnceLock<Mutex<HashMap<PathBuf, Arc<Resources>>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(Default::default);
+    if let Some(r) = cache.lock().map_err(|_| "resource cache poisoned".to_string())?.get(dir) {
+        return Ok(r.clone());
+    }
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).map_err(|e| format!("{}: {e}", dir.join(f).display()));
+    let gains = HinfSchedule::from_json(&read(GAINS_FILE)?).map_err(|e| format!("{}: {e}", dir.join(GAINS_FILE).display()))?;
+    let cycle = LimitCycleSamples::from_json(&read(CYCLE_FILE)?).map_err(|e| format!("{}: {e}", dir.join(CYCLE_FILE).display()))?;
+    let r = Arc::new(Resources { gains: Arc::new(gains), cycle: Arc::new(cycle) });
+    cache.lock().map_err(|_| "resource cache poisoned".to_string())?.insert(dir.to_path_buf(), r.clone());
+    Ok(r)
+}
+
 /// The controller FMU model.
 #[derive(Clone, Debug)]
 pub struct ControllerFmu {
@@ -185,11 +260,39 @@ pub struct ControllerFmu {
     step: i32,
     /// The torques for the current inputs and parameters, computed on the first get after a set.
     parts: OnceCell<TorqueParts>,
+    law: i32,
+    settings: HybridParams,
+    /// The `resources/` folder given at instantiation.
+    resource_dir: Option<PathBuf>,
+    /// Its contents, or why they could not be read.
+    resources: Result<Arc<Resources>, String>,
+    /// The hybrid controller (law 2), built at the end of the initialisation.
+    hybrid: Option<HybridController>,
+    supervisor: SupervisorState,
+    /// The current communication point.
+    t: f64,
+    /// The hybrid law's output for the current inputs and time.
+    out: OnceCell<HybridOutput>,
 }
 
 impl Default for ControllerFmu {
     fn default() -> Self {
-        ControllerFmu { controller: WalkingController::default(), q: [0.0; 6], qd: [0.0; 6], phase: 1, step: 0, parts: OnceCell::new() }
+        ControllerFmu {
+            controller: WalkingController::default(),
+            q: [0.0; 6],
+            qd: [0.0; 6],
+            phase: 1,
+            step: 0,
+            parts: OnceCell::new(),
+            law: LAW_PD,
+            settings: HybridParams::default(),
+            resource_dir: None,
+            resources: Err("no resource location was given".into()),
+            hybrid: None,
+            supervisor: SupervisorState::default(),
+            t: 0.0,
+            out: OnceCell::new(),
+        }
     }
 }
 
@@ -199,8 +302,42 @@ impl ControllerFmu {
         &self.controller.params
     }
 
+    fn with_resources(dir: Option<&Path>) -> Self {
+        let resources = match dir {
+            Some(d) => load_resources(d),
+            None => Err("no resource location was given".into()),
+        };
+        ControllerFmu { resource_dir: dir.map(Path::to_path_buf), resources, ..ControllerFmu::default() }
+    }
+
     fn parts(&self) -> &TorqueParts {
         self.parts.get_or_init(|| self.controller.torque_parts(&self.q, &self.qd, self.phase))
+    }
+
+    fn hybrid_out(&self) -> Option<&HybridOutput> {
+        let h = self.hybrid.as_ref()?;
+        Some(self.out.get_or_init(|| h.update(&self.supervisor, self.t, &self.q, &self.qd, self.phase, self.step).1))
+    }
+
+    fn tau(&self, i: usize) -> f64 {
+        match self.hybrid_out() {
+            Some(o) => o.tau[i],
+            None => self.parts().total[i],
+        }
+    }
+
+    fn invalidate(&mut self) {
+        self.parts.take();
+        self.out.take();
+    }
+
+    fn build_hybrid(&mut self) -> ModelResult<()> {
+        self.hybrid = None;
+        if self.law == LAW_HYBRID {
+            let r = self.resources.as_ref().map_err(|e| ModelError::error(format!("law = 2 (hybrid) needs the FMU's resources: {e}")))?;
+            self.hybrid = Some(HybridController::new(self.controller.params.clone(), self.settings, r.gains.clone(), r.cycle.clone()));
+        }
+        Ok(())
     }
 }
 
@@ -227,8 +364,9 @@ impl CoSimModel for ControllerFmu {
         table()
     }
 
-    fn instantiate(_resources: Option<&Path>) -> ModelResult<Self> {
-        Ok(ControllerFmu::default())
+    fn instantiate(resources: Option<&Path>) -> ModelResult<Self> {
+        // Unreadable resources are reported when law = 2 asks for them.
+        Ok(ControllerFmu::with_resources(resources))
     }
 
     fn get_real(&self, vr: u32) -> f64 {
@@ -236,7 +374,9 @@ impl CoSimModel for ControllerFmu {
         match slot(vr) {
             Slot::Q(i) => self.q[i],
             Slot::Qd(i) => self.qd[i],
-            Slot::Tau(i) => self.parts().total[i],
+            Slot::Tau(i) => self.tau(i),
+            Slot::Distance => self.hybrid_out().map_or(0.0, |o| o.distance),
+            Slot::BasinC => self.settings.c,
             Slot::TauGc(i) => self.parts().gc[i],
             Slot::ThetaTorso => wrap_pi(pd::torso_angle(&self.q)),
             Slot::ThetaSwingFoot => wrap_pi(pd::swing_foot_angle(&self.q)),
@@ -259,7 +399,7 @@ impl CoSimModel for ControllerFmu {
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()> {
-        self.parts.take();
+        self.invalidate();
         let p = &mut self.controller.params;
         match slot(vr) {
             Slot::Q(i) => self.q[i] = value,
@@ -280,6 +420,7 @@ impl CoSimModel for ControllerFmu {
             Slot::Com(i) => p.model.c[i] = value,
             Slot::Inertia(i) => p.model.inertia[i] = value,
             Slot::G0 => p.model.g0 = value,
+            Slot::BasinC => self.settings.c = value,
             _ => return Err(ModelError::error(format!("{} is an output and cannot be set", name(vr)))),
         }
         Ok(())
@@ -289,14 +430,22 @@ impl CoSimModel for ControllerFmu {
         match slot(vr) {
             Slot::Phase => self.phase,
             Slot::Step => self.step,
-            Slot::Mode => self.controller.mode(),
+            Slot::Mode => self.hybrid_out().map_or(self.controller.mode(), |o| o.mode),
+            Slot::Law => self.law,
+            Slot::Reference => self.settings.reference.code(),
+            Slot::HinfPhases => self.supervisor.switches as i32,
             _ => 0,
         }
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) -> ModelResult<()> {
-        self.parts.take();
+        self.invalidate();
         match slot(vr) {
+            Slot::Law if value == LAW_PD || value == LAW_HYBRID => self.law = value,
+            Slot::Law => return Err(ModelError::error(format!("law must be 1 (PD + gravity compensation) or 2 (hybrid), got {value}"))),
+            Slot::Reference => {
+                self.settings.reference = ReferenceKind::from_code(value).ok_or_else(|| ModelError::error(format!("reference must be 1 (quintic) or 2 (cycle blend), got {value}")))?
+            }
             Slot::Phase if (1..=3).contains(&value) => self.phase = value,
             Slot::Phase => return Err(ModelError::error(format!("phase must be 1, 2 or 3 (the plant's phase output), got {value}"))),
             Slot::Step => self.step = value,
@@ -313,7 +462,7 @@ impl CoSimModel for ControllerFmu {
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) -> ModelResult<()> {
-        self.parts.take();
+        self.invalidate();
         match slot(vr) {
             Slot::GravityCompensation => self.controller.params.gravity_compensation = value,
             _ => return Err(ModelError::error(format!("{} cannot be set", name(vr)))),
@@ -340,21 +489,44 @@ impl CoSimModel for ControllerFmu {
                 p.beta()
             ),
         );
-        self.parts.take();
+        if !(self.settings.c.is_finite() && self.settings.c > 0.0) {
+            return Err(ModelError::error(format!("C must be > 0, got {}", self.settings.c)));
+        }
+        self.build_hybrid()?;
+        if self.law == LAW_HYBRID {
+            log.log("logEvents", &format!("hybrid law: C = {} rad, reference {:?}", self.settings.c, self.settings.reference));
+        }
+        self.supervisor = SupervisorState::default();
+        self.invalidate();
         Ok(())
     }
 
-    fn do_step(&mut self, _t: f64, _h: f64, _log: &mut dyn Log) -> ModelResult<StepOutcome> {
-        // A static law: nothing to integrate (the layer keeps the time).
+    fn setup_experiment(&mut self, _tolerance: Option<f64>, start_time: f64, _stop_time: Option<f64>) -> ModelResult<()> {
+        self.t = start_time;
+        self.invalidate();
+        Ok(())
+    }
+
+    fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> ModelResult<StepOutcome> {
+        if let Some(hc) = &self.hybrid {
+            let (next, out) = hc.update(&self.supervisor, t, &self.q, &self.qd, self.phase, self.step);
+            if next.switches > self.supervisor.switches {
+                log.log("logEvents", &format!("t = {t} s: distance {:.4} rad > C: H-infinity until the knee strike", out.distance));
+            }
+            self.supervisor = next;
+        }
+        self.t = t + h;
+        self.invalidate();
         Ok(StepOutcome::Completed)
     }
 
     fn reset(&mut self) -> ModelResult<()> {
-        *self = ControllerFmu::default();
+        // Back to the start values; the resources stay (they came with the instantiation).
+        *self = ControllerFmu { resource_dir: self.resource_dir.take(), resources: self.resources.clone(), ..ControllerFmu::default() };
         Ok(())
     }
 
-    const STATE_VERSION: u32 = 1;
+    const STATE_VERSION: u32 = 2;
 
     fn serialize(&self, w: &mut Writer) {
         let p = &self.controller.params;
@@ -370,6 +542,25 @@ impl CoSimModel for ControllerFmu {
         w.f64s(&self.qd);
         w.i32(self.phase);
         w.i32(self.step);
+        w.i32(self.law);
+        w.f64(self.settings.c);
+        w.i32(self.settings.reference.code());
+        w.f64(self.t);
+        w.str(&self.resource_dir.as_ref().map_or(String::new(), |p| p.to_string_lossy().into_owned()));
+        let s = &self.supervisor;
+        w.i32(s.step.unwrap_or(i32::MIN));
+        w.bool(s.step.is_some());
+        w.bool(s.pending);
+        w.u32(s.switches);
+        match &s.mode {
+            Mode::Pd => w.bool(false),
+            Mode::Hinf(plan) => {
+                w.bool(true);
+                w.f64(plan.t0());
+                w.f64s(&plan.from_q);
+                w.f64s(&plan.from_qd);
+            }
+        }
     }
 
     fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError> {
@@ -393,6 +584,33 @@ impl CoSimModel for ControllerFmu {
         }
         if !m.q.iter().chain(&m.qd).all(|x| x.is_finite()) {
             return Err(SerialError::Invalid("non-finite input value".into()));
+        }
+        m.law = r.i32()?;
+        m.settings.c = r.f64()?;
+        m.settings.reference = ReferenceKind::from_code(r.i32()?).ok_or_else(|| SerialError::Invalid("reference".into()))?;
+        m.t = r.f64()?;
+        let dir = r.str()?;
+        if !dir.is_empty() {
+            m = ControllerFmu { resources: load_resources(Path::new(&dir)), resource_dir: Some(PathBuf::from(dir)), ..m };
+        }
+        let step = r.i32()?;
+        let has_step = r.bool()?;
+        m.supervisor.step = has_step.then_some(step);
+        m.supervisor.pending = r.bool()?;
+        m.supervisor.switches = r.u32()?;
+        let hinf = r.bool()?;
+        if m.law != LAW_PD && m.law != LAW_HYBRID {
+            return Err(SerialError::Invalid(format!("law {}", m.law)));
+        }
+        m.build_hybrid().map_err(|e| SerialError::Invalid(e.message))?;
+        if hinf {
+            let t0 = r.f64()?;
+            let mut q = [0.0; 6];
+            let mut qd = [0.0; 6];
+            r.f64_into(&mut q)?;
+            r.f64_into(&mut qd)?;
+            let h = m.hybrid.as_ref().ok_or_else(|| SerialError::Invalid("an H-infinity phase without the hybrid law".into()))?;
+            m.supervisor.mode = Mode::Hinf(h.plan(t0, &q, &qd));
         }
         Ok(m)
     }

@@ -60,7 +60,12 @@ fn table_has_the_documented_variables() {
         assert_eq!(kind(n), (Causality::Parameter, VarType::Real));
     }
     assert_eq!(kind("gravity_compensation"), (Causality::Parameter, VarType::Boolean));
-    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25);
+    assert_eq!(kind("law"), (Causality::Parameter, VarType::Integer));
+    assert_eq!(kind("reference"), (Causality::Parameter, VarType::Integer));
+    assert_eq!(kind("C"), (Causality::Parameter, VarType::Real));
+    assert_eq!(kind("distance"), (Causality::Output, VarType::Real));
+    assert_eq!(kind("hinf_phases"), (Causality::Output, VarType::Integer));
+    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5);
     // the xml and documentation generate
     fmi::xml::try_model_description::<ControllerFmu>().unwrap();
 }
@@ -195,4 +200,70 @@ fn serialised_state_round_trips() {
     for cut in [0, 1, bytes.len() / 2, bytes.len() - 1] {
         assert!(ControllerFmu::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
     }
+}
+
+fn resources() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../resources")
+}
+
+/// A hybrid instance (law 2) on the project's resources, initialised, with the inputs `x`.
+fn hybrid_at(x: &[f64; 12], step: i32) -> ControllerFmu {
+    let mut m = ControllerFmu::instantiate(Some(&resources())).unwrap();
+    m.set_integer(vr("law"), LAW_HYBRID).unwrap();
+    m.setup_experiment(None, 0.0, None).unwrap();
+    m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
+    let (q, qd): ([f64; 6], [f64; 6]) = (std::array::from_fn(|i| x[i]), std::array::from_fn(|i| x[6 + i]));
+    with_inputs(&mut m, &q, &qd);
+    m.set_integer(vr("phase"), 2).unwrap();
+    m.set_integer(vr("step"), step).unwrap();
+    m
+}
+
+#[test]
+fn hybrid_law_without_resources_is_refused_with_a_reason() {
+    let mut m = ControllerFmu::instantiate(None).unwrap();
+    m.set_integer(vr("law"), LAW_HYBRID).unwrap();
+    let e = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
+    assert!(e.message.contains("resources"), "{}", e.message);
+    let mut m = ControllerFmu::instantiate(Some(std::path::Path::new("/nonexistent"))).unwrap();
+    m.set_integer(vr("law"), LAW_HYBRID).unwrap();
+    assert!(m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err().message.contains("hinf_gains.json"));
+    assert!(m.set_integer(vr("law"), 3).is_err());
+    assert!(m.set_integer(vr("reference"), 0).is_err());
+    // Law 1 does not need them.
+    let mut m = ControllerFmu::instantiate(None).unwrap();
+    m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
+}
+
+#[test]
+fn hybrid_law_is_pd_on_the_cycle_and_h_infinity_away_from_it() {
+    let x = plant::params::REFERENCE_GAIT_X0;
+    let m = hybrid_at(&x, 0);
+    assert_eq!(m.get_integer(vr("mode")), 1);
+    assert!(m.get_real(vr("distance")) < 0.05);
+    let c = WalkingController::default();
+    let (q, qd): ([f64; 6], [f64; 6]) = (std::array::from_fn(|i| x[i]), std::array::from_fn(|i| x[6 + i]));
+    assert_eq!(taus(&m, "tau"), c.torques(&q, &qd, 2));
+    // Torso 0.3 rad off: outside C = 0.15, H-infinity.
+    let mut far = x;
+    far[2] += 0.3;
+    let mut m = hybrid_at(&far, 0);
+    assert_eq!(m.get_integer(vr("mode")), 2);
+    assert!(m.get_real(vr("distance")) > 0.15);
+    assert_eq!(m.get_integer(vr("hinf_phases")), 0, "not committed before the step");
+    let tau0 = taus(&m, "tau");
+    m.do_step(0.0, 1e-3, &mut Quiet(Vec::new())).unwrap();
+    assert_eq!(m.get_integer(vr("hinf_phases")), 1);
+    // The serialised state continues identically (the plan is rebuilt from the resources).
+    let mut w = fmi::serial::Writer::new();
+    m.serialize(&mut w);
+    let bytes = w.into_bytes();
+    let back = ControllerFmu::deserialize(&mut fmi::serial::Reader::new(&bytes)).unwrap();
+    assert_eq!(taus(&back, "tau"), taus(&m, "tau"));
+    assert_eq!(back.get_integer(vr("mode")), 2);
+    assert_ne!(taus(&m, "tau"), tau0, "the reference moves with time");
+    // Reset keeps the resources: law 2 initialises again.
+    m.reset().unwrap();
+    m.set_integer(vr("law"), LAW_HYBRID).unwrap();
+    m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
 }

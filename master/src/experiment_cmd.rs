@@ -5,6 +5,7 @@ use crate::experiment::{self, Comparison, Eq28, Setup};
 use crate::hybrid_loop::LoopRun;
 use crate::record::Recording;
 use clap::{Args, ValueEnum};
+use controller::hybrid::ReferenceKind;
 use std::path::{Path, PathBuf};
 
 /// Which experiment.
@@ -53,6 +54,17 @@ pub struct ExperimentArgs {
     /// Peak time t_f of eq. 28 (s).
     #[arg(long, default_value_t = 0.1)]
     pub t_f: f64,
+    /// Form of the H-infinity reference: `quintic` (a quintic per joint to the knee-strike
+    /// state) or `cycle-blend` (the cycle plus a quintic taking the departure error to zero).
+    #[arg(long, value_enum, default_value_t = RefArg::CycleBlend)]
+    pub reference: RefArg,
+}
+
+/// `--reference`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RefArg {
+    Quintic,
+    CycleBlend,
 }
 
 fn read(path: &Option<PathBuf>, builtin: &'static str) -> Result<String, String> {
@@ -114,6 +126,10 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
     s.dt = a.step;
     s.n_steps = a.steps;
     s.hybrid.c = a.c;
+    s.hybrid.reference = match a.reference {
+        RefArg::Quintic => ReferenceKind::Quintic,
+        RefArg::CycleBlend => ReferenceKind::CycleBlend,
+    };
     let (value, runs) = match a.which {
         Which::ZeroVelocity => {
             let (o, runs) = experiment::zero_velocity(&s)?;

@@ -163,6 +163,8 @@ pub struct Outcome {
     pub hinf_starts: Vec<f64>,
     /// First time eq. 27's distance exceeded `C`, s.
     pub left_basin_at: Option<f64>,
+    /// Largest eq. 27 distance over the run (rad; needs a recorded run, else `None`).
+    pub max_distance: Option<f64>,
 }
 
 impl Outcome {
@@ -190,6 +192,7 @@ impl Outcome {
             hinf_time: run.hinf_time,
             hinf_starts: run.hinf_starts.clone(),
             left_basin_at: run.left_basin_at,
+            max_distance: (!run.samples.is_empty()).then(|| run.samples.iter().map(|s| s.distance).fold(0.0, f64::max)),
         }
     }
 }

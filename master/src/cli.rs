@@ -20,6 +20,8 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Search the limit cycle (fixed point of the return map) on a slope.
     LimitCycle(LimitCycleArgs),
+    /// Synthesise the nonlinear H-infinity gains (both sub-phases) and write the gains file.
+    Synth(crate::synth_cmd::SynthArgs),
 }
 
 /// The FMUs and the stepping.
@@ -249,5 +251,6 @@ pub fn run(cli: &Cli) -> Result<(), String> {
     match &cli.command {
         Command::Simulate(a) => simulate(a),
         Command::LimitCycle(a) => limit_cycle(a),
+        Command::Synth(a) => crate::synth_cmd::synth(a),
     }
 }

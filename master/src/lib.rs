@@ -15,5 +15,6 @@ pub mod system;
 pub mod poincare;
 pub mod inprocess;
 pub mod gait;
+pub mod synth_cmd;
 
 pub use system::{CoSim, CoSimMap, CoSimOptions, Connection, Snapshot, StepStatus};

@@ -366,7 +366,8 @@ impl Problem {
     }
 }
 
-fn sym_part(m: &DMatrix<f64>) -> DMatrix<f64> {
+/// `(M + M^T) / 2`.
+pub(crate) fn sym_part(m: &DMatrix<f64>) -> DMatrix<f64> {
     (m + m.transpose()) * 0.5
 }
 

@@ -18,11 +18,29 @@ pub struct SolveOptions {
     pub tol: f64,
     /// Accept `AlmostSolved` (reduced accuracy) as a solution instead of an error.
     pub accept_almost_solved: bool,
+    /// Clarabel's `direct_solve_method`: `"auto"`, `"qdldl"` or `"faer"` (supernodal, multithreaded).
+    pub direct_solve_method: String,
+    /// Clarabel's `static_regularization_enable`.
+    pub static_regularization: bool,
+    /// Clarabel's `chordal_decomposition_enable` (exploits sparsity patterns of the PSD cones).
+    pub chordal_decomposition: bool,
+    /// Clarabel's `max_threads` (0: its own choice).
+    pub max_threads: u32,
 }
 
 impl Default for SolveOptions {
+    /// Clarabel's defaults except the tolerance (1e-9).
     fn default() -> Self {
-        Self { verbose: false, max_iter: 200, tol: 1e-9, accept_almost_solved: false }
+        Self {
+            verbose: false,
+            max_iter: 200,
+            tol: 1e-9,
+            accept_almost_solved: false,
+            direct_solve_method: "auto".into(),
+            static_regularization: true,
+            chordal_decomposition: true,
+            max_threads: 0,
+        }
     }
 }
 
@@ -95,8 +113,16 @@ pub fn solve(problem: &Problem, opts: &SolveOptions) -> Result<Solution, SolveEr
         .tol_gap_abs(opts.tol)
         .tol_gap_rel(opts.tol)
         .tol_feas(opts.tol)
+        .direct_solve_method(opts.direct_solve_method.clone())
+        .static_regularization_enable(opts.static_regularization)
+        .chordal_decomposition_enable(opts.chordal_decomposition)
+        .max_threads(opts.max_threads)
         .build()
         .map_err(|e| SolveError::Setup(e.to_string()))?;
+    if !["auto", "qdldl", "faer"].contains(&opts.direct_solve_method.as_str()) {
+        // Clarabel panics on an unknown method.
+        return Err(SolveError::Setup(format!("unknown direct_solve_method {:?}", opts.direct_solve_method)));
+    }
     let mut solver = DefaultSolver::new(&asm.p, &asm.q, &asm.a, &asm.b, &asm.cones, settings)
         .map_err(|e| SolveError::Setup(e.to_string()))?;
     solver.solve();

@@ -21,6 +21,13 @@ fn c1_of(_: &[f64]) -> DMatrix<f64> {
     DMatrix::from_row_slice(1, 2, &[1.0, 0.0])
 }
 
+/// The naive formulation repeats identical LMIs at rate vertices where no basis gradient is
+/// non-zero (all `2^p` vertices, as the paper writes it): a degenerate SDP that Clarabel ends
+/// `AlmostSolved` at 1e-9; 1e-8 is plenty for the 1e-5 comparisons below.
+fn opts() -> SolveOptions {
+    SolveOptions { tol: 1e-8, accept_almost_solved: true, ..SolveOptions::default() }
+}
+
 fn one(_: &[f64]) -> f64 {
     1.0
 }
@@ -38,10 +45,10 @@ fn cos0_grad(r: &[f64]) -> Vec<f64> {
 fn constant_plant_reduces_to_lti() {
     let a0 = a_of(&[0.0]);
     let a = move |_: &[f64]| a0.clone();
-    let plant = LpvPlant { a: &a, b1: &b1_of, b2: &b2_of, c1: &c1_of, nx: 2 };
+    let plant = LpvPlant { a: &a, b1: &b1_of, b2: &b2_of, c1: &c1_of, c2: None, nx: 2 };
     let basis = [BasisFn { f: &one, grad: &zero_grad }];
     let grid = tensor_grid(&[(-1.0, 1.0)], &[3]);
-    let d = synthesize_lpv(&plant, &basis, &grid, &[1.0], 1e-9, &SolveOptions::default()).unwrap();
+    let d = synthesize_lpv(&plant, &basis, &grid, &[1.0], 1e-9, &opts()).unwrap();
     let lti = LtiPlant::new(a_of(&[0.0]), b1_of(&[]), b2_of(&[]), c1_of(&[]));
     let ric = riccati_bisection(&lti, 1e-10).unwrap();
     println!("constant plant: LPV gamma {} vs Riccati {}", d.gamma, ric.gamma);
@@ -50,11 +57,11 @@ fn constant_plant_reduces_to_lti() {
 
 #[test]
 fn varying_plant_bounds_and_fine_grid() {
-    let plant = LpvPlant { a: &a_of, b1: &b1_of, b2: &b2_of, c1: &c1_of, nx: 2 };
+    let plant = LpvPlant { a: &a_of, b1: &b1_of, b2: &b2_of, c1: &c1_of, c2: None, nx: 2 };
     let range = [(-0.8, 0.8)];
     let grid = tensor_grid(&range, &[3]);
     let fine = tensor_grid(&range, &[17]);
-    let opts = SolveOptions::default();
+    let opts = opts();
     let basis1 = [BasisFn { f: &one, grad: &zero_grad }];
     let basis2 = [BasisFn { f: &one, grad: &zero_grad }, BasisFn { f: &cos0, grad: &cos0_grad }];
     // Frozen-point lower bound: at each grid point the LMI implies the LTI one.
@@ -74,9 +81,10 @@ fn varying_plant_bounds_and_fine_grid() {
     assert!(d2_slow.gamma >= frozen * (1.0 - 1e-6));
     assert!(d2.gamma >= d2_slow.gamma * (1.0 - 1e-6), "a rate bound cannot help");
     assert!(d2.gamma <= d1.gamma * (1.0 + 1e-6), "a richer basis cannot hurt");
-    // X(rho) > 0 at grid points.
+    // X(rho) > 0 at grid points (to the solver tolerance: the min-gamma X is nearly singular
+    // and the degenerate naive SDP is solved to 1e-8 only).
     for r in &grid {
-        assert!(synth::verify::min_eig(&d2.x_at(&basis2, r)) > 0.0);
+        assert!(synth::verify::min_eig(&d2.x_at(&basis2, r)) > -1e-8);
     }
     // Between grid points the LMI may be violated slightly; report, and bound it loosely.
     assert!(m2 > -1e-2, "fine-grid violation {m2}");

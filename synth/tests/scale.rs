@@ -33,7 +33,7 @@ fn biped_sized_problem() {
         b
     };
     let c1 = |_: &[f64]| DMatrix::identity(10, 10);
-    let plant = LpvPlant { a: &a, b1: &bw, b2: &bw, c1: &c1, nx: 10 };
+    let plant = LpvPlant { a: &a, b1: &bw, b2: &bw, c1: &c1, c2: None, nx: 10 };
     let one = |_: &[f64]| 1.0;
     let g0 = |_: &[f64]| vec![0.0; 3];
     let f1 = |r: &[f64]| r[0].cos();

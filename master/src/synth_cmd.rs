@@ -19,6 +19,7 @@ use plant::{Biped, Params};
 use serde_json::{json, Value};
 use synth::biped::{phase_name, synthesize_phase, BipedSynthConfig, PhaseResult, StepStats, PAPER_GAMMA};
 use synth::hinf_lpv::Formulation;
+use synth::solve::Backend;
 
 use crate::defaults::DEFAULT_GAIT_X0;
 use crate::inprocess::{simulate_inprocess, Law, WALK_TOL};
@@ -32,6 +33,15 @@ pub enum PhaseArg {
     Toe,
     /// Both (the gains file needs both).
     Both,
+}
+
+/// SDP solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SolverArg {
+    /// Clarabel 0.11 (in process).
+    Clarabel,
+    /// External CSDP.
+    Csdp,
 }
 
 #[derive(Args, Debug)]
@@ -64,6 +74,10 @@ pub struct SynthArgs {
     /// Also write every SDP solved in SDPA sparse format: FILE's stem + `.<phase>.<step>.dat-s`.
     #[arg(long, value_name = "FILE")]
     pub export_sdpa: Option<PathBuf>,
+    /// SDP solver: clarabel (in process) or csdp (the external `csdp` binary, package
+    /// coinor-csdp, fed an SDPA file).
+    #[arg(long, value_enum, default_value = "clarabel")]
+    pub solver: SolverArg,
     /// Clarabel's direct_solve_method: auto, qdldl or faer.
     #[arg(long, default_value = "auto")]
     pub solve_method: String,
@@ -127,6 +141,10 @@ fn config(a: &SynthArgs, phase: Phase, q: [f64; 6], qd: [f64; 6]) -> BipedSynthC
     c.r_weight *= a.r_weight;
     c.formulation = if a.naive { Formulation::Naive } else { Formulation::Structured };
     c.solve.tol = a.tol;
+    c.solve.backend = match a.solver {
+        SolverArg::Clarabel => Backend::Clarabel,
+        SolverArg::Csdp => Backend::Csdp,
+    };
     c.solve.verbose = a.verbose;
     c.solve.direct_solve_method = a.solve_method.clone();
     c.solve.chordal_decomposition = !a.no_chordal;
@@ -273,13 +291,14 @@ pub fn synth(a: &SynthArgs) -> Result<(), String> {
     let mut written = None;
     if a.out != "none" && results.len() == 2 {
         let generator = format!(
-            "biped synth --grid {} --verify-grid {} --q-weight {} --r-weight {}{}{} (synth crate, Clarabel 0.11, {} formulation; reference: gait at t = {t_ref:.6} s, plant phase {ref_phase})",
+            "biped synth --grid {} --verify-grid {} --q-weight {} --r-weight {}{}{} (synth crate, {:?}, {} formulation; reference: gait at t = {t_ref:.6} s, plant phase {ref_phase})",
             a.grid,
             a.verify_grid,
             a.q_weight,
             a.r_weight,
             a.gamma.map(|g| format!(" --gamma {g}")).unwrap_or_default(),
             if a.naive { " --naive" } else { "" },
+            a.solver,
             if a.naive { "naive" } else { "structured" },
         );
         let gains = HinfGains { version: GAINS_VERSION, generator, flat: results[0].design.clone(), toe: results[1].design.clone() };
@@ -300,6 +319,7 @@ pub fn synth(a: &SynthArgs) -> Result<(), String> {
             "grid_points": a.grid.pow(3),
             "lmis": results.iter().map(|r| r.min_gamma.lmis + r.fixed_gamma.lmis).sum::<usize>(),
             "formulation": if a.naive { "naive" } else { "structured" },
+            "solver": format!("{:?}", a.solver),
             "reference": {"t": t_ref, "plant_phase": ref_phase, "q": q, "qd": qd},
             "phases": results.iter().map(|r| (r.design.phase.clone(), phase_json(r))).collect::<serde_json::Map<_, _>>(),
             "out": written,

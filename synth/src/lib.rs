@@ -15,11 +15,13 @@
 //!   a-posteriori verification of a design on a finer grid;
 //! * [`biped`]: the biped's design per sub-phase (controller's quasi-LPV model, weights,
 //!   min-gamma then fixed-gamma steps), producing `controller::hinf::HinfDesign`;
-//! * [`sdpa`]: export of any problem in SDPA sparse format.
+//! * [`sdpa`]: export of any problem in SDPA sparse format;
+//! * [`csdp`]: optional external CSDP backend through the SDPA export.
 
 #![warn(missing_docs)]
 
 pub mod biped;
+pub mod csdp;
 pub mod hinf_lpv;
 pub mod hinf_lti;
 pub mod lmi;

@@ -7,9 +7,22 @@ use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverSt
 
 use crate::lmi::{Problem, SymVar, Var};
 
+/// Which SDP solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Backend {
+    /// Clarabel (in process; the default).
+    #[default]
+    Clarabel,
+    /// The external `csdp` binary through an SDPA file ([`crate::csdp`]); only `verbose` and
+    /// `accept_almost_solved` apply, CSDP uses its default parameters.
+    Csdp,
+}
+
 /// Solver options (mapped onto `clarabel::solver::DefaultSettings`).
 #[derive(Clone, Debug)]
 pub struct SolveOptions {
+    /// The solver.
+    pub backend: Backend,
     /// Print Clarabel's iteration log.
     pub verbose: bool,
     /// Iteration limit.
@@ -32,6 +45,7 @@ impl Default for SolveOptions {
     /// Clarabel's defaults except the tolerance (1e-9).
     fn default() -> Self {
         Self {
+            backend: Backend::Clarabel,
             verbose: false,
             max_iter: 200,
             tol: 1e-9,
@@ -103,8 +117,11 @@ impl fmt::Display for SolveError {
 
 impl std::error::Error for SolveError {}
 
-/// Assemble `problem` and solve it with Clarabel.
+/// Assemble `problem` and solve it with Clarabel (or CSDP, see [`Backend`]).
 pub fn solve(problem: &Problem, opts: &SolveOptions) -> Result<Solution, SolveError> {
+    if opts.backend == Backend::Csdp {
+        return crate::csdp::solve_csdp(problem, opts);
+    }
     let t0 = Instant::now();
     let asm = problem.assemble();
     let settings = DefaultSettingsBuilder::default()

@@ -168,6 +168,9 @@ struct BipedPlant<'m> {
     c2: DMatrix<f64>,
 }
 
+type ScalarFn = Box<dyn Fn(&[f64]) -> f64>;
+type GradFn = Box<dyn Fn(&[f64]) -> Vec<f64>>;
+
 fn rho3(r: &[f64]) -> [f64; 3] {
     [r[0], r[1], r[2]]
 }
@@ -214,16 +217,15 @@ impl<'m> BipedPlant<'m> {
         let c1 = |_: &[f64]| self.c1.clone();
         let c2 = |_: &[f64]| self.c2.clone();
         let plant = LpvPlant { a: &a, b1: &b1, b2: &b2, c1: &c1, c2: Some(&c2), nx: NX };
-        let fs: Vec<Box<dyn Fn(&[f64]) -> f64>> = (0..N_BASIS).map(|k| Box::new(move |r: &[f64]| basis(&rho3(r))[k]) as Box<dyn Fn(&[f64]) -> f64>).collect();
-        let gs: Vec<Box<dyn Fn(&[f64]) -> Vec<f64>>> =
-            (0..N_BASIS).map(|k| Box::new(move |r: &[f64]| basis_gradient(&rho3(r))[k].to_vec()) as Box<dyn Fn(&[f64]) -> Vec<f64>>).collect();
+        let fs: Vec<ScalarFn> = (0..N_BASIS).map(|k| Box::new(move |r: &[f64]| basis(&rho3(r))[k]) as ScalarFn).collect();
+        let gs: Vec<GradFn> = (0..N_BASIS).map(|k| Box::new(move |r: &[f64]| basis_gradient(&rho3(r))[k].to_vec()) as GradFn).collect();
         let bfs: Vec<BasisFn> = fs.iter().zip(&gs).map(|(f, g)| BasisFn { f: f.as_ref(), grad: g.as_ref() }).collect();
         f(&plant, &bfs)
     }
 }
 
 fn grid_of(rho_box: &[[f64; 2]; 3], n: [usize; 3]) -> Result<Vec<Vec<f64>>, String> {
-    if n.iter().any(|&k| k == 0) {
+    if n.contains(&0) {
         return Err(format!("grid sizes must be >= 1: {n:?}"));
     }
     if rho_box.iter().any(|b| !(b[0].is_finite() && b[1].is_finite() && b[0] <= b[1])) {
@@ -294,6 +296,7 @@ fn sdpa_path(prefix: &Path, tag: &str) -> PathBuf {
     prefix.with_file_name(format!("{stem}.{tag}.dat-s"))
 }
 
+#[allow(clippy::too_many_arguments)]
 fn solve_step(
     plant: &LpvPlant,
     basis: &[BasisFn],
@@ -312,7 +315,9 @@ fn solve_step(
         let file = std::fs::File::create(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         let mut w = std::io::BufWriter::new(file);
         let comment = format!("biped H-infinity LMI, {tag}, {:?} formulation, grid {:?}, margins {margins:?}\nSDPA primal: min c^T x s.t. sum F_i x_i - F_0 >= 0", cfg.formulation, cfg.grid);
-        crate::sdpa::write_sdpa(&lp.problem, &comment, &mut w).map_err(|e| format!("{}: {e}", path.display()))?;
+        crate::sdpa::write_sdpa(&lp.problem, &comment, &mut w)
+            .and_then(|_| std::io::Write::flush(&mut w))
+            .map_err(|e| format!("{}: {e}", path.display()))?;
         written.push(path);
     }
     let d = solve_problem(&lp, &cfg.solve).map_err(|e| format!("{} {objective:?}: {e}", phase_name(cfg.phase)))?;

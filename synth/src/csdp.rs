@@ -36,7 +36,9 @@ fn run(problem: &Problem, opts: &SolveOptions, dir: &std::path::Path, t0: Instan
     let output = dir.join("problem.sol");
     let file = std::fs::File::create(&input).map_err(|e| SolveError::Setup(format!("{}: {e}", input.display())))?;
     let mut w = std::io::BufWriter::new(file);
-    crate::sdpa::write_sdpa(problem, "synth problem for CSDP", &mut w).map_err(|e| SolveError::Setup(e.to_string()))?;
+    crate::sdpa::write_sdpa(problem, "synth problem for CSDP", &mut w)
+        .and_then(|_| std::io::Write::flush(&mut w))
+        .map_err(|e| SolveError::Setup(format!("{}: {e}", input.display())))?;
     drop(w);
     let t_solve = Instant::now();
     let out = Command::new("csdp")

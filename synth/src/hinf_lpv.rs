@@ -285,7 +285,10 @@ fn check_inputs(plant: &LpvPlant, basis: &[BasisFn], grid: &[Vec<f64>], rate_bou
         && pd.b1.nrows() == n
         && pd.b2.nrows() == n
         && pd.c1.ncols() == n
-        && plant.c2.map_or(true, |c2| c2(&grid[0]).shape() == (pd.b2.ncols(), n));
+        && match plant.c2 {
+            Some(c2) => c2(&grid[0]).shape() == (pd.b2.ncols(), n),
+            None => true,
+        };
     if !shapes_ok {
         return Err(SetupError("inconsistent plant matrix shapes".into()));
     }
@@ -506,6 +509,8 @@ pub fn verify_design(
     let xk: Vec<AffineMat> = xs.iter().map(|x| AffineMat::constant(x.clone())).collect();
     let mut out = Verification { worst_margin: f64::INFINITY, worst: String::new(), n_checked: 0, n_points: grid.len() };
     let note = |m: f64, what: &dyn Fn() -> String, out: &mut Verification| {
+        // A non-finite design must not pass.
+        let m = if m.is_nan() { f64::NEG_INFINITY } else { m };
         out.n_checked += 1;
         if m < out.worst_margin || out.worst.is_empty() {
             out.worst_margin = m;

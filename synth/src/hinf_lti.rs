@@ -224,7 +224,7 @@ pub fn are_solution(plant: &LtiPlant, gamma: f64) -> Option<DMatrix<f64>> {
         return None;
     }
     let res = a.transpose() * &p + &p * a + &p * &r * &p + &q;
-    let scale = 1.0 + q.norm() + (a.norm() + &r.norm() * p.norm()) * p.norm();
+    let scale = 1.0 + q.norm() + (a.norm() + r.norm() * p.norm()) * p.norm();
     if res.norm() > 1e-6 * scale {
         return None;
     }

@@ -1,7 +1,10 @@
 //! Size of the biped problem (10 states, 5 inputs, 5 disturbances, z = [x; u], 3 parameters,
 //! 3x3x3 grid, 8 rate vertices, basis {1, cos rho_1, cos rho_2, cos rho_3}) on a synthetic plant
 //! with the controller's structure (double integrator errors + parameter-dependent coupling).
-//! Ignored by default (~12 s); run with `--ignored --nocapture` to measure.
+//! Ignored by default; run with `--ignored --nocapture` to measure. Since issue 4
+//! `synthesize_lpv` is the naive formulation with all 8 rate vertices at every point (216 + 27
+//! LMIs, about 4x slower than the 152 measured below); the biped's own design and timings are in
+//! `master/tests/synth.rs` and `docs/benchmarks.md`.
 //!
 //! Note: like `controller::lpv::b_matrix`, B1 = B2 (matched disturbance). With `z2 = u` the
 //! optimum is then the degenerate gamma* = 1 (u = -w cancels w at cost |u| = |w|; X(rho)

@@ -22,6 +22,8 @@ pub enum Command {
     LimitCycle(LimitCycleArgs),
     /// The paper's experiments with the hybrid controller (in-process, zero-order hold).
     Experiment(crate::experiment_cmd::ExperimentArgs),
+    /// Synthesise the nonlinear H-infinity gains (both sub-phases) and write the gains file.
+    Synth(crate::synth_cmd::SynthArgs),
 }
 
 /// The FMUs and the stepping.
@@ -286,5 +288,6 @@ pub fn run(cli: &Cli) -> Result<(), String> {
         Command::Simulate(a) => simulate(a),
         Command::LimitCycle(a) => limit_cycle(a),
         Command::Experiment(a) => crate::experiment_cmd::run(a),
+        Command::Synth(a) => crate::synth_cmd::synth(a),
     }
 }

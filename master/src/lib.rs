@@ -18,5 +18,6 @@ pub mod gait;
 pub mod hybrid_loop;
 pub mod experiment;
 pub mod experiment_cmd;
+pub mod synth_cmd;
 
 pub use system::{CoSim, CoSimMap, CoSimOptions, Connection, Snapshot, StepStatus};

@@ -7,9 +7,22 @@ use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverSt
 
 use crate::lmi::{Problem, SymVar, Var};
 
+/// Which SDP solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Backend {
+    /// Clarabel (in process; the default).
+    #[default]
+    Clarabel,
+    /// The external `csdp` binary through an SDPA file ([`crate::csdp`]); only `verbose` and
+    /// `accept_almost_solved` apply, CSDP uses its default parameters.
+    Csdp,
+}
+
 /// Solver options (mapped onto `clarabel::solver::DefaultSettings`).
 #[derive(Clone, Debug)]
 pub struct SolveOptions {
+    /// The solver.
+    pub backend: Backend,
     /// Print Clarabel's iteration log.
     pub verbose: bool,
     /// Iteration limit.
@@ -18,11 +31,30 @@ pub struct SolveOptions {
     pub tol: f64,
     /// Accept `AlmostSolved` (reduced accuracy) as a solution instead of an error.
     pub accept_almost_solved: bool,
+    /// Clarabel's `direct_solve_method`: `"auto"`, `"qdldl"` or `"faer"` (supernodal, multithreaded).
+    pub direct_solve_method: String,
+    /// Clarabel's `static_regularization_enable`.
+    pub static_regularization: bool,
+    /// Clarabel's `chordal_decomposition_enable` (exploits sparsity patterns of the PSD cones).
+    pub chordal_decomposition: bool,
+    /// Clarabel's `max_threads` (0: its own choice).
+    pub max_threads: u32,
 }
 
 impl Default for SolveOptions {
+    /// Clarabel's defaults except the tolerance (1e-9).
     fn default() -> Self {
-        Self { verbose: false, max_iter: 200, tol: 1e-9, accept_almost_solved: false }
+        Self {
+            backend: Backend::Clarabel,
+            verbose: false,
+            max_iter: 200,
+            tol: 1e-9,
+            accept_almost_solved: false,
+            direct_solve_method: "auto".into(),
+            static_regularization: true,
+            chordal_decomposition: true,
+            max_threads: 0,
+        }
     }
 }
 
@@ -85,8 +117,11 @@ impl fmt::Display for SolveError {
 
 impl std::error::Error for SolveError {}
 
-/// Assemble `problem` and solve it with Clarabel.
+/// Assemble `problem` and solve it with Clarabel (or CSDP, see [`Backend`]).
 pub fn solve(problem: &Problem, opts: &SolveOptions) -> Result<Solution, SolveError> {
+    if opts.backend == Backend::Csdp {
+        return crate::csdp::solve_csdp(problem, opts);
+    }
     let t0 = Instant::now();
     let asm = problem.assemble();
     let settings = DefaultSettingsBuilder::default()
@@ -95,8 +130,16 @@ pub fn solve(problem: &Problem, opts: &SolveOptions) -> Result<Solution, SolveEr
         .tol_gap_abs(opts.tol)
         .tol_gap_rel(opts.tol)
         .tol_feas(opts.tol)
+        .direct_solve_method(opts.direct_solve_method.clone())
+        .static_regularization_enable(opts.static_regularization)
+        .chordal_decomposition_enable(opts.chordal_decomposition)
+        .max_threads(opts.max_threads)
         .build()
         .map_err(|e| SolveError::Setup(e.to_string()))?;
+    if !["auto", "qdldl", "faer"].contains(&opts.direct_solve_method.as_str()) {
+        // Clarabel panics on an unknown method.
+        return Err(SolveError::Setup(format!("unknown direct_solve_method {:?}", opts.direct_solve_method)));
+    }
     let mut solver = DefaultSolver::new(&asm.p, &asm.q, &asm.a, &asm.b, &asm.cones, settings)
         .map_err(|e| SolveError::Setup(e.to_string()))?;
     solver.solve();

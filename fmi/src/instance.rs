@@ -226,6 +226,9 @@ pub struct Instance<M: CoSimModel> {
     /// The `fmi2FMUstate` pointers this instance allocated and not yet freed.
     snapshots: HashSet<usize>,
     resources: Option<PathBuf>,
+    /// The undo log of the setters (empty between calls; kept for its
+    /// capacity, so that setting values does not allocate).
+    undo: Vec<(u32, Value<'static>)>,
 }
 
 /// Status of a model error.
@@ -283,7 +286,7 @@ impl<M: CoSimModel> Instance<M> {
             }
         };
         logger.trace(&format!("{f}: {} instantiated (GUID {})", info.model_identifier, info.guid));
-        Some(Instance { model, core: Core::default(), logger, strings: Vec::new(), snapshots: HashSet::new(), resources })
+        Some(Instance { model, core: Core::default(), logger, strings: Vec::new(), snapshots: HashSet::new(), resources, undo: Vec::new() })
     }
 
     /// The model (read only).
@@ -448,17 +451,19 @@ impl<M: CoSimModel> Instance<M> {
         fmi2OK
     }
 
+    /// The variable of value reference `vr`, which must be of type `ty` (`Err` logged).
+    fn variable(&mut self, function: &str, vr: fmi2ValueReference, ty: VarType) -> Result<&'static Variable, fmi2Status> {
+        match M::variables().by_vr(vr) {
+            None => Err(self.fail(function, &format!("unknown value reference {vr}"))),
+            Some(v) if v.ty != ty => Err(self.fail(function, &format!("value reference {vr} ({}) is of type {}, not {}", v.name, v.ty.name(), ty.name()))),
+            Some(v) => Ok(v),
+        }
+    }
+
     /// Looks up every value reference, checking type; `Err` names the first bad one.
     fn lookup(&mut self, function: &str, vrs: &[fmi2ValueReference], ty: VarType) -> Result<(), fmi2Status> {
-        let table = M::variables();
         for &vr in vrs {
-            match table.by_vr(vr) {
-                None => return Err(self.fail(function, &format!("unknown value reference {vr}"))),
-                Some(v) if v.ty != ty => {
-                    return Err(self.fail(function, &format!("value reference {vr} ({}) is of type {}, not {}", v.name, v.ty.name(), ty.name())))
-                }
-                Some(_) => {}
-            }
+            self.variable(function, vr, ty)?;
         }
         Ok(())
     }
@@ -550,43 +555,45 @@ impl<M: CoSimModel> Instance<M> {
         }
     }
 
-    /// The common setter: state, lookup, settability and value checks of
-    /// *all* values first, then the writes; if the model refuses one, the
-    /// values written before it are restored.
-    fn set_values(&mut self, function: &str, ty: VarType, vrs: &[fmi2ValueReference], values: &[Value<'_>]) -> fmi2Status {
+    /// The common setter (`values[i]` is the value of `vrs[i]`): state,
+    /// lookup, settability and value checks of *all* values first, then the
+    /// writes; if the model refuses one, the values written before it are
+    /// restored. Does not allocate (the undo log keeps its capacity).
+    fn set_values<'v, T: Copy>(&mut self, function: &str, ty: VarType, vrs: &[fmi2ValueReference], values: &[T], value: impl Fn(T) -> Value<'v>) -> fmi2Status {
         if let Err(s) = self.check_state(function, masks::SET) {
             return s;
         }
         if values.len() != vrs.len() {
             return self.fail(function, "value array and value-reference array differ in length");
         }
-        if let Err(s) = self.lookup(function, vrs, ty) {
-            return s;
-        }
-        let table = M::variables();
-        for (&vr, value) in vrs.iter().zip(values) {
-            let Some(var) = table.by_vr(vr) else { return self.fail(function, &format!("unknown value reference {vr}")) };
+        for (&vr, &x) in vrs.iter().zip(values) {
+            let var = match self.variable(function, vr, ty) {
+                Ok(v) => v,
+                Err(s) => return s,
+            };
             if let Err(s) = self.check_settable(function, var) {
                 return s;
             }
-            if let Value::Real(x) = value {
+            if let Value::Real(x) = value(x) {
                 if !x.is_finite() {
                     return self.fail(function, &format!("value reference {vr} ({}): {x} is not a finite number", var.name));
                 }
             }
         }
         let mut status = fmi2OK;
-        let mut undo: Vec<(u32, Value<'static>)> = Vec::new();
-        for (&vr, &value) in vrs.iter().zip(values) {
+        let mut undo = std::mem::take(&mut self.undo);
+        for (&vr, &x) in vrs.iter().zip(values) {
+            let value = value(x);
             let old = self.model_get(vr, &value);
             match self.model_set(vr, value) {
                 Ok(()) => {}
                 Err(e) if e.severity == Severity::Warning => status = worse(status, self.report(function, &e)),
                 Err(e) => {
-                    for (vr, old) in undo.into_iter().rev() {
+                    for (vr, old) in undo.drain(..).rev() {
                         let _ = self.model_set(vr, old);
                     }
-                    let name = table.by_vr(vr).map_or("?", |v| v.name.as_str()).to_string();
+                    self.undo = undo;
+                    let name = M::variables().by_vr(vr).map_or("?", |v| v.name.as_str());
                     return self.report(function, &ModelError { severity: e.severity, message: format!("value reference {vr} ({name}): {}", e.message) });
                 }
             }
@@ -594,31 +601,29 @@ impl<M: CoSimModel> Instance<M> {
                 undo.push((vr, old));
             }
         }
+        undo.clear();
+        self.undo = undo;
         status
     }
 
     /// `fmi2SetReal`: NaN and infinities are refused.
     pub fn set_real(&mut self, vrs: &[fmi2ValueReference], values: &[f64]) -> fmi2Status {
-        let v: Vec<Value<'_>> = values.iter().map(|&x| Value::Real(x)).collect();
-        self.set_values("fmi2SetReal", VarType::Real, vrs, &v)
+        self.set_values("fmi2SetReal", VarType::Real, vrs, values, Value::Real)
     }
 
     /// `fmi2SetInteger`.
     pub fn set_integer(&mut self, vrs: &[fmi2ValueReference], values: &[i32]) -> fmi2Status {
-        let v: Vec<Value<'_>> = values.iter().map(|&x| Value::Integer(x)).collect();
-        self.set_values("fmi2SetInteger", VarType::Integer, vrs, &v)
+        self.set_values("fmi2SetInteger", VarType::Integer, vrs, values, Value::Integer)
     }
 
     /// `fmi2SetBoolean`.
     pub fn set_boolean(&mut self, vrs: &[fmi2ValueReference], values: &[bool]) -> fmi2Status {
-        let v: Vec<Value<'_>> = values.iter().map(|&x| Value::Boolean(x)).collect();
-        self.set_values("fmi2SetBoolean", VarType::Boolean, vrs, &v)
+        self.set_values("fmi2SetBoolean", VarType::Boolean, vrs, values, Value::Boolean)
     }
 
     /// `fmi2SetString`.
     pub fn set_string(&mut self, vrs: &[fmi2ValueReference], values: &[&str]) -> fmi2Status {
-        let v: Vec<Value<'_>> = values.iter().map(|&x| Value::String(x)).collect();
-        self.set_values("fmi2SetString", VarType::String, vrs, &v)
+        self.set_values("fmi2SetString", VarType::String, vrs, values, Value::String)
     }
 
     /// `fmi2DoStep` from `t` to `t + h`.

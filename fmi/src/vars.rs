@@ -301,8 +301,14 @@ pub struct ModelInfo {
 #[derive(Debug, Clone)]
 pub struct VariableTable {
     vars: Vec<Variable>,
-    /// `(vr, index into vars)`, sorted by `vr`: `by_vr` is on every get/set's path.
+    /// `(vr, index into vars)`, sorted by `vr`.
     by_vr: Vec<(u32, usize)>,
+    /// `vr -> index into vars` (`u32::MAX` where no variable has that value
+    /// reference) when the value references are dense (at most four slots
+    /// per variable, as in this project's FMUs, where the value reference is
+    /// the index); empty otherwise, and `by_vr` is searched. [`Self::by_vr`]
+    /// is on every get/set's path.
+    dense: Vec<u32>,
 }
 
 impl VariableTable {
@@ -318,7 +324,15 @@ impl VariableTable {
         }
         let mut by_vr: Vec<(u32, usize)> = vars.iter().enumerate().map(|(i, v)| (v.vr, i)).collect();
         by_vr.sort_unstable();
-        VariableTable { vars, by_vr }
+        let slots = by_vr.last().map_or(0, |&(vr, _)| vr as usize + 1);
+        let mut dense = Vec::new();
+        if slots <= 4 * vars.len() {
+            dense = vec![u32::MAX; slots];
+            for &(vr, i) in &by_vr {
+                dense[vr as usize] = i as u32;
+            }
+        }
+        VariableTable { vars, by_vr, dense }
     }
 
     fn check(vars: &[Variable]) -> Result<(), String> {
@@ -364,6 +378,9 @@ impl VariableTable {
     }
 
     pub fn by_vr(&self, vr: u32) -> Option<&Variable> {
+        if !self.dense.is_empty() {
+            return self.vars.get(*self.dense.get(vr as usize)? as usize);
+        }
         let i = self.by_vr.binary_search_by_key(&vr, |&(r, _)| r).ok()?;
         Some(&self.vars[self.by_vr[i].1])
     }
@@ -383,5 +400,29 @@ impl VariableTable {
     /// The outputs, in table order (for `ModelStructure/Outputs`).
     pub fn outputs(&self) -> impl Iterator<Item = &Variable> {
         self.vars.iter().filter(|v| v.causality == Causality::Output)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(vrs: &[u32]) -> VariableTable {
+        VariableTable::new(vrs.iter().map(|&vr| Variable::real_output(format!("y{vr}"), vr, None, "an output")).collect())
+    }
+
+    #[test]
+    fn by_vr_finds_dense_and_sparse_value_references() {
+        // dense (direct index, with holes) and sparse (binary search) tables agree
+        for vrs in [&[3u32, 0, 1, 5][..], &[7, 1_000_000, 42]] {
+            let t = table(vrs);
+            for &vr in vrs {
+                assert_eq!(t.by_vr(vr).unwrap().name, format!("y{vr}"));
+            }
+            for vr in [2, 4, 6, 8, 999_999, u32::MAX] {
+                assert!(t.by_vr(vr).is_none(), "{vr}");
+            }
+        }
+        assert!(table(&[]).by_vr(0).is_none());
     }
 }

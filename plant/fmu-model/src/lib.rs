@@ -273,7 +273,8 @@ pub struct PlantFmu {
     /// The state just after the last ground collision (the initial state before the first).
     collision: CollisionRecord,
     /// Outputs derived from the state and the inputs, computed once on the
-    /// first get after a step or an input change.
+    /// first get of one of them after a step or an input change (reading
+    /// `q`, `qd` or the event outputs does not compute them).
     derived: OnceCell<Derived>,
 }
 
@@ -323,13 +324,19 @@ impl PlantFmu {
             };
         };
         let c = &self.collision;
+        // Outputs read from the state directly: the state and the collision record.
         match s {
             Slot::CollisionTime => return c.t,
             Slot::StepLength => return c.step_length,
             Slot::Qc(i) => return c.q[i],
             Slot::Qdc(i) => return c.qd[i],
+            Slot::Q(i) => return sim.state.q[i],
+            Slot::Qd(i) => return sim.state.qd[i],
+            Slot::ToeY => return sim.state.toe_y,
+            Slot::LastEvent => return sim.state.last_event_time,
             _ => {}
         }
+        // The others cost a dynamics evaluation: computed on the first read of one of them.
         let d = self.derived.get_or_init(|| Derived {
             energy: sim.energy(),
             reaction: sim.ground_reaction(&self.tau, &self.d),
@@ -337,8 +344,6 @@ impl PlantFmu {
             com: sim.com_position(),
         });
         match s {
-            Slot::Q(i) => sim.state.q[i],
-            Slot::Qd(i) => sim.state.qd[i],
             Slot::Energy => d.energy,
             Slot::Fri => d.reaction.fri,
             Slot::GrfT => d.reaction.f_t,
@@ -348,8 +353,6 @@ impl PlantFmu {
             Slot::HipZ => d.hip[1],
             Slot::ComY => d.com[0],
             Slot::ComZ => d.com[1],
-            Slot::ToeY => sim.state.toe_y,
-            Slot::LastEvent => sim.state.last_event_time,
             _ => 0.0,
         }
     }

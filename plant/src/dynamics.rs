@@ -28,7 +28,7 @@ pub struct Model {
 }
 
 /// Which coordinates are held by constraints.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Constraints {
     /// `q1` held (flat foot).
     pub foot: bool,
@@ -44,8 +44,30 @@ impl Constraints {
     }
 }
 
+/// The part of the constrained forward dynamics at one state and constraint set that does not
+/// depend on the inputs: the factorised reduced mass matrix and the bias forces.
+/// [`Model::accel_with`] completes it for given inputs exactly (bit for bit) as [`Model::accel`]
+/// would, so it can be kept and reused while only the inputs change (e.g. when the integrator
+/// restarts at a communication point after an input jump).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StateTerms {
+    pub cons: Constraints,
+    trig: Trig,
+    thd: [f64; 6],
+    /// `C qd + g` (absolute-angle form mapped by `S^T`, no spring).
+    bias: [f64; 6],
+    /// The ankle spring torque on joint 2.
+    spring: f64,
+    /// Rows 1 and 5 of `M` (for the constraint forces).
+    m0: [f64; 6],
+    m4: [f64; 6],
+    /// Cholesky factor of the reduced mass matrix (held rows and columns replaced by the
+    /// identity); `None` if it is not positive definite.
+    chol: Option<[[f64; 6]; 6]>,
+}
+
 /// Result of the constrained forward dynamics at one state.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Accel {
     pub qdd: [f64; 6],
     /// Generalised constraint force on `q1` (ground moment about the toe, flat foot), 0 if free.
@@ -185,31 +207,14 @@ impl Model {
         self.kinetic_energy(q, qd) + self.potential_energy(q)
     }
 
-    /// Right-hand side of the generalised forces, `tau' + d + tau_s - C qd - g` (`tau'[0] = 0`).
+    /// The input-independent terms of [`Model::accel`] at `(q, qd)` with `cons`.
     #[inline]
-    fn forces(&self, t: &Trig, thd: &[f64; 6], q: &[f64; 6], tau: &[f64; 6], dist: &[f64; 6]) -> [f64; 6] {
-        let h = self.bias_t(t, thd);
-        let mut f = [0.0; 6];
-        for i in 0..6 {
-            let ti = if i == 0 { 0.0 } else { tau[i] };
-            f[i] = ti + dist[i] - h[i];
-        }
-        f[1] += self.spring_torque(q);
-        f
-    }
-
-    /// Constrained forward dynamics: solves the reduced system on the free coordinates
-    /// (held coordinates get `qdd = 0`) and returns the constraint forces
-    /// `lambda_c = (M qdd)_c - rhs_c`.
-    #[inline]
-    pub fn accel(&self, q: &[f64; 6], qd: &[f64; 6], tau: &[f64; 6], dist: &[f64; 6], cons: Constraints) -> Accel {
+    pub fn state_terms(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints) -> StateTerms {
         let th = abs_angles(q);
         let thd = abs_angles(qd);
-        let t = Trig::new(&th);
-        let m = self.mass_matrix_t(&t);
-        let f = self.forces(&t, &thd, q, tau, dist);
+        let trig = Trig::new(&th);
+        let m = self.mass_matrix_t(&trig);
         let mut a = m;
-        let mut r = f;
         for i in 0..6 {
             if cons.held(i) {
                 for j in 0..6 {
@@ -217,23 +222,50 @@ impl Model {
                     a[j][i] = 0.0;
                 }
                 a[i][i] = 1.0;
+            }
+        }
+        StateTerms { cons, trig, thd, bias: self.bias_t(&trig, &thd), spring: self.spring_torque(q), m0: m[0], m4: m[4], chol: chol_factor6(&a) }
+    }
+
+    /// Constrained forward dynamics for the inputs `tau` (`tau[0]` ignored) and `dist` at the
+    /// state of `s`: solves the reduced system on the free coordinates (held coordinates get
+    /// `qdd = 0`) for the generalised forces `tau' + d + tau_s - C qd - g` and returns the
+    /// constraint forces `lambda_c = (M qdd)_c - rhs_c`.
+    #[inline]
+    pub fn accel_with(&self, s: &StateTerms, tau: &[f64; 6], dist: &[f64; 6]) -> Accel {
+        let cons = s.cons;
+        let mut f = [0.0; 6];
+        for i in 0..6 {
+            let ti = if i == 0 { 0.0 } else { tau[i] };
+            f[i] = ti + dist[i] - s.bias[i];
+        }
+        f[1] += s.spring;
+        let mut r = f;
+        for i in 0..6 {
+            if cons.held(i) {
                 r[i] = 0.0;
             }
         }
-        let (qdd, ok) = match chol_solve6(&a, &r) {
-            Some(x) => (x, true),
+        let (qdd, ok) = match &s.chol {
+            Some(l) => (chol_subst6(l, &r), true),
             None => ([0.0; 6], false),
         };
         let mut lf = 0.0;
         let mut lk = 0.0;
         if cons.foot {
-            lf = dot6(&m[0], &qdd) - f[0];
+            lf = dot6(&s.m0, &qdd) - f[0];
         }
         if cons.knee {
-            lk = dot6(&m[4], &qdd) - f[4];
+            lk = dot6(&s.m4, &qdd) - f[4];
         }
         let ok = ok && qdd.iter().all(|v| v.is_finite()) && lf.is_finite() && lk.is_finite();
-        Accel { qdd, lambda_foot: lf, lambda_knee: lk, trig: t, thd, ok }
+        Accel { qdd, lambda_foot: lf, lambda_knee: lk, trig: s.trig, thd: s.thd, ok }
+    }
+
+    /// Constrained forward dynamics ([`Model::accel_with`] of [`Model::state_terms`]).
+    #[inline]
+    pub fn accel(&self, q: &[f64; 6], qd: &[f64; 6], tau: &[f64; 6], dist: &[f64; 6], cons: Constraints) -> Accel {
+        self.accel_with(&self.state_terms(q, qd, cons), tau, dist)
     }
 }
 
@@ -245,6 +277,13 @@ pub fn dot6(a: &[f64; 6], b: &[f64; 6]) -> f64 {
 /// Solves `A x = b` for a symmetric positive definite 6x6 `A` (Cholesky, no allocation).
 #[inline]
 pub fn chol_solve6(a: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
+    Some(chol_subst6(&chol_factor6(a)?, b))
+}
+
+/// Cholesky factor `L` (`A = L L^T`, lower triangle) of a symmetric 6x6 `A`; `None` if `A` is
+/// not positive definite.
+#[inline]
+pub fn chol_factor6(a: &[[f64; 6]; 6]) -> Option<[[f64; 6]; 6]> {
     let mut l = [[0.0; 6]; 6];
     for j in 0..6 {
         let mut s = a[j][j];
@@ -265,6 +304,12 @@ pub fn chol_solve6(a: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
             l[i][j] = s * inv;
         }
     }
+    Some(l)
+}
+
+/// Solves `L L^T x = b` by forward and back substitution.
+#[inline]
+pub fn chol_subst6(l: &[[f64; 6]; 6], b: &[f64; 6]) -> [f64; 6] {
     let mut y = [0.0; 6];
     for i in 0..6 {
         let mut s = b[i];
@@ -281,7 +326,7 @@ pub fn chol_solve6(a: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
         }
         x[i] = s / l[i][i];
     }
-    Some(x)
+    x
 }
 
 // ---- free-function API on &Params -------------------------------------------------------------

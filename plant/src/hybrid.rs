@@ -1,11 +1,13 @@
 //! The hybrid automaton: continuous modes {Flat, Toe} x {Free, Locked}, event detection on the
 //! integrator's dense output, impacts, relabelling and failure guards.
 
+use std::borrow::Cow;
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use crate::contact::{self, reaction_force};
 pub use crate::contact::GroundReaction;
-use crate::dynamics::{Accel, Constraints, Model};
+use crate::dynamics::{Accel, Constraints, Model, StateTerms};
 use crate::impact;
 use crate::integrate::{dp_step, find_root, Dopri5, StepError};
 use crate::kinematics::{self, abs_angles, coeffs, point_pos, BodyPoint, Trig};
@@ -227,17 +229,38 @@ pub fn mode_accel(model: &Model, foot: FootContact, knee: Knee, q: &[f64; 6], qd
 
 #[inline]
 fn rhs12(model: &Model, cons: Constraints, input: &mut Input<'_>, t: f64, y: &Y, dy: &mut Y) {
-    rhs12_acc(model, cons, input, t, y, dy);
-}
-
-/// Right-hand side that also returns the constrained accelerations (for reuse by the guards).
-#[inline]
-fn rhs12_acc(model: &Model, cons: Constraints, input: &mut Input<'_>, t: f64, y: &Y, dy: &mut Y) -> Accel {
     let (q, qd) = split(y);
     let (tau, d) = input(t, &q, &qd);
     let a = model.accel(&q, &qd, &tau, &d, cons);
     deriv_from(&a, &qd, cons, dy);
-    a
+}
+
+/// A right-hand side evaluation kept with its input-independent terms: the FSAL stage at the
+/// end of the last accepted step. The next `advance` (a communication step later, with new
+/// inputs) starts from the same state, and [`Model::accel_with`] gives the accelerations there
+/// for the new inputs from these terms bit for bit as a full evaluation would, at the cost of
+/// two triangular solves.
+#[derive(Clone, Debug, Default)]
+struct Stage {
+    t: f64,
+    y: Y,
+    terms: StateTerms,
+    acc: Accel,
+}
+
+/// Right-hand side that also records the evaluation in `stage` (for reuse by the guards at the
+/// step end and by the restart at the next communication point).
+#[inline]
+fn rhs12_stage(model: &Model, cons: Constraints, input: &mut Input<'_>, t: f64, y: &Y, dy: &mut Y, stage: &mut Option<Stage>) {
+    let (q, qd) = split(y);
+    let (tau, d) = input(t, &q, &qd);
+    // filled in place (a stage is large, and this is on the hot path)
+    let st = stage.get_or_insert_with(Stage::default);
+    st.t = t;
+    st.y = *y;
+    st.terms = model.state_terms(&q, &qd, cons);
+    st.acc = model.accel_with(&st.terms, &tau, &d);
+    deriv_from(&st.acc, &qd, cons, dy);
 }
 
 #[inline]
@@ -280,6 +303,12 @@ pub struct Biped {
     pub tol: f64,
     pub state: HybridState,
     h: f64,
+    /// The dynamics constants of `params` once validated; rebuilt (and `params` validated again)
+    /// when `params`, a pub field, changed since.
+    model: Option<Arc<Model>>,
+    /// The last right-hand side evaluated at the end of an accepted step (a cache: never part of
+    /// the serialised state, results are the same without it).
+    stage: Option<Stage>,
     events: Vec<Event>,
     foot_events: Vec<f64>,
     zeno_hold: bool,
@@ -357,12 +386,16 @@ impl Biped {
                 failure: None,
             },
             h: 0.0,
+            model: None,
+            stage: None,
             events: Vec::new(),
             foot_events: Vec::new(),
             zeno_hold: false,
             stop_on_event: false,
         };
-        let model = Model::new(&b.params);
+        // the parameters were validated above: keep the model for `advance`
+        let model = Arc::new(Model::new(&b.params));
+        b.model = Some(model.clone());
         let z = [0.0; 6];
         b.state.foot = b.derive_foot(&model, &z, &z);
         b.state.knee = b.derive_knee(&model, &z, &z);
@@ -419,10 +452,36 @@ impl Biped {
             tol,
             state,
             h: if h.is_finite() && h > 0.0 { h } else { 0.0 },
+            model: None,
+            stage: None,
             events: Vec::new(),
             foot_events: Vec::new(),
             zeno_hold: false,
             stop_on_event: false,
+        }
+    }
+
+    /// The model of the current `params` for `advance`: the cached one, or, if `params` changed,
+    /// a new one (`None` if they are not valid).
+    fn advance_model(&mut self) -> Option<Arc<Model>> {
+        match &self.model {
+            Some(m) if m.p == self.params => Some(m.clone()),
+            _ => {
+                self.model = None;
+                self.stage = None;
+                self.params.validate().ok()?;
+                let m = Arc::new(Model::new(&self.params));
+                self.model = Some(m.clone());
+                Some(m)
+            }
+        }
+    }
+
+    /// The model of the current `params` (the cached one if they did not change).
+    fn model(&self) -> Cow<'_, Model> {
+        match &self.model {
+            Some(m) if m.p == self.params => Cow::Borrowed(&**m),
+            _ => Cow::Owned(Model::new(&self.params)),
         }
     }
 
@@ -448,7 +507,7 @@ impl Biped {
     /// Kinetic + gravity + spring energy, J, with the gravity potential in the world slope frame
     /// (zero at the world origin, so it is continuous across the relabelling).
     pub fn energy(&self) -> f64 {
-        let m = Model::new(&self.params);
+        let m = self.model();
         m.energy(&self.state.q, &self.state.qd) - m.mtot * m.grav[0] * self.state.toe_y
     }
 
@@ -465,14 +524,14 @@ impl Biped {
 
     /// Ground reaction at the current state for the given inputs.
     pub fn ground_reaction(&self, tau: &[f64; 6], d: &[f64; 6]) -> GroundReaction {
-        let model = Model::new(&self.params);
+        let model = self.model();
         let s = &self.state;
         contact::ground_reaction(&model, &s.q, &s.qd, tau, d, s.foot == FootContact::Flat, s.knee == Knee::Locked)
     }
 
     /// Accelerations of the current mode at the current state for the given inputs.
     pub fn accelerations(&self, tau: &[f64; 6], d: &[f64; 6]) -> [f64; 6] {
-        let model = Model::new(&self.params);
+        let model = self.model();
         let s = &self.state;
         mode_accel(&model, s.foot, s.knee, &s.q, &s.qd, tau, d).qdd
     }
@@ -531,12 +590,17 @@ impl Biped {
         self.eval(model, input, t, y).0
     }
 
-    /// Guard values and accelerations at `(t, y)` in the current mode.
+    /// Guard values and accelerations at `(t, y)` in the current mode (from the kept stage if it
+    /// was evaluated at `y` in this mode: the same values, cheaper).
     fn eval(&self, model: &Model, input: &mut Input<'_>, t: f64, y: &Y) -> ([f64; NG], Accel) {
         let s = &self.state;
         let (q, qd) = split(y);
         let (tau, d) = input(t, &q, &qd);
-        let a = model.accel(&q, &qd, &tau, &d, cons_of(s.foot, s.knee));
+        let cons = cons_of(s.foot, s.knee);
+        let a = match &self.stage {
+            Some(st) if st.terms.cons == cons && st.y == *y => model.accel_with(&st.terms, &tau, &d),
+            _ => model.accel(&q, &qd, &tau, &d, cons),
+        };
         (self.guards_from(model, &q, &a), a)
     }
 
@@ -580,10 +644,10 @@ impl Biped {
         if !t_end.is_finite() || !s.t.is_finite() || s.q.iter().chain(s.qd.iter()).any(|v| !v.is_finite()) || t_end <= s.t {
             return Ok(());
         }
-        if self.params.validate().is_err() {
+        let Some(model) = self.advance_model() else {
             return Ok(());
-        }
-        let model = Model::new(&self.params);
+        };
+        let model = &*model;
         let dp = Dopri5::new(self.tol);
         let n0 = self.events.len();
         let mut g_start = self.settle(&model, input)?;
@@ -617,13 +681,10 @@ impl Biped {
             }
             loop {
                 // the last right-hand side evaluated is the FSAL stage at the accepted step's end:
-                // keep its accelerations for the guards there
-                let mut last: Option<(f64, Accel)> = None;
+                // keep it for the guards there and for the restart at the step end
+                let mut last: Option<Stage> = None;
                 let step = {
-                    let mut f = |tt: f64, yy: &Y, dy: &mut Y| {
-                        let a = rhs12_acc(&model, cons, input, tt, yy, dy);
-                        last = Some((tt, a));
-                    };
+                    let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, tt, yy, dy, &mut last);
                     dp.step(&mut f, t, &y, &k1, self.h, t_end - t)
                 };
                 let (st, h_next) = match step {
@@ -643,9 +704,9 @@ impl Biped {
                     let ts = if js == ns { st.t1() } else { st.t0 + st.h * js as f64 / ns as f64 };
                     let ys = st.eval(ts);
                     let gv = match &last {
-                        Some((tl, a)) if js == ns && *tl == ts => {
+                        Some(l) if js == ns && l.t == ts && l.y == ys => {
                             let (q, _) = split(&ys);
-                            self.guards_from(&model, &q, a)
+                            self.guards_from(model, &q, &l.acc)
                         }
                         _ => self.guards(&model, input, ts, &ys),
                     };
@@ -726,6 +787,7 @@ impl Biped {
                 }
                 y = st.y1;
                 k1 = st.f1;
+                self.stage = last;
                 let (q, qd) = split(&y);
                 self.state.t = t;
                 self.state.q = q;

@@ -125,7 +125,7 @@ pub fn com_coeffs(p: &Params) -> [[f64; 6]; 6] {
 }
 
 /// Sines and cosines of the absolute angles.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Trig {
     pub c: [f64; 6],
     pub s: [f64; 6],

@@ -221,6 +221,25 @@ fn accelerations_satisfy_equations_of_motion() {
 }
 
 #[test]
+fn state_terms_reused_for_new_inputs_give_the_full_evaluation_bit_for_bit() {
+    // what the integrator's restart after an input jump relies on
+    let mut rng = Rng::new(11);
+    let m = Model::new(&Params::default());
+    for _ in 0..100 {
+        let (q, qd) = (rng.config(), rng.vel(2.0));
+        for (foot, knee) in [(false, false), (true, false), (false, true), (true, true)] {
+            let cons = Constraints { foot, knee };
+            let terms = m.state_terms(&q, &qd, cons);
+            for _ in 0..3 {
+                let (tau, d) = (rng.vel(50.0), rng.vel(5.0));
+                let (a, b) = (m.accel_with(&terms, &tau, &d), m.accel(&q, &qd, &tau, &d, cons));
+                assert_eq!((a.qdd, a.lambda_foot, a.lambda_knee, a.ok), (b.qdd, b.lambda_foot, b.lambda_knee, b.ok));
+            }
+        }
+    }
+}
+
+#[test]
 fn energy_conserved_in_each_continuous_mode() {
     // unforced motion, no guards, 1 s
     let p = Params::default();

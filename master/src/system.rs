@@ -264,13 +264,6 @@ impl Unit {
         self.check(&format!("setting {name} = {x}"), st)
     }
 
-    /// Makes every Real output hot (read after each step).
-    fn all_hot(&mut self) {
-        for i in 0..self.real_vrs.len() {
-            self.set_hot(i);
-        }
-    }
-
     /// Makes Real output `i` hot.
     fn set_hot(&mut self, i: usize) {
         if !self.is_hot[i] {
@@ -538,8 +531,13 @@ impl CoSim {
             // Not this project's plant: transfer the discrete outputs at every step.
             event_idx.clear();
         }
+        // The controller's Real outputs connected to the plant are read at
+        // every exchange, the others (e.g. the parts of the torque) on
+        // demand, at the first `controller_real` after the exchange.
         if let Some(c) = controller.as_mut() {
-            c.all_hot();
+            for &i in &to_plant.real_src {
+                c.set_hot(i);
+            }
         }
         let x0_names = (1..=6).map(|i| format!("q0[{i}]")).chain((1..=6).map(|i| format!("qd0[{i}]")));
         let x0_vrs: Option<Vec<u32>> = x0_names.map(|n| plant.var(&n, VarType::Real).ok()).collect();
@@ -766,7 +764,11 @@ impl CoSim {
         self.plant.boolean(name)
     }
 
-    /// A Real variable of the controller (outputs as last read: at the last exchange).
+    /// A Real variable of the controller. Its outputs connected to the plant
+    /// are those read at the last exchange; the others are read at the first
+    /// call after the exchange (the same values for a controller whose
+    /// outputs change only with its inputs, like this project's static law;
+    /// for a controller with a state, call this before [`CoSim::step`]).
     pub fn controller_real(&self, name: &str) -> Result<f64, String> {
         self.controller.as_ref().ok_or_else(|| format!("no controller FMU (asked for {name})"))?.real(name)
     }

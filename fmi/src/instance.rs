@@ -452,11 +452,20 @@ impl<M: CoSimModel> Instance<M> {
     }
 
     /// The variable of value reference `vr`, which must be of type `ty` (`Err` logged).
+    /// On every get/set's path: the error is reported out of line.
+    #[inline]
     fn variable(&mut self, function: &str, vr: fmi2ValueReference, ty: VarType) -> Result<&'static Variable, fmi2Status> {
         match M::variables().by_vr(vr) {
-            None => Err(self.fail(function, &format!("unknown value reference {vr}"))),
-            Some(v) if v.ty != ty => Err(self.fail(function, &format!("value reference {vr} ({}) is of type {}, not {}", v.name, v.ty.name(), ty.name()))),
-            Some(v) => Ok(v),
+            Some(v) if v.ty == ty => Ok(v),
+            found => Err(self.bad_variable(function, vr, ty, found)),
+        }
+    }
+
+    #[cold]
+    fn bad_variable(&mut self, function: &str, vr: fmi2ValueReference, ty: VarType, found: Option<&Variable>) -> fmi2Status {
+        match found {
+            None => self.fail(function, &format!("unknown value reference {vr}")),
+            Some(v) => self.fail(function, &format!("value reference {vr} ({}) is of type {}, not {}", v.name, v.ty.name(), ty.name())),
         }
     }
 
@@ -517,7 +526,8 @@ impl<M: CoSimModel> Instance<M> {
         Ok(self.strings.iter().map(|s| s.as_ptr()).collect())
     }
 
-    /// The variable `vr` may be written now? (`Err` logged.)
+    /// The variable `vr` may be written now? (`Err` logged, out of line.)
+    #[inline]
     fn check_settable(&mut self, function: &str, v: &Variable) -> Result<(), fmi2Status> {
         let ok = match self.core.state {
             State::Instantiated | State::InitializationMode => v.settable_before_step_mode(),
@@ -525,16 +535,19 @@ impl<M: CoSimModel> Instance<M> {
             _ => false,
         };
         if ok {
-            return Ok(());
+            Ok(())
+        } else {
+            Err(self.not_settable(function, v))
         }
+    }
+
+    #[cold]
+    fn not_settable(&mut self, function: &str, v: &Variable) -> fmi2Status {
         let when = match self.core.state {
             State::StepComplete => "after initialisation",
             _ => "in this state",
         };
-        Err(self.fail(
-            function,
-            &format!("value reference {} ({}, causality {:?}, variability {:?}) cannot be set {when}", v.vr, v.name, v.causality, v.variability),
-        ))
+        self.fail(function, &format!("value reference {} ({}, causality {:?}, variability {:?}) cannot be set {when}", v.vr, v.name, v.causality, v.variability))
     }
 
     fn model_get(&self, vr: u32, like: &Value<'_>) -> Option<Value<'static>> {

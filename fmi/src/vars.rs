@@ -223,6 +223,7 @@ impl Variable {
     }
 
     /// May this variable be written in initialisation mode or before it?
+    #[inline]
     pub fn settable_before_step_mode(&self) -> bool {
         matches!(self.causality, Causality::Input | Causality::Parameter)
             || (self.initial == Some(Initial::Exact) || self.initial == Some(Initial::Approx))
@@ -230,6 +231,7 @@ impl Variable {
     }
 
     /// May this variable be written between communication steps?
+    #[inline]
     pub fn settable_in_step_mode(&self) -> bool {
         self.causality == Causality::Input
             || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
@@ -377,6 +379,7 @@ impl VariableTable {
         &self.vars
     }
 
+    #[inline]
     pub fn by_vr(&self, vr: u32) -> Option<&Variable> {
         if !self.dense.is_empty() {
             return self.vars.get(*self.dense.get(vr as usize)? as usize);

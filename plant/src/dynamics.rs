@@ -208,13 +208,13 @@ impl Model {
     }
 
     /// The input-independent terms of [`Model::accel`] at `(q, qd)` with `cons`.
-    #[inline]
+    #[inline(always)]
     pub fn state_terms(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints) -> StateTerms {
         let th = abs_angles(q);
         let thd = abs_angles(qd);
         let trig = Trig::new(&th);
-        let m = self.mass_matrix_t(&trig);
-        let mut a = m;
+        let mut a = self.mass_matrix_t(&trig);
+        let (m0, m4) = (a[0], a[4]);
         for i in 0..6 {
             if cons.held(i) {
                 for j in 0..6 {
@@ -224,7 +224,7 @@ impl Model {
                 a[i][i] = 1.0;
             }
         }
-        StateTerms { cons, trig, thd, bias: self.bias_t(&trig, &thd), spring: self.spring_torque(q), m0: m[0], m4: m[4], chol: chol_factor6(&a) }
+        StateTerms { cons, trig, thd, bias: self.bias_t(&trig, &thd), spring: self.spring_torque(q), m0, m4, chol: chol_factor6(&a) }
     }
 
     /// Constrained forward dynamics for the inputs `tau` (`tau[0]` ignored) and `dist` at the

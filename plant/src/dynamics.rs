@@ -142,7 +142,7 @@ impl Model {
     }
 
     /// `C(q, qd) qd + g(q)` (no spring), absolute-angle form mapped by `S^T`.
-    #[inline]
+    #[inline(always)]
     pub fn bias_t(&self, t: &Trig, thd: &[f64; 6]) -> [f64; 6] {
         let mut h = [0.0; 6];
         let w2 = [thd[0] * thd[0], thd[1] * thd[1], thd[2] * thd[2], thd[3] * thd[3], thd[4] * thd[4], thd[5] * thd[5]];
@@ -231,7 +231,7 @@ impl Model {
     /// state of `s`: solves the reduced system on the free coordinates (held coordinates get
     /// `qdd = 0`) for the generalised forces `tau' + d + tau_s - C qd - g` and returns the
     /// constraint forces `lambda_c = (M qdd)_c - rhs_c`.
-    #[inline]
+    #[inline(always)]
     pub fn accel_with(&self, s: &StateTerms, tau: &[f64; 6], dist: &[f64; 6]) -> Accel {
         let cons = s.cons;
         let mut f = [0.0; 6];
@@ -282,7 +282,7 @@ pub fn chol_solve6(a: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
 
 /// Cholesky factor `L` (`A = L L^T`, lower triangle) of a symmetric 6x6 `A`; `None` if `A` is
 /// not positive definite.
-#[inline]
+#[inline(always)]
 pub fn chol_factor6(a: &[[f64; 6]; 6]) -> Option<[[f64; 6]; 6]> {
     let mut l = [[0.0; 6]; 6];
     for j in 0..6 {
@@ -308,7 +308,7 @@ pub fn chol_factor6(a: &[[f64; 6]; 6]) -> Option<[[f64; 6]; 6]> {
 }
 
 /// Solves `L L^T x = b` by forward and back substitution.
-#[inline]
+#[inline(always)]
 pub fn chol_subst6(l: &[[f64; 6]; 6], b: &[f64; 6]) -> [f64; 6] {
     let mut y = [0.0; 6];
     for i in 0..6 {

@@ -4,11 +4,13 @@
 //! * [`gravity_comp`]: the gravity compensation of eq. 16-18, which makes a gait designed for
 //!   slope `phi0` run on slope `phi` (exact only where every compensated coordinate is actuated
 //!   or held, see the module);
-//! * [`WalkingController`]: their sum, the controller that `controller/fmu-model` exports as the
-//!   FMU `biped_controller`.
+//! * [`WalkingController`]: their sum, the static law (torques a function of `(q, qd, phase)`),
+//!   the FMU `biped_controller`'s `law = 1`;
+//! * [`lpv`], [`hinf`], [`reference`], [`cycle`], [`hybrid`]: the quasi-LPV model (eq. 22-26),
+//!   the H-infinity gain schedule, the quintic reference, the limit-cycle samples and the hybrid
+//!   supervisor of eq. 27 (the FMU's `law = 2`, with a discrete state).
 //!
-//! Plain Rust, no FMI. The law is static (no internal state): torques are a function of
-//! `(q, qd, phase)`. See `controller/README.md`.
+//! Plain Rust, no FMI. See `controller/README.md`.
 
 pub mod cycle;
 pub mod gravity_comp;

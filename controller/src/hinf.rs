@@ -11,7 +11,7 @@
 //! ```
 //!
 //! `rho = (q2~, q3~, q4~)` is clamped to the synthesis box before `X` is evaluated (the LMIs were
-//! imposed, and verified, only there); [`HinfGain::rho_clamped`] says when that happened.
+//! imposed, and verified, only there); [`GainAt::rho_clamped`] says when that happened.
 //!
 //! A [`HinfGains`] file holds one design per sub-phase before the knee strike (flat foot, toe
 //! rotation) and travels in the controller FMU's `resources/` as [`GAINS_FILE`].

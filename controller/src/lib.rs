@@ -6,7 +6,7 @@
 //!   or held, see the module);
 //! * [`WalkingController`]: their sum, the static law (torques a function of `(q, qd, phase)`),
 //!   the FMU `biped_controller`'s `law = 1`;
-//! * [`lpv`], [`hinf`], [`reference`], [`cycle`], [`hybrid`]: the quasi-LPV model (eq. 22-26),
+//! * [`lpv`], [`hinf`], [`mod@reference`], [`cycle`], [`hybrid`]: the quasi-LPV model (eq. 22-26),
 //!   the H-infinity gain schedule, the quintic reference, the limit-cycle samples and the hybrid
 //!   supervisor of eq. 27 (the FMU's `law = 2`, with a discrete state).
 //!
@@ -29,7 +29,7 @@ pub use pd::pd_torques;
 pub mod modes {
     /// PD (eq. 15) + gravity compensation (eq. 18).
     pub const PD_GRAVITY: i32 = 1;
-    /// Nonlinear H-infinity tracking (section 3.1), chosen by the hybrid supervisor ([`hybrid`]).
+    /// Nonlinear H-infinity tracking (section 3.1), chosen by the hybrid supervisor ([`crate::hybrid`]).
     pub const H_INFINITY: i32 = 2;
 }
 

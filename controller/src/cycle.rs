@@ -49,17 +49,8 @@ pub struct LimitCycleSamples {
     pub samples: Vec<CycleSample>,
 }
 
-/// Why a samples file was refused.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CycleError(pub String);
-
-impl std::fmt::Display for CycleError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for CycleError {}
+/// Why a file was refused.
+pub use crate::ResourceError as CycleError;
 
 fn finite(s: &CycleSample) -> bool {
     s.t.is_finite() && s.q.iter().chain(&s.qd).chain(&s.qdd).all(|v| v.is_finite())

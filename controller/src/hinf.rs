@@ -78,17 +78,8 @@ pub struct HinfDesign {
     pub verification_grid: [usize; 3],
 }
 
-/// Why a gains file or design was refused.
-#[derive(Clone, Debug, PartialEq)]
-pub struct GainsError(pub String);
-
-impl std::fmt::Display for GainsError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for GainsError {}
+/// Why a file was refused.
+pub use crate::ResourceError as GainsError;
 
 fn matrix<const R: usize, const C: usize>(v: &[f64], what: &str) -> Result<SMatrix<f64, R, C>, GainsError> {
     if v.len() != R * C {

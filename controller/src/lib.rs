@@ -25,6 +25,18 @@ pub use gravity_comp::gravity_compensation;
 pub use params::ControllerParams;
 pub use pd::pd_torques;
 
+/// Why a resource file (gains, limit-cycle samples) or its contents were refused.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResourceError(pub String);
+
+impl std::fmt::Display for ResourceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ResourceError {}
+
 /// Controller mode codes (the FMU output `mode`).
 pub mod modes {
     /// PD (eq. 15) + gravity compensation (eq. 18).

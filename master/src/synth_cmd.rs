@@ -61,6 +61,12 @@ pub struct SynthArgs {
     /// R = r I (weight of the input in z).
     #[arg(long, default_value_t = 1.0)]
     pub r_weight: f64,
+    /// Initial margin of the eq. 21 LMIs at the grid points in the design step (doubled until
+    /// the fine-grid verification passes). Default `0.01 / max(1, q)`: `X` scales like `1 / q`,
+    /// and a fixed 0.01 makes the design step infeasible (Clarabel `NumericalError`) for
+    /// `--q-weight 100`.
+    #[arg(long)]
+    pub design_margin: Option<f64>,
     /// Use the naive formulation (the paper's 25x25 LMIs at every rate vertex) instead of the
     /// structured one.
     #[arg(long)]
@@ -139,6 +145,7 @@ fn config(a: &SynthArgs, phase: Phase, q: [f64; 6], qd: [f64; 6]) -> BipedSynthC
     c.gamma = a.gamma;
     c.q_weight *= a.q_weight;
     c.r_weight *= a.r_weight;
+    c.design_margin = a.design_margin.unwrap_or(1e-2 / a.q_weight.max(1.0));
     c.formulation = if a.naive { Formulation::Naive } else { Formulation::Structured };
     c.solve.tol = a.tol;
     c.solve.backend = match a.solver {

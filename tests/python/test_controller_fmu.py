@@ -185,3 +185,23 @@ def test_gauss_seidel_walk_with_the_plant(plant_fmu, controller_fmu, slave_facto
         assert t < 2.5, f"only {step} steps by t = {t}"
     assert abs(t - 2 * 1.119) < 0.05
     assert not plant.fmu.getBoolean([plant.vr["fallen"]])[0]
+
+
+def test_hybrid_law_reads_its_resources_through_fmpy(controller_fmu, slave_factory):
+    """law = 2 needs resources/hinf_gains.json and resources/limit_cycle.json, which fmpy passes
+    as fmuResourceLocation: PD on the cycle, H-infinity (mode 2) once the robot is farther than C
+    from it, committed by doStep."""
+    s = _ready(slave_factory, controller_fmu, integers={"law": 2})
+    _set_state(s, Q, QD, 2)
+    assert s.fmu.getInteger([s.vr["mode"]]) == [1]
+    assert s.real("distance")[0] < 0.15
+    assert np.allclose(s.reals("tau"), eq15(Q, QD), rtol=0, atol=1e-9)
+    far = list(Q)
+    far[2] += 0.3
+    _set_state(s, far, QD, 2)
+    assert s.fmu.getInteger([s.vr["mode"]]) == [2]
+    assert s.real("distance")[0] > 0.15
+    assert s.fmu.getInteger([s.vr["hinf_phases"]]) == [0]
+    s.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
+    assert s.fmu.getInteger([s.vr["hinf_phases"]]) == [1]
+    assert "H-infinity" in s.text()

@@ -369,3 +369,58 @@ fn hybrid_law_through_the_fmus_matches_the_in_process_loop() {
     assert!(modes > 10, "the H-infinity phase ran ({modes} steps)");
     assert!(worst < 1e-7, "largest position difference {worst}");
 }
+
+/// Issue 5 (concurrency): 8 closed loops (plant + controller FMU instances, each its own initial
+/// state) stepped interleaved on 2 threads give trajectories bit-identical to running each alone.
+#[test]
+fn eight_instances_on_two_threads_match_serial_runs_bit_for_bit() {
+    let (Some(p), Some(k)) = (plant(), controller()) else { return };
+    const N: usize = 8;
+    const STEPS: usize = 1500;
+    let start = |i: usize| {
+        let mut x0 = master::defaults::DEFAULT_GAIT_X0;
+        x0[7] += 1e-4 * i as f64;
+        x0
+    };
+    let make = |i: usize| {
+        let opts = CoSimOptions { plant_start: master::defaults::walking_plant_start(), ..CoSimOptions::default() };
+        let mut sim = CoSim::new(&p, Some(&k), opts).unwrap();
+        sim.initialize(Some(&start(i))).unwrap();
+        sim
+    };
+    let sample = |sim: &CoSim| -> Vec<u64> { (1..=6).map(|j| sim.plant_real(&format!("q[{j}]")).unwrap().to_bits()).collect() };
+    // Serial: one instance at a time.
+    let serial: Vec<Vec<Vec<u64>>> = (0..N)
+        .map(|i| {
+            let mut sim = make(i);
+            (0..STEPS).map(|_| { assert_eq!(sim.step().unwrap(), StepStatus::Ok); sample(&sim) }).collect()
+        })
+        .collect();
+    // Two threads, four instances each, stepped in turn.
+    let parallel: Vec<(usize, Vec<Vec<u64>>)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..2)
+            .map(|th| {
+                let (make, sample) = (&make, &sample);
+                s.spawn(move || {
+                    let ids: Vec<usize> = (0..N).filter(|i| i % 2 == th).collect();
+                    let mut sims: Vec<CoSim> = ids.iter().map(|&i| make(i)).collect();
+                    let mut traj = vec![Vec::new(); ids.len()];
+                    for _ in 0..STEPS {
+                        for (sim, tr) in sims.iter_mut().zip(&mut traj) {
+                            assert_eq!(sim.step().unwrap(), StepStatus::Ok);
+                            tr.push(sample(sim));
+                        }
+                    }
+                    ids.into_iter().zip(traj).collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(parallel.len(), N);
+    for (i, traj) in parallel {
+        assert!(traj == serial[i], "instance {i} differs from its serial run");
+    }
+    // The instances did differ from each other.
+    assert!(serial[0] != serial[N - 1]);
+}

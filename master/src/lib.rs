@@ -20,4 +20,4 @@ pub mod experiment;
 pub mod experiment_cmd;
 pub mod synth_cmd;
 
-pub use system::{CoSim, CoSimMap, CoSimOptions, Connection, Snapshot, StepStatus};
+pub use system::{CoSim, CoSimMap, CoSimOptions, Connection, SerializedSnapshot, Snapshot, StepStatus};

@@ -108,6 +108,18 @@ pub struct Snapshot {
     terminated: Option<(f64, String)>,
 }
 
+/// A [`Snapshot`] as bytes ([`CoSim::serialize_snapshot`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SerializedSnapshot {
+    /// The plant's serialised FMU state.
+    pub plant: Vec<u8>,
+    /// The controller's, if there is one.
+    pub controller: Option<Vec<u8>>,
+    k: u64,
+    t0_offset: f64,
+    terminated: Option<(f64, String)>,
+}
+
 /// One loaded FMU with its output caches.
 struct Unit {
     name: String,
@@ -858,6 +870,35 @@ impl CoSim {
         self.discrete_dirty = true;
         self.initialized = true;
         self.plant.refresh_reals()
+    }
+
+    /// The FMU states of a snapshot as bytes (`fmi2SerializeFMUstate` of both), to be restored
+    /// later, in this or another [`CoSim`] of the same FMUs, with [`CoSim::restore_serialized`].
+    pub fn serialize_snapshot(&mut self, s: &Snapshot) -> Result<SerializedSnapshot, String> {
+        let plant = self.plant.inst.get_mut().serialize_state(&s.plant).map_err(|st| self.plant.err("fmi2SerializeFMUstate", st))?;
+        let controller = match (self.controller.as_mut(), s.controller.as_ref()) {
+            (Some(c), Some(cs)) => Some(c.inst.get_mut().serialize_state(cs).map_err(|st| c.err("fmi2SerializeFMUstate", st))?),
+            _ => None,
+        };
+        Ok(SerializedSnapshot { plant, controller, k: s.k, t0_offset: s.t0_offset, terminated: s.terminated.clone() })
+    }
+
+    /// Restores serialised states (`fmi2DeSerializeFMUstate`, then `fmi2SetFMUstate`).
+    pub fn restore_serialized(&mut self, b: &SerializedSnapshot) -> Result<(), String> {
+        if b.controller.is_some() != self.controller.is_some() {
+            return Err("restore: the serialised snapshot does not match this co-simulation's FMUs".into());
+        }
+        let mut s = Snapshot { plant: FmuState::default(), controller: None, k: b.k, t0_offset: b.t0_offset, terminated: b.terminated.clone() };
+        let st = self.plant.inst.get_mut().deserialize_state(&b.plant, &mut s.plant);
+        self.plant.check("fmi2DeSerializeFMUstate", st)?;
+        if let (Some(c), Some(bytes)) = (self.controller.as_mut(), b.controller.as_ref()) {
+            let cs = s.controller.get_or_insert_with(FmuState::default);
+            let st = c.inst.get_mut().deserialize_state(bytes, cs);
+            c.check("fmi2DeSerializeFMUstate", st)?;
+        }
+        let r = self.restore(&s);
+        self.free_snapshot(s)?;
+        r
     }
 
     /// Frees the FMU states of a snapshot.

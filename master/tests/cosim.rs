@@ -424,3 +424,52 @@ fn eight_instances_on_two_threads_match_serial_runs_bit_for_bit() {
     // The instances did differ from each other.
     assert!(serial[0] != serial[N - 1]);
 }
+
+/// Issue 5 (determinism), through the C ABI with the hybrid controller (law 2, from a state that
+/// starts an H-infinity phase, so the controller's discrete state matters): a re-run after
+/// `fmi2Reset` is bit-identical; a snapshot saved mid-run, serialised, restored into a second
+/// co-simulation and continued gives the same trajectory bit for bit.
+#[test]
+fn reset_rerun_and_serialised_restore_are_bit_identical() {
+    let (Some(p), Some(k)) = (plant(), controller()) else { return };
+    let mut x0 = master::defaults::DEFAULT_GAIT_X0;
+    x0[2] += 0.3;
+    let make = || {
+        let opts = CoSimOptions { plant_start: master::defaults::walking_plant_start(), controller_start: vec![("law".into(), 2.0)], ..CoSimOptions::default() };
+        CoSim::new(&p, Some(&k), opts).unwrap()
+    };
+    let sample = |sim: &mut CoSim| -> Vec<u64> {
+        sim.exchange().unwrap();
+        let mut v: Vec<u64> = (1..=6).map(|j| sim.plant_real(&format!("q[{j}]")).unwrap().to_bits()).collect();
+        v.extend((1..=6).map(|j| sim.controller_real(&format!("tau[{j}]")).unwrap().to_bits()));
+        v.push(sim.controller_integer("mode").unwrap() as u64);
+        v
+    };
+    let run = |sim: &mut CoSim, n: usize| -> Vec<Vec<u64>> {
+        (0..n)
+            .map(|_| {
+                let s = sample(sim);
+                assert_eq!(sim.step().unwrap(), StepStatus::Ok);
+                s
+            })
+            .collect()
+    };
+    let mut a = make();
+    a.initialize(Some(&x0)).unwrap();
+    let first = run(&mut a, 600);
+    assert!(first.iter().any(|s| s[12] == 2), "an H-infinity phase ran");
+    a.initialize(Some(&x0)).unwrap(); // fmi2Reset, start values, initialisation
+    let again = run(&mut a, 600);
+    assert!(first == again, "the re-run after fmi2Reset differs");
+    // Save at step 300 (inside the H-infinity phase), serialise, restore into a fresh co-simulation.
+    a.initialize(Some(&x0)).unwrap();
+    run(&mut a, 300);
+    let snap = a.save().unwrap();
+    let bytes = a.serialize_snapshot(&snap).unwrap();
+    let mut b = make();
+    b.initialize(Some(&x0)).unwrap();
+    b.restore_serialized(&bytes).unwrap();
+    assert_eq!(b.time(), a.time());
+    let cont = run(&mut b, 300);
+    assert!(cont[..] == first[300..], "the restored run differs");
+}

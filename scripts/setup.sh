@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Installs what the project needs on a fresh Debian machine of this kind:
-# Debian packages (C compiler, BLAS/LAPACK, the CSDP solver `biped synth --solver csdp`
+# Debian packages (C compiler, BLAS/LAPACK, valgrind for the memcheck of tests/c, the CSDP solver `biped synth --solver csdp`
 # can use) and a Python venv (.venv) with
 # fmpy, pytest, numpy and matplotlib. Idempotent: quick when all is there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-apt_packages=(gcc libc6-dev make pkg-config libopenblas-dev coinor-csdp)
+apt_packages=(gcc libc6-dev make pkg-config libopenblas-dev coinor-csdp valgrind)
 missing=()
 for p in "${apt_packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")

@@ -127,12 +127,13 @@ static void* sym(void* lib, const char* name) {
 
 int main(int argc, char** argv) {
     if (argc < 3) {
-        fprintf(stderr, "usage: %s LIB.so guid=GUID [h=STEP] [steps=N] [set=VR:VALUE]... [out=NAME:VR]... [bad=VR]\n", argv[0]);
+        fprintf(stderr, "usage: %s LIB.so guid=GUID [h=STEP] [steps=N] [set=VR:VALUE]... [out=NAME:VR]... [bad=VR] [cycles=N]\n", argv[0]);
         return 2;
     }
     const char* guid = NULL;
     double h = 1e-3;
     int steps = 10;
+    int cycles = 0; /* extra instantiate/initialise/step/serialise/free cycles (for valgrind) */
     unsigned set_vr[MAX_ARGS], out_vr[MAX_ARGS], bad_vr = 0xFFFFFFu;
     double set_val[MAX_ARGS];
     const char* out_name[MAX_ARGS];
@@ -142,6 +143,7 @@ int main(int argc, char** argv) {
         if (strncmp(a, "guid=", 5) == 0) guid = a + 5;
         else if (strncmp(a, "h=", 2) == 0) h = strtod(a + 2, NULL);
         else if (strncmp(a, "steps=", 6) == 0) steps = atoi(a + 6);
+        else if (strncmp(a, "cycles=", 7) == 0) cycles = atoi(a + 7);
         else if (strncmp(a, "bad=", 4) == 0) bad_vr = (unsigned)strtoul(a + 4, NULL, 10);
         else if (strncmp(a, "set=", 4) == 0 && nset < MAX_ARGS) {
             char* colon = strchr(a + 4, ':');
@@ -254,7 +256,46 @@ int main(int argc, char** argv) {
     check(f.DoStep(c, h, h, 1) == std_fmi2Error, "fmi2DoStep after fmi2Terminate: fmi2Error");
     f.FreeInstance(c);
     check(1, "fmi2FreeInstance");
-    dlclose(lib);
+
+    /* The full life cycle again and again, with misuse mixed in: under valgrind this shows leaks
+       and invalid accesses (run.sh runs a short series, docs/robustness.md the long one). */
+    int cycles_ok = 1;
+    for (int n = 0; n < cycles && cycles_ok; n++) {
+        std_fmi2Component ci = f.Instantiate("cycle", std_fmi2CoSimulation, guid, NULL, &cb, 0, n % 2);
+        if (!ci) { cycles_ok = 0; break; }
+        cycles_ok &= f.DoStep(ci, 0.0, h, 1) == std_fmi2Error; /* before initialisation */
+        cycles_ok &= f.SetupExperiment(ci, 0, 0.0, 0.0, 0, 0.0) == std_fmi2OK;
+        cycles_ok &= f.EnterInitializationMode(ci) == std_fmi2OK;
+        for (int i = 0; i < nset; i++) cycles_ok &= f.SetReal(ci, &set_vr[i], 1, &set_val[i]) == std_fmi2OK;
+        cycles_ok &= f.ExitInitializationMode(ci) == std_fmi2OK;
+        cycles_ok &= f.GetReal(ci, &bad_vr, 1, &v) == std_fmi2Error;
+        std_fmi2FMUstate sc = NULL;
+        cycles_ok &= f.GetFMUstate(ci, &sc) == std_fmi2OK;
+        double tc = 0.0;
+        for (int k = 0; k < 5; k++, tc += h) cycles_ok &= f.DoStep(ci, tc, h, 1) == std_fmi2OK;
+        cycles_ok &= f.GetReal(ci, out_vr, (size_t)nout, out) == std_fmi2OK;
+        size_t sz = 0;
+        cycles_ok &= f.SerializedFMUstateSize(ci, sc, &sz) == std_fmi2OK;
+        std_fmi2Byte* b = malloc(sz ? sz : 1);
+        cycles_ok &= b && f.SerializeFMUstate(ci, sc, b, sz) == std_fmi2OK;
+        std_fmi2FMUstate sd = NULL;
+        cycles_ok &= f.DeSerializeFMUstate(ci, b, sz, &sd) == std_fmi2OK;
+        cycles_ok &= f.DeSerializeFMUstate(ci, b, sz / 3, &sd) == std_fmi2Error;
+        free(b);
+        cycles_ok &= f.SetFMUstate(ci, sd) == std_fmi2OK;
+        cycles_ok &= f.FreeFMUstate(ci, &sd) == std_fmi2OK;
+        if (n % 3 == 0) cycles_ok &= f.FreeFMUstate(ci, &sc) == std_fmi2OK; /* else freed with the instance */
+        if (n % 2 == 0) cycles_ok &= f.Reset(ci) == std_fmi2OK;
+        else cycles_ok &= f.Terminate(ci) == std_fmi2OK;
+        f.FreeInstance(ci);
+    }
+    if (cycles > 0) {
+        snprintf(what, sizeof what, "%d instantiate/initialise/step/serialise/free cycles", cycles);
+        check(cycles_ok, what);
+    }
+    /* Under valgrind keep the library mapped: after dlclose its static tables (allocated once per
+       process) would be reported as lost. */
+    if (!getenv("ABI_CHECK_KEEP_LIBRARY")) dlclose(lib);
     printf("abi_check: %d passed, %d failed\n", passed, failed);
     return failed ? 1 : 0;
 }

@@ -48,5 +48,25 @@ for id in biped_plant biped_controller; do
     echo "note: $target/release/lib$id.so not built (run cargo xtask fmu); $id not checked"
   fi
 done
+# valgrind memcheck over a short series of full life cycles (the long series: docs/robustness.md).
+if command -v valgrind >/dev/null; then
+  for id in biped_plant biped_controller; do
+    lib=$target/release/lib$id.so
+    [[ -f $lib ]] || continue
+    read -ra args <<<"$(c_args "$id")"
+    echo "== valgrind memcheck, abi_check $lib cycles=${MEMCHECK_CYCLES:-200}"
+    if ABI_CHECK_KEEP_LIBRARY=1 valgrind -q --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=3 \
+        "$build/abi_check" "$lib" "${args[@]}" cycles="${MEMCHECK_CYCLES:-200}" >"$build/$id.memcheck.log" 2>&1; then
+      total_pass=$((total_pass + 1))
+      echo "ok   memcheck $id: no invalid access, nothing definitely lost"
+    else
+      total_fail=$((total_fail + 1))
+      echo "FAIL memcheck $id (see $build/$id.memcheck.log)"
+      tail -30 "$build/$id.memcheck.log"
+    fi
+  done
+else
+  echo "note: valgrind not installed; memcheck skipped"
+fi
 echo "c-abi: $total_pass passed, $total_fail failed"
 [[ $total_fail -eq 0 ]]

@@ -219,6 +219,13 @@ int main(int argc, char** argv) {
     }
     snprintf(what, sizeof what, "%d steps of fmi2DoStep(h = %g)", steps, h);
     check(step_ok, what);
+    before = error_messages;
+    check(f.DoStep(c, t, 0.0, 1) == std_fmi2Error && error_messages > before, "fmi2DoStep(h = 0): fmi2Error, logged");
+    check(f.DoStep(c, t, -h, 1) == std_fmi2Error, "fmi2DoStep(h < 0): fmi2Error");
+    check(f.DoStep(c, t, NAN, 1) == std_fmi2Error, "fmi2DoStep(h = NaN): fmi2Error");
+    check(f.DoStep(c, t + 0.5, h, 1) == std_fmi2Error, "fmi2DoStep at a wrong currentCommunicationPoint: fmi2Error");
+    check(f.DoStep(c, t, h, 1) == std_fmi2OK, "fmi2DoStep after the refused ones: the instance is still usable");
+    t += h;
     std_fmi2Real last = -1.0;
     check(f.GetRealStatus(c, std_fmi2LastSuccessfulTime, &last) == std_fmi2OK && fabs(last - t) < 1e-12, "fmi2LastSuccessfulTime");
     std_fmi2Boolean term = 1;

@@ -127,14 +127,14 @@ static void* sym(void* lib, const char* name) {
 
 int main(int argc, char** argv) {
     if (argc < 3) {
-        fprintf(stderr, "usage: %s LIB.so guid=GUID [h=STEP] [steps=N] [set=VR:VALUE]... [out=NAME:VR]... [bad=VR] [cycles=N]\n", argv[0]);
+        fprintf(stderr, "usage: %s LIB.so guid=GUID [h=STEP] [steps=N] [set=VR:VALUE]... [out=NAME:VR]... [bad=VR] [fixed=VR] [cycles=N]\n", argv[0]);
         return 2;
     }
     const char* guid = NULL;
     double h = 1e-3;
     int steps = 10;
     int cycles = 0; /* extra instantiate/initialise/step/serialise/free cycles (for valgrind) */
-    unsigned set_vr[MAX_ARGS], out_vr[MAX_ARGS], bad_vr = 0xFFFFFFu;
+    unsigned set_vr[MAX_ARGS], out_vr[MAX_ARGS], bad_vr = 0xFFFFFFu, fixed_vr = 0xFFFFFFu;
     double set_val[MAX_ARGS];
     const char* out_name[MAX_ARGS];
     int nset = 0, nout = 0;
@@ -145,6 +145,7 @@ int main(int argc, char** argv) {
         else if (strncmp(a, "steps=", 6) == 0) steps = atoi(a + 6);
         else if (strncmp(a, "cycles=", 7) == 0) cycles = atoi(a + 7);
         else if (strncmp(a, "bad=", 4) == 0) bad_vr = (unsigned)strtoul(a + 4, NULL, 10);
+        else if (strncmp(a, "fixed=", 6) == 0) fixed_vr = (unsigned)strtoul(a + 6, NULL, 10);
         else if (strncmp(a, "set=", 4) == 0 && nset < MAX_ARGS) {
             char* colon = strchr(a + 4, ':');
             if (!colon) { fprintf(stderr, "bad argument %s\n", a); return 2; }
@@ -206,7 +207,16 @@ int main(int argc, char** argv) {
     check(f.GetReal(c, &bad_vr, 1, &v) == std_fmi2Error && error_messages > before, "fmi2GetReal of an unknown VR: fmi2Error, logged");
     check(f.SetReal(c, &bad_vr, 1, &v) == std_fmi2Error, "fmi2SetReal of an unknown VR: fmi2Error");
     check(f.GetReal(c, NULL, 0, NULL) == std_fmi2OK, "fmi2GetReal with nvr = 0 and NULL arrays");
+    if (nout > 0) check(f.SetReal(c, &out_vr[0], 1, &v) == std_fmi2Error, "fmi2SetReal of an output: fmi2Error");
     check(f.ExitInitializationMode(c) == std_fmi2OK, "fmi2ExitInitializationMode");
+    if (fixed_vr != 0xFFFFFFu) {
+        std_fmi2Real was = 0.0, now = 0.0, other = 12345.0;
+        before = error_messages;
+        check(f.GetReal(c, &fixed_vr, 1, &was) == std_fmi2OK && f.SetReal(c, &fixed_vr, 1, &other) == std_fmi2Error &&
+                  error_messages > before && f.GetReal(c, &fixed_vr, 1, &now) == std_fmi2OK && now == was,
+              "fmi2SetReal of a fixed parameter after initialisation: fmi2Error, logged, value kept");
+    }
+    if (nout > 0) check(f.SetReal(c, &out_vr[0], 1, &v) == std_fmi2Error, "fmi2SetReal of an output in step mode: fmi2Error");
 
     std_fmi2FMUstate s0 = NULL;
     check(f.GetFMUstate(c, &s0) == std_fmi2OK && s0 != NULL, "fmi2GetFMUstate");

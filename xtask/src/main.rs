@@ -11,7 +11,7 @@
 mod header;
 
 use fmi::model::CoSimModel;
-use fmi::vars::{Causality, Start, VarType};
+use fmi::vars::{Causality, Start, VarType, Variability};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -93,6 +93,9 @@ fn c_args<M: CoSimModel>() -> String {
     let chosen: Vec<_> = if q.is_empty() { outs.iter().take(6).collect() } else { q };
     for v in chosen {
         a.push(format!("out={}:{}", v.name, v.vr));
+    }
+    if let Some(v) = vars.iter().find(|v| v.causality == Causality::Parameter && v.ty == VarType::Real && v.variability == Variability::Fixed) {
+        a.push(format!("fixed={}", v.vr));
     }
     let bad = vars.iter().map(|v| v.vr).max().unwrap_or(0) + 1000;
     a.push(format!("bad={bad}"));

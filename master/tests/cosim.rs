@@ -473,3 +473,138 @@ fn reset_rerun_and_serialised_restore_are_bit_identical() {
     let cont = run(&mut b, 300);
     assert!(cont[..] == first[300..], "the restored run differs");
 }
+
+/// Issue 5 (fuzzing): seeded random call sequences over the C ABI of both FMUs, through
+/// `fmi::import`, in any order and state: every fmi2 call of the life cycle, gets and sets of
+/// valid and unknown value references with ordinary, huge, NaN and infinite values, steps with
+/// random `t` and `h`, FMU states got, set, serialised (also truncated or corrupted) and freed.
+/// 50 000 calls per FMU must return a status (none may crash or abort the process), and the
+/// instance must stay freeable. Statuses are counted; some calls must succeed and some be refused.
+#[test]
+fn random_call_sequences_never_crash() {
+    use fmi::import::{ExtractedFmu, FmuState, Instance, Status};
+    use fmi::vars::VarType;
+    let (Some(p), Some(k)) = (plant(), controller()) else { return };
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+        fn below(&mut self, n: u64) -> u64 {
+            self.next() % n
+        }
+        fn real(&mut self) -> f64 {
+            match self.below(8) {
+                0 => f64::NAN,
+                1 => f64::INFINITY,
+                2 => -1e300,
+                3 => 0.0,
+                _ => (self.below(2_000_001) as f64 - 1e6) * 1e-5,
+            }
+        }
+    }
+    for (fmu, seed) in [(p, 0x9E37_79B9_7F4A_7C15u64), (k, 0xD1B5_4A32_D192_ED03)] {
+        let x = ExtractedFmu::open_temp(&fmu).unwrap();
+        let lib = x.load().unwrap();
+        let md = &x.model_description;
+        let reals: Vec<u32> = md.variables.iter().filter(|v| v.ty == VarType::Real).map(|v| v.vr).collect();
+        let ints: Vec<u32> = md.variables.iter().filter(|v| v.ty == VarType::Integer).map(|v| v.vr).collect();
+        let mut rng = Rng(seed);
+        let new = |rng: &mut Rng| Instance::new(lib.clone(), "fuzz", &md.guid, Some(&x.resource_uri()), rng.below(2) == 0).unwrap();
+        let mut inst = new(&mut rng);
+        let mut states: Vec<FmuState> = Vec::new();
+        let mut t = 0.0;
+        let (mut ok, mut refused) = (0u64, 0u64);
+        let mut count = |st: Status| if st.is_ok() { ok += 1 } else { refused += 1 };
+        for _ in 0..50_000 {
+            let vr = |rng: &mut Rng, vs: &[u32]| if rng.below(10) == 0 { 1_000_000 + rng.below(5) as u32 } else { vs[rng.below(vs.len() as u64) as usize] };
+            match rng.below(20) {
+                0 => count(inst.setup_experiment(None, 0.0, if rng.below(2) == 0 { Some(rng.real()) } else { None })),
+                1 => count(inst.enter_initialization_mode()),
+                2 => count(inst.exit_initialization_mode()),
+                3..=6 => {
+                    let h = if rng.below(6) == 0 { rng.real() } else { 1e-3 };
+                    let tc = if rng.below(6) == 0 { rng.real() } else { t };
+                    let st = inst.do_step(tc, h, true);
+                    if st.is_ok() {
+                        t = tc + h;
+                    }
+                    count(st);
+                }
+                7 | 8 => {
+                    let v = vr(&mut rng, &reals);
+                    count(inst.get_real(&[v]).map(|_| Status::OK).unwrap_or_else(|s| s));
+                }
+                9 | 10 => {
+                    let (v, val) = (vr(&mut rng, &reals), rng.real());
+                    count(inst.set_real(&[v], &[val]));
+                }
+                11 if !ints.is_empty() => {
+                    let (v, val) = (vr(&mut rng, &ints), rng.below(7) as i32 - 2);
+                    count(inst.set_integer(&[v], &[val]));
+                }
+                12 if !ints.is_empty() => {
+                    let v = vr(&mut rng, &ints);
+                    count(inst.get_integer(&[v]).map(|_| Status::OK).unwrap_or_else(|s| s));
+                }
+                13 => {
+                    let mut s = FmuState::default();
+                    let st = inst.get_state(&mut s);
+                    if st.is_ok() {
+                        states.push(s);
+                    }
+                    count(st);
+                }
+                14 if !states.is_empty() => {
+                    let i = rng.below(states.len() as u64) as usize;
+                    count(inst.set_state(&states[i]));
+                }
+                15 if !states.is_empty() => {
+                    let i = rng.below(states.len() as u64) as usize;
+                    match inst.serialize_state(&states[i]) {
+                        Ok(mut bytes) => {
+                            match rng.below(3) {
+                                0 => bytes.truncate(rng.below(bytes.len() as u64 + 1) as usize),
+                                1 if !bytes.is_empty() => {
+                                    let j = rng.below(bytes.len() as u64) as usize;
+                                    bytes[j] ^= 1 << rng.below(8);
+                                }
+                                _ => {}
+                            }
+                            let mut s = FmuState::default();
+                            let st = inst.deserialize_state(&bytes, &mut s);
+                            if st.is_ok() {
+                                states.push(s);
+                            }
+                            count(st);
+                        }
+                        Err(st) => count(st),
+                    }
+                }
+                16 if !states.is_empty() => {
+                    let i = rng.below(states.len() as u64) as usize;
+                    let mut s = states.swap_remove(i);
+                    count(inst.free_state(&mut s));
+                }
+                17 => count(inst.reset()),
+                18 => count(inst.terminate()),
+                19 => {
+                    // Free the instance (its states go with it) and start a new one.
+                    states.clear();
+                    inst = new(&mut rng);
+                    t = 0.0;
+                }
+                _ => count(inst.terminated().map(|_| Status::OK).unwrap_or_else(|s| s)),
+            }
+        }
+        for mut s in states.drain(..) {
+            let _ = inst.free_state(&mut s);
+        }
+        drop(inst);
+        assert!(ok > 1000 && refused > 1000, "{}: {ok} calls succeeded, {refused} refused", fmu.display());
+        eprintln!("{}: 50000 calls, {ok} succeeded, {refused} refused", fmu.display());
+    }
+}

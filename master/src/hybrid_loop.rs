@@ -16,7 +16,7 @@ use controller::{modes, ControllerParams, WalkingController};
 use plant::{Biped, EventKind, Params};
 use serde::Serialize;
 
-use crate::inprocess::{new_biped, StepEvents, StepRecord, MAX_STEP_TIME};
+use crate::inprocess::{new_biped, step_continuous, StepEvents, StepRecord, MAX_STEP_TIME};
 
 /// One evaluation of a law.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -151,7 +151,7 @@ pub fn run_zoh(
                     break;
                 }
                 Err(f) => {
-                    run.failure = Some(format!("{} at t = {:.6} s (step time {:.6} s)", f.describe(), b.state.t, b.state.t - ev.t0));
+                    run.failure = Some(ev.failure(&b, f));
                     break 'outer;
                 }
             }
@@ -172,17 +172,7 @@ pub fn cycle_samples(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12], dt
     let law = WalkingController::new(ctrl.clone());
     // First pass: the step's events.
     let mut b = new_biped(plant, x0, tol)?;
-    let mut ev = StepEvents::start(&b);
-    let record = loop {
-        let phase = b.phase();
-        let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
-        match b.advance_to_event(MAX_STEP_TIME, &mut input) {
-            Ok(Some(EventKind::GroundCollision)) => break ev.record(&b),
-            Ok(Some(kind)) => ev.note(kind, b.state.t),
-            Ok(None) => return Err("no ground collision: not a limit cycle".into()),
-            Err(f) => return Err(format!("{} at t = {:.6} s: not a limit cycle", f.describe(), b.state.t)),
-        }
-    };
+    let record = step_continuous(&mut b, &law).map_err(|e| format!("{e}: not a limit cycle"))?;
     let t_ks = record.t_knee_strike.ok_or("the step has no knee strike")?;
     let err = (0..12).map(|i| (record.x[i] - x0[i]).abs()).fold(0.0, f64::max);
     if err > 1e-6 {

@@ -87,6 +87,11 @@ impl StepEvents {
         }
     }
 
+    /// The message of a failure of the step `b` is in.
+    pub(crate) fn failure(&self, b: &Biped, f: plant::Failure) -> String {
+        format!("{} at t = {:.6} s (step time {:.6} s)", f.describe(), b.state.t, b.state.t - self.t0)
+    }
+
     pub(crate) fn note(&mut self, kind: EventKind, t: f64) {
         match kind {
             EventKind::FootRotation if self.foot.is_none() => self.foot = Some(t - self.t0),
@@ -103,7 +108,7 @@ pub const WALK_TOL: f64 = plant::hybrid::DEFAULT_TOL;
 pub const MAX_STEP_TIME: f64 = 5.0;
 
 /// Advances the continuous closed loop until the next ground collision.
-fn step_continuous(b: &mut Biped, law: &Law) -> Result<StepRecord, String> {
+pub(crate) fn step_continuous(b: &mut Biped, law: &Law) -> Result<StepRecord, String> {
     let mut ev = StepEvents::start(b);
     let t_max = b.state.t + MAX_STEP_TIME;
     loop {
@@ -121,7 +126,7 @@ fn step_continuous(b: &mut Biped, law: &Law) -> Result<StepRecord, String> {
                     format!("no ground collision within {MAX_STEP_TIME} s")
                 })
             }
-            Err(f) => return Err(format!("{} at t = {:.6} s (step time {:.6} s)", f.describe(), b.state.t, b.state.t - ev.t0)),
+            Err(f) => return Err(ev.failure(b, f)),
         }
     }
 }
@@ -158,7 +163,7 @@ fn step_zoh(b: &mut Biped, law: &Law, dt: f64, k: &mut u64, hold: &mut Option<(f
                     return Err(format!("integration stopped at t = {} s", b.state.t));
                 }
             }
-            Err(f) => return Err(format!("{} at t = {:.6} s (step time {:.6} s)", f.describe(), b.state.t, b.state.t - ev.t0)),
+            Err(f) => return Err(ev.failure(b, f)),
         }
     }
 }

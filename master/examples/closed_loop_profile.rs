@@ -7,7 +7,8 @@
 //! ```
 //!
 //! The argument is the simulated time in s (default 2). Prints the number of
-//! communication steps and the hip position at the end.
+//! communication steps, the hip position at the end and the stepping's wall
+//! time (a rough figure; the benchmark is `benches/closed_loop.rs`).
 
 use master::defaults::{walking_plant_start, DEFAULT_GAIT_X0};
 use master::{CoSim, CoSimOptions, StepStatus};
@@ -20,8 +21,11 @@ fn main() {
     let mut sim = CoSim::new(&dir.join("biped_plant.fmu"), Some(&dir.join("biped_controller.fmu")), opts).expect("load the FMUs (run `cargo xtask fmu`)");
     sim.initialize(Some(&DEFAULT_GAIT_X0)).expect("initialise");
     let n = (seconds / 1e-3).round() as u64;
+    let start = std::time::Instant::now();
     for _ in 0..n {
         assert_eq!(sim.step().expect("step"), StepStatus::Ok, "the robot fell at t = {}", sim.time());
     }
+    let wall = start.elapsed().as_secs_f64();
     println!("{n} steps, hip_y = {}", sim.plant_real("hip_y").expect("hip_y"));
+    println!("stepping: {:.2} ms wall, {:.0}x real time", wall * 1e3, seconds / wall);
 }

@@ -210,9 +210,14 @@ impl Model {
     /// The input-independent terms of [`Model::accel`] at `(q, qd)` with `cons`.
     #[inline(always)]
     pub fn state_terms(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints) -> StateTerms {
-        let th = abs_angles(q);
+        self.state_terms_trig(q, qd, cons, Trig::from_q(q))
+    }
+
+    /// [`Model::state_terms`] with the sines and cosines of the absolute angles given (e.g. from
+    /// [`Trig::near`]).
+    #[inline(always)]
+    pub fn state_terms_trig(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints, trig: Trig) -> StateTerms {
         let thd = abs_angles(qd);
-        let trig = Trig::new(&th);
         let mut a = self.mass_matrix_t(&trig);
         let (m0, m4) = (a[0], a[4]);
         for i in 0..6 {

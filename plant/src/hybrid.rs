@@ -9,7 +9,7 @@ use crate::contact::{self, reaction_force};
 pub use crate::contact::GroundReaction;
 use crate::dynamics::{Accel, Constraints, Model, StateTerms};
 use crate::impact;
-use crate::integrate::{dp_step, find_root, Dopri5, StepError};
+use crate::integrate::{dp_step, find_root, Dopri5, Method, StepError};
 use crate::kinematics::{self, abs_angles, coeffs, point_pos, BodyPoint, Trig};
 use crate::params::{ParamError, Params};
 
@@ -246,19 +246,70 @@ struct Stage {
     y: Y,
     terms: StateTerms,
     acc: Accel,
+    /// [`TrigBase::depth`] of its sines and cosines.
+    depth: u8,
+}
+
+/// The sines and cosines of the absolute angles at the start of an integrator step: its stages
+/// get theirs from these by [`Trig::near`] (exact to rounding, a tenth of the cost of `sin_cos`).
+/// The next step starts from its last stage, so incremental evaluations chain; `depth` counts
+/// them since the last `sin_cos`, and [`MAX_TRIG_DEPTH`] bounds the accumulated rounding.
+/// The last stage of a step ending the `advance` call (at `t_exact`) uses `sin_cos`: the state
+/// there is observable and may be saved and restored without the kept stage, and continuing from
+/// it must not depend on how it was reached. Every attempt of both methods evaluates exactly two
+/// stages at the step's end time, the FSAL stage second (tested in `integrate`), so that stage is
+/// the even-numbered evaluation at `t_exact`.
+#[derive(Clone, Copy, Debug)]
+struct TrigBase {
+    th: [f64; 6],
+    trig: Trig,
+    depth: u8,
+    t_exact: f64,
+    /// Evaluations at `t_exact` so far in this step.
+    n_exact: u32,
+}
+
+/// Chained incremental sine/cosine evaluations before an exact one (each adds a few ulp at most).
+const MAX_TRIG_DEPTH: u8 = 16;
+
+impl TrigBase {
+    /// At `q`, with `acc` evaluated there (`depth` of its trigonometry), for a step ending at
+    /// `t_exact` or before.
+    fn at(q: &[f64; 6], acc: &Accel, depth: u8, t_exact: f64) -> Self {
+        TrigBase { th: abs_angles(q), trig: acc.trig, depth, t_exact, n_exact: 0 }
+    }
+
+    /// The sines and cosines at `(t, q)` and their depth.
+    #[inline]
+    fn trig(&mut self, t: f64, q: &[f64; 6]) -> (Trig, u8) {
+        let th = abs_angles(q);
+        let fsal_at_end = t == self.t_exact && {
+            self.n_exact += 1;
+            self.n_exact % 2 == 0
+        };
+        if self.depth < MAX_TRIG_DEPTH && !fsal_at_end {
+            if let Some(t) = Trig::near(&th, &self.th, &self.trig) {
+                return (t, self.depth + 1);
+            }
+        }
+        (Trig::new(&th), 0)
+    }
 }
 
 /// Right-hand side that also records the evaluation in `stage` (for reuse by the guards at the
 /// step end and by the restart at the next communication point).
 #[inline]
-fn rhs12_stage(model: &Model, cons: Constraints, input: &mut Input<'_>, t: f64, y: &Y, dy: &mut Y, stage: &mut Option<Stage>) {
+#[allow(clippy::too_many_arguments)]
+fn rhs12_stage(model: &Model, cons: Constraints, input: &mut Input<'_>, base: &mut TrigBase, t: f64, y: &Y, dy: &mut Y, stage: &mut Option<Stage>) {
     let (q, qd) = split(y);
     let (tau, d) = input(t, &q, &qd);
     // filled in place (a stage is large, and this is on the hot path)
     let st = stage.get_or_insert_with(Stage::default);
     st.t = t;
     st.y = *y;
-    st.terms = model.state_terms(&q, &qd, cons);
+    let (trig, depth) = base.trig(t, &q);
+    st.terms = model.state_terms_trig(&q, &qd, cons, trig);
+    st.depth = depth;
     st.acc = model.accel_with(&st.terms, &tau, &d);
     deriv_from(&st.acc, &qd, cons, dy);
 }
@@ -663,6 +714,12 @@ impl Biped {
             let mut y = join(&self.state.q, &self.state.qd);
             let mut k1 = [0.0; 12];
             let (g0, acc0) = g_start;
+            // the start's trigonometry came from the kept stage if `eval` used it
+            let depth = match &self.stage {
+                Some(st) if st.terms.cons == cons && st.y == y => st.depth,
+                _ => 0,
+            };
+            let mut base = TrigBase::at(&self.state.q, &acc0, depth, t_end);
             deriv_from(&acc0, &self.state.qd, cons, &mut k1);
             if !acc0.ok || !k1.iter().all(|v| v.is_finite()) {
                 return Ok(()); // keep the state
@@ -683,11 +740,14 @@ impl Biped {
                 // the last right-hand side evaluated is the FSAL stage at the accepted step's end:
                 // keep it for the guards there and for the restart at the step end
                 let mut last: Option<Stage> = None;
+                // the integrator's stages at the end of a step cut to `t_end` are at `t + (t_end - t)`
+                base.t_exact = t + (t_end - t);
+                base.n_exact = 0;
                 let step = {
-                    let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, tt, yy, dy, &mut last);
+                    let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, &mut base, tt, yy, dy, &mut last);
                     dp.step(&mut f, t, &y, &k1, self.h, t_end - t)
                 };
-                let (st, h_next) = match step {
+                let (mut st, h_next) = match step {
                     Ok(v) => v,
                     Err(_) => {
                         self.state.t = t;
@@ -697,57 +757,72 @@ impl Biped {
                         return Ok(());
                     }
                 };
-                // sample the guards on the dense output (the end, and the middle of steps longer than 2.5 ms)
-                let ns = if st.h > 2.5e-3 { 2 } else { 1 };
-                let mut fired: Option<(f64, G)> = None;
-                for js in 1..=ns {
-                    let ts = if js == ns { st.t1() } else { st.t0 + st.h * js as f64 / ns as f64 };
-                    let ys = st.eval(ts);
-                    let gv = match &last {
-                        Some(l) if js == ns && l.t == ts && l.y == ys => {
-                            let (q, _) = split(&ys);
-                            self.guards_from(model, &q, &l.acc)
-                        }
-                        _ => self.guards(&model, input, ts, &ys),
-                    };
-                    for &g in GUARDS.iter() {
-                        let k = g as usize;
-                        let v = gv[k];
-                        let eps = self.eps(&model, g);
-                        match gs[k] {
-                            GState::Inactive => {}
-                            GState::Pending(tp, vr) => {
-                                if v > eps {
-                                    gs[k] = GState::Armed(ts, v);
-                                } else if v >= vr - eps {
-                                    gs[k] = GState::Pending(ts, vr);
-                                } else {
-                                    // left the zero band on the wrong side: fires where it started
-                                    if fired.map_or(true, |(tf, _)| tp < tf) {
-                                        fired = Some((tp, g));
+                // a step in which a guard fires is located on the 4th-order dense output: a step by
+                // the short-step method (`Method::Rk4`) is redone by Dormand-Prince first
+                let gs_start = gs;
+                let fired = loop {
+                    // sample the guards on the dense output (the end, and the middle of steps longer than 2.5 ms)
+                    let ns = if st.h > 2.5e-3 { 2 } else { 1 };
+                    let mut fired: Option<(f64, G)> = None;
+                    for js in 1..=ns {
+                        let ts = if js == ns { st.t1() } else { st.t0 + st.h * js as f64 / ns as f64 };
+                        let ys = st.eval(ts);
+                        let gv = match &last {
+                            Some(l) if js == ns && l.t == ts && l.y == ys => {
+                                let (q, _) = split(&ys);
+                                self.guards_from(model, &q, &l.acc)
+                            }
+                            _ => self.guards(&model, input, ts, &ys),
+                        };
+                        for &g in GUARDS.iter() {
+                            let k = g as usize;
+                            let v = gv[k];
+                            let eps = self.eps(&model, g);
+                            match gs[k] {
+                                GState::Inactive => {}
+                                GState::Pending(tp, vr) => {
+                                    if v > eps {
+                                        gs[k] = GState::Armed(ts, v);
+                                    } else if v >= vr - eps {
+                                        gs[k] = GState::Pending(ts, vr);
+                                    } else {
+                                        // left the zero band on the wrong side: fires where it started
+                                        if fired.map_or(true, |(tf, _)| tp < tf) {
+                                            fired = Some((tp, g));
+                                        }
+                                    }
+                                }
+                                GState::Armed(ta, va) => {
+                                    if v <= 0.0 {
+                                        let mut gf = |tt: f64| {
+                                            let yy = st.eval(tt);
+                                            self.guards(&model, input, tt, &yy)[k]
+                                        };
+                                        let r = find_root(&mut gf, ta, ts, va, v, 1e-13);
+                                        if fired.map_or(true, |(tf, _)| r.t_hi < tf) {
+                                            fired = Some((r.t_hi, g));
+                                        }
+                                    } else if v > eps {
+                                        gs[k] = GState::Armed(ts, v);
                                     }
                                 }
                             }
-                            GState::Armed(ta, va) => {
-                                if v <= 0.0 {
-                                    let mut gf = |tt: f64| {
-                                        let yy = st.eval(tt);
-                                        self.guards(&model, input, tt, &yy)[k]
-                                    };
-                                    let r = find_root(&mut gf, ta, ts, va, v, 1e-13);
-                                    if fired.map_or(true, |(tf, _)| r.t_hi < tf) {
-                                        fired = Some((r.t_hi, g));
-                                    }
-                                } else if v > eps {
-                                    gs[k] = GState::Armed(ts, v);
-                                }
-                            }
+                        }
+                        if fired.is_some() {
+                            break;
                         }
                     }
-                    if fired.is_some() {
-                        break;
+                    if fired.is_some() && st.method == Method::Rk4 {
+                        let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, &mut base, tt, yy, dy, &mut last);
+                        let redo = dp_step(&mut f, st.t0, &st.y0, &k1, st.h).3;
+                        if redo.y1.iter().chain(redo.f1.iter()).all(|v| v.is_finite()) {
+                            st = redo;
+                            gs = gs_start;
+                            continue;
+                        }
                     }
-                }
+                    break fired;
+                };
                 if let Some((te, g)) = fired {
                     // exact event state: a final short step from the step start to the event time
                     let ye = if te > st.t0 {
@@ -787,8 +862,12 @@ impl Biped {
                 }
                 y = st.y1;
                 k1 = st.f1;
-                self.stage = last;
                 let (q, qd) = split(&y);
+                base = match &last {
+                    Some(l) if l.y == y => TrigBase::at(&q, &l.acc, l.depth, t_end),
+                    _ => TrigBase { th: abs_angles(&q), trig: Trig::from_q(&q), depth: 0, t_exact: t_end, n_exact: 0 },
+                };
+                self.stage = last;
                 self.state.t = t;
                 self.state.q = q;
                 self.state.qd = qd;

@@ -1,6 +1,14 @@
 //! Dormand-Prince 5(4) with error control, FSAL, Hairer's 4th-order continuous extension (dense
 //! output) and a bracketing root finder (Illinois regula falsi with bisection safeguard) for event
 //! location. No heap allocation; generic over the state dimension.
+//!
+//! Steps cut short by the end of the interval (a communication point) are first tried with the
+//! classical Runge-Kutta method of order 4 and an embedded third-order FSAL error estimate (four
+//! new right-hand sides instead of six, see [`rk4_step`]): such a step is shorter than the one the
+//! error control proposed, so a lower order usually meets the same tolerance. The estimate decides;
+//! if it fails, the step is taken by Dormand-Prince. Event location needs the 4th-order dense
+//! output, so a caller that finds an event in such a step redoes it by [`dp_step`]
+//! ([`DenseStep::method`] tells which method took it).
 
 /// Right-hand side `f(t, y, dy)`.
 pub type Rhs<'a, const N: usize> = dyn FnMut(f64, &[f64; N], &mut [f64; N]) + 'a;
@@ -42,6 +50,16 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
+/// The method that took a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Dormand-Prince 5(4); dense output of order 4.
+    DormandPrince5,
+    /// Classical Runge-Kutta 4 with a third-order FSAL estimate; dense output: the cubic Hermite
+    /// interpolant (order 3).
+    Rk4,
+}
+
 /// One accepted step with its dense output.
 #[derive(Clone, Debug)]
 pub struct DenseStep<const N: usize> {
@@ -51,6 +69,7 @@ pub struct DenseStep<const N: usize> {
     pub y1: [f64; N],
     /// `f(t0 + h, y1)` (FSAL: the first stage of the next step).
     pub f1: [f64; N],
+    pub method: Method,
     r: [[f64; N]; 5],
 }
 
@@ -122,8 +141,54 @@ pub fn dp_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f
         r[3][i] = ydiff - h * k7[i] - bspl;
         r[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
     }
-    let dense = DenseStep { t0: t, h, y0: *y, y1, f1: k7, r };
+    let dense = DenseStep { t0: t, h, y0: *y, y1, f1: k7, method: Method::DormandPrince5, r };
     (y1, k7, err, dense)
+}
+
+/// Raw step of the classical Runge-Kutta method of order 4 from `(t, y)` with `k1 = f(t, y)`,
+/// with an embedded third-order solution that uses the FSAL stage `k5 = f(t + h, y1)`: weights
+/// `(1/6, 1/3, 1/3, 0, 1/6)` (the third-order conditions leave `b4 + b5 = 1/6` free), so the
+/// error estimate is `h (k4 - k5) / 6`. Four new right-hand sides. Returns `(y1, k5, err_vec,
+/// dense)`, the dense output being the cubic Hermite interpolant of the step's ends.
+#[allow(clippy::type_complexity)]
+pub fn rk4_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f64; N], h: f64) -> ([f64; N], [f64; N], [f64; N], DenseStep<N>) {
+    let mut k2 = [0.0; N];
+    let mut k3 = [0.0; N];
+    let mut k4 = [0.0; N];
+    let mut k5 = [0.0; N];
+    let mut yt = [0.0; N];
+    let hh = 0.5 * h;
+    for i in 0..N {
+        yt[i] = y[i] + hh * k1[i];
+    }
+    f(t + hh, &yt, &mut k2);
+    for i in 0..N {
+        yt[i] = y[i] + hh * k2[i];
+    }
+    f(t + hh, &yt, &mut k3);
+    for i in 0..N {
+        yt[i] = y[i] + h * k3[i];
+    }
+    f(t + h, &yt, &mut k4);
+    let mut y1 = [0.0; N];
+    let h6 = h / 6.0;
+    for i in 0..N {
+        y1[i] = y[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    }
+    f(t + h, &y1, &mut k5);
+    let mut err = [0.0; N];
+    let mut r = [[0.0; N]; 5];
+    for i in 0..N {
+        err[i] = h6 * (k4[i] - k5[i]);
+        let ydiff = y1[i] - y[i];
+        let bspl = h * k1[i] - ydiff;
+        r[0][i] = y[i];
+        r[1][i] = ydiff;
+        r[2][i] = bspl;
+        r[3][i] = ydiff - h * k5[i] - bspl;
+    }
+    let dense = DenseStep { t0: t, h, y0: *y, y1, f1: k5, method: Method::Rk4, r };
+    (y1, k5, err, dense)
 }
 
 /// Error-controlled Dormand-Prince 5(4).
@@ -187,7 +252,9 @@ impl Dopri5 {
     }
 
     /// Takes one accepted step from `(t, y)` (with `k1 = f(t, y)`), trying `h_try` first and never
-    /// going beyond `t + h_limit`. Returns the step and the proposed next step size.
+    /// going beyond `t + h_limit`. Returns the step and the proposed next step size. A step cut
+    /// to `h_limit` is first tried by [`rk4_step`] (see the module documentation); the proposal
+    /// after it is the step size it was cut from.
     pub fn step<const N: usize>(
         &self,
         f: &mut Rhs<'_, N>,
@@ -198,6 +265,13 @@ impl Dopri5 {
         h_limit: f64,
     ) -> Result<(DenseStep<N>, f64), StepError> {
         let mut h = h_try.min(self.h_max).max(self.h_min);
+        if h >= h_limit && h_limit > 0.0 {
+            let (_y1, _k5, e, dense) = rk4_step(f, t, y, k1, h_limit);
+            let err = self.err_norm(y, &dense.y1, &e);
+            if err <= 1.0 && dense.y1.iter().chain(dense.f1.iter()).all(|v| v.is_finite()) {
+                return Ok((dense, h));
+            }
+        }
         let mut rejected = false;
         loop {
             let clamped = h >= h_limit;
@@ -308,10 +382,15 @@ pub fn solve<const N: usize>(
     let mut steps = 0;
     let mut g_prev = guard.as_mut().map(|g| g(t, &y)).unwrap_or(1.0);
     while t < t1 {
-        let (st, hn) = dp.step(f, t, &y, &k1, h, t1 - t)?;
+        let (mut st, hn) = dp.step(f, t, &y, &k1, h, t1 - t)?;
         steps += 1;
         if let Some(g) = guard.as_mut() {
-            let g1 = g(st.t1(), &st.y1);
+            let mut g1 = g(st.t1(), &st.y1);
+            if g_prev > 0.0 && g1 <= 0.0 && st.method == Method::Rk4 {
+                // locate on the 4th-order dense output
+                st = dp_step(f, st.t0, &st.y0, &k1, st.h).3;
+                g1 = g(st.t1(), &st.y1);
+            }
             if g_prev > 0.0 && g1 <= 0.0 {
                 let mut gt = |tt: f64| g(tt, &st.eval(tt));
                 let r = find_root(&mut gt, st.t0, st.t1(), g_prev, g1, 1e-13);
@@ -377,6 +456,89 @@ mod tests {
         };
         let r = (e(0.2, &mut f) / e(0.1, &mut f)).log2();
         assert!(r > 4.5 && r < 5.5, "{r}");
+    }
+
+    #[test]
+    fn rk4_is_fourth_order_and_its_estimate_third() {
+        // fixed steps on the harmonic oscillator: global error ~ h^4; the estimate ~ h^4 locally
+        let run = |n: usize| {
+            let h = 2.0 / n as f64;
+            let (mut y, mut t) = ([1.0, 0.0], 0.0);
+            let mut f = osc;
+            let mut k1 = [0.0; 2];
+            f(t, &y, &mut k1);
+            for _ in 0..n {
+                let (y1, k5, _, d) = rk4_step(&mut f, t, &y, &k1, h);
+                assert_eq!(d.method, Method::Rk4);
+                assert_eq!((d.y1, d.f1), (y1, k5));
+                y = y1;
+                k1 = k5;
+                t += h;
+            }
+            ((y[0] - 2.0f64.cos()).powi(2) + (y[1] + 2.0f64.sin()).powi(2)).sqrt()
+        };
+        for (a, b) in [(20, 40), (40, 80)] {
+            let order = (run(a) / run(b)).log2();
+            assert!(order > 3.8 && order < 4.3, "order {order}");
+        }
+        let y = [1.0, 0.0];
+        let mut k1 = [0.0; 2];
+        osc(0.0, &y, &mut k1);
+        let e = |h: f64| {
+            let (_, _, err, _) = rk4_step(&mut osc, 0.0, &y, &k1, h);
+            (err[0].powi(2) + err[1].powi(2)).sqrt()
+        };
+        let r = (e(0.2) / e(0.1)).log2();
+        assert!(r > 3.6 && r < 4.4, "{r}");
+        // on y' = y from 1: k4 = 1 + h + h^2/2 + h^3/4 and k5 = y1 = 1 + h + h^2/2 + h^3/6 + h^4/24,
+        // so the estimate h (k4 - k5) / 6 is h^4/72 + O(h^5)
+        let mut expo = |_t: f64, y: &[f64; 1], dy: &mut [f64; 1]| dy[0] = y[0];
+        let h = 1e-2;
+        let (_, _, err, _) = rk4_step(&mut expo, 0.0, &[1.0], &[1.0], h);
+        let rel = (err[0] - h.powi(4) / 72.0).abs() / (h.powi(4) / 72.0);
+        assert!(rel < 0.01, "{rel}");
+    }
+
+    #[test]
+    fn each_attempt_evaluates_two_stages_at_its_end_the_fsal_one_last() {
+        // `hybrid` relies on this to give the FSAL stage at a communication point exact trigonometry
+        let y = [1.0, 0.0];
+        let mut k1 = [0.0; 2];
+        osc(0.0, &y, &mut k1);
+        let h = 0.3;
+        for method in [Method::DormandPrince5, Method::Rk4] {
+            let mut calls: Vec<(f64, [f64; 2])> = Vec::new();
+            let mut f = |t: f64, y: &[f64; 2], dy: &mut [f64; 2]| {
+                calls.push((t, *y));
+                osc(t, y, dy);
+            };
+            let d = match method {
+                Method::DormandPrince5 => dp_step(&mut f, 0.0, &y, &k1, h).3,
+                Method::Rk4 => rk4_step(&mut f, 0.0, &y, &k1, h).3,
+            };
+            let at_end: Vec<_> = calls.iter().filter(|c| c.0 == 0.0 + h).collect();
+            assert_eq!(at_end.len(), 2, "{method:?}");
+            assert_eq!(calls.last().unwrap(), &(h, d.y1), "{method:?}");
+        }
+        // and `Dopri5::step` cut to a limit: a passing short step, then a failing one (falls back)
+        let dp = Dopri5::new(1e-9);
+        let mut n = 0;
+        let mut f = |t: f64, y: &[f64; 2], dy: &mut [f64; 2]| {
+            n += 1;
+            osc(t, y, dy);
+        };
+        let (d, h_next) = dp.step(&mut f, 0.0, &y, &k1, 0.05, 0.01).unwrap();
+        assert_eq!((d.method, d.h, h_next, n), (Method::Rk4, 0.01, 0.05, 4));
+        n = 0;
+        let mut f = |t: f64, y: &[f64; 2], dy: &mut [f64; 2]| {
+            n += 1;
+            osc(t, y, dy);
+        };
+        let (d, _) = dp.step(&mut f, 0.0, &y, &k1, 0.05, 0.04).unwrap();
+        assert_eq!((d.method, d.h, n), (Method::DormandPrince5, 0.04, 4 + 6), "RK4 at 0.04 misses 1e-9");
+        // not cut: Dormand-Prince straight away
+        let (d, _) = dp.step(&mut osc, 0.0, &y, &k1, 0.01, 0.05).unwrap();
+        assert_eq!(d.method, Method::DormandPrince5);
     }
 
     #[test]

@@ -146,6 +146,39 @@ impl Trig {
     pub fn from_q(q: &[f64; 6]) -> Self {
         Trig::new(&abs_angles(q))
     }
+
+    /// The sines and cosines of `th` from those of nearby angles `base_th` (`base` =
+    /// `Trig::new(base_th)`), by the angle-addition formulas with the Taylor series of the
+    /// increments: `None` if an increment exceeds [`Trig::NEAR`]. There the truncated series
+    /// are exact to far below one ulp (remainders `d^9 / 9!` and `d^10 / 10!`, below 1e-19), so
+    /// the result differs from [`Trig::new`] by rounding only (a few ulp). Costs about a tenth
+    /// of six `sin_cos` calls: the integrator's stages lie within a step of its start.
+    #[inline]
+    pub fn near(th: &[f64; 6], base_th: &[f64; 6], base: &Trig) -> Option<Self> {
+        let mut d = [0.0; 6];
+        for j in 0..6 {
+            d[j] = th[j] - base_th[j];
+        }
+        if !d.iter().all(|x| x.abs() <= Self::NEAR) {
+            return None;
+        }
+        let mut c = [0.0; 6];
+        let mut s = [0.0; 6];
+        for j in 0..6 {
+            let x = d[j];
+            let x2 = x * x;
+            // sin x = x (1 - x^2/6 (1 - x^2/20 (1 - x^2/42))), cos x = 1 - x^2/2 (1 - x^2/12 (1 - x^2/30 (1 - x^2/56)))
+            let sx = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0)));
+            let cm1 = -x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+            // (c0 + c0 cm1 - s0 sx, s0 + s0 cm1 + c0 sx): the increments added last keep the ulp
+            c[j] = base.c[j] + (base.c[j] * cm1 - base.s[j] * sx);
+            s[j] = base.s[j] + (base.s[j] * cm1 + base.c[j] * sx);
+        }
+        Some(Trig { c, s })
+    }
+
+    /// Largest angle increment [`Trig::near`] accepts, rad.
+    pub const NEAR: f64 = 1.0 / 32.0;
 }
 
 #[inline]
@@ -260,6 +293,42 @@ mod tests {
                 assert!((acc - y[a][b]).abs() < 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn trig_near_equals_sin_cos_to_rounding() {
+        // base angles over several turns, increments up to the limit (and a few ulp-sized ones)
+        let mut worst: f64 = 0.0;
+        let mut seed = 0x9e3779b97f4a7c15u64;
+        let mut unit = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for k in 0..20_000 {
+            let mut th0 = [0.0; 6];
+            let mut th = [0.0; 6];
+            for j in 0..6 {
+                th0[j] = 20.0 * unit() - 10.0;
+                let d = if k % 10 == 0 { 1e-12 * (unit() - 0.5) } else { 2.0 * Trig::NEAR * (unit() - 0.5) };
+                th[j] = th0[j] + d;
+            }
+            let exact = Trig::new(&th);
+            let near = Trig::near(&th, &th0, &Trig::new(&th0)).expect("within NEAR");
+            for j in 0..6 {
+                worst = worst.max((near.c[j] - exact.c[j]).abs()).max((near.s[j] - exact.s[j]).abs());
+            }
+        }
+        // sin_cos itself is within an ulp; the addition formula adds a few roundings
+        assert!(worst <= 4.0 * f64::EPSILON, "worst difference {worst:e}");
+        assert!(worst > 0.0, "the comparison must see rounding differences");
+        let th0 = [0.1; 6];
+        let mut th = th0;
+        th[3] += 1.01 * Trig::NEAR;
+        assert!(Trig::near(&th, &th0, &Trig::new(&th0)).is_none());
+        th[3] = f64::NAN;
+        assert!(Trig::near(&th, &th0, &Trig::new(&th0)).is_none());
     }
 
     #[test]

@@ -3,12 +3,16 @@
 //! * `fmu [--all] [ID...]`: builds the release cdylibs and packs
 //!   `target/fmu/<modelIdentifier>.fmu` for every FMU of [`FMUS`] (only the
 //!   products by default; `--all` adds the test FMUs; or name them).
+//!   With the plant and the controller it also writes
+//!   `target/fmu/biped_walk.ssp`: the two connected as an SSP 1.0 system
+//!   (see [`ssp`]).
 //! * `header [--check]`: regenerates `include/fmi2_biped.h` (or fails if it
 //!   is out of date).
 //! * `c-args ID`: prints the arguments of `tests/c/abi_check` for that FMU
 //!   (GUID, step size, parameters to set, outputs to read, an unknown VR).
 
 mod header;
+mod ssp;
 
 use fmi::model::CoSimModel;
 use fmi::vars::{Causality, Start, VarType, Variability};
@@ -32,6 +36,10 @@ struct FmuSpec {
     html: fn() -> String,
     /// `abi_check` arguments.
     c_args: fn() -> String,
+    /// The model information.
+    info: fn() -> fmi::vars::ModelInfo,
+    /// The variable table.
+    vars: fn() -> &'static [fmi::vars::Variable],
 }
 
 macro_rules! fmu {
@@ -44,6 +52,8 @@ macro_rules! fmu {
             xml: fmi::xml::try_model_description::<$model>,
             html: fmi::docs::documentation_html::<$model>,
             c_args: c_args::<$model>,
+            info: <$model as CoSimModel>::info,
+            vars: || <$model as CoSimModel>::variables().as_slice(),
         }
     };
 }
@@ -169,14 +179,39 @@ fn cmd_fmu(args: &[String]) -> Result<(), String> {
     }
     let out_dir = root().join("target").join("fmu");
     std::fs::create_dir_all(&out_dir).map_err(|e| format!("{}: {e}", out_dir.display()))?;
+    let mut packed: Vec<(&FmuSpec, PathBuf)> = Vec::new();
     for s in specs {
         let lib_name = s.package.replace('-', "_");
         let so = target_dir().join("release").join(format!("lib{lib_name}.so"));
         let out = out_dir.join(format!("{}.fmu", (s.id)()));
         pack(s, &so, &out)?;
         println!("{}", out.display());
+        packed.push((s, out));
+    }
+    let find = |id: &str| packed.iter().find(|(s, _)| (s.id)() == id);
+    if let (Some(plant), Some(controller)) = (find("biped_plant"), find("biped_controller")) {
+        let out = out_dir.join(format!("{SSP_NAME}.ssp"));
+        write_ssp(&[("plant", plant.0, &plant.1), ("controller", controller.0, &controller.1)], &out)?;
+        println!("{}", out.display());
     }
     Ok(())
+}
+
+/// Name of the SSP system of the plant and the controller.
+const SSP_NAME: &str = "biped_walk";
+
+/// Writes the SSP of these (element name, FMU, packed `.fmu`), connected by
+/// name from their variable tables; the communication step is the first
+/// one's default step.
+fn write_ssp(parts: &[(&str, &FmuSpec, &PathBuf)], out: &Path) -> Result<(), String> {
+    let comps: Vec<ssp::Component> = parts
+        .iter()
+        .map(|(name, s, _)| ssp::Component { name, source: format!("resources/{}.fmu", (s.id)()), info: (s.info)(), vars: (s.vars)() })
+        .collect();
+    let step = comps[0].info.default_experiment.step_size;
+    let text = ssp::ssd(SSP_NAME, &comps, step)?;
+    let files: Vec<(String, &Path)> = comps.iter().zip(parts).map(|(c, (_, _, p))| (c.source.clone(), p.as_path())).collect();
+    ssp::pack(out, &text, &files)
 }
 
 fn cmd_header(args: &[String]) -> Result<(), String> {

@@ -1,0 +1,295 @@
+//! `target/fmu/biped_walk.ssp`: the plant and the controller as one SSP 1.0
+//! system (`SystemStructure.ssd` and the two FMUs under `resources/`).
+//!
+//! Everything in the SSD comes from the FMUs' variable tables:
+//!
+//! * every input and output (Real, Integer, Boolean) of a component is one of
+//!   its connectors, in table order, with its type and unit;
+//! * an output of one component is connected to the input of the same name
+//!   (and type) of another; the connections are listed component by
+//!   component, the plant's outputs first, as the Rust master makes them;
+//! * an input that no output feeds (the plant's disturbances `d[i]`) is
+//!   connected from an input connector of the system with the same name
+//!   (`<component>.<name>` if two components have it), so that every
+//!   component input has a connection. (This also keeps fmpy 0.3.32 away from
+//!   a bug: its `get_connections` gives an input without a connection the
+//!   source of the input before it.)
+//! * `Units` holds the units the connectors use, with their SI exponents;
+//! * `DefaultExperiment` is the plant's, and the master algorithm (SSP 1.0
+//!   has no element for it) is an annotation of the system:
+//!   `<biped:Master algorithm="gauss-seidel" stepSize="0.001" order="plant controller"/>`.
+
+use fmi::vars::{Causality, ModelInfo, UnitDef, VarType, Variable};
+use fmi::xml::{escape, real};
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::Path;
+
+/// Namespace of the SSD.
+pub const SSD_NS: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
+/// Namespace of the SSP common types.
+pub const SSC_NS: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
+/// Namespace and annotation type of the master-algorithm annotation.
+pub const MASTER_NS: &str = "urn:biped-cosim:ssp:master";
+/// `type` of the annotation that carries the master algorithm.
+pub const MASTER_ANNOTATION: &str = "org.biped-cosim.master";
+
+/// One component of the system: an FMU stored at `source` inside the SSP.
+pub struct Component<'a> {
+    /// Element name (`plant`, `controller`).
+    pub name: &'a str,
+    /// Path of the FMU inside the SSP (`resources/<id>.fmu`).
+    pub source: String,
+    /// The FMU's model information.
+    pub info: ModelInfo,
+    /// Its variable table.
+    pub vars: &'a [Variable],
+}
+
+/// One connection output -> input. An empty `start_element` is the system itself.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Connection {
+    pub start_element: String,
+    pub start_connector: String,
+    pub end_element: String,
+    pub end_connector: String,
+    pub ty: VarType,
+}
+
+fn is_port(v: &Variable) -> bool {
+    matches!(v.causality, Causality::Input | Causality::Output) && v.ty != VarType::String
+}
+
+/// Every output of a component connected to the input of the same name and
+/// type of another, by component (in the order given), then by output (in
+/// table order); then each input nothing feeds, from the system's input
+/// connector of that name. An output whose name is an input of different
+/// type is an error.
+pub fn connections(components: &[Component]) -> Result<Vec<Connection>, String> {
+    let mut out: Vec<Connection> = Vec::new();
+    for a in components {
+        for v in a.vars.iter().filter(|v| v.causality == Causality::Output && is_port(v)) {
+            for b in components.iter().filter(|b| b.name != a.name) {
+                let Some(d) = b.vars.iter().find(|d| d.name == v.name && d.causality == Causality::Input) else { continue };
+                if d.ty != v.ty {
+                    return Err(format!("{}.{} is {} but {}.{} is {}", a.name, v.name, v.ty.name(), b.name, d.name, d.ty.name()));
+                }
+                out.push(Connection {
+                    start_element: a.name.into(),
+                    start_connector: v.name.clone(),
+                    end_element: b.name.into(),
+                    end_connector: d.name.clone(),
+                    ty: v.ty,
+                });
+            }
+        }
+    }
+    let mut external = Vec::new();
+    for b in components {
+        for d in b.vars.iter().filter(|d| d.causality == Causality::Input && is_port(d)) {
+            if out.iter().any(|k| k.end_element == b.name && k.end_connector == d.name) {
+                continue;
+            }
+            let shared = components.iter().filter(|c| c.vars.iter().any(|v| v.name == d.name && v.causality == Causality::Input)).count() > 1;
+            let name = if shared { format!("{}.{}", b.name, d.name) } else { d.name.clone() };
+            external.push(Connection { start_element: String::new(), start_connector: name, end_element: b.name.into(), end_connector: d.name.clone(), ty: d.ty });
+        }
+    }
+    out.extend(external);
+    Ok(out)
+}
+
+/// `<ssc:Real unit="..."/>` (or the bare type) of a variable, recording the unit used.
+fn type_xml<'a>(c: &'a Component, v: &Variable, used: &mut Vec<&'a UnitDef>) -> Result<String, String> {
+    Ok(match v.unit {
+        Some(u) if v.ty == VarType::Real => {
+            let def = c.info.units.iter().find(|d| d.name == u).ok_or_else(|| format!("{}.{}: unit {u} not defined", c.name, v.name))?;
+            if !used.iter().any(|d| d.name == u) {
+                used.push(def);
+            }
+            format!("<ssc:Real unit=\"{}\"/>", escape(u))
+        }
+        _ => format!("<ssc:{}/>", v.ty.name()),
+    })
+}
+
+fn unit_xml(s: &mut String, u: &UnitDef) {
+    let _ = write!(s, "    <ssc:Unit name=\"{}\">\n      <ssc:BaseUnit", escape(u.name));
+    for (k, e) in [("kg", u.kg), ("m", u.m), ("s", u.s), ("rad", u.rad)] {
+        if e != 0 {
+            let _ = write!(s, " {k}=\"{e}\"");
+        }
+    }
+    s.push_str("/>\n    </ssc:Unit>\n");
+}
+
+/// `SystemStructure.ssd` of the system `name` with the master's fixed `step`.
+pub fn ssd(name: &str, components: &[Component], step: f64) -> Result<String, String> {
+    let conns = connections(components)?;
+    let mut s = String::new();
+    s.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let _ = writeln!(
+        s,
+        "<ssd:SystemStructureDescription xmlns:ssd=\"{SSD_NS}\" xmlns:ssc=\"{SSC_NS}\" version=\"1.0\" name=\"{n}\" generationTool=\"cargo xtask fmu ({tool})\">",
+        n = escape(name),
+        tool = escape(fmi::xml::GENERATION_TOOL)
+    );
+    let order: Vec<&str> = components.iter().map(|c| c.name).collect();
+    let _ = writeln!(
+        s,
+        "  <ssd:System name=\"{n}\" description=\"{d}\">",
+        n = escape(name),
+        d = escape(&format!("{} connected by name; Gauss-Seidel at a fixed step in the order {}", order.join(" and "), order.join(", ")))
+    );
+    let mut used_units: Vec<&UnitDef> = Vec::new();
+    let external: Vec<&Connection> = conns.iter().filter(|k| k.start_element.is_empty()).collect();
+    if !external.is_empty() {
+        s.push_str("    <ssd:Connectors>\n");
+        for k in &external {
+            let c = components.iter().find(|c| c.name == k.end_element).expect("component");
+            let v = c.vars.iter().find(|v| v.name == k.end_connector).expect("input");
+            let ty = type_xml(c, v, &mut used_units)?;
+            let _ = writeln!(
+                s,
+                "      <ssd:Connector name=\"{}\" kind=\"input\" description=\"{}\">{ty}</ssd:Connector>",
+                escape(&k.start_connector),
+                escape(&format!("to {}.{}: {}", c.name, v.name, v.description))
+            );
+        }
+        s.push_str("    </ssd:Connectors>\n");
+    }
+    s.push_str("    <ssd:Elements>\n");
+    for c in components {
+        let _ = writeln!(
+            s,
+            "      <ssd:Component name=\"{}\" type=\"application/x-fmu-sharedlibrary\" source=\"{}\" description=\"{}\">",
+            escape(c.name),
+            escape(&c.source),
+            escape(c.info.description)
+        );
+        s.push_str("        <ssd:Connectors>\n");
+        for v in c.vars.iter().filter(|v| is_port(v)) {
+            let kind = if v.causality == Causality::Input { "input" } else { "output" };
+            let ty = type_xml(c, v, &mut used_units)?;
+            let _ = writeln!(s, "          <ssd:Connector name=\"{}\" kind=\"{kind}\" description=\"{}\">{ty}</ssd:Connector>", escape(&v.name), escape(&v.description));
+        }
+        s.push_str("        </ssd:Connectors>\n      </ssd:Component>\n");
+    }
+    s.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
+    for k in &conns {
+        let start = if k.start_element.is_empty() { String::new() } else { format!("startElement=\"{}\" ", escape(&k.start_element)) };
+        let _ = writeln!(
+            s,
+            "      <ssd:Connection {start}startConnector=\"{}\" endElement=\"{}\" endConnector=\"{}\"/>",
+            escape(&k.start_connector),
+            escape(&k.end_element),
+            escape(&k.end_connector)
+        );
+    }
+    s.push_str("    </ssd:Connections>\n");
+    let _ = writeln!(
+        s,
+        "    <ssd:Annotations>\n      <ssc:Annotation type=\"{MASTER_ANNOTATION}\">\n        <biped:Master xmlns:biped=\"{MASTER_NS}\" algorithm=\"gauss-seidel\" stepSize=\"{}\" order=\"{}\"/>\n      </ssc:Annotation>\n    </ssd:Annotations>",
+        real(step)?,
+        escape(&order.join(" "))
+    );
+    s.push_str("  </ssd:System>\n");
+    if !used_units.is_empty() {
+        s.push_str("  <ssd:Units>\n");
+        for u in &used_units {
+            unit_xml(&mut s, u);
+        }
+        s.push_str("  </ssd:Units>\n");
+    }
+    let de = &components.first().ok_or("no component")?.info.default_experiment;
+    let _ = writeln!(s, "  <ssd:DefaultExperiment startTime=\"{}\" stopTime=\"{}\"/>", real(de.start_time)?, real(de.stop_time)?);
+    s.push_str("</ssd:SystemStructureDescription>\n");
+    Ok(s)
+}
+
+/// Writes the SSP archive: `SystemStructure.ssd` and each `(path inside, file)`.
+pub fn pack(out: &Path, ssd: &str, files: &[(String, &Path)]) -> Result<(), String> {
+    use zip::write::SimpleFileOptions;
+    let file = std::fs::File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut z = zip::ZipWriter::new(file);
+    let opts = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
+    let e = |e: zip::result::ZipError| format!("{}: {e}", out.display());
+    let io = |e: std::io::Error| format!("{}: {e}", out.display());
+    z.start_file("SystemStructure.ssd", opts).map_err(e)?;
+    z.write_all(ssd.as_bytes()).map_err(io)?;
+    z.add_directory("resources/", opts).map_err(e)?;
+    for (name, path) in files {
+        let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        // The FMUs are zip files already: store them.
+        z.start_file(name.as_str(), opts.compression_method(zip::CompressionMethod::Stored)).map_err(e)?;
+        z.write_all(&bytes).map_err(io)?;
+    }
+    z.finish().map_err(e)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fmi::vars::{DefaultExperiment, Variable};
+
+    fn info(d: &'static str) -> ModelInfo {
+        ModelInfo {
+            model_name: d,
+            model_identifier: d,
+            guid: "{00000000-0000-0000-0000-000000000000}",
+            description: d,
+            version: "0",
+            author: "",
+            units: fmi::vars::si_units(),
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 2.0, tolerance: 1e-6, step_size: 1e-3 },
+            needs_resources: false,
+        }
+    }
+
+    #[test]
+    fn connects_outputs_to_inputs_of_the_same_name_and_refuses_a_type_clash() {
+        let a = vec![
+            Variable::real_output("x", 0, Some("rad"), "x"),
+            Variable::integer_output("n", 1, "n"),
+            Variable::real_output("unused", 2, None, "not an input anywhere"),
+            Variable::real_input("u", 3, 0.0, None, "u"),
+            Variable::real_parameter("p", 4, 1.0, None, "a parameter is no connector"),
+        ];
+        let b = vec![
+            Variable::real_input("x", 10, 0.0, Some("rad"), "x"),
+            Variable::integer_input("n", 11, 0, "n"),
+            Variable::real_output("u", 12, None, "u"),
+        ];
+        let comps = [
+            Component { name: "a", source: "resources/a.fmu".into(), info: info("a"), vars: &a },
+            Component { name: "b", source: "resources/b.fmu".into(), info: info("b"), vars: &b },
+        ];
+        let c = connections(&comps).unwrap();
+        let names: Vec<_> = c.iter().map(|k| format!("{}.{}->{}.{}", k.start_element, k.start_connector, k.end_element, k.end_connector)).collect();
+        assert_eq!(names, ["a.x->b.x", "a.n->b.n", "b.u->a.u"]);
+        // an input nothing feeds comes from the system
+        let b2 = vec![Variable::real_input("x", 10, 0.0, Some("rad"), "x"), Variable::real_input("w", 13, 0.0, None, "w")];
+        let comps2 = [
+            Component { name: "a", source: "resources/a.fmu".into(), info: info("a"), vars: &a },
+            Component { name: "b", source: "resources/b.fmu".into(), info: info("b"), vars: &b2 },
+        ];
+        let c2 = connections(&comps2).unwrap();
+        let names2: Vec<_> = c2.iter().map(|k| format!("{}.{}->{}.{}", k.start_element, k.start_connector, k.end_element, k.end_connector)).collect();
+        assert_eq!(names2, ["a.x->b.x", ".u->a.u", ".w->b.w"]);
+        let text2 = ssd("s", &comps2, 1e-3).unwrap();
+        assert!(text2.contains("<ssd:Connection startConnector=\"w\" endElement=\"b\" endConnector=\"w\"/>"), "{text2}");
+        assert!(text2.contains("    <ssd:Connectors>\n      <ssd:Connector name=\"u\" kind=\"input\""), "{text2}");
+        let text = ssd("s", &comps, 1e-3).unwrap();
+        assert!(text.contains("<ssd:Connector name=\"unused\" kind=\"output\""));
+        assert!(!text.contains("name=\"p\""));
+        assert!(text.contains("<ssc:Unit name=\"rad\">\n      <ssc:BaseUnit rad=\"1\"/>"));
+        assert!(text.contains("stepSize=\"0.001\" order=\"a b\""));
+        let clash = vec![Variable::integer_input("x", 20, 0, "x")];
+        let comps = [
+            Component { name: "a", source: "a".into(), info: info("a"), vars: &a },
+            Component { name: "c", source: "c".into(), info: info("c"), vars: &clash },
+        ];
+        assert!(connections(&comps).unwrap_err().contains("a.x is Real but c.x is Integer"));
+    }
+}

@@ -21,6 +21,30 @@ def fmu_path(identifier: str) -> pathlib.Path:
     return path
 
 
+def ssp_path(name: str = "biped_walk") -> pathlib.Path:
+    """target/fmu/<name>.ssp, written by `cargo xtask fmu` with the FMUs."""
+    path = FMU_DIR / f"{name}.ssp"
+    if not path.exists():
+        subprocess.run(["cargo", "xtask", "fmu"], cwd=ROOT, check=True)
+    return path
+
+
+def run_biped(*args: str, **kwargs) -> subprocess.CompletedProcess:
+    """Runs the Rust master `biped ARGS` (cargo run --release: built if absent or out of date)."""
+    return subprocess.run(["cargo", "run", "--quiet", "--release", "-p", "biped", "--", *args],
+                          cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True, **kwargs)
+
+
+def read_csv_columns(path) -> dict:
+    """A CSV with a header row as {column: numpy array}."""
+    import csv
+    import numpy as np
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    data = np.array([[float(v) for v in r] for r in rows[1:]])
+    return {name: data[:, i] for i, name in enumerate(rows[0])}
+
+
 @pytest.fixture(scope="session")
 def plant_fmu() -> pathlib.Path:
     return fmu_path("biped_plant")

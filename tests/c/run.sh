@@ -2,7 +2,9 @@
 # Compiles tests/c/abi_check.c (C11, -Wall -Werror) against the cbindgen
 # header and runs it on the FMU shared libraries: the test oscillator
 # always, the plant and the controller when their release libraries have been built (by
-# `cargo xtask fmu`). Ends with "c-abi: N passed, M failed"; exits non-zero
+# `cargo xtask fmu`). Then the C master tests/c/master.c runs the plant and controller FMUs
+# in closed loop and its CSV is compared with the Rust master's `biped simulate --out`
+# (tests/c/csv_compare.c). Ends with "c-abi: N passed, M failed"; exits non-zero
 # on any failure.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -67,6 +69,56 @@ if command -v valgrind >/dev/null; then
   done
 else
   echo "note: valgrind not installed; memcheck skipped"
+fi
+
+# The C master: the two FMUs unpacked, loaded by dlopen, connected by name from their
+# modelDescription.xml, stepped in the Rust master's Gauss-Seidel order; the CSV must equal
+# `biped simulate --out` to 1e-9 (it is bit-identical when the order is the same).
+tally() { # tally ok|fail MESSAGE
+  if [[ $1 == ok ]]; then total_pass=$((total_pass + 1)); echo "ok   $2"; else total_fail=$((total_fail + 1)); echo "FAIL $2"; fi
+}
+for c in master csv_compare; do
+  gcc -std=c11 -Wall -Wextra -Werror -pedantic -O1 -I"$root/include" "$root/tests/c/$c.c" -o "$build/$c" -ldl -lm
+done
+echo "compiled $build/master, $build/csv_compare"
+fmus=$root/target/fmu
+if [[ -f $fmus/biped_plant.fmu && -f $fmus/biped_controller.fmu ]]; then
+  stop=${C_MASTER_STOP:-5}
+  for id in biped_plant biped_controller; do
+    rm -rf "$build/fmu/$id"
+    python3 -m zipfile -e "$fmus/$id.fmu" "$build/fmu/$id"
+  done
+  echo "== C master, $stop s"
+  if "$build/master" "$build/fmu/biped_plant" "$build/fmu/biped_controller" stop="$stop" out="$build/c_master.csv" >"$build/c_master.log"; then
+    summary=$(grep '^master: ' "$build/c_master.log")
+    echo "$summary"
+    read -r steps fallen <<<"$(sed -E 's/.* step (-?[0-9]+), fallen (-?[0-9]+),.*/\1 \2/' <<<"$summary")"
+    if [[ $summary == *"terminated 0"* && $fallen == 0 && $steps -ge 3 ]]; then
+      tally ok "C master: $(grep -c '^connect ' "$build/c_master.log") connections by name, walks $stop s ($steps steps, no fall)"
+    else
+      tally fail "C master: did not walk: $summary"
+    fi
+  else
+    tally fail "C master exited with an error (see $build/c_master.log)"
+    tail -5 "$build/c_master.log"
+  fi
+  cargo build --quiet --release -p biped
+  "$target/release/biped" simulate --plant "$fmus/biped_plant.fmu" --controller "$fmus/biped_controller.fmu" \
+    --stop "$stop" --out "$build/rust_master.csv" >/dev/null
+  if line=$("$build/csv_compare" "$build/c_master.csv" "$build/rust_master.csv" 1e-9); then
+    tally ok "C master = Rust master to 1e-9: $line"
+  else
+    tally fail "C master differs from the Rust master: $line"
+  fi
+  # The comparison can fail: a 1e-3 N m disturbance torque on d[3] (unknown to the Rust run) must show.
+  "$build/master" "$build/fmu/biped_plant" "$build/fmu/biped_controller" stop="$stop" out="$build/c_master_d3.csv" 'set=d[3]=1e-3' >/dev/null
+  if line=$("$build/csv_compare" "$build/c_master_d3.csv" "$build/rust_master.csv" 1e-9); then
+    tally fail "csv_compare did not see a disturbance of 1e-3 N m: $line"
+  else
+    tally ok "csv_compare sees a 1e-3 N m disturbance on d[3]: $line"
+  fi
+else
+  echo "note: $fmus/biped_plant.fmu or biped_controller.fmu missing (run cargo xtask fmu); C master not run"
 fi
 echo "c-abi: $total_pass passed, $total_fail failed"
 [[ $total_fail -eq 0 ]]

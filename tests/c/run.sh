@@ -117,6 +117,28 @@ if [[ -f $fmus/biped_plant.fmu && -f $fmus/biped_controller.fmu ]]; then
   else
     tally ok "csv_compare sees a 1e-3 N m disturbance on d[3]: $line"
   fi
+  # Any master, any controller: the C master and the Rust master with the third-party C PD FMU
+  # (tests/c/third_party_pd, built here as tests/python/test_third_party_controller.py does).
+  pd=$root/tests/c/third_party_pd
+  pdb=$build/fmu/third_party_pd
+  guid=$(sed -n 's/.* guid="\([^"]*\)".*/\1/p' "$pd/modelDescription.xml" | head -1)
+  rm -rf "$pdb" "$build/fmu/third_party_pd.fmu"
+  mkdir -p "$pdb/binaries/linux64"
+  cp "$pd/modelDescription.xml" "$pdb/"
+  gcc -std=c11 -Wall -Wextra -Werror -pedantic -O2 -shared -fPIC -DPD_GUID="\"$guid\"" "$pd/third_party_pd.c" \
+    -o "$pdb/binaries/linux64/third_party_pd.so" -lm
+  (cd "$pdb" && python3 -m zipfile -c ../third_party_pd.fmu modelDescription.xml binaries)
+  "$build/master" "$build/fmu/biped_plant" "$pdb" stop="$stop" out="$build/c_master_pd.csv" >"$build/c_master_pd.log" || true
+  "$target/release/biped" simulate --plant "$fmus/biped_plant.fmu" --controller "$build/fmu/third_party_pd.fmu" \
+    --stop "$stop" --out "$build/rust_master_pd.csv" >/dev/null || true
+  summary=$(grep '^master: ' "$build/c_master_pd.log" || echo "no summary")
+  line=""
+  if [[ $summary == *"terminated 0"* && $summary == *"fallen 0"* ]] &&
+    line=$("$build/csv_compare" "$build/c_master_pd.csv" "$build/rust_master_pd.csv" 1e-9); then
+    tally ok "C master with the third-party PD walks and = Rust master with it: $line"
+  else
+    tally fail "C master with the third-party PD: $summary; ${line:-no comparison}"
+  fi
 else
   echo "note: $fmus/biped_plant.fmu or biped_controller.fmu missing (run cargo xtask fmu); C master not run"
 fi

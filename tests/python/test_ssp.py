@@ -202,3 +202,20 @@ def test_fmpy_walks_the_ssp_and_deviates_from_the_rust_master_by_one_step_of_del
     _, dt2, dx2 = deviation_from_the_rust_master(ssp, tmp_path, h / 2)
     print(f"h = {h / 2}: collision times within {dt2:.2e} s, states after them within {dx2:.2e}")
     assert 1.6 < dt / dt2 < 2.5 and 1.6 < dx / dx2 < 2.5
+
+
+def test_the_system_inputs_carry_a_disturbance_to_the_plant(ssp, monkeypatch):
+    """The plant's d[i], which no output feeds, are the system's inputs: simulate_ssp's `input`
+    functions reach them (one step later, as every connection)."""
+    initial_values_from_the_fmus(monkeypatch)
+    h = master_step(ssp["tree"])
+    pulse = lambda t: 5.0 if 1.0 <= t < 1.1 else 0.0  # noqa: E731
+    calm = fmpy_ssp.simulate_ssp(str(ssp["path"]), stop_time=2.0, step_size=h)
+    kicked = fmpy_ssp.simulate_ssp(str(ssp["path"]), stop_time=2.0, step_size=h, input={"d[3]": pulse})
+    assert np.array_equal(kicked["plant.d[3]"], [pulse(t) for t in kicked["time"]])
+    assert not kicked["plant.d[1]"].any() and not calm["plant.d[3]"].any()
+    # row k holds the state at time[k] + h: the plant first feels the pulse in the step after 1.0
+    first = int(np.argmax(kicked["plant.d[3]"] > 0))
+    same = np.column_stack([kicked["plant." + n] for n in Q]) == np.column_stack([calm["plant." + n] for n in Q])
+    assert same[:first + 1].all() and not same[first + 1].all()
+    assert not kicked["plant.fallen"].any()

@@ -692,3 +692,36 @@ fn infeasible_ground_collision_is_reported() {
     }
     panic!("no infeasible impact reproduced ({tested} candidates)");
 }
+
+#[test]
+fn held_inputs_over_1ms_steps_converge_with_the_tolerance() {
+    // the FMU's semantics: inputs from the state at each communication point, held for 1 ms; most
+    // steps are then taken by the short-step RK4(3) pair, event steps by Dormand-Prince
+    let run = |tol: f64| {
+        let (q0, qd0) = split(&FIXED_POINT);
+        let mut b = Biped::new(Params::reference_gait(), q0, qd0, tol).unwrap();
+        let mut pd = pd_with(1.75, 0.0);
+        let (mut tk, mut tc) = (f64::NAN, f64::NAN);
+        for k in 1..=1300 {
+            let (tau, d) = pd(0.0, &b.state.q, &b.state.qd);
+            b.advance(k as f64 * 1e-3, &mut |_, _, _| (tau, d)).unwrap();
+            for e in b.drain_events() {
+                match e.kind {
+                    EventKind::KneeStrike => tk = e.t,
+                    EventKind::GroundCollision if tc.is_nan() => tc = e.t,
+                    _ => {}
+                }
+            }
+        }
+        (tk, tc, b.state.q)
+    };
+    let (tk_ref, tc_ref, q_ref) = run(1e-13);
+    assert!(tk_ref > 1.0 && tc_ref > tk_ref, "{tk_ref} {tc_ref}");
+    for tol in [1e-8, 1e-9, 1e-10] {
+        let (tk, tc, q) = run(tol);
+        let dq = (0..6).map(|i| (q[i] - q_ref[i]).abs()).fold(0.0, f64::max);
+        println!("tol {tol:.0e}: knee strike {:+.1e}, collision {:+.1e}, |dq| at 1.3 s {dq:.1e}", tk - tk_ref, tc - tc_ref);
+        assert!((tk - tk_ref).abs() < 1e2 * tol && (tc - tc_ref).abs() < 1e2 * tol);
+        assert!(dq < 1e3 * tol, "{dq}");
+    }
+}

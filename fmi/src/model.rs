@@ -145,3 +145,13 @@ pub trait CoSimModel: Clone + Send + 'static {
     /// Read what `serialize` wrote (same `STATE_VERSION`); reject anything else.
     fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError>;
 }
+
+/// Empties a cache of values derived from a model's state (after a write or a step), without
+/// moving the cached value out as `OnceCell::take` does: the setters call this once per value,
+/// and only the first finds something to drop.
+#[inline]
+pub fn clear_cache<T>(cell: &mut std::cell::OnceCell<T>) {
+    if cell.get().is_some() {
+        *cell = std::cell::OnceCell::new();
+    }
+}

@@ -327,8 +327,8 @@ impl ControllerFmu {
     }
 
     fn invalidate(&mut self) {
-        self.parts.take();
-        self.out.take();
+        fmi::model::clear_cache(&mut self.parts);
+        fmi::model::clear_cache(&mut self.out);
     }
 
     fn build_hybrid(&mut self) -> ModelResult<()> {

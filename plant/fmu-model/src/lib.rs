@@ -406,7 +406,7 @@ impl CoSimModel for PlantFmu {
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()> {
-        self.derived.take();
+        fmi::model::clear_cache(&mut self.derived);
         let p = &mut self.params;
         match slot(vr) {
             Slot::Tau(i) => self.tau[i] = value,
@@ -460,7 +460,7 @@ impl CoSimModel for PlantFmu {
         log_events(&mut sim, log);
         self.collision = CollisionRecord { t: sim.state.t, ..CollisionRecord::initial(sim.state.q, sim.state.qd) };
         self.sim = Some(sim);
-        self.derived.take();
+        fmi::model::clear_cache(&mut self.derived);
         Ok(())
     }
 
@@ -469,7 +469,7 @@ impl CoSimModel for PlantFmu {
             return Err(ModelError::error("fmi2DoStep before the simulation was initialised"));
         };
         let (tau, d) = (self.tau, self.d);
-        self.derived.take();
+        fmi::model::clear_cache(&mut self.derived);
         let t_end = t + h;
         // Step event by event, to record the state on the Poincare section.
         let result = loop {

@@ -168,8 +168,9 @@ impl Trig {
             let x = d[j];
             let x2 = x * x;
             // sin x = x (1 - x^2/6 (1 - x^2/20 (1 - x^2/42))), cos x = 1 - x^2/2 (1 - x^2/12 (1 - x^2/30 (1 - x^2/56)))
-            let sx = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0)));
-            let cm1 = -x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+            // (multiplications by the reciprocals: their rounding stays far below an ulp of the result)
+            let sx = x * (1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0))));
+            let cm1 = -x2 * 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0))));
             // (c0 + c0 cm1 - s0 sx, s0 + s0 cm1 + c0 sx): the increments added last keep the ulp
             c[j] = base.c[j] + (base.c[j] * cm1 - base.s[j] * sx);
             s[j] = base.s[j] + (base.s[j] * cm1 + base.c[j] * sx);

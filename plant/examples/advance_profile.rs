@@ -8,28 +8,13 @@
 //!
 //! The argument is the simulated time in s (default 2).
 
-use plant::hybrid::Biped;
-use plant::params::Params;
-
-const FIXED_POINT: [f64; 12] = [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
-
-fn pd(_t: f64, q: &[f64; 6], qd: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
-    let th3 = q[0] + q[1] + q[2];
-    let th3d = qd[0] + qd[1] + qd[2];
-    let th6 = plant::impact::wrap_pi(q[0] + q[1] + q[3] + q[4] + q[5]);
-    let th6d = qd[0] + qd[1] + qd[3] + qd[4] + qd[5];
-    let mut tau = [0.0; 6];
-    tau[2] = 150.0 * (1.75 - th3) - 100.0 * th3d;
-    tau[5] = 80.0 * (0.0 - th6) - 10.0 * th6d;
-    (tau, [0.0; 6])
-}
+#[path = "../benches/reference_gait.rs"]
+mod reference_gait;
+use reference_gait::{gait, pd};
 
 fn main() {
     let seconds: f64 = std::env::args().nth(1).map_or(2.0, |s| s.parse().expect("simulated time in s"));
-    let (mut q, mut qd) = ([0.0; 6], [0.0; 6]);
-    q.copy_from_slice(&FIXED_POINT[..6]);
-    qd.copy_from_slice(&FIXED_POINT[6..]);
-    let mut sim = Biped::new(Params::reference_gait(), q, qd, 1e-9).expect("valid parameters");
+    let mut sim = gait();
     let n = (seconds / 1e-3).round() as u64;
     let start = std::time::Instant::now();
     for k in 1..=n {

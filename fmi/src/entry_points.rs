@@ -170,7 +170,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, serializedSta
     x::deserialize_fmu_state::<Model>(c, serializedState, size, FMUstate)
 }
 
-/// Not supported: returns fmi2Error.
+/// Not supported (providesDirectionalDerivative="false"): fmi2Error unless nUnknown == 0 and nKnown == 0.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
@@ -181,8 +181,8 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     dvKnown: *const fmi2Real,
     dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
-    let _ = (vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown);
-    x::get_directional_derivative::<Model>(c)
+    let _ = (vUnknown_ref, vKnown_ref, dvKnown, dvUnknown);
+    x::get_directional_derivative::<Model>(c, nUnknown, nKnown)
 }
 
 /// Not supported (canInterpolateInputs="false"): fmi2Error unless nvr == 0.

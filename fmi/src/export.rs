@@ -449,12 +449,12 @@ pub unsafe fn deserialize_fmu_state<M: CoSimModel>(c: fmi2Component, bytes: *con
     })
 }
 
-/// `fmi2GetDirectionalDerivative`: not supported.
+/// `fmi2GetDirectionalDerivative`: not supported (nothing to do for `n_unknown == n_known == 0`).
 ///
 /// # Safety
 /// `c` is any pointer; the arrays are not read.
-pub unsafe fn get_directional_derivative<M: CoSimModel>(c: fmi2Component) -> fmi2Status {
-    with_instance::<M>(c, "fmi2GetDirectionalDerivative", |inst| inst.get_directional_derivative())
+pub unsafe fn get_directional_derivative<M: CoSimModel>(c: fmi2Component, n_unknown: usize, n_known: usize) -> fmi2Status {
+    with_instance::<M>(c, "fmi2GetDirectionalDerivative", |inst| inst.get_directional_derivative(n_unknown, n_known))
 }
 
 /// `fmi2SetRealInputDerivatives`: not supported.

@@ -907,11 +907,15 @@ impl<M: CoSimModel> Instance<M> {
         }
     }
 
-    /// `fmi2GetDirectionalDerivative`: not provided.
-    pub fn get_directional_derivative(&mut self) -> fmi2Status {
+    /// `fmi2GetDirectionalDerivative`: not provided (nothing to do when no
+    /// derivative is asked for, `n_unknown == n_known == 0`).
+    pub fn get_directional_derivative(&mut self, n_unknown: usize, n_known: usize) -> fmi2Status {
         let f = "fmi2GetDirectionalDerivative";
         if let Err(s) = self.check_state(f, masks::GET) {
             return s;
+        }
+        if n_unknown == 0 && n_known == 0 {
+            return fmi2OK;
         }
         self.fail(f, "not supported (providesDirectionalDerivative=\"false\")")
     }

@@ -76,6 +76,46 @@ fn setup_experiment_validates() {
     assert_eq!(i.setup_experiment(None, 1.0, Some(1.0)), fmi2OK);
 }
 
+/// FMI 2.0, fmi2SetupExperiment: "if the environment tries to compute past stopTime the FMU has
+/// to return fmi2Status = fmi2Error". A step ending at stopTime, or past it by rounding only
+/// ([`fmi::instance::TIME_TOLERANCE`]), is allowed; without stopTimeDefined there is no limit.
+#[test]
+fn stop_time_is_enforced_up_to_rounding() {
+    let (mut i, log) = instance();
+    assert_eq!(i.setup_experiment(None, 0.0, Some(0.3)), fmi2OK);
+    assert_eq!(i.enter_initialization_mode(), fmi2OK);
+    assert_eq!(i.exit_initialization_mode(), fmi2OK);
+    // 0.1 + 0.1 + 0.1 = 0.30000000000000004 > 0.3: rounding, accepted.
+    let mut t = 0.0;
+    for _ in 0..3 {
+        assert_eq!(i.do_step(t, 0.1, true), fmi2OK, "t = {t}");
+        t += 0.1;
+    }
+    assert!(t > 0.3);
+    log.lock().unwrap().clear();
+    assert_eq!(i.do_step(t, 1e-6, true), fmi2Error, "past stopTime by more than rounding");
+    let msgs = log.lock().unwrap().clone();
+    assert!(msgs.len() == 1 && msgs[0].0 == fmi2Error && msgs[0].2.contains("past stopTime"), "{msgs:?}");
+    assert_eq!(i.state(), State::StepComplete, "a refused step leaves the instance as it was");
+    assert_eq!(i.core().time, t);
+    assert_eq!(i.terminate(), fmi2OK);
+
+    // Exactly at stopTime in one step; then not a bit further.
+    let (mut i, _) = instance();
+    assert_eq!(i.setup_experiment(None, 1.0, Some(1.25)), fmi2OK);
+    assert_eq!(i.enter_initialization_mode(), fmi2OK);
+    assert_eq!(i.exit_initialization_mode(), fmi2OK);
+    assert_eq!(i.do_step(1.0, 0.25 * (1.0 + 1e-12), true), fmi2OK, "end = stopTime (1 + 1e-12)");
+    let t = i.core().time;
+    assert_eq!(i.do_step(t, 1e-3, true), fmi2Error);
+    assert_eq!(i.do_step(t, 2e-9 * 1.25, true), fmi2Error, "just beyond the tolerance");
+
+    // stopTimeDefined = false: no limit (the stop time argument is meaningless).
+    let (mut i, _) = ready();
+    assert_eq!(i.core().stop_time, None);
+    assert_eq!(i.do_step(0.0, 20.0, true), fmi2OK, "past the default experiment's stopTime of 10 s");
+}
+
 #[test]
 fn time_tolerance() {
     assert!(fmi::instance::same_time(1.0, 1.0 + 1e-10));

@@ -386,7 +386,12 @@ fn do_step_argument_checks() {
     let mut n = 0;
     assert_eq!(unsafe { (f.get_integer_status)(c, fmi2Terminated, &mut n) }, fmi2Discard);
     assert_eq!(unsafe { (f.get_real_status)(c, 17, &mut 0.0) }, fmi2Error);
-    assert_eq!(unsafe { (f.get_directional_derivative)(c, std::ptr::null(), 0, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()) }, fmi2Error);
+    // Nothing asked for: nothing to do. Any derivative: not supported.
+    assert_eq!(unsafe { (f.get_directional_derivative)(c, std::ptr::null(), 0, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()) }, fmi2OK);
+    let (unknown, known, dv) = ([VR::X], [VR::F], [1.0]);
+    let mut out = [0.0];
+    assert_eq!(unsafe { (f.get_directional_derivative)(c, unknown.as_ptr(), 1, known.as_ptr(), 1, dv.as_ptr(), out.as_mut_ptr()) }, fmi2Error);
+    assert!(last_error(&i).contains("not supported"), "{}", last_error(&i));
 }
 
 #[test]

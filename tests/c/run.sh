@@ -22,9 +22,21 @@ c_args() { # ID: abi_check arguments from the variable table (xtask)
   cargo run --quiet --release -p xtask -- c-args "$1" 2>/dev/null ||
     cargo run --quiet --release -p xtask --no-default-features -- c-args "$1" # without the plant
 }
+# How the state matrix of abi_check reaches the states beyond stepComplete, per FMU, and a Real
+# input it can set in every state that allows setting (value references of the variable tables):
+# the oscillator's F (6), t_terminate (11) and panic_on_step (12); the plant's tau[1] (0), and the
+# plant alone falls within its first second; the controller's q[1] (0). By default abi_check sets
+# the fixed= parameter to -1 to reach the error state.
+matrix_args() { # ID
+  case $1 in
+    fmi_testmodel) echo "input=6:0.5 discard=11:0.5 discard_time=1 fatal=12" ;;
+    biped_plant) echo "input=0:0.0 discard_time=1" ;;
+    biped_controller) echo "input=0:0.0" ;;
+  esac
+}
 run() { # run ID LIB
   local id=$1 lib=$2 line args
-  read -ra args <<<"$(c_args "$id")"
+  read -ra args <<<"$(c_args "$id") $(matrix_args "$id")"
   echo "== abi_check $lib"
   set +e
   "$build/abi_check" "$lib" "${args[@]}" | tee "$build/$id.log"
@@ -48,12 +60,13 @@ for id in biped_plant biped_controller; do
     echo "note: $target/release/lib$id.so not built (run cargo xtask fmu); $id not checked"
   fi
 done
-# valgrind memcheck over a short series of full life cycles (the long series: docs/robustness.md).
+# valgrind memcheck over a short series of full life cycles (the long series: docs/robustness.md);
+# on the oscillator it also covers the matrix's fatal state (a panic caught in every cell).
 if command -v valgrind >/dev/null; then
-  for id in biped_plant biped_controller; do
+  for id in fmi_testmodel biped_plant biped_controller; do
     lib=$target/release/lib$id.so
     [[ -f $lib ]] || continue
-    read -ra args <<<"$(c_args "$id")"
+    read -ra args <<<"$(c_args "$id") $(matrix_args "$id")"
     echo "== valgrind memcheck, abi_check $lib cycles=${MEMCHECK_CYCLES:-200}"
     if ABI_CHECK_KEEP_LIBRARY=1 valgrind -q --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=3 \
         "$build/abi_check" "$lib" "${args[@]}" cycles="${MEMCHECK_CYCLES:-200}" >"$build/$id.memcheck.log" 2>&1; then

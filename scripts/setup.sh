@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Installs what the project needs on a fresh Debian machine of this kind:
 # Debian packages (C compiler, BLAS/LAPACK, valgrind for the memcheck of tests/c, the CSDP solver `biped synth --solver csdp`
-# can use) and a Python venv (.venv) with
+# can use, libclang and its builtin headers for the bindgen build of the published `fmi` crate in tests/fmi-crate)
+# and a Python venv (.venv) with
 # fmpy, pytest, numpy and matplotlib. Idempotent: quick when all is there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-apt_packages=(gcc libc6-dev make pkg-config libopenblas-dev coinor-csdp valgrind)
+apt_packages=(gcc libc6-dev make pkg-config libopenblas-dev coinor-csdp valgrind libclang1-14 libclang-common-14-dev)
 missing=()
 for p in "${apt_packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")

@@ -255,14 +255,27 @@ fn dlerror_text() -> String {
     }
 }
 
+/// Environment variable that keeps every library [`Library::open`] loads mapped until the
+/// process exits (for leak checkers; see `scripts/asan.sh`).
+pub const NODELETE_ENV: &str = "FMI_IMPORT_NODELETE";
+
 impl Library {
     /// `dlopen`s the library (`RTLD_NOW | RTLD_LOCAL`) and resolves every `fmi2*` function.
+    ///
+    /// With the environment variable [`NODELETE_ENV`] set, the library is opened with
+    /// `RTLD_NODELETE` too: it stays mapped until the process exits, so that a leak checker
+    /// (LeakSanitizer, valgrind) still sees the FMU's per-process tables as reachable instead of
+    /// reporting them as lost after `dlclose` (and can name the FMU's functions in its reports).
     pub fn open(path: &Path) -> Result<Arc<Library>, ImportError> {
         use std::os::unix::ffi::OsStrExt;
         let c = CString::new(path.as_os_str().as_bytes()).map_err(|_| ImportError::Load(format!("{}: NUL in path", path.display())))?;
+        let mut flags = libc::RTLD_NOW | libc::RTLD_LOCAL;
+        if std::env::var_os(NODELETE_ENV).is_some() {
+            flags |= libc::RTLD_NODELETE;
+        }
         // SAFETY: a valid C string; loading runs the library's initialisers,
         // which is what opening an FMU means.
-        let handle = unsafe { libc::dlopen(c.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
+        let handle = unsafe { libc::dlopen(c.as_ptr(), flags) };
         if handle.is_null() {
             return Err(ImportError::Load(format!("{}: {}", path.display(), dlerror_text())));
         }

@@ -4,6 +4,7 @@
 //! records and plots the run, and searches limit cycles of the return map
 //! ([`system::CoSimMap`], [`poincare`]).
 
+pub mod built_fmus;
 pub mod cli;
 pub mod csv;
 pub mod defaults;

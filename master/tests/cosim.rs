@@ -9,7 +9,6 @@ use master::{CoSim, CoSimOptions, StepStatus};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
 
 /// Counts the allocations of the current thread while `COUNTING` is set.
 struct CountingAlloc;
@@ -32,32 +31,7 @@ unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
 #[global_allocator]
 static GLOBAL: CountingAlloc = CountingAlloc;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
-}
-
-/// The directory with the built FMUs, or `None` (skip) when cargo is unavailable.
-fn fmu_dir() -> Option<&'static Path> {
-    static DIR: OnceLock<Option<PathBuf>> = OnceLock::new();
-    DIR.get_or_init(|| {
-        if let Some(d) = std::env::var_os("BIPED_FMU_DIR") {
-            return Some(PathBuf::from(d));
-        }
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        match Command::new(&cargo).args(["xtask", "fmu"]).current_dir(root()).status() {
-            Err(e) => {
-                eprintln!("SKIPPED: cannot run `{cargo} xtask fmu` ({e}); set BIPED_FMU_DIR to a directory with the FMUs");
-                None
-            }
-            Ok(s) => {
-                assert!(s.success(), "`cargo xtask fmu` failed ({s})");
-                // xtask always writes the FMUs to <root>/target/fmu.
-                Some(root().join("target").join("fmu"))
-            }
-        }
-    })
-    .as_deref()
-}
+use master::built_fmus::fmu_dir;
 
 fn plant() -> Option<PathBuf> {
     let p = fmu_dir()?.join("biped_plant.fmu");

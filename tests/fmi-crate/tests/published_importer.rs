@@ -21,43 +21,11 @@ use fmi_rs::fmi2::schema::{Causality, ScalarVariableElement};
 use fmi_rs::fmi2::Fmi2Error;
 use fmi_rs::traits::FmiImport;
 use master::{CoSim, CoSimOptions, StepStatus};
-use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::OnceLock;
+use std::path::Path;
 
 const H: f64 = 1e-3;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().expect("workspace root")
-}
-
-/// The directory with the built FMUs, or `None` (skip) when cargo is unavailable.
-fn fmu_dir() -> Option<&'static Path> {
-    static DIR: OnceLock<Option<PathBuf>> = OnceLock::new();
-    DIR.get_or_init(|| {
-        if let Some(d) = std::env::var_os("BIPED_FMU_DIR") {
-            return Some(PathBuf::from(d));
-        }
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        match Command::new(&cargo).args(["xtask", "fmu"]).current_dir(root()).status() {
-            Err(e) => {
-                eprintln!("SKIPPED: cannot run `{cargo} xtask fmu` ({e}); set BIPED_FMU_DIR to a directory with the FMUs");
-                None
-            }
-            Ok(s) => {
-                assert!(s.success(), "`cargo xtask fmu` failed ({s})");
-                Some(root().join("target").join("fmu"))
-            }
-        }
-    })
-    .as_deref()
-}
-
-fn fmu(id: &str) -> Option<PathBuf> {
-    let p = fmu_dir()?.join(format!("{id}.fmu"));
-    assert!(p.exists(), "{} missing after the FMU build", p.display());
-    Some(p)
-}
+use master::built_fmus::fmu;
 
 /// Scalar types the connections use.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -485,13 +485,22 @@ impl<M: CoSimModel> Instance<M> {
         self.lookup(function, vrs, ty)
     }
 
-    /// `fmi2GetReal`.
+    /// `fmi2GetReal` (one pass: each value reference is checked as it is read; on an error the
+    /// values are undefined, as the standard allows).
     pub fn get_real(&mut self, vrs: &[fmi2ValueReference], values: &mut [f64]) -> fmi2Status {
-        if let Err(s) = self.check_get("fmi2GetReal", vrs, values.len(), VarType::Real) {
+        let f = "fmi2GetReal";
+        if let Err(s) = self.check_state(f, masks::GET) {
             return s;
         }
+        if values.len() != vrs.len() {
+            return self.fail(f, "value array and value-reference array differ in length");
+        }
+        let table = M::variables();
         for (v, &vr) in values.iter_mut().zip(vrs) {
-            *v = self.model.get_real(vr);
+            match table.by_vr(vr) {
+                Some(var) if var.ty == VarType::Real => *v = self.model.get_real(vr),
+                found => return self.bad_variable(f, vr, VarType::Real, found),
+            }
         }
         fmi2OK
     }
@@ -602,12 +611,8 @@ impl<M: CoSimModel> Instance<M> {
                 Ok(()) => {}
                 Err(e) if e.severity == Severity::Warning => status = worse(status, self.report(function, &e)),
                 Err(e) => {
-                    for (vr, old) in undo.drain(..).rev() {
-                        let _ = self.model_set(vr, old);
-                    }
                     self.undo = undo;
-                    let name = M::variables().by_vr(vr).map_or("?", |v| v.name.as_str());
-                    return self.report(function, &ModelError { severity: e.severity, message: format!("value reference {vr} ({name}): {}", e.message) });
+                    return self.refused(function, vr, e);
                 }
             }
             if let Some(old) = old {
@@ -619,9 +624,55 @@ impl<M: CoSimModel> Instance<M> {
         status
     }
 
-    /// `fmi2SetReal`: NaN and infinities are refused.
+    /// The model refused the value of `vr` (an error, not a warning): restores the values written
+    /// before it in this call (the undo log), reports, and returns the status.
+    #[cold]
+    fn refused(&mut self, function: &str, vr: fmi2ValueReference, e: ModelError) -> fmi2Status {
+        let mut undo = std::mem::take(&mut self.undo);
+        for (vr, old) in undo.drain(..).rev() {
+            let _ = self.model_set(vr, old);
+        }
+        self.undo = undo;
+        let name = M::variables().by_vr(vr).map_or("?", |v| v.name.as_str());
+        self.report(function, &ModelError { severity: e.severity, message: format!("value reference {vr} ({name}): {}", e.message) })
+    }
+
+    /// `fmi2SetReal`: NaN and infinities are refused. The common case (every value reference a
+    /// settable Real, every value finite) takes a typed path with the same semantics as
+    /// [`Self::set_values`], which handles (and reports) everything else.
     pub fn set_real(&mut self, vrs: &[fmi2ValueReference], values: &[f64]) -> fmi2Status {
-        self.set_values("fmi2SetReal", VarType::Real, vrs, values, Value::Real)
+        let f = "fmi2SetReal";
+        if !masks::SET.contains(self.core.state) || values.len() != vrs.len() {
+            return self.set_values(f, VarType::Real, vrs, values, Value::Real);
+        }
+        let table = M::variables();
+        let step_mode = self.core.state == State::StepComplete;
+        let all_valid = vrs.iter().zip(values).all(|(&vr, x)| {
+            x.is_finite()
+                && table.by_vr(vr).is_some_and(|v| v.ty == VarType::Real && if step_mode { v.settable_in_step_mode() } else { v.settable_before_step_mode() })
+        });
+        if !all_valid {
+            return self.set_values(f, VarType::Real, vrs, values, Value::Real);
+        }
+        let mut status = fmi2OK;
+        let mut undo = std::mem::take(&mut self.undo);
+        for (&vr, &x) in vrs.iter().zip(values) {
+            let old = self.model.get_real(vr);
+            match self.model.set_real(vr, x) {
+                Ok(()) => undo.push((vr, Value::Real(old))),
+                Err(e) if e.severity == Severity::Warning => {
+                    undo.push((vr, Value::Real(old)));
+                    status = worse(status, self.report(f, &e));
+                }
+                Err(e) => {
+                    self.undo = undo;
+                    return self.refused(f, vr, e);
+                }
+            }
+        }
+        undo.clear();
+        self.undo = undo;
+        status
     }
 
     /// `fmi2SetInteger`.

@@ -62,8 +62,9 @@ pub struct StateTerms {
     m0: [f64; 6],
     m4: [f64; 6],
     /// Cholesky factor of the reduced mass matrix (held rows and columns replaced by the
-    /// identity); `None` if it is not positive definite.
-    chol: Option<[[f64; 6]; 6]>,
+    /// identity), valid if `chol_ok` (else the matrix is not positive definite).
+    chol: [[f64; 6]; 6],
+    chol_ok: bool,
 }
 
 /// Result of the constrained forward dynamics at one state.
@@ -210,16 +211,19 @@ impl Model {
     /// The input-independent terms of [`Model::accel`] at `(q, qd)` with `cons`.
     #[inline(always)]
     pub fn state_terms(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints) -> StateTerms {
-        self.state_terms_trig(q, qd, cons, Trig::from_q(q))
+        let mut s = StateTerms::default();
+        self.state_terms_into(q, qd, cons, Trig::from_q(q), &mut s);
+        s
     }
 
-    /// [`Model::state_terms`] with the sines and cosines of the absolute angles given (e.g. from
-    /// [`Trig::near`]).
+    /// [`Model::state_terms`] written into `out`, with the sines and cosines of the absolute
+    /// angles given (e.g. from [`Trig::near`]).
     #[inline(always)]
-    pub fn state_terms_trig(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints, trig: Trig) -> StateTerms {
+    pub fn state_terms_into(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints, trig: Trig, out: &mut StateTerms) {
         let thd = abs_angles(qd);
         let mut a = self.mass_matrix_t(&trig);
-        let (m0, m4) = (a[0], a[4]);
+        out.m0 = a[0];
+        out.m4 = a[4];
         for i in 0..6 {
             if cons.held(i) {
                 for j in 0..6 {
@@ -229,7 +233,12 @@ impl Model {
                 a[i][i] = 1.0;
             }
         }
-        StateTerms { cons, trig, thd, bias: self.bias_t(&trig, &thd), spring: self.spring_torque(q), m0, m4, chol: chol_factor6(&a) }
+        out.cons = cons;
+        out.bias = self.bias_t(&trig, &thd);
+        out.trig = trig;
+        out.thd = thd;
+        out.spring = self.spring_torque(q);
+        out.chol_ok = chol_factor6_into(&a, &mut out.chol);
     }
 
     /// Constrained forward dynamics for the inputs `tau` (`tau[0]` ignored) and `dist` at the
@@ -251,10 +260,7 @@ impl Model {
                 r[i] = 0.0;
             }
         }
-        let (qdd, ok) = match &s.chol {
-            Some(l) => (chol_subst6(l, &r), true),
-            None => ([0.0; 6], false),
-        };
+        let (qdd, ok) = if s.chol_ok { (chol_subst6(&s.chol, &r), true) } else { ([0.0; 6], false) };
         let mut lf = 0.0;
         let mut lk = 0.0;
         if cons.foot {
@@ -290,13 +296,20 @@ pub fn chol_solve6(a: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
 #[inline(always)]
 pub fn chol_factor6(a: &[[f64; 6]; 6]) -> Option<[[f64; 6]; 6]> {
     let mut l = [[0.0; 6]; 6];
+    chol_factor6_into(a, &mut l).then_some(l)
+}
+
+/// [`chol_factor6`] into `l` (its lower triangle and diagonal; the upper triangle is left as it
+/// was); `false` if `a` is not positive definite.
+#[inline(always)]
+pub fn chol_factor6_into(a: &[[f64; 6]; 6], l: &mut [[f64; 6]; 6]) -> bool {
     for j in 0..6 {
         let mut s = a[j][j];
         for k in 0..j {
             s -= l[j][k] * l[j][k];
         }
         if !(s > 0.0) {
-            return None;
+            return false;
         }
         let ljj = s.sqrt();
         l[j][j] = ljj;
@@ -309,7 +322,7 @@ pub fn chol_factor6(a: &[[f64; 6]; 6]) -> Option<[[f64; 6]; 6]> {
             l[i][j] = s * inv;
         }
     }
-    Some(l)
+    true
 }
 
 /// Solves `L L^T x = b` by forward and back substitution.

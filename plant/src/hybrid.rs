@@ -308,7 +308,7 @@ fn rhs12_stage(model: &Model, cons: Constraints, input: &mut Input<'_>, base: &m
     st.t = t;
     st.y = *y;
     let (trig, depth) = base.trig(t, &q);
-    st.terms = model.state_terms_trig(&q, &qd, cons, trig);
+    model.state_terms_into(&q, &qd, cons, trig, &mut st.terms);
     st.depth = depth;
     st.acc = model.accel_with(&st.terms, &tau, &d);
     deriv_from(&st.acc, &qd, cons, dy);

@@ -142,6 +142,25 @@ impl Model {
         st_x_s(&ca)
     }
 
+    /// `C(q, qd) qd + g(q)` (no spring), absolute-angle form mapped by `S^T`.
+    #[inline(always)]
+    pub fn bias_t(&self, t: &Trig, thd: &[f64; 6]) -> [f64; 6] {
+        let mut h = [0.0; 6];
+        let w2 = [thd[0] * thd[0], thd[1] * thd[1], thd[2] * thd[2], thd[3] * thd[3], thd[4] * thd[4], thd[5] * thd[5]];
+        for i in 0..6 {
+            let mut acc = 0.0;
+            for j in 0..6 {
+                if j != i {
+                    acc += self.d[i][j] * (t.s[i] * t.c[j] - t.c[i] * t.s[j]) * w2[j];
+                }
+            }
+            // gravity: b_i g0 cos(th_i - phi)
+            acc += self.b[i] * self.p.g0 * (t.c[i] * self.cphi + t.s[i] * self.sphi);
+            h[i] = acc;
+        }
+        st_mul(&h)
+    }
+
     /// Gravity vector `g(q) = dV_g/dq` (without the spring).
     pub fn gravity_vector(&self, q: &[f64; 6]) -> [f64; 6] {
         let t = Trig::from_q(q);
@@ -202,34 +221,7 @@ impl Model {
     #[inline(always)]
     pub fn state_terms_into(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints, trig: Trig, out: &mut StateTerms) {
         let thd = abs_angles(qd);
-        // one pass over the 15 angle pairs: D_ij = d_ij cos(th_i - th_j) (mass matrix) and the
-        // antisymmetric P_ij = d_ij sin(th_i - th_j) (Coriolis terms `sum_j P_ij thd_j^2`)
-        let t = &trig;
-        let mut dm = [[0.0; 6]; 6];
-        let mut pm = [[0.0; 6]; 6];
-        for i in 0..6 {
-            dm[i][i] = self.d[i][i];
-            for j in (i + 1)..6 {
-                let dij = self.d[i][j];
-                let c = dij * (t.c[i] * t.c[j] + t.s[i] * t.s[j]);
-                let sn = dij * (t.s[i] * t.c[j] - t.c[i] * t.s[j]);
-                dm[i][j] = c;
-                dm[j][i] = c;
-                pm[i][j] = sn;
-                pm[j][i] = -sn;
-            }
-        }
-        let w2 = [thd[0] * thd[0], thd[1] * thd[1], thd[2] * thd[2], thd[3] * thd[3], thd[4] * thd[4], thd[5] * thd[5]];
-        let mut h = [0.0; 6];
-        for i in 0..6 {
-            let mut acc = 0.0;
-            for j in 0..6 {
-                acc += pm[i][j] * w2[j];
-            }
-            // gravity: b_i g0 cos(th_i - phi)
-            h[i] = acc + self.b[i] * self.p.g0 * (t.c[i] * self.cphi + t.s[i] * self.sphi);
-        }
-        let mut a = st_x_s(&dm);
+        let mut a = self.mass_matrix_t(&trig);
         out.m0 = a[0];
         out.m4 = a[4];
         for i in 0..6 {
@@ -242,7 +234,7 @@ impl Model {
             }
         }
         out.cons = cons;
-        out.bias = st_mul(&h);
+        out.bias = self.bias_t(&trig, &thd);
         out.trig = trig;
         out.thd = thd;
         out.spring = self.spring_torque(q);

@@ -641,6 +641,11 @@ impl Biped {
         self.eval(model, input, t, y).0
     }
 
+    /// The kept stage if it was evaluated at `y` with constraints `cons`.
+    fn kept_stage(&self, cons: Constraints, y: &Y) -> Option<&Stage> {
+        self.stage.as_ref().filter(|st| st.terms.cons == cons && st.y == *y)
+    }
+
     /// Guard values and accelerations at `(t, y)` in the current mode (from the kept stage if it
     /// was evaluated at `y` in this mode: the same values, cheaper).
     fn eval(&self, model: &Model, input: &mut Input<'_>, t: f64, y: &Y) -> ([f64; NG], Accel) {
@@ -648,9 +653,9 @@ impl Biped {
         let (q, qd) = split(y);
         let (tau, d) = input(t, &q, &qd);
         let cons = cons_of(s.foot, s.knee);
-        let a = match &self.stage {
-            Some(st) if st.terms.cons == cons && st.y == *y => model.accel_with(&st.terms, &tau, &d),
-            _ => model.accel(&q, &qd, &tau, &d, cons),
+        let a = match self.kept_stage(cons, y) {
+            Some(st) => model.accel_with(&st.terms, &tau, &d),
+            None => model.accel(&q, &qd, &tau, &d, cons),
         };
         (self.guards_from(model, &q, &a), a)
     }
@@ -715,10 +720,7 @@ impl Biped {
             let mut k1 = [0.0; 12];
             let (g0, acc0) = g_start;
             // the start's trigonometry came from the kept stage if `eval` used it
-            let depth = match &self.stage {
-                Some(st) if st.terms.cons == cons && st.y == y => st.depth,
-                _ => 0,
-            };
+            let depth = self.kept_stage(cons, &y).map_or(0, |st| st.depth);
             let mut base = TrigBase::at(&self.state.q, &acc0, depth, t_end);
             deriv_from(&acc0, &self.state.qd, cons, &mut k1);
             if !acc0.ok || !k1.iter().all(|v| v.is_finite()) {

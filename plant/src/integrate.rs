@@ -93,6 +93,18 @@ impl<const N: usize> DenseStep<N> {
     }
 }
 
+/// The cubic Hermite part of the dense output's coefficients (`r[0..4]` of component `i`) from the
+/// step's ends `y0`, `y1` and their derivatives `f0`, `f1`; Dormand-Prince adds `r[4]`.
+#[inline]
+fn hermite<const N: usize>(r: &mut [[f64; N]; 5], i: usize, y0: f64, y1: f64, f0: f64, f1: f64, h: f64) {
+    let ydiff = y1 - y0;
+    let bspl = h * f0 - ydiff;
+    r[0][i] = y0;
+    r[1][i] = ydiff;
+    r[2][i] = bspl;
+    r[3][i] = ydiff - h * f1 - bspl;
+}
+
 /// Raw DP5 step from `(t, y)` with first stage `k1 = f(t, y)`; returns `(y1, f(t+h, y1), err_vec,
 /// dense)`.
 #[allow(clippy::type_complexity)]
@@ -133,12 +145,7 @@ pub fn dp_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f
     let mut r = [[0.0; N]; 5];
     for i in 0..N {
         err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
-        let ydiff = y1[i] - y[i];
-        let bspl = h * k1[i] - ydiff;
-        r[0][i] = y[i];
-        r[1][i] = ydiff;
-        r[2][i] = bspl;
-        r[3][i] = ydiff - h * k7[i] - bspl;
+        hermite(&mut r, i, y[i], y1[i], k1[i], k7[i], h);
         r[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
     }
     let dense = DenseStep { t0: t, h, y0: *y, y1, f1: k7, method: Method::DormandPrince5, r };
@@ -180,12 +187,7 @@ pub fn rk4_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[
     let mut r = [[0.0; N]; 5];
     for i in 0..N {
         err[i] = h6 * (k4[i] - k5[i]);
-        let ydiff = y1[i] - y[i];
-        let bspl = h * k1[i] - ydiff;
-        r[0][i] = y[i];
-        r[1][i] = ydiff;
-        r[2][i] = bspl;
-        r[3][i] = ydiff - h * k5[i] - bspl;
+        hermite(&mut r, i, y[i], y1[i], k1[i], k5[i], h);
     }
     let dense = DenseStep { t0: t, h, y0: *y, y1, f1: k5, method: Method::Rk4, r };
     (y1, k5, err, dense)

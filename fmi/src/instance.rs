@@ -485,46 +485,38 @@ impl<M: CoSimModel> Instance<M> {
         self.lookup(function, vrs, ty)
     }
 
-    /// `fmi2GetReal` (one pass: each value reference is checked as it is read; on an error the
-    /// values are undefined, as the standard allows).
-    pub fn get_real(&mut self, vrs: &[fmi2ValueReference], values: &mut [f64]) -> fmi2Status {
-        let f = "fmi2GetReal";
-        if let Err(s) = self.check_state(f, masks::GET) {
+    /// The common getter: each value reference is checked as it is read (on an error the values
+    /// are undefined, as the standard allows).
+    fn get_values<T>(&mut self, function: &str, ty: VarType, vrs: &[fmi2ValueReference], values: &mut [T], get: impl Fn(&M, u32) -> T) -> fmi2Status {
+        if let Err(s) = self.check_state(function, masks::GET) {
             return s;
         }
         if values.len() != vrs.len() {
-            return self.fail(f, "value array and value-reference array differ in length");
+            return self.fail(function, "value array and value-reference array differ in length");
         }
         let table = M::variables();
         for (v, &vr) in values.iter_mut().zip(vrs) {
             match table.by_vr(vr) {
-                Some(var) if var.ty == VarType::Real => *v = self.model.get_real(vr),
-                found => return self.bad_variable(f, vr, VarType::Real, found),
+                Some(var) if var.ty == ty => *v = get(&self.model, vr),
+                found => return self.bad_variable(function, vr, ty, found),
             }
         }
         fmi2OK
     }
 
+    /// `fmi2GetReal`.
+    pub fn get_real(&mut self, vrs: &[fmi2ValueReference], values: &mut [f64]) -> fmi2Status {
+        self.get_values("fmi2GetReal", VarType::Real, vrs, values, M::get_real)
+    }
+
     /// `fmi2GetInteger`.
     pub fn get_integer(&mut self, vrs: &[fmi2ValueReference], values: &mut [i32]) -> fmi2Status {
-        if let Err(s) = self.check_get("fmi2GetInteger", vrs, values.len(), VarType::Integer) {
-            return s;
-        }
-        for (v, &vr) in values.iter_mut().zip(vrs) {
-            *v = self.model.get_integer(vr);
-        }
-        fmi2OK
+        self.get_values("fmi2GetInteger", VarType::Integer, vrs, values, M::get_integer)
     }
 
     /// `fmi2GetBoolean`.
     pub fn get_boolean(&mut self, vrs: &[fmi2ValueReference], values: &mut [bool]) -> fmi2Status {
-        if let Err(s) = self.check_get("fmi2GetBoolean", vrs, values.len(), VarType::Boolean) {
-            return s;
-        }
-        for (v, &vr) in values.iter_mut().zip(vrs) {
-            *v = self.model.get_boolean(vr);
-        }
-        fmi2OK
+        self.get_values("fmi2GetBoolean", VarType::Boolean, vrs, values, M::get_boolean)
     }
 
     /// `fmi2GetString`: the returned C strings stay valid until the next
@@ -588,18 +580,17 @@ impl<M: CoSimModel> Instance<M> {
         if values.len() != vrs.len() {
             return self.fail(function, "value array and value-reference array differ in length");
         }
+        // every value checked before any is written: a predicate on the hot path, the reasons
+        // worked out (and reported) out of line for the first value it refuses
+        let table = M::variables();
+        let step_mode = self.core.state == State::StepComplete;
         for (&vr, &x) in vrs.iter().zip(values) {
-            let var = match self.variable(function, vr, ty) {
-                Ok(v) => v,
-                Err(s) => return s,
-            };
-            if let Err(s) = self.check_settable(function, var) {
-                return s;
-            }
-            if let Value::Real(x) = value(x) {
-                if !x.is_finite() {
-                    return self.fail(function, &format!("value reference {vr} ({}): {x} is not a finite number", var.name));
-                }
+            let finite = !matches!(value(x), Value::Real(r) if !r.is_finite());
+            let settable = table
+                .by_vr(vr)
+                .is_some_and(|v| v.ty == ty && if step_mode { v.settable_in_step_mode() } else { v.settable_before_step_mode() });
+            if !(finite && settable) {
+                return self.refuse_value(function, ty, vr, value(x));
             }
         }
         let mut status = fmi2OK;
@@ -624,6 +615,24 @@ impl<M: CoSimModel> Instance<M> {
         status
     }
 
+    /// Why [`Self::set_values`] refuses to write `v` to `vr`, reported; the status.
+    #[cold]
+    fn refuse_value(&mut self, function: &str, ty: VarType, vr: fmi2ValueReference, v: Value<'_>) -> fmi2Status {
+        let var = match self.variable(function, vr, ty) {
+            Ok(var) => var,
+            Err(s) => return s,
+        };
+        if let Err(s) = self.check_settable(function, var) {
+            return s;
+        }
+        // what is left of the predicate: a Real that is not finite
+        let what = match v {
+            Value::Real(x) => format!("{x} is not a finite number"),
+            _ => "refused".to_string(),
+        };
+        self.fail(function, &format!("value reference {vr} ({}): {what}", var.name))
+    }
+
     /// The model refused the value of `vr` (an error, not a warning): restores the values written
     /// before it in this call (the undo log), reports, and returns the status.
     #[cold]
@@ -637,42 +646,9 @@ impl<M: CoSimModel> Instance<M> {
         self.report(function, &ModelError { severity: e.severity, message: format!("value reference {vr} ({name}): {}", e.message) })
     }
 
-    /// `fmi2SetReal`: NaN and infinities are refused. The common case (every value reference a
-    /// settable Real, every value finite) takes a typed path with the same semantics as
-    /// [`Self::set_values`], which handles (and reports) everything else.
+    /// `fmi2SetReal`: NaN and infinities are refused.
     pub fn set_real(&mut self, vrs: &[fmi2ValueReference], values: &[f64]) -> fmi2Status {
-        let f = "fmi2SetReal";
-        if !masks::SET.contains(self.core.state) || values.len() != vrs.len() {
-            return self.set_values(f, VarType::Real, vrs, values, Value::Real);
-        }
-        let table = M::variables();
-        let step_mode = self.core.state == State::StepComplete;
-        let all_valid = vrs.iter().zip(values).all(|(&vr, x)| {
-            x.is_finite()
-                && table.by_vr(vr).is_some_and(|v| v.ty == VarType::Real && if step_mode { v.settable_in_step_mode() } else { v.settable_before_step_mode() })
-        });
-        if !all_valid {
-            return self.set_values(f, VarType::Real, vrs, values, Value::Real);
-        }
-        let mut status = fmi2OK;
-        let mut undo = std::mem::take(&mut self.undo);
-        for (&vr, &x) in vrs.iter().zip(values) {
-            let old = self.model.get_real(vr);
-            match self.model.set_real(vr, x) {
-                Ok(()) => undo.push((vr, Value::Real(old))),
-                Err(e) if e.severity == Severity::Warning => {
-                    undo.push((vr, Value::Real(old)));
-                    status = worse(status, self.report(f, &e));
-                }
-                Err(e) => {
-                    self.undo = undo;
-                    return self.refused(f, vr, e);
-                }
-            }
-        }
-        undo.clear();
-        self.undo = undo;
-        status
+        self.set_values("fmi2SetReal", VarType::Real, vrs, values, Value::Real)
     }
 
     /// `fmi2SetInteger`.

@@ -49,6 +49,18 @@ pub struct LimitCycleSamples {
     pub samples: Vec<CycleSample>,
 }
 
+/// The phase variable of the phase-indexed H-infinity reference
+/// ([`crate::hybrid::ReferenceKind::Phase`]): the stance leg's absolute angle `theta2 = q1 + q2`
+/// (rad), which decreases monotonically over the gait's step before the knee strike.
+pub fn phase_of(q: &[f64; 6]) -> f64 {
+    q[0] + q[1]
+}
+
+/// The rate of [`phase_of`], rad/s.
+pub fn phase_rate(qd: &[f64; 6]) -> f64 {
+    qd[0] + qd[1]
+}
+
 /// Why a file was refused.
 pub use crate::ResourceError as CycleError;
 
@@ -147,6 +159,47 @@ impl LimitCycleSamples {
         }
     }
 
+    /// The samples up to the knee strike, and the knee-strike state after them.
+    fn to_knee_strike(&self) -> impl Iterator<Item = &CycleSample> {
+        let ks = self.knee_strike.t;
+        self.samples.iter().take_while(move |s| s.t < ks).chain(std::iter::once(&self.knee_strike))
+    }
+
+    /// Whether the phase variable [`phase_of`] is strictly monotone over the samples up to the
+    /// knee strike (what [`LimitCycleSamples::time_at_phase`] needs).
+    pub fn phase_monotone(&self) -> bool {
+        let th: Vec<f64> = self.to_knee_strike().map(|s| phase_of(&s.q)).collect();
+        let dir = (th[th.len() - 1] - th[0]).signum();
+        dir != 0.0 && th.windows(2).all(|w| (w[1] - w[0]) * dir > 0.0)
+    }
+
+    /// The cycle's time at which its phase variable [`phase_of`] equals `s`: the inverse of the
+    /// interpolant [`LimitCycleSamples::state_at`] (bracketed by the samples, then Newton on the
+    /// Hermite cubic). Before the first sample it is the first sample's time; past the knee
+    /// strike it continues with the knee-strike phase rate (as `state_at` does). Requires
+    /// [`LimitCycleSamples::phase_monotone`].
+    pub fn time_at_phase(&self, s: f64) -> f64 {
+        let pts: Vec<&CycleSample> = self.to_knee_strike().collect();
+        let (first, last) = (pts[0], pts[pts.len() - 1]);
+        let dir = (phase_of(&last.q) - phase_of(&first.q)).signum();
+        let u = |x: &CycleSample| dir * phase_of(&x.q);
+        if dir * s <= u(first) {
+            return first.t;
+        }
+        if dir * s >= u(last) {
+            return last.t + (s - phase_of(&last.q)) / phase_rate(&last.qd);
+        }
+        let j = pts.partition_point(|x| u(x) <= dir * s);
+        let (a, b) = (pts[j - 1], pts[j]);
+        let (ua, ub) = (u(a), u(b));
+        let mut tau = a.t + (b.t - a.t) * (dir * s - ua) / (ub - ua);
+        for _ in 0..3 {
+            let c = self.state_at(tau);
+            tau = (tau - (phase_of(&c.q) - s) / phase_rate(&c.qd)).clamp(a.t, b.t);
+        }
+        tau
+    }
+
     /// Time the cycle still needs from sample `i` to the knee strike (0 if `i` is after it).
     pub fn remaining_to_knee_strike(&self, i: usize) -> f64 {
         (self.knee_strike.t - self.samples[i].t).max(0.0)
@@ -203,6 +256,37 @@ pub(crate) mod tests {
         let s = c.state_at(1.0);
         assert!((s.q[0] - (0.9f64.sin() + 0.1 * 0.9f64.cos())).abs() < 1e-14);
         assert_eq!(c.state_at(-1.0).q, c.samples[0].q);
+    }
+
+    #[test]
+    fn time_at_phase_inverts_the_interpolant() {
+        // A cycle whose phase q1 + q2 = sin(t) + 0.1 t^2 - 1.3 t decreases (rate cos t + 0.2 t - 1.3 < 0).
+        let mut c = synthetic();
+        let f = |t: f64| {
+            let th: f64 = t.sin() + 0.1 * t * t - 1.3 * t;
+            let (thd, thdd) = (t.cos() + 0.2 * t - 1.3, -t.sin() + 0.2);
+            CycleSample { t, q: [th - 0.5, 0.5, t, t, t, t], qd: [thd, 0.0, 1.0, 1.0, 1.0, 1.0], qdd: [thdd, 0.0, 0.0, 0.0, 0.0, 0.0], phase: 2 }
+        };
+        c.samples = (0..100).map(|k| f(k as f64 * 0.01)).collect();
+        c.knee_strike = f(0.9);
+        assert!(c.phase_monotone());
+        for tau in [0.0, 0.0031, 0.4567, 0.8951, 0.9] {
+            let s = phase_of(&c.state_at(tau).q);
+            assert!((c.time_at_phase(s) - tau).abs() < 1e-12, "{tau}: {}", c.time_at_phase(s));
+        }
+        // Outside: the first sample's time before it, the knee-strike rate after it.
+        assert_eq!(c.time_at_phase(phase_of(&c.samples[0].q) + 0.1), 0.0);
+        let ks = &c.knee_strike;
+        let after = phase_of(&ks.q) + 0.2 * phase_rate(&ks.qd);
+        assert!((c.time_at_phase(after) - 1.1).abs() < 1e-12);
+        // The synthetic cycle's phase 2t increases: also monotone, and inverted.
+        let s = synthetic();
+        assert!(s.phase_monotone());
+        assert!((s.time_at_phase(0.8) - 0.4).abs() < 1e-12);
+        // Not monotone: refused.
+        let mut c = synthetic();
+        c.samples[40].q[0] = 5.0;
+        assert!(!c.phase_monotone());
     }
 
     #[test]

@@ -5,14 +5,19 @@
 //! ([`LimitCycleSamples::nearest`]). Before the knee strike (plant phase 1 or 2):
 //! * in PD mode, `d > C` switches to H-infinity: a reference ([`Plan`]) is planned from the
 //!   current state to the cycle's knee-strike pose, lasting the time the cycle still needs from
-//!   its nearest sample `i` (before the knee strike) to the strike (at least
-//!   [`HybridParams::min_duration`]). Two forms ([`ReferenceKind`]): the paper's literal one, a
-//!   quintic per joint from the current state (start acceleration: sample `i`'s) to the
-//!   knee-strike state; and the default, the cycle itself from sample `i` on plus a quintic that
-//!   takes the departure error `(q - q_c, qd - qd_c, 0)` to zero at the knee strike. Both are
-//!   5th-order polynomials between the departure and the knee-strike pose; the second follows
-//!   the cycle's swing-foot path in between (the gait's swing clearance is about 1 mm, and a
-//!   joint-space quintic across the whole swing ignores it);
+//!   its nearest sample `i` before the knee strike (or from its time at the robot's phase) to
+//!   the strike ([`HybridController::remaining`], at least [`HybridParams::min_duration`]). Three forms ([`ReferenceKind`]): the paper's literal one,
+//!   a quintic per joint from the current state (start acceleration: sample `i`'s) to the
+//!   knee-strike state; the cycle itself from sample `i` on plus a quintic that takes the
+//!   departure error `(q - q_c, qd - qd_c, 0)` to zero at the knee strike; and, the default, the
+//!   same blend indexed by the phase variable `theta2 = q1 + q2` (the stance leg's absolute
+//!   angle, monotone over the step) instead of time: the quintic's variable is the cycle's time
+//!   at the robot's phase, so the reference is the cycle's pose where the robot *is* in the
+//!   step, not where the cycle would be at this time. All are 5th-order polynomials between the
+//!   departure and the knee-strike pose; the blends follow the cycle's swing-foot path in
+//!   between (the gait's swing clearance is about 1 mm, and a joint-space quintic across the
+//!   whole swing ignores it), and the phase-indexed one keeps it when the unactuated toe angle
+//!   `q1` runs ahead of or behind the cycle;
 //! * in H-infinity mode the controller keeps tracking that reference until the knee strike (it
 //!   does not switch back when `d` drops below `C`: the paper ends the H-infinity phase at the
 //!   knee strike, "to guarantee a smooth and natural walking").
@@ -35,7 +40,7 @@ use std::sync::Arc;
 
 use plant::dynamics::Model;
 
-use crate::cycle::LimitCycleSamples;
+use crate::cycle::{phase_of, phase_rate, CycleSample, LimitCycleSamples};
 use crate::hinf::HinfSchedule;
 use crate::lpv::{computed_torque, error_state, Phase};
 use crate::reference::{AfterEnd, QuinticTrajectory, RefPoint};
@@ -47,8 +52,14 @@ pub enum ReferenceKind {
     /// A quintic per joint from the departure state to the knee-strike state.
     Quintic,
     /// The cycle from its nearest sample on, plus a quintic taking the departure error to zero.
-    #[default]
     CycleBlend,
+    /// As `CycleBlend`, indexed by the phase variable [`crate::cycle::phase_of`] (the stance
+    /// leg's absolute angle) instead of time: the cycle's pose at the robot's phase, the rates
+    /// scaled by the ratio of the robot's phase rate to the cycle's (see [`Plan::eval`]). The
+    /// default: in the toe-rotation phase `q1` is not actuated, and a time-indexed reference
+    /// passes its deviation to the swing foot's height (docs/results.md, section 5).
+    #[default]
+    Phase,
 }
 
 impl ReferenceKind {
@@ -57,6 +68,7 @@ impl ReferenceKind {
         match self {
             ReferenceKind::Quintic => 1,
             ReferenceKind::CycleBlend => 2,
+            ReferenceKind::Phase => 3,
         }
     }
 
@@ -65,6 +77,7 @@ impl ReferenceKind {
         match c {
             1 => Some(ReferenceKind::Quintic),
             2 => Some(ReferenceKind::CycleBlend),
+            3 => Some(ReferenceKind::Phase),
             _ => None,
         }
     }
@@ -74,10 +87,13 @@ impl ReferenceKind {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Plan {
     /// The quintic: the reference itself ([`ReferenceKind::Quintic`]) or the error added to the
-    /// cycle ([`ReferenceKind::CycleBlend`]), plant ordering (entry 0 = `q1`, for the record).
+    /// cycle (the other two), plant ordering (entry 0 = `q1`, for the record). Its variable is
+    /// the time, or for [`ReferenceKind::Phase`] the cycle's time at the robot's phase.
     pub poly: QuinticTrajectory<6>,
     pub kind: ReferenceKind,
-    /// The cycle's time at the departure (the nearest sample's).
+    /// Time of the departure, s.
+    pub t_start: f64,
+    /// The cycle's time at the departure (the nearest sample's, or the time at the robot's phase).
     pub tau0: f64,
     /// The departure state (the plan is a function of `t0` and these: see
     /// [`HybridController::plan`]).
@@ -87,27 +103,53 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// Start and end time.
+    /// Time of the departure, s.
     pub fn t0(&self) -> f64 {
-        self.poly.t0()
+        self.t_start
     }
 
-    /// See [`Plan::t0`].
+    /// End of the quintic, in its own variable (time, or the cycle's time for
+    /// [`ReferenceKind::Phase`]).
     pub fn t1(&self) -> f64 {
         self.poly.t1()
     }
 
-    /// The reference at `t`.
-    pub fn eval(&self, t: f64, cycle: &LimitCycleSamples) -> RefPoint<6> {
-        let p = self.poly.eval(t);
+    /// The reference at `t` for the robot at `(q, qd)` (only [`ReferenceKind::Phase`] looks at
+    /// the state).
+    ///
+    /// For the phase-indexed form, with the robot's phase `s = phase_of(q)`, the cycle's time
+    /// `tau = time_at_phase(s)` and `r = phase_rate(qd) / phase_rate(qd_c(tau))`:
+    /// `q_d = q_c(tau) + p(tau)`, `qd_d = r (qd_c + p')`, `qdd_d = r^2 (qdd_c + p'')`: the cycle,
+    /// time-scaled to the robot's progress (the term `(qd_c + p') dr/dt` of the exact
+    /// acceleration is left to the feedback).
+    pub fn eval(&self, t: f64, q: &[f64; 6], qd: &[f64; 6], cycle: &LimitCycleSamples) -> RefPoint<6> {
+        let blend = |c: &CycleSample, p: &RefPoint<6>, r: f64| RefPoint {
+            q: std::array::from_fn(|k| c.q[k] + p.q[k]),
+            qd: std::array::from_fn(|k| r * (c.qd[k] + p.qd[k])),
+            qdd: std::array::from_fn(|k| r * r * (c.qdd[k] + p.qdd[k])),
+        };
         match self.kind {
-            ReferenceKind::Quintic => p,
-            ReferenceKind::CycleBlend => {
-                let c = cycle.state_at(self.tau0 + (t - self.t0()));
-                RefPoint { q: std::array::from_fn(|k| c.q[k] + p.q[k]), qd: std::array::from_fn(|k| c.qd[k] + p.qd[k]), qdd: std::array::from_fn(|k| c.qdd[k] + p.qdd[k]) }
+            ReferenceKind::Quintic => self.poly.eval(t),
+            ReferenceKind::CycleBlend => blend(&cycle.state_at(self.tau0 + (t - self.t0())), &self.poly.eval(t), 1.0),
+            ReferenceKind::Phase => {
+                let (tau, c, r) = phase_point(cycle, q, qd);
+                blend(&c, &self.poly.eval(tau), r)
             }
         }
     }
+}
+
+/// Below this ratio of the robot's phase rate to the cycle's, the phase-indexed reference plans
+/// its departure rates as if the robot moved at this ratio (a robot at rest in phase would give
+/// unbounded phase derivatives).
+pub const MIN_PHASE_RATE_RATIO: f64 = 0.25;
+
+/// The cycle's time at the robot's phase, the cycle's state there, and the ratio of the robot's
+/// phase rate to the cycle's.
+fn phase_point(cycle: &LimitCycleSamples, q: &[f64; 6], qd: &[f64; 6]) -> (f64, CycleSample, f64) {
+    let tau = cycle.time_at_phase(phase_of(q));
+    let c = cycle.state_at(tau);
+    (tau, c, phase_rate(qd) / phase_rate(&c.qd))
 }
 
 /// Settings of the supervisor.
@@ -117,8 +159,8 @@ pub struct HybridParams {
     pub c: f64,
     /// The form of the reference.
     pub reference: ReferenceKind,
-    /// Shortest duration of a planned reference, s (when the nearest sample is at or just before
-    /// the cycle's knee strike).
+    /// Shortest duration of a planned reference, s (when the robot leaves the basin at or just
+    /// before the cycle's knee strike: [`HybridController::remaining`]).
     pub min_duration: f64,
 }
 
@@ -194,23 +236,45 @@ impl HybridController {
         HybridController { model: Model::new(&mp), walking: WalkingController::new(params), settings, gains, cycle }
     }
 
+    /// The time the cycle still needs to its knee strike from where a reference planned at `q`
+    /// starts: from the nearest sample before the strike, or (phase-indexed) from the cycle's
+    /// time at the robot's phase.
+    pub fn remaining(&self, q: &[f64; 6]) -> f64 {
+        let c = &self.cycle;
+        match self.settings.reference {
+            ReferenceKind::Phase => (c.knee_strike.t - c.time_at_phase(phase_of(q))).max(0.0),
+            _ => c.remaining_to_knee_strike(c.nearest_before_knee_strike(q).0),
+        }
+    }
+
     /// The reference from the state `(q, qd)` at `t` to the cycle's knee-strike pose.
     pub fn plan(&self, t: f64, q: &[f64; 6], qd: &[f64; 6]) -> Plan {
         let c = &self.cycle;
-        let (i, _) = c.nearest_before_knee_strike(q);
-        let duration = c.remaining_to_knee_strike(i).max(self.settings.min_duration);
-        let (ks, si) = (&c.knee_strike, &c.samples[i]);
+        let ks = &c.knee_strike;
         let kind = self.settings.reference;
-        let poly = match kind {
-            ReferenceKind::Quintic => QuinticTrajectory::new(t, t + duration, q, qd, &si.qdd, &ks.q, &ks.qd, &ks.qdd, AfterEnd::ContinueVelocity),
-            ReferenceKind::CycleBlend => {
+        // The error `(e, e')` at the departure, taken to zero at the knee strike.
+        let to_zero = |t0: f64, duration: f64, e0: &[f64; 6], ed0: &[f64; 6]| QuinticTrajectory::new(t0, t0 + duration, e0, ed0, &[0.0; 6], &[0.0; 6], &[0.0; 6], &[0.0; 6], AfterEnd::Hold);
+        let (poly, tau0) = if kind == ReferenceKind::Phase {
+            let (tau0, c0, r) = phase_point(c, q, qd);
+            let r = r.signum() * r.abs().max(MIN_PHASE_RATE_RATIO);
+            let duration = self.remaining(q).max(self.settings.min_duration);
+            let e0: [f64; 6] = std::array::from_fn(|k| q[k] - c0.q[k]);
+            let ed0: [f64; 6] = std::array::from_fn(|k| qd[k] / r - c0.qd[k]);
+            (to_zero(tau0, duration, &e0, &ed0), tau0)
+        } else {
+            let (i, _) = c.nearest_before_knee_strike(q);
+            let duration = self.remaining(q).max(self.settings.min_duration);
+            let si = &c.samples[i];
+            let poly = if kind == ReferenceKind::Quintic {
+                QuinticTrajectory::new(t, t + duration, q, qd, &si.qdd, &ks.q, &ks.qd, &ks.qdd, AfterEnd::ContinueVelocity)
+            } else {
                 let e0: [f64; 6] = std::array::from_fn(|k| q[k] - si.q[k]);
                 let ed0: [f64; 6] = std::array::from_fn(|k| qd[k] - si.qd[k]);
-                QuinticTrajectory::new(t, t + duration, &e0, &ed0, &[0.0; 6], &[0.0; 6], &[0.0; 6], &[0.0; 6], AfterEnd::Hold)
-            }
-        }
-        .expect("duration >= min_duration > 0");
-        Plan { poly, kind, tau0: si.t, from_q: *q, from_qd: *qd }
+                to_zero(t, duration, &e0, &ed0)
+            };
+            (poly, si.t)
+        };
+        Plan { poly: poly.expect("duration >= min_duration > 0"), kind, t_start: t, tau0, from_q: *q, from_qd: *qd }
     }
 
     /// The next supervisor state and the output for the inputs at `t` (see the module docs).
@@ -256,7 +320,7 @@ impl HybridController {
     /// The H-infinity torques tracking `reference` at `t` (`None` if the gain cannot be
     /// evaluated, which a design accepted by [`crate::hinf::HinfGain::new`] excludes).
     pub fn hinf_torques(&self, plan: &Plan, phase: Phase, t: f64, q: &[f64; 6], qd: &[f64; 6]) -> Option<([f64; 6], bool)> {
-        let r = plan.eval(t, &self.cycle);
+        let r = plan.eval(t, q, qd, &self.cycle);
         let x = error_state(q, qd, &r.q, &r.qd);
         let (u, clamped) = self.gains.for_phase(phase).input(&x)?;
         Some((computed_torque(&self.model, phase, q, qd, &r.qd, &r.qdd, &u), clamped))
@@ -289,7 +353,9 @@ mod tests {
 
     #[test]
     fn leaving_the_basin_plans_a_reference_to_the_knee_strike() {
-        let h = controller();
+        // The time-indexed blend (the phase-indexed one: the next test).
+        let mut h = controller();
+        h.settings.reference = ReferenceKind::CycleBlend;
         let mut q = [0.3; 6];
         q[2] += 0.2; // d = 0.2 > C
         let qd = [0.5; 6];
@@ -297,7 +363,7 @@ mod tests {
         assert_eq!(out.mode, modes::H_INFINITY);
         assert_eq!(s.switches, 1);
         let Mode::Hinf(r) = s.mode else { panic!("not H-infinity") };
-        let ev = |t| r.eval(t, &h.cycle);
+        let ev = |t| r.eval(t, &q, &qd, &h.cycle);
         // Nearest sample before the strike is t = 0.3 or 0.34 (q2 moved): duration 0.9 - t_i.
         let (i, _) = h.cycle.nearest_before_knee_strike(&q);
         assert!((r.t1() - r.t0() - (0.9 - h.cycle.samples[i].t)).abs() < 1e-12);
@@ -314,6 +380,34 @@ mod tests {
         assert_eq!(out2.mode, modes::H_INFINITY);
         let (s3, out3) = h.update(&s2, 2.2, &[0.4; 6], &qd, 3, 0);
         assert_eq!((s3.mode, out3.mode, s3.pending), (Mode::Pd, modes::PD_GRAVITY, false));
+    }
+
+    #[test]
+    fn the_phase_reference_starts_at_the_state_and_ends_at_the_knee_strike_pose() {
+        // The synthetic cycle's phase q1 + q2 = 2t, its rate 2; the knee strike at t = 0.9.
+        let mut h = controller();
+        h.settings.reference = ReferenceKind::Phase;
+        let q = [0.3, 0.3, 0.5, 0.1, 0.2, 0.3];
+        let qd = [0.6, 0.4, 0.7, 1.2, 0.9, 1.1]; // phase rate 1: half the cycle's
+        let plan = h.plan(2.0, &q, &qd);
+        assert_eq!((plan.t0(), plan.tau0), (2.0, 0.3));
+        assert!((h.remaining(&q) - 0.6).abs() < 1e-12 && (plan.t1() - 0.9).abs() < 1e-12);
+        // At the departure state, whatever the time: the state itself.
+        for t in [2.0, 2.5] {
+            let r = plan.eval(t, &q, &qd, &h.cycle);
+            for k in 0..6 {
+                assert!((r.q[k] - q[k]).abs() < 1e-12 && (r.qd[k] - qd[k]).abs() < 1e-12, "{t} {k}: {r:?}");
+            }
+        }
+        // At the knee strike's phase: the knee-strike pose, rates scaled by the phase rate (3/2).
+        let at_ks = [0.9, 0.9, 0.0, 0.0, 0.0, 0.0];
+        let r = plan.eval(2.1, &at_ks, &[1.5, 1.5, 0.0, 0.0, 0.0, 0.0], &h.cycle);
+        for k in 0..6 {
+            assert!((r.q[k] - h.cycle.knee_strike.q[k]).abs() < 1e-12 && (r.qd[k] - 1.5).abs() < 1e-12, "{r:?}");
+        }
+        // A robot at rest in phase: departure rates planned at the minimum ratio, finite.
+        let p = h.plan(0.0, &q, &[0.0; 6]);
+        assert!(p.eval(0.0, &q, &[0.0; 6], &h.cycle).qd.iter().all(|v| v.is_finite()));
     }
 
     #[test]
@@ -349,7 +443,7 @@ mod tests {
             let (q, qd) = crate::lpv::phase_state(phase, &q, &qd);
             let (tau, _) = h.hinf_torques(&r, phase, 0.05, &q, &qd).unwrap();
             let acc = mode_accel(&model, foot, Knee::Free, &q, &qd, &tau, &[0.0; 6]);
-            let p = r.eval(0.05, &h.cycle);
+            let p = r.eval(0.05, &q, &qd, &h.cycle);
             let x = error_state(&q, &qd, &p.q, &p.qd);
             let (u, _) = h.gains.for_phase(phase).input(&x).unwrap();
             let want = (crate::lpv::a_matrix(&model, phase, &q, &qd) * x + crate::lpv::b_matrix() * u).fixed_rows::<5>(0).into_owned();

@@ -55,8 +55,9 @@ pub struct ExperimentArgs {
     #[arg(long, default_value_t = 0.1)]
     pub t_f: f64,
     /// Form of the H-infinity reference: `quintic` (a quintic per joint to the knee-strike
-    /// state) or `cycle-blend` (the cycle plus a quintic taking the departure error to zero).
-    #[arg(long, value_enum, default_value_t = RefArg::CycleBlend)]
+    /// state), `cycle-blend` (the cycle plus a quintic taking the departure error to zero) or
+    /// `phase` (the cycle blend indexed by the stance leg's absolute angle instead of time).
+    #[arg(long, value_enum, default_value_t = RefArg::Phase)]
     pub reference: RefArg,
 }
 
@@ -65,6 +66,7 @@ pub struct ExperimentArgs {
 pub enum RefArg {
     Quintic,
     CycleBlend,
+    Phase,
 }
 
 fn read(path: &Option<PathBuf>, builtin: &'static str) -> Result<String, String> {
@@ -129,6 +131,7 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
     s.hybrid.reference = match a.reference {
         RefArg::Quintic => ReferenceKind::Quintic,
         RefArg::CycleBlend => ReferenceKind::CycleBlend,
+        RefArg::Phase => ReferenceKind::Phase,
     };
     let (value, runs) = match a.which {
         Which::ZeroVelocity => {

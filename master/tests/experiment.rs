@@ -2,7 +2,9 @@
 //! 1 ms). These assert what this model does (docs/results.md, section "Hybrid controller"), which
 //! differs from the paper in places; each difference is explained there.
 
-use master::experiment::{disturbance, zero_velocity, Eq28, Setup, EQ28_AMPLITUDE};
+use controller::hybrid::ReferenceKind;
+use master::experiment::{basin, disturbance, zero_velocity, Eq28, Setup, EQ28_AMPLITUDE};
+use master::experiment_cmd::{basin_directions, BASIN_AMPLITUDES};
 use master::gait::{gait_controller, gait_plant, MAP_TOL};
 use master::hybrid_loop::cycle_samples;
 
@@ -66,4 +68,44 @@ fn a_larger_disturbance_makes_the_supervisor_switch() {
     assert!(o.hybrid.left_basin_at.is_some());
     // Without H-infinity the robot does not survive it.
     assert!(o.pd_only.fallen, "{:?}", o.pd_only);
+}
+
+/// `C` for this gait (the paper's 0.15 is "empirically obtained" for its own; this gait's basin
+/// is smaller, and the 1 ms zero-order-hold loop is up to 0.016 from the cycle's samples).
+const C_THIS_GAIT: f64 = 0.03;
+
+#[test]
+fn with_the_phase_reference_the_hybrid_controller_recovers_where_pd_alone_falls() {
+    let mut s = Setup::builtin().unwrap();
+    s.hybrid.c = C_THIS_GAIT;
+    assert_eq!(s.hybrid.reference, ReferenceKind::Phase, "the default reference");
+    for scale in [1.5, 2.0] {
+        let (o, _) = disturbance(&s, &Eq28 { scale, ..Eq28::default() }).unwrap();
+        assert!(o.pd_only.fallen, "x{scale}: {:?}", o.pd_only);
+        assert!(o.hybrid.converged && !o.hybrid.fallen && o.hybrid.hinf_phases >= 1, "x{scale}: {:?}", o.hybrid);
+    }
+    // The same supervisor with the time-indexed reference falls too.
+    s.hybrid.reference = ReferenceKind::CycleBlend;
+    let (o, _) = disturbance(&s, &Eq28 { scale: 2.0, ..Eq28::default() }).unwrap();
+    assert!(o.hybrid.fallen && o.hybrid.hinf_phases >= 1, "{:?}", o.hybrid);
+}
+
+#[test]
+fn with_a_tight_threshold_the_printed_disturbance_is_recovered_in_one_step() {
+    let mut s = Setup::builtin().unwrap();
+    s.hybrid.c = 0.02;
+    let (o, _) = disturbance(&s, &Eq28::default()).unwrap();
+    assert!(o.hybrid.left_basin_at.is_some(), "{:?}", o.hybrid);
+    assert_eq!(o.hybrid.steps_to_converge, Some(1), "{:?}", o.hybrid);
+    let pd = o.pd_only.steps_to_converge.expect("PD alone recovers too, more slowly");
+    assert!(pd > 3, "PD alone: {pd} steps");
+}
+
+#[test]
+fn the_hybrid_controller_enlarges_the_basin() {
+    let mut s = Setup::builtin().unwrap();
+    s.hybrid.c = C_THIS_GAIT;
+    let b = basin(&s, &BASIN_AMPLITUDES, &basin_directions()).unwrap();
+    let (h, p) = (b.fraction_hybrid, b.fraction_pd_only);
+    assert!(h >= p + 0.1, "hybrid {h}, PD alone {p}");
 }

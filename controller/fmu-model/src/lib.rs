@@ -199,7 +199,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
                     "reference",
                     vr,
                     h.reference.code(),
-                    "H-infinity reference (law 2): 1 a quintic per joint from the departure state to the cycle's knee-strike state; 2 the cycle from its nearest sample plus a quintic taking the departure error to zero at the knee strike",
+                    "H-infinity reference (law 2): 1 a quintic per joint from the departure state to the cycle's knee-strike state; 2 the cycle from its nearest sample plus a quintic taking the departure error to zero at the knee strike; 3 as 2, indexed by the stance leg's absolute angle q1+q2 instead of time",
                 )
             }),
         ),
@@ -335,6 +335,9 @@ impl ControllerFmu {
         self.hybrid = None;
         if self.law == LAW_HYBRID {
             let r = self.resources.as_ref().map_err(|e| ModelError::error(format!("law = 2 (hybrid) needs the FMU's resources: {e}")))?;
+            if self.settings.reference == ReferenceKind::Phase && !r.cycle.phase_monotone() {
+                return Err(ModelError::error(format!("reference = 3 (phase-indexed) needs a limit cycle whose stance-leg angle q1+q2 is monotone before the knee strike; {CYCLE_FILE}'s is not")));
+            }
             self.hybrid = Some(HybridController::new(self.controller.params.clone(), self.settings, r.gains.clone(), r.cycle.clone()));
         }
         Ok(())
@@ -444,7 +447,7 @@ impl CoSimModel for ControllerFmu {
             Slot::Law if value == LAW_PD || value == LAW_HYBRID => self.law = value,
             Slot::Law => return Err(ModelError::error(format!("law must be 1 (PD + gravity compensation) or 2 (hybrid), got {value}"))),
             Slot::Reference => {
-                self.settings.reference = ReferenceKind::from_code(value).ok_or_else(|| ModelError::error(format!("reference must be 1 (quintic) or 2 (cycle blend), got {value}")))?
+                self.settings.reference = ReferenceKind::from_code(value).ok_or_else(|| ModelError::error(format!("reference must be 1 (quintic), 2 (cycle blend) or 3 (phase-indexed cycle blend), got {value}")))?
             }
             Slot::Phase if (1..=3).contains(&value) => self.phase = value,
             Slot::Phase => return Err(ModelError::error(format!("phase must be 1, 2 or 3 (the plant's phase output), got {value}"))),

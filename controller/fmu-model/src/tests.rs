@@ -208,8 +208,13 @@ fn resources() -> std::path::PathBuf {
 
 /// A hybrid instance (law 2) on the project's resources, initialised, with the inputs `x`.
 fn hybrid_at(x: &[f64; 12], step: i32) -> ControllerFmu {
+    hybrid_with(x, step, ReferenceKind::default())
+}
+
+fn hybrid_with(x: &[f64; 12], step: i32, reference: ReferenceKind) -> ControllerFmu {
     let mut m = ControllerFmu::instantiate(Some(&resources())).unwrap();
     m.set_integer(vr("law"), LAW_HYBRID).unwrap();
+    m.set_integer(vr("reference"), reference.code()).unwrap();
     m.setup_experiment(None, 0.0, None).unwrap();
     m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
     let (q, qd): ([f64; 6], [f64; 6]) = (std::array::from_fn(|i| x[i]), std::array::from_fn(|i| x[6 + i]));
@@ -261,7 +266,13 @@ fn hybrid_law_is_pd_on_the_cycle_and_h_infinity_away_from_it() {
     let back = ControllerFmu::deserialize(&mut fmi::serial::Reader::new(&bytes)).unwrap();
     assert_eq!(taus(&back, "tau"), taus(&m, "tau"));
     assert_eq!(back.get_integer(vr("mode")), 2);
-    assert_ne!(taus(&m, "tau"), tau0, "the reference moves with time");
+    // The default reference is indexed by the phase: at the same inputs, the same torques; the
+    // time-indexed one moves on.
+    assert_eq!(taus(&m, "tau"), tau0, "the phase-indexed reference depends on the state only");
+    let mut t = hybrid_with(&far, 0, ReferenceKind::CycleBlend);
+    let t0 = taus(&t, "tau");
+    t.do_step(0.0, 1e-3, &mut Quiet(Vec::new())).unwrap();
+    assert_ne!(taus(&t, "tau"), t0, "the time-indexed reference moves with time");
     // Reset keeps the resources: law 2 initialises again.
     m.reset().unwrap();
     m.set_integer(vr("law"), LAW_HYBRID).unwrap();

@@ -90,6 +90,12 @@ pub struct SynthArgs {
     /// Disable Clarabel's chordal decomposition.
     #[arg(long)]
     pub no_chordal: bool,
+    /// Clarabel's max_threads (0: its own choice, the machine's cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: u32,
+    /// Clarabel's iterative_refinement_max_iter (0: no refinement of the KKT solves).
+    #[arg(long, default_value_t = 10)]
+    pub refine_max_iter: u32,
     /// Disable Clarabel's static regularisation.
     #[arg(long)]
     pub no_static_reg: bool,
@@ -156,6 +162,8 @@ fn config(a: &SynthArgs, phase: Phase, q: [f64; 6], qd: [f64; 6]) -> BipedSynthC
     c.solve.direct_solve_method = a.solve_method.clone();
     c.solve.chordal_decomposition = !a.no_chordal;
     c.solve.static_regularization = !a.no_static_reg;
+    c.solve.max_threads = a.threads;
+    c.solve.refine_max_iter = a.refine_max_iter;
     c
 }
 

@@ -39,6 +39,8 @@ pub struct SolveOptions {
     pub chordal_decomposition: bool,
     /// Clarabel's `max_threads` (0: its own choice).
     pub max_threads: u32,
+    /// Clarabel's `iterative_refinement_max_iter` (0 disables the refinement).
+    pub refine_max_iter: u32,
 }
 
 impl Default for SolveOptions {
@@ -54,6 +56,7 @@ impl Default for SolveOptions {
             static_regularization: true,
             chordal_decomposition: true,
             max_threads: 0,
+            refine_max_iter: 10,
         }
     }
 }
@@ -134,6 +137,8 @@ pub fn solve(problem: &Problem, opts: &SolveOptions) -> Result<Solution, SolveEr
         .static_regularization_enable(opts.static_regularization)
         .chordal_decomposition_enable(opts.chordal_decomposition)
         .max_threads(opts.max_threads)
+        .iterative_refinement_enable(opts.refine_max_iter > 0)
+        .iterative_refinement_max_iter(opts.refine_max_iter)
         .build()
         .map_err(|e| SolveError::Setup(e.to_string()))?;
     if !["auto", "qdldl", "faer"].contains(&opts.direct_solve_method.as_str()) {

@@ -212,14 +212,14 @@ impl Model {
     #[inline(always)]
     pub fn state_terms(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints) -> StateTerms {
         let mut s = StateTerms::default();
-        self.state_terms_into(q, qd, cons, Trig::from_q(q), &mut s);
+        self.state_terms_into(q, qd, cons, &mut s);
         s
     }
 
-    /// [`Model::state_terms`] written into `out`, with the sines and cosines of the absolute
-    /// angles given (e.g. from [`Trig::near`]).
+    /// [`Model::state_terms`] written into `out`.
     #[inline(always)]
-    pub fn state_terms_into(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints, trig: Trig, out: &mut StateTerms) {
+    pub fn state_terms_into(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints, out: &mut StateTerms) {
+        let trig = Trig::from_q(q);
         let thd = abs_angles(qd);
         let mut a = self.mass_matrix_t(&trig);
         out.m0 = a[0];

@@ -239,77 +239,27 @@ fn rhs12(model: &Model, cons: Constraints, input: &mut Input<'_>, t: f64, y: &Y,
 /// end of the last accepted step. The next `advance` (a communication step later, with new
 /// inputs) starts from the same state, and [`Model::accel_with`] gives the accelerations there
 /// for the new inputs from these terms bit for bit as a full evaluation would, at the cost of
-/// two triangular solves.
+/// two triangular solves. (The terms are a function of the state alone, [`Trig::new`] included,
+/// so a state restored without them continues with the same bits.)
 #[derive(Clone, Debug, Default)]
 struct Stage {
     t: f64,
     y: Y,
     terms: StateTerms,
     acc: Accel,
-    /// [`TrigBase::depth`] of its sines and cosines.
-    depth: u8,
-}
-
-/// The sines and cosines of the absolute angles at the start of an integrator step: its stages
-/// get theirs from these by [`Trig::near`] (exact to rounding, a tenth of the cost of `sin_cos`).
-/// The next step starts from its last stage, so incremental evaluations chain; `depth` counts
-/// them since the last `sin_cos`, and [`MAX_TRIG_DEPTH`] bounds the accumulated rounding.
-/// The last stage of a step ending the `advance` call (at `t_exact`) uses `sin_cos`: the state
-/// there is observable and may be saved and restored without the kept stage, and continuing from
-/// it must not depend on how it was reached. Every attempt of both methods evaluates exactly two
-/// stages at the step's end time, the FSAL stage second (tested in `integrate`), so that stage is
-/// the even-numbered evaluation at `t_exact`.
-#[derive(Clone, Copy, Debug)]
-struct TrigBase {
-    th: [f64; 6],
-    trig: Trig,
-    depth: u8,
-    t_exact: f64,
-    /// Evaluations at `t_exact` so far in this step.
-    n_exact: u32,
-}
-
-/// Chained incremental sine/cosine evaluations before an exact one (each adds a few ulp at most).
-const MAX_TRIG_DEPTH: u8 = 16;
-
-impl TrigBase {
-    /// At `q`, with `acc` evaluated there (`depth` of its trigonometry), for a step ending at
-    /// `t_exact` or before.
-    fn at(q: &[f64; 6], acc: &Accel, depth: u8, t_exact: f64) -> Self {
-        TrigBase { th: abs_angles(q), trig: acc.trig, depth, t_exact, n_exact: 0 }
-    }
-
-    /// The sines and cosines at `(t, q)` and their depth.
-    #[inline]
-    fn trig(&mut self, t: f64, q: &[f64; 6]) -> (Trig, u8) {
-        let th = abs_angles(q);
-        let fsal_at_end = t == self.t_exact && {
-            self.n_exact += 1;
-            self.n_exact % 2 == 0
-        };
-        if self.depth < MAX_TRIG_DEPTH && !fsal_at_end {
-            if let Some(t) = Trig::near(&th, &self.th, &self.trig) {
-                return (t, self.depth + 1);
-            }
-        }
-        (Trig::new(&th), 0)
-    }
 }
 
 /// Right-hand side that also records the evaluation in `stage` (for reuse by the guards at the
 /// step end and by the restart at the next communication point).
 #[inline]
-#[allow(clippy::too_many_arguments)]
-fn rhs12_stage(model: &Model, cons: Constraints, input: &mut Input<'_>, base: &mut TrigBase, t: f64, y: &Y, dy: &mut Y, stage: &mut Option<Stage>) {
+fn rhs12_stage(model: &Model, cons: Constraints, input: &mut Input<'_>, t: f64, y: &Y, dy: &mut Y, stage: &mut Option<Stage>) {
     let (q, qd) = split(y);
     let (tau, d) = input(t, &q, &qd);
     // filled in place (a stage is large, and this is on the hot path)
     let st = stage.get_or_insert_with(Stage::default);
     st.t = t;
     st.y = *y;
-    let (trig, depth) = base.trig(t, &q);
-    model.state_terms_into(&q, &qd, cons, trig, &mut st.terms);
-    st.depth = depth;
+    model.state_terms_into(&q, &qd, cons, &mut st.terms);
     st.acc = model.accel_with(&st.terms, &tau, &d);
     deriv_from(&st.acc, &qd, cons, dy);
 }
@@ -719,9 +669,6 @@ impl Biped {
             let mut y = join(&self.state.q, &self.state.qd);
             let mut k1 = [0.0; 12];
             let (g0, acc0) = g_start;
-            // the start's trigonometry came from the kept stage if `eval` used it
-            let depth = self.kept_stage(cons, &y).map_or(0, |st| st.depth);
-            let mut base = TrigBase::at(&self.state.q, &acc0, depth, t_end);
             deriv_from(&acc0, &self.state.qd, cons, &mut k1);
             if !acc0.ok || !k1.iter().all(|v| v.is_finite()) {
                 return Ok(()); // keep the state
@@ -742,11 +689,8 @@ impl Biped {
                 // the last right-hand side evaluated is the FSAL stage at the accepted step's end:
                 // keep it for the guards there and for the restart at the step end
                 let mut last: Option<Stage> = None;
-                // the integrator's stages at the end of a step cut to `t_end` are at `t + (t_end - t)`
-                base.t_exact = t + (t_end - t);
-                base.n_exact = 0;
                 let step = {
-                    let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, &mut base, tt, yy, dy, &mut last);
+                    let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, tt, yy, dy, &mut last);
                     dp.step(&mut f, t, &y, &k1, self.h, t_end - t)
                 };
                 let (mut st, h_next) = match step {
@@ -815,7 +759,7 @@ impl Biped {
                         }
                     }
                     if fired.is_some() && st.method == Method::Rk4 {
-                        let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, &mut base, tt, yy, dy, &mut last);
+                        let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, tt, yy, dy, &mut last);
                         let redo = dp_step(&mut f, st.t0, &st.y0, &k1, st.h).3;
                         if redo.y1.iter().chain(redo.f1.iter()).all(|v| v.is_finite()) {
                             st = redo;
@@ -865,10 +809,6 @@ impl Biped {
                 y = st.y1;
                 k1 = st.f1;
                 let (q, qd) = split(&y);
-                base = match &last {
-                    Some(l) if l.y == y => TrigBase::at(&q, &l.acc, l.depth, t_end),
-                    _ => TrigBase { th: abs_angles(&q), trig: Trig::from_q(&q), depth: 0, t_exact: t_end, n_exact: 0 },
-                };
                 self.stage = last;
                 self.state.t = t;
                 self.state.q = q;

@@ -131,55 +131,82 @@ pub struct Trig {
     pub s: [f64; 6],
 }
 
+/// Spacing of the table of [`Trig::new`], rad (a power of two: the grid points are exact).
+const GRID: f64 = 1.0 / 16.0;
+/// Entries of the table: the grid points `k GRID`, `-256 <= k < 256`, at index `k mod 512`.
+const GRID_LEN: usize = 512;
+/// Largest `|k|` that [`Trig::new`] looks up (angles within 16 rad).
+const GRID_K: f64 = 255.0;
+
+/// `(cos, sin)` of the grid points, by `sin_cos`, built on first use.
+fn grid_table() -> &'static [[f64; 2]; GRID_LEN] {
+    static TABLE: std::sync::OnceLock<[[f64; 2]; GRID_LEN]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = [[0.0; 2]; GRID_LEN];
+        for k in -(GRID_LEN as i32 / 2)..GRID_LEN as i32 / 2 {
+            let (s, c) = (k as f64 * GRID).sin_cos();
+            t[k.rem_euclid(GRID_LEN as i32) as usize] = [c, s];
+        }
+        t
+    })
+}
+
 impl Trig {
+    /// The sines and cosines of `th`: those of the nearest grid point `k / 16` (a table made by
+    /// `sin_cos`) turned by the remainder `x = th - k / 16`, `|x| <= 1/32`, by the angle-addition
+    /// formulas with the Taylor series of `sin x` and `cos x - 1`. At `|x| <= 1/32` the truncated
+    /// series are exact to far below one ulp (remainders `x^9 / 9!` and `x^10 / 10!`, below 1e-19),
+    /// so the result differs from `sin_cos` by rounding only (a few ulp, test
+    /// `trig_equals_sin_cos_to_rounding`), at about a third of the cost. If an angle is beyond
+    /// the table (`|th| > 15.9` rad), all six come from `sin_cos`. A pure function of `th`: the
+    /// dynamics at a state do not depend on how it was reached.
     #[inline]
     pub fn new(th: &[f64; 6]) -> Self {
-        let mut c = [0.0; 6];
-        let mut s = [0.0; 6];
+        // the nearest grid points: adding 1.5 * 2^52 rounds to an integer, held in the low bits
+        const ROUND: f64 = 6755399441055744.0;
+        let mut r = [0.0; 6];
+        let mut k = [0.0; 6];
         for j in 0..6 {
-            let (sj, cj) = th[j].sin_cos();
-            s[j] = sj;
-            c[j] = cj;
+            r[j] = th[j] * (1.0 / GRID) + ROUND;
+            k[j] = r[j] - ROUND;
         }
-        Trig { c, s }
+        if !k.iter().all(|k| k.abs() <= GRID_K) {
+            return Trig::exact(th);
+        }
+        let table = grid_table();
+        let (mut c0, mut s0) = ([0.0; 6], [0.0; 6]);
+        for j in 0..6 {
+            // the low bits of `r` are `k` in two's complement
+            [c0[j], s0[j]] = table[r[j].to_bits() as usize % GRID_LEN];
+        }
+        let mut t = Trig::default();
+        for j in 0..6 {
+            let x = th[j] - k[j] * GRID;
+            let x2 = x * x;
+            // sin x = x + x^3 (-1/6 + x^2 (1/120 - x^2/5040)),
+            // cos x - 1 = x^2 (-1/2 + x^2 (1/24 + x^2 (-1/720 + x^2/40320)))
+            let sx = x + x * x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0)));
+            let cm1 = x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0))));
+            // (c0 + c0 cm1 - s0 sx, s0 + s0 cm1 + c0 sx): the increments added last keep the ulp
+            t.c[j] = c0[j] + (c0[j] * cm1 - s0[j] * sx);
+            t.s[j] = s0[j] + (s0[j] * cm1 + c0[j] * sx);
+        }
+        t
     }
+
+    /// By `sin_cos` (angles beyond the table of [`Trig::new`]).
+    #[cold]
+    fn exact(th: &[f64; 6]) -> Self {
+        let mut t = Trig::default();
+        for j in 0..6 {
+            (t.s[j], t.c[j]) = th[j].sin_cos();
+        }
+        t
+    }
+
     pub fn from_q(q: &[f64; 6]) -> Self {
         Trig::new(&abs_angles(q))
     }
-
-    /// The sines and cosines of `th` from those of nearby angles `base_th` (`base` =
-    /// `Trig::new(base_th)`), by the angle-addition formulas with the Taylor series of the
-    /// increments: `None` if an increment exceeds [`Trig::NEAR`]. There the truncated series
-    /// are exact to far below one ulp (remainders `d^9 / 9!` and `d^10 / 10!`, below 1e-19), so
-    /// the result differs from [`Trig::new`] by rounding only (a few ulp). Costs about a tenth
-    /// of six `sin_cos` calls: the integrator's stages lie within a step of its start.
-    #[inline]
-    pub fn near(th: &[f64; 6], base_th: &[f64; 6], base: &Trig) -> Option<Self> {
-        let mut d = [0.0; 6];
-        for j in 0..6 {
-            d[j] = th[j] - base_th[j];
-        }
-        if !d.iter().all(|x| x.abs() <= Self::NEAR) {
-            return None;
-        }
-        let mut c = [0.0; 6];
-        let mut s = [0.0; 6];
-        for j in 0..6 {
-            let x = d[j];
-            let x2 = x * x;
-            // sin x = x (1 - x^2/6 (1 - x^2/20 (1 - x^2/42))), cos x = 1 - x^2/2 (1 - x^2/12 (1 - x^2/30 (1 - x^2/56)))
-            // (multiplications by the reciprocals: their rounding stays far below an ulp of the result)
-            let sx = x * (1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0))));
-            let cm1 = -x2 * 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0))));
-            // (c0 + c0 cm1 - s0 sx, s0 + s0 cm1 + c0 sx): the increments added last keep the ulp
-            c[j] = base.c[j] + (base.c[j] * cm1 - base.s[j] * sx);
-            s[j] = base.s[j] + (base.s[j] * cm1 + base.c[j] * sx);
-        }
-        Some(Trig { c, s })
-    }
-
-    /// Largest angle increment [`Trig::near`] accepts, rad.
-    pub const NEAR: f64 = 1.0 / 32.0;
 }
 
 #[inline]
@@ -297,8 +324,9 @@ mod tests {
     }
 
     #[test]
-    fn trig_near_equals_sin_cos_to_rounding() {
-        // base angles over several turns, increments up to the limit (and a few ulp-sized ones)
+    fn trig_equals_sin_cos_to_rounding() {
+        // angles over the table's range and beyond it, the remainders up to their limit 1/32
+        // (the grid midpoints) and tiny ones
         let mut worst: f64 = 0.0;
         let mut seed = 0x9e3779b97f4a7c15u64;
         let mut unit = || {
@@ -307,29 +335,38 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
+        let mut beyond = 0;
         for k in 0..20_000 {
-            let mut th0 = [0.0; 6];
             let mut th = [0.0; 6];
             for j in 0..6 {
-                th0[j] = 20.0 * unit() - 10.0;
-                let d = if k % 10 == 0 { 1e-12 * (unit() - 0.5) } else { 2.0 * Trig::NEAR * (unit() - 0.5) };
-                th[j] = th0[j] + d;
+                th[j] = match k % 4 {
+                    0 => 40.0 * unit() - 20.0,
+                    1 => ((32.0 * unit() - 16.0) * 16.0).round() / 16.0 + (unit() - 0.5) * (1.0 / 16.0),
+                    2 => ((32.0 * unit() - 16.0) * 16.0).round() / 16.0 + 1e-12 * (unit() - 0.5),
+                    _ => 1e-9 * (unit() - 0.5),
+                };
             }
-            let exact = Trig::new(&th);
-            let near = Trig::near(&th, &th0, &Trig::new(&th0)).expect("within NEAR");
+            let t = Trig::new(&th);
             for j in 0..6 {
-                worst = worst.max((near.c[j] - exact.c[j]).abs()).max((near.s[j] - exact.s[j]).abs());
+                let (s, c) = th[j].sin_cos();
+                if th[j].abs() > 16.0 {
+                    beyond += 1;
+                    assert_eq!((t.s[j], t.c[j]), (s, c), "sin_cos beyond the table");
+                }
+                worst = worst.max((t.c[j] - c).abs()).max((t.s[j] - s).abs());
+                if k % 4 == 3 {
+                    // small angles: the sine to rounding relative to itself
+                    assert!((t.s[j] - s).abs() <= f64::EPSILON * s.abs(), "{} vs {s}", t.s[j]);
+                }
             }
         }
+        assert!(beyond > 1000);
         // sin_cos itself is within an ulp; the addition formula adds a few roundings
         assert!(worst <= 4.0 * f64::EPSILON, "worst difference {worst:e}");
         assert!(worst > 0.0, "the comparison must see rounding differences");
-        let th0 = [0.1; 6];
-        let mut th = th0;
-        th[3] += 1.01 * Trig::NEAR;
-        assert!(Trig::near(&th, &th0, &Trig::new(&th0)).is_none());
-        th[3] = f64::NAN;
-        assert!(Trig::near(&th, &th0, &Trig::new(&th0)).is_none());
+        // non-finite angles give NaN as sin_cos does
+        let t = Trig::new(&[f64::NAN, f64::INFINITY, -f64::INFINITY, 0.0, 0.0, 0.0]);
+        assert!(t.c[..3].iter().chain(&t.s[..3]).all(|v| v.is_nan()));
     }
 
     #[test]

@@ -9,8 +9,23 @@
 //! potential is `V = sum_j b_j g0 sin(th_j - phi) + V_s`, `b_j = sum_k m_k a_kj`,
 //! `V_s = -K0 q2 + KM q2^2 / 2`.
 
-use crate::kinematics::{abs_angles, com_coeffs, st_mul, st_x_s, Trig};
+use crate::kinematics::{abs_angles, com_coeffs, st_mul, st_x_s, st_x_s_lower, Trig, ANCESTORS};
 use crate::params::Params;
+
+/// Runs `body` for each segment pair `(i, j)`, `i < j`, with a coupling `d_ij`, the indices
+/// constants (unrolled): all pairs but the torso with the swing leg (no segment's COM depends on
+/// both angles, so `d_ij = 0` there, and the mass matrix has the sparsity of the kinematic tree).
+macro_rules! for_each_pair {
+    (|$i:ident, $j:ident| $body:expr) => {
+        for_each_pair!(@ $i $j $body; (0 1) (0 2) (0 3) (0 4) (0 5) (1 2) (1 3) (1 4) (1 5) (3 4) (3 5) (4 5))
+    };
+    (@ $i:ident $j:ident $body:expr; $(($a:literal $b:literal))*) => {
+        $({
+            let ($i, $j): (usize, usize) = ($a, $b);
+            $body;
+        })*
+    };
+}
 
 /// Precomputed constants of the dynamics for one parameter set.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,6 +35,8 @@ pub struct Model {
     pub d: [[f64; 6]; 6],
     /// `b_j = sum_k m_k a_kj` (first moments).
     pub b: [f64; 6],
+    /// `b_j g0`.
+    pub bg: [f64; 6],
     pub mtot: f64,
     /// Gravity vector in the slope frame, `g0 (sin phi, -cos phi)`.
     pub grav: [f64; 2],
@@ -61,10 +78,10 @@ pub struct StateTerms {
     /// Rows 1 and 5 of `M` (for the constraint forces).
     m0: [f64; 6],
     m4: [f64; 6],
-    /// Cholesky factor of the reduced mass matrix (held rows and columns replaced by the
-    /// identity), valid if `chol_ok` (else the matrix is not positive definite).
-    chol: [[f64; 6]; 6],
-    chol_ok: bool,
+    /// The factorised reduced mass matrix (held rows and columns replaced by the
+    /// identity), valid if `factor_ok` (else the matrix is not positive definite).
+    factor: Ltl6,
+    factor_ok: bool,
 }
 
 /// Result of the constrained forward dynamics at one state.
@@ -99,8 +116,17 @@ impl Model {
                 b[i] += p.m[k] * a[k][i];
             }
         }
+        // the torso and the swing leg are not coupled: `for_each_pair` lists every other pair
+        let mut coupled = [[false; 6]; 6];
+        for_each_pair!(|i, j| coupled[i][j] = true);
+        for i in 0..6 {
+            for j in i + 1..6 {
+                debug_assert!(coupled[i][j] || d[i][j] == 0.0, "d[{i}][{j}] = {}", d[i][j]);
+            }
+        }
         let (sphi, cphi) = p.phi.sin_cos();
-        Model { p: p.clone(), d, b, mtot: p.total_mass(), grav: [p.g0 * sphi, -p.g0 * cphi], cphi, sphi }
+        let bg = b.map(|b| b * p.g0);
+        Model { p: p.clone(), d, b, bg, mtot: p.total_mass(), grav: [p.g0 * sphi, -p.g0 * cphi], cphi, sphi }
     }
 
     /// `D(th)` in absolute coordinates.
@@ -109,18 +135,36 @@ impl Model {
         let mut dm = [[0.0; 6]; 6];
         for i in 0..6 {
             dm[i][i] = self.d[i][i];
-            for j in (i + 1)..6 {
-                let v = self.d[i][j] * (t.c[i] * t.c[j] + t.s[i] * t.s[j]);
-                dm[i][j] = v;
-                dm[j][i] = v;
-            }
         }
+        for_each_pair!(|i, j| {
+            let v = self.d[i][j] * (t.c[i] * t.c[j] + t.s[i] * t.s[j]);
+            dm[i][j] = v;
+            dm[j][i] = v;
+        });
         dm
+    }
+
+    /// The lower triangle of `M = S^T D S` (the upper one is zero).
+    #[inline(always)]
+    fn mass_matrix_lower(&self, t: &Trig) -> [[f64; 6]; 6] {
+        let mut m = [[0.0; 6]; 6];
+        for i in 0..6 {
+            m[i][i] = self.d[i][i];
+        }
+        for_each_pair!(|i, j| m[j][i] = self.d[i][j] * (t.c[i] * t.c[j] + t.s[i] * t.s[j]));
+        st_x_s_lower(&mut m);
+        m
     }
 
     #[inline]
     pub fn mass_matrix_t(&self, t: &Trig) -> [[f64; 6]; 6] {
-        st_x_s(&self.d_abs(t))
+        let mut m = self.mass_matrix_lower(t);
+        for i in 0..6 {
+            for j in i + 1..6 {
+                m[i][j] = m[j][i];
+            }
+        }
+        m
     }
 
     pub fn mass_matrix(&self, q: &[f64; 6]) -> [[f64; 6]; 6] {
@@ -146,18 +190,17 @@ impl Model {
     #[inline(always)]
     pub fn bias_t(&self, t: &Trig, thd: &[f64; 6]) -> [f64; 6] {
         let mut h = [0.0; 6];
-        let w2 = [thd[0] * thd[0], thd[1] * thd[1], thd[2] * thd[2], thd[3] * thd[3], thd[4] * thd[4], thd[5] * thd[5]];
         for i in 0..6 {
-            let mut acc = 0.0;
-            for j in 0..6 {
-                if j != i {
-                    acc += self.d[i][j] * (t.s[i] * t.c[j] - t.c[i] * t.s[j]) * w2[j];
-                }
-            }
             // gravity: b_i g0 cos(th_i - phi)
-            acc += self.b[i] * self.p.g0 * (t.c[i] * self.cphi + t.s[i] * self.sphi);
-            h[i] = acc;
+            h[i] = self.bg[i] * (t.c[i] * self.cphi + t.s[i] * self.sphi);
         }
+        let w2 = [thd[0] * thd[0], thd[1] * thd[1], thd[2] * thd[2], thd[3] * thd[3], thd[4] * thd[4], thd[5] * thd[5]];
+        for_each_pair!(|i, j| {
+            // C_abs thd: sum_j P_ij thd_j^2 with the antisymmetric P_ij = d_ij sin(th_i - th_j)
+            let p = self.d[i][j] * (t.s[i] * t.c[j] - t.c[i] * t.s[j]);
+            h[i] += p * w2[j];
+            h[j] -= p * w2[i];
+        });
         st_mul(&h)
     }
 
@@ -166,7 +209,7 @@ impl Model {
         let t = Trig::from_q(q);
         let mut h = [0.0; 6];
         for i in 0..6 {
-            h[i] = self.b[i] * self.p.g0 * (t.c[i] * self.cphi + t.s[i] * self.sphi);
+            h[i] = self.bg[i] * (t.c[i] * self.cphi + t.s[i] * self.sphi);
         }
         st_mul(&h)
     }
@@ -221,24 +264,18 @@ impl Model {
     pub fn state_terms_into(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints, out: &mut StateTerms) {
         let trig = Trig::from_q(q);
         let thd = abs_angles(qd);
-        let mut a = self.mass_matrix_t(&trig);
-        out.m0 = a[0];
-        out.m4 = a[4];
-        for i in 0..6 {
-            if cons.held(i) {
-                for j in 0..6 {
-                    a[i][j] = 0.0;
-                    a[j][i] = 0.0;
-                }
-                a[i][i] = 1.0;
-            }
-        }
+        out.factor.l = self.mass_matrix_lower(&trig);
+        let a = &mut out.factor.l;
+        // rows 1 and 5 of the symmetric M from its lower triangle
+        out.m0 = [a[0][0], a[1][0], a[2][0], a[3][0], a[4][0], a[5][0]];
+        out.m4 = [a[4][0], a[4][1], a[4][2], a[4][3], a[4][4], a[5][4]];
+        mask_held(a, |i| cons.held(i));
+        out.factor_ok = out.factor.factor();
         out.cons = cons;
         out.bias = self.bias_t(&trig, &thd);
         out.trig = trig;
         out.thd = thd;
         out.spring = self.spring_torque(q);
-        out.chol_ok = chol_factor6_into(&a, &mut out.chol);
     }
 
     /// Constrained forward dynamics for the inputs `tau` (`tau[0]` ignored) and `dist` at the
@@ -260,7 +297,7 @@ impl Model {
                 r[i] = 0.0;
             }
         }
-        let (qdd, ok) = if s.chol_ok { (chol_subst6(&s.chol, &r), true) } else { ([0.0; 6], false) };
+        let (qdd, ok) = if s.factor_ok { (s.factor.solve(&r), true) } else { ([0.0; 6], false) };
         let mut lf = 0.0;
         let mut lk = 0.0;
         if cons.foot {
@@ -285,66 +322,112 @@ pub fn dot6(a: &[f64; 6], b: &[f64; 6]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
 }
 
-/// Solves `A x = b` for a symmetric positive definite 6x6 `A` (Cholesky, no allocation).
-#[inline]
-pub fn chol_solve6(a: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
-    Some(chol_subst6(&chol_factor6(a)?, b))
-}
-
-/// Cholesky factor `L` (`A = L L^T`, lower triangle) of a symmetric 6x6 `A`; `None` if `A` is
-/// not positive definite.
+/// Replaces the held rows and columns of the lower triangle `a` by the identity (the tree
+/// sparsity is kept).
 #[inline(always)]
-pub fn chol_factor6(a: &[[f64; 6]; 6]) -> Option<[[f64; 6]; 6]> {
-    let mut l = [[0.0; 6]; 6];
-    chol_factor6_into(a, &mut l).then_some(l)
-}
-
-/// [`chol_factor6`] into `l` (its lower triangle and diagonal; the upper triangle is left as it
-/// was); `false` if `a` is not positive definite.
-#[inline(always)]
-pub fn chol_factor6_into(a: &[[f64; 6]; 6], l: &mut [[f64; 6]; 6]) -> bool {
-    for j in 0..6 {
-        let mut s = a[j][j];
-        for k in 0..j {
-            s -= l[j][k] * l[j][k];
+pub fn mask_held(a: &mut [[f64; 6]; 6], held: impl Fn(usize) -> bool) {
+    for i in 0..6 {
+        if held(i) {
+            for j in 0..6 {
+                a[i][j] = 0.0;
+                a[j][i] = 0.0;
+            }
+            a[i][i] = 1.0;
         }
+    }
+}
+
+/// Featherstone's `L^T L` factorisation of a symmetric positive definite 6x6 `A` with the
+/// sparsity of the kinematic tree (`A_ij = 0` unless one of `i`, `j` is an ancestor of the other,
+/// as for the mass matrix): `L` is lower triangular with `L_ij != 0` only for `j = i` or `j` an
+/// ancestor of `i`. Eliminating from the leaves, there is no fill-in.
+#[derive(Clone, Copy, Debug, Default)]
+struct Ltl6 {
+    /// `A`'s lower triangle before [`Ltl6::factor`], `L` after.
+    l: [[f64; 6]; 6],
+    /// The reciprocals of `L`'s diagonal.
+    inv: [f64; 6],
+}
+
+impl Ltl6 {
+    /// Factorises `A` in place; `false` (and `self` partly overwritten) if it is not positive
+    /// definite.
+    #[inline(always)]
+    fn factor(&mut self) -> bool {
+        self.eliminate::<5>() && self.eliminate::<4>() && self.eliminate::<3>() && self.eliminate::<2>() && self.eliminate::<1>() && self.eliminate::<0>()
+    }
+
+    /// Eliminates segment `K` (its descendants done): `L_KK`, the row `L_Ki` over its ancestors
+    /// `i`, and the update of the ancestors' block (one function per segment: constant indices).
+    #[inline(always)]
+    fn eliminate<const K: usize>(&mut self) -> bool {
+        let l = &mut self.l;
+        let s = l[K][K];
         if !(s > 0.0) {
             return false;
         }
-        let ljj = s.sqrt();
-        l[j][j] = ljj;
-        let inv = 1.0 / ljj;
-        for i in (j + 1)..6 {
-            let mut s = a[i][j];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
+        let lkk = s.sqrt();
+        let inv = 1.0 / lkk;
+        l[K][K] = lkk;
+        self.inv[K] = inv;
+        let anc = const { ANCESTORS[K] };
+        for &i in anc {
+            l[K][i] *= inv;
+        }
+        for (n, &i) in anc.iter().enumerate() {
+            l[i][i] -= l[K][i] * l[K][i];
+            for &j in &anc[n + 1..] {
+                l[i][j] -= l[K][i] * l[K][j];
             }
-            l[i][j] = s * inv;
+        }
+        true
+    }
+
+    /// Solves `L^T L x = b`.
+    #[inline(always)]
+    fn solve(&self, b: &[f64; 6]) -> [f64; 6] {
+        let mut x = *b;
+        // L^T y = b from the leaves, then L x = y from the root
+        self.up::<5>(&mut x);
+        self.up::<4>(&mut x);
+        self.up::<3>(&mut x);
+        self.up::<2>(&mut x);
+        self.up::<1>(&mut x);
+        self.up::<0>(&mut x);
+        self.down::<0>(&mut x);
+        self.down::<1>(&mut x);
+        self.down::<2>(&mut x);
+        self.down::<3>(&mut x);
+        self.down::<4>(&mut x);
+        self.down::<5>(&mut x);
+        x
+    }
+
+    /// Row `K` of `L^T y = b`: `y_K`, and its share taken off the ancestors' right-hand sides.
+    #[inline(always)]
+    fn up<const K: usize>(&self, x: &mut [f64; 6]) {
+        x[K] *= self.inv[K];
+        for &i in const { ANCESTORS[K] } {
+            x[i] -= self.l[K][i] * x[K];
         }
     }
-    true
+
+    /// Row `K` of `L x = y` (the ancestors' `x` known).
+    #[inline(always)]
+    fn down<const K: usize>(&self, x: &mut [f64; 6]) {
+        for &j in const { ANCESTORS[K] } {
+            x[K] -= self.l[K][j] * x[j];
+        }
+        x[K] *= self.inv[K];
+    }
 }
 
-/// Solves `L L^T x = b` by forward and back substitution.
-#[inline(always)]
-pub fn chol_subst6(l: &[[f64; 6]; 6], b: &[f64; 6]) -> [f64; 6] {
-    let mut y = [0.0; 6];
-    for i in 0..6 {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i][k] * y[k];
-        }
-        y[i] = s / l[i][i];
-    }
-    let mut x = [0.0; 6];
-    for i in (0..6).rev() {
-        let mut s = y[i];
-        for k in (i + 1)..6 {
-            s -= l[k][i] * x[k];
-        }
-        x[i] = s / l[i][i];
-    }
-    x
+/// Solves `A x = b` for a symmetric positive definite 6x6 `A` with the sparsity of the kinematic
+/// tree (a mass matrix, possibly with held rows and columns replaced by the identity; only the
+/// lower triangle is read); `None` if `A` is not positive definite.
+pub fn tree_solve6(a: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
+    let mut f = Ltl6 { l: *a, inv: [0.0; 6] };
+    f.factor().then(|| f.solve(b))
 }
 
 // ---- free-function API on &Params -------------------------------------------------------------
@@ -375,4 +458,35 @@ pub fn energy(p: &Params, q: &[f64; 6], qd: &[f64; 6]) -> f64 {
 /// Unconstrained forward dynamics `qdd = M^-1 (tau' + d + tau_s - C qd - g)` (`tau[0]` ignored).
 pub fn forward_dynamics(p: &Params, q: &[f64; 6], qd: &[f64; 6], tau: &[f64; 6], d: &[f64; 6]) -> [f64; 6] {
     Model::new(p).accel(q, qd, tau, d, Constraints::NONE).qdd
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tree_solve_solves_and_rejects_indefinite_matrices() {
+        let m = Model::new(&Params::default());
+        let q = [3.0, -1.4, 0.1, -3.6, -0.3, 1.4];
+        let b = [0.3, -1.0, 2.0, 0.5, -0.7, 1.1];
+        let a = m.mass_matrix(&q);
+        for held in [[false; 6], [true, false, false, false, true, false]] {
+            let mut am = a;
+            mask_held(&mut am, |i| held[i]);
+            let bm: [f64; 6] = std::array::from_fn(|i| if held[i] { 0.0 } else { b[i] });
+            let x = tree_solve6(&am, &bm).unwrap();
+            for i in 0..6 {
+                let r = dot6(&am[i], &x) - bm[i];
+                assert!(r.abs() < 1e-13, "row {i}: residual {r}");
+                if held[i] {
+                    assert_eq!(x[i], 0.0);
+                }
+            }
+        }
+        let mut bad = a;
+        bad[5][5] = -1.0;
+        assert!(tree_solve6(&bad, &b).is_none());
+        bad[5][5] = f64::NAN;
+        assert!(tree_solve6(&bad, &b).is_none());
+    }
 }

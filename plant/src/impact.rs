@@ -12,7 +12,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::dynamics::{chol_solve6, Model};
+use crate::dynamics::{tree_solve6, mask_held, Model};
 use crate::kinematics::{abs_angles, coeffs, com_coeffs, point_pos, point_vel, rel_angles, st_mul, BodyPoint, Trig};
 use std::f64::consts::PI;
 
@@ -35,18 +35,9 @@ pub fn project_velocity(model: &Model, q: &[f64; 6], qd: &[f64; 6], held: &[bool
         p[i] = crate::dynamics::dot6(&m[i], qd);
     }
     let mut a = m;
-    let mut r = p;
-    for i in 0..6 {
-        if held[i] {
-            for j in 0..6 {
-                a[i][j] = 0.0;
-                a[j][i] = 0.0;
-            }
-            a[i][i] = 1.0;
-            r[i] = 0.0;
-        }
-    }
-    let qdp = chol_solve6(&a, &r)?;
+    mask_held(&mut a, |i| held[i]);
+    let r: [f64; 6] = std::array::from_fn(|i| if held[i] { 0.0 } else { p[i] });
+    let qdp = tree_solve6(&a, &r)?;
     let mut imp = [0.0; 6];
     for i in 0..6 {
         imp[i] = crate::dynamics::dot6(&m[i], &qdp) - p[i];

@@ -42,6 +42,39 @@ pub fn st_mul(v: &[f64; 6]) -> [f64; 6] {
     [v[0] + f2, f2, f3, f4, f5, f6]
 }
 
+/// The kinematic tree: `th_k = th_PARENT[k] + q_k` for `k >= 1` (segment 0, the stance foot, is
+/// the root; the torso and the swing thigh both hang from the stance leg at the hip).
+pub const PARENT: [usize; 6] = [0, 0, 1, 1, 3, 4];
+
+/// The ancestors of each segment, parent first.
+pub const ANCESTORS: [&[usize]; 6] = [&[], &[0], &[1, 0], &[1, 0], &[3, 1, 0], &[4, 3, 1, 0]];
+
+/// `S^T X S` in place for a symmetric `X` in absolute coordinates given by its lower triangle
+/// (`x[a][b]`, `b <= a`; the upper triangle is neither read nor written). `S^T = A_1 ... A_5` with
+/// `A_k = I + e_p e_k^T`, `p = PARENT[k]` (adds row `k` into row `p`), so `S^T X S` is
+/// `X <- A_k X A_k^T` for `k = 5, ..., 1`.
+#[inline(always)]
+pub fn st_x_s_lower(x: &mut [[f64; 6]; 6]) {
+    st_x_s_step::<5>(x);
+    st_x_s_step::<4>(x);
+    st_x_s_step::<3>(x);
+    st_x_s_step::<2>(x);
+    st_x_s_step::<1>(x);
+}
+
+/// `X <- A_K X A_K^T` of [`st_x_s_lower`] (one function per segment: constant indices).
+#[inline(always)]
+fn st_x_s_step<const K: usize>(x: &mut [[f64; 6]; 6]) {
+    let p = const { PARENT[K] };
+    x[p][p] += 2.0 * x[K][p] + x[K][K];
+    for b in 0..p {
+        x[p][b] += x[K][b];
+    }
+    for a in p + 1..6 {
+        x[a][p] += if a < K { x[K][a] } else { x[a][K] };
+    }
+}
+
 /// `S^T X S` for a 6x6 matrix in absolute coordinates.
 #[inline]
 pub fn st_x_s(x: &[[f64; 6]; 6]) -> [[f64; 6]; 6] {
@@ -310,6 +343,41 @@ mod tests {
             }
         }
         let y = st_x_s(&x);
+        // the in-place lower-triangle form on the symmetric part of x
+        let mut sym = [[0.0; 6]; 6];
+        for i in 0..6 {
+            for j in 0..6 {
+                sym[i][j] = 0.5 * (x[i][j] + x[j][i]);
+            }
+        }
+        let ys = st_x_s(&sym);
+        let mut low = sym;
+        for i in 0..6 {
+            for j in i + 1..6 {
+                low[i][j] = f64::NAN; // not read
+            }
+        }
+        st_x_s_lower(&mut low);
+        for a in 0..6 {
+            for b in 0..=a {
+                assert!((low[a][b] - ys[a][b]).abs() < 1e-12, "{a} {b}");
+            }
+            for b in a + 1..6 {
+                assert!(low[a][b].is_nan(), "not written");
+            }
+        }
+        // the tree: abs_angles is th_k = th_parent + q_k, and ANCESTORS follows PARENT
+        let th = abs_angles(&q);
+        for k in 1..6 {
+            assert_eq!(th[k], th[PARENT[k]] + q[k]);
+            let mut chain = vec![];
+            let mut i = k;
+            while i != 0 {
+                i = PARENT[i];
+                chain.push(i);
+            }
+            assert_eq!(ANCESTORS[k], &chain[..]);
+        }
         for a in 0..6 {
             for b in 0..6 {
                 let mut acc = 0.0;

@@ -50,6 +50,25 @@ fn mass_matrix_symmetric_positive_definite() {
 }
 
 #[test]
+fn mass_matrix_has_the_sparsity_of_the_kinematic_tree() {
+    // the torso (q3) and the swing leg (q4..q6) hang from the hip side by side: no coupling,
+    // which the tree factorisation of the mass matrix relies on
+    let mut rng = Rng::new(12);
+    for p in param_sets() {
+        let m = Model::new(&p);
+        for j in 3..6 {
+            assert_eq!(m.d[2][j], 0.0);
+        }
+        for _ in 0..100 {
+            let mm = m.mass_matrix(&rng.any_config());
+            for j in 3..6 {
+                assert_eq!((mm[2][j], mm[j][2]), (0.0, 0.0));
+            }
+        }
+    }
+}
+
+#[test]
 fn mdot_minus_2c_is_skew() {
     let mut rng = Rng::new(2);
     for p in param_sets() {

@@ -9,7 +9,7 @@ use crate::contact::{self, reaction_force};
 pub use crate::contact::GroundReaction;
 use crate::dynamics::{Accel, Constraints, Model, StateTerms};
 use crate::impact;
-use crate::integrate::{dp_step, find_root, Dopri5, Method, StepError};
+use crate::integrate::{dp_step, find_root, DenseStep, Dopri5, Method, StepError};
 use crate::kinematics::{self, abs_angles, coeffs, point_pos, BodyPoint, Trig};
 use crate::params::{ParamError, Params};
 
@@ -327,6 +327,21 @@ const GEO_EPS: f64 = 1e-12;
 /// being at zero (they fire only if they get worse).
 pub const INIT_GEO_TOL: f64 = 1e-6;
 
+/// Pending band of a guard (its "zero").
+fn eps(model: &Model, g: G) -> f64 {
+    let w = model.mtot * model.p.g0;
+    match g {
+        G::FootRotation | G::HeelRotation => 1e-9 * w * model.p.l[0],
+        G::LiftOff | G::Slip => 1e-9 * w,
+        _ => GEO_EPS,
+    }
+}
+
+/// [`eps`] of every guard.
+fn guard_eps(model: &Model) -> [f64; NG] {
+    GUARDS.map(|g| eps(model, g))
+}
+
 fn is_geometric(g: G) -> bool {
     !matches!(g, G::FootRotation | G::HeelRotation | G::LiftOff | G::Slip)
 }
@@ -576,15 +591,6 @@ impl Biped {
         }
     }
 
-    /// Pending band of each guard (its "zero").
-    fn eps(&self, model: &Model, g: G) -> f64 {
-        let w = model.mtot * model.p.g0;
-        match g {
-            G::FootRotation | G::HeelRotation => 1e-9 * w * model.p.l[0],
-            G::LiftOff | G::Slip => 1e-9 * w,
-            _ => GEO_EPS,
-        }
-    }
 
     /// All guard values at `(t, y)` in the current mode (safe side > 0).
     fn guards(&self, model: &Model, input: &mut Input<'_>, t: f64, y: &Y) -> [f64; NG] {
@@ -655,14 +661,16 @@ impl Biped {
         };
         let model = &*model;
         let dp = Dopri5::new(self.tol);
+        let eps = guard_eps(model);
         let n0 = self.events.len();
-        let mut g_start = self.settle(&model, input)?;
+        let mut g_start = self.settle(model, input)?;
         if self.stop_on_event && self.events.len() > n0 {
             return Ok(());
         }
         // safeguard against event loops that make no progress in time
         let mut same_time = 0u32;
         let mut last_event_t = f64::NAN;
+        let mut st = DenseStep::default();
         'segment: while self.state.t < t_end {
             let cons = cons_of(self.state.foot, self.state.knee);
             let mut t = self.state.t;
@@ -674,7 +682,7 @@ impl Biped {
                 return Ok(()); // keep the state
             }
             if !(self.h > 0.0 && self.h.is_finite()) {
-                let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12(&model, cons, input, tt, yy, dy);
+                let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12(model, cons, input, tt, yy, dy);
                 self.h = dp.initial_step(&mut f, t, &y, &k1);
             }
             // guard states at the segment start
@@ -682,25 +690,24 @@ impl Biped {
             for &g in GUARDS.iter() {
                 if self.active(g) {
                     let v = g0[g as usize];
-                    gs[g as usize] = if v > self.eps(&model, g) { GState::Armed(t, v) } else { GState::Pending(t, v.min(0.0)) };
+                    gs[g as usize] = if v > eps[g as usize] { GState::Armed(t, v) } else { GState::Pending(t, v.min(0.0)) };
                 }
             }
             loop {
-                // the last right-hand side evaluated is the FSAL stage at the accepted step's end:
-                // keep it for the guards there and for the restart at the step end
-                let mut last: Option<Stage> = None;
-                let step = {
-                    let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, tt, yy, dy, &mut last);
-                    dp.step(&mut f, t, &y, &k1, self.h, t_end - t)
-                };
-                let (mut st, h_next) = match step {
-                    Ok(v) => v,
-                    Err(_) => {
-                        self.state.t = t;
-                        let (q, qd) = split(&y);
-                        self.state.q = q;
-                        self.state.qd = qd;
-                        return Ok(());
+                // the right-hand sides record themselves in `self.stage`: the last one evaluated is
+                // the FSAL stage at the step's end, kept for the guards there and for the restart
+                let h_next = {
+                    let stage = &mut self.stage;
+                    let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, tt, yy, dy, stage);
+                    match dp.step(&mut f, t, &y, &k1, self.h, t_end - t, &mut st) {
+                        Ok(h_next) => h_next,
+                        Err(_) => {
+                            self.state.t = t;
+                            let (q, qd) = split(&y);
+                            self.state.q = q;
+                            self.state.qd = qd;
+                            return Ok(());
+                        }
                     }
                 };
                 // a step in which a guard fires is located on the 4th-order dense output: a step by
@@ -713,17 +720,17 @@ impl Biped {
                     for js in 1..=ns {
                         let ts = if js == ns { st.t1() } else { st.t0 + st.h * js as f64 / ns as f64 };
                         let ys = st.eval(ts);
-                        let gv = match &last {
+                        let gv = match &self.stage {
                             Some(l) if js == ns && l.t == ts && l.y == ys => {
                                 let (q, _) = split(&ys);
                                 self.guards_from(model, &q, &l.acc)
                             }
-                            _ => self.guards(&model, input, ts, &ys),
+                            _ => self.guards(model, input, ts, &ys),
                         };
                         for &g in GUARDS.iter() {
                             let k = g as usize;
                             let v = gv[k];
-                            let eps = self.eps(&model, g);
+                            let eps = eps[k];
                             match gs[k] {
                                 GState::Inactive => {}
                                 GState::Pending(tp, vr) => {
@@ -742,7 +749,7 @@ impl Biped {
                                     if v <= 0.0 {
                                         let mut gf = |tt: f64| {
                                             let yy = st.eval(tt);
-                                            self.guards(&model, input, tt, &yy)[k]
+                                            self.guards(model, input, tt, &yy)[k]
                                         };
                                         let r = find_root(&mut gf, ta, ts, va, v, 1e-13);
                                         if fired.map_or(true, |(tf, _)| r.t_hi < tf) {
@@ -759,8 +766,10 @@ impl Biped {
                         }
                     }
                     if fired.is_some() && st.method == Method::Rk4 {
-                        let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, tt, yy, dy, &mut last);
-                        let redo = dp_step(&mut f, st.t0, &st.y0, &k1, st.h).3;
+                        let stage = &mut self.stage;
+                        let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12_stage(model, cons, input, tt, yy, dy, stage);
+                        let mut redo = DenseStep::default();
+                        dp_step(&mut f, st.t0, &st.y0, &k1, st.h, &mut redo);
                         if redo.y1.iter().chain(redo.f1.iter()).all(|v| v.is_finite()) {
                             st = redo;
                             gs = gs_start;
@@ -772,9 +781,10 @@ impl Biped {
                 if let Some((te, g)) = fired {
                     // exact event state: a final short step from the step start to the event time
                     let ye = if te > st.t0 {
-                        let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12(&model, cons, input, tt, yy, dy);
-                        let (y1, _, _, _) = dp_step(&mut f, st.t0, &st.y0, &k1, te - st.t0);
-                        if y1.iter().all(|v| v.is_finite()) { y1 } else { st.eval(te) }
+                        let mut f = |tt: f64, yy: &Y, dy: &mut Y| rhs12(model, cons, input, tt, yy, dy);
+                        let mut short = DenseStep::default();
+                        dp_step(&mut f, st.t0, &st.y0, &k1, te - st.t0, &mut short);
+                        if short.y1.iter().all(|v| v.is_finite()) { short.y1 } else { st.eval(te) }
                     } else {
                         st.y0
                     };
@@ -793,8 +803,8 @@ impl Biped {
                         same_time = 0;
                         last_event_t = te;
                     }
-                    self.apply(&model, input, g)?;
-                    g_start = self.settle(&model, input)?;
+                    self.apply(model, input, g)?;
+                    g_start = self.settle(model, input)?;
                     if self.stop_on_event {
                         return Ok(());
                     }
@@ -809,7 +819,6 @@ impl Biped {
                 y = st.y1;
                 k1 = st.f1;
                 let (q, qd) = split(&y);
-                self.stage = last;
                 self.state.t = t;
                 self.state.q = q;
                 self.state.qd = qd;
@@ -831,7 +840,7 @@ impl Biped {
             let held = model.accel(&self.state.q, &self.state.qd, &tau, &d, Constraints { foot: true, knee: self.state.knee == Knee::Locked });
             // clearly pressed (the holding moment is below the zero band); inside the band the
             // pending heel-contact guard decides from the motion
-            if self.state.qd[0] > 0.0 || held.lambda_foot < -self.eps(model, G::FootRotation) {
+            if self.state.qd[0] > 0.0 || held.lambda_foot < -eps(model, G::FootRotation) {
                 self.state.last_event_time = self.state.t;
                 self.heel_contact(model, input)?;
             }
@@ -841,7 +850,7 @@ impl Biped {
             let (gv, acc) = self.eval(model, input, self.state.t, &y);
             let mut hit = None;
             for &g in ENTRY_PRIORITY.iter() {
-                let thr = if is_geometric(g) { INIT_GEO_TOL } else { self.eps(model, g) };
+                let thr = if is_geometric(g) { INIT_GEO_TOL } else { eps(model, g) };
                 if self.active(g) && gv[g as usize] < -thr {
                     hit = Some(g);
                     break;
@@ -928,7 +937,7 @@ impl Biped {
         let a = model.accel(&self.state.q, &self.state.qd, &tau, &d, Constraints { foot: true, knee: self.state.knee == Knee::Locked });
         let f = reaction_force(model, &a);
         let lam = a.lambda_foot;
-        let eps = self.eps(model, G::FootRotation);
+        let eps = eps(model, G::FootRotation);
         let zeno = self.foot_events.len() > 50;
         if zeno && !self.zeno_hold {
             self.zeno_hold = true;

@@ -60,24 +60,34 @@ pub enum Method {
     Rk4,
 }
 
-/// One accepted step with its dense output.
+/// One step with its dense output, written in place by [`dp_step`] and [`rk4_step`].
 #[derive(Clone, Debug)]
 pub struct DenseStep<const N: usize> {
     pub t0: f64,
     pub h: f64,
     pub y0: [f64; N],
     pub y1: [f64; N],
+    /// `f(t0, y0)`.
+    pub f0: [f64; N],
     /// `f(t0 + h, y1)` (FSAL: the first stage of the next step).
     pub f1: [f64; N],
     pub method: Method,
-    r: [[f64; N]; 5],
+    /// Dormand-Prince's quartic term of the dense output (zero for [`Method::Rk4`]).
+    r4: [f64; N],
+}
+
+impl<const N: usize> Default for DenseStep<N> {
+    fn default() -> Self {
+        DenseStep { t0: 0.0, h: 0.0, y0: [0.0; N], y1: [0.0; N], f0: [0.0; N], f1: [0.0; N], method: Method::DormandPrince5, r4: [0.0; N] }
+    }
 }
 
 impl<const N: usize> DenseStep<N> {
     pub fn t1(&self) -> f64 {
         self.t0 + self.h
     }
-    /// Continuous extension (4th order) at `t` in `[t0, t0 + h]`.
+    /// Continuous extension at `t` in `[t0, t0 + h]`: the cubic Hermite interpolant of the step's
+    /// ends plus, for Dormand-Prince, Hairer's quartic term (4th order).
     #[inline]
     pub fn eval(&self, t: f64) -> [f64; N] {
         if t >= self.t0 + self.h {
@@ -85,36 +95,26 @@ impl<const N: usize> DenseStep<N> {
         }
         let s = (t - self.t0) / self.h;
         let s1 = 1.0 - s;
+        let h = self.h;
         let mut y = [0.0; N];
         for i in 0..N {
-            y[i] = self.r[0][i] + s * (self.r[1][i] + s1 * (self.r[2][i] + s * (self.r[3][i] + s1 * self.r[4][i])));
+            let ydiff = self.y1[i] - self.y0[i];
+            let bspl = h * self.f0[i] - ydiff;
+            let r3 = ydiff - h * self.f1[i] - bspl;
+            y[i] = self.y0[i] + s * (ydiff + s1 * (bspl + s * (r3 + s1 * self.r4[i])));
         }
         y
     }
 }
 
-/// The cubic Hermite part of the dense output's coefficients (`r[0..4]` of component `i`) from the
-/// step's ends `y0`, `y1` and their derivatives `f0`, `f1`; Dormand-Prince adds `r[4]`.
-#[inline]
-fn hermite<const N: usize>(r: &mut [[f64; N]; 5], i: usize, y0: f64, y1: f64, f0: f64, f1: f64, h: f64) {
-    let ydiff = y1 - y0;
-    let bspl = h * f0 - ydiff;
-    r[0][i] = y0;
-    r[1][i] = ydiff;
-    r[2][i] = bspl;
-    r[3][i] = ydiff - h * f1 - bspl;
-}
-
-/// Raw DP5 step from `(t, y)` with first stage `k1 = f(t, y)`; returns `(y1, f(t+h, y1), err_vec,
-/// dense)`.
-#[allow(clippy::type_complexity)]
-pub fn dp_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f64; N], h: f64) -> ([f64; N], [f64; N], [f64; N], DenseStep<N>) {
+/// Raw DP5 step from `(t, y)` with first stage `k1 = f(t, y)` into `out` (`y1`, `f(t+h, y1)`,
+/// dense output); returns the error vector.
+pub fn dp_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f64; N], h: f64, out: &mut DenseStep<N>) -> [f64; N] {
     let mut k2 = [0.0; N];
     let mut k3 = [0.0; N];
     let mut k4 = [0.0; N];
     let mut k5 = [0.0; N];
     let mut k6 = [0.0; N];
-    let mut k7 = [0.0; N];
     let mut yt = [0.0; N];
     for i in 0..N {
         yt[i] = y[i] + h * A21 * k1[i];
@@ -136,33 +136,34 @@ pub fn dp_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f
         yt[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
     }
     f(t + h, &yt, &mut k6);
-    let mut y1 = [0.0; N];
     for i in 0..N {
-        y1[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+        out.y1[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
     }
-    f(t + h, &y1, &mut k7);
+    f(t + h, &out.y1, &mut out.f1);
+    let k7 = &out.f1;
     let mut err = [0.0; N];
-    let mut r = [[0.0; N]; 5];
     for i in 0..N {
         err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
-        hermite(&mut r, i, y[i], y1[i], k1[i], k7[i], h);
-        r[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
+        out.r4[i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
     }
-    let dense = DenseStep { t0: t, h, y0: *y, y1, f1: k7, method: Method::DormandPrince5, r };
-    (y1, k7, err, dense)
+    out.t0 = t;
+    out.h = h;
+    out.y0 = *y;
+    out.f0 = *k1;
+    out.method = Method::DormandPrince5;
+    err
 }
 
 /// Raw step of the classical Runge-Kutta method of order 4 from `(t, y)` with `k1 = f(t, y)`,
 /// with an embedded third-order solution that uses the FSAL stage `k5 = f(t + h, y1)`: weights
 /// `(1/6, 1/3, 1/3, 0, 1/6)` (the third-order conditions leave `b4 + b5 = 1/6` free), so the
-/// error estimate is `h (k4 - k5) / 6`. Four new right-hand sides. Returns `(y1, k5, err_vec,
-/// dense)`, the dense output being the cubic Hermite interpolant of the step's ends.
-#[allow(clippy::type_complexity)]
-pub fn rk4_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f64; N], h: f64) -> ([f64; N], [f64; N], [f64; N], DenseStep<N>) {
+/// error estimate is `h (k4 - k5) / 6`. Four new right-hand sides. Writes `y1`, `k5` and the
+/// dense output (the cubic Hermite interpolant of the step's ends) into `out`; returns the error
+/// vector.
+pub fn rk4_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f64; N], h: f64, out: &mut DenseStep<N>) -> [f64; N] {
     let mut k2 = [0.0; N];
     let mut k3 = [0.0; N];
     let mut k4 = [0.0; N];
-    let mut k5 = [0.0; N];
     let mut yt = [0.0; N];
     let hh = 0.5 * h;
     for i in 0..N {
@@ -177,20 +178,22 @@ pub fn rk4_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[
         yt[i] = y[i] + h * k3[i];
     }
     f(t + h, &yt, &mut k4);
-    let mut y1 = [0.0; N];
     let h6 = h / 6.0;
     for i in 0..N {
-        y1[i] = y[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+        out.y1[i] = y[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
     }
-    f(t + h, &y1, &mut k5);
+    f(t + h, &out.y1, &mut out.f1);
     let mut err = [0.0; N];
-    let mut r = [[0.0; N]; 5];
     for i in 0..N {
-        err[i] = h6 * (k4[i] - k5[i]);
-        hermite(&mut r, i, y[i], y1[i], k1[i], k5[i], h);
+        err[i] = h6 * (k4[i] - out.f1[i]);
     }
-    let dense = DenseStep { t0: t, h, y0: *y, y1, f1: k5, method: Method::Rk4, r };
-    (y1, k5, err, dense)
+    out.t0 = t;
+    out.h = h;
+    out.y0 = *y;
+    out.f0 = *k1;
+    out.r4 = [0.0; N];
+    out.method = Method::Rk4;
+    err
 }
 
 /// Error-controlled Dormand-Prince 5(4).
@@ -253,10 +256,12 @@ impl Dopri5 {
         if h.is_finite() && h > 0.0 { h } else { 1e-6 }
     }
 
-    /// Takes one accepted step from `(t, y)` (with `k1 = f(t, y)`), trying `h_try` first and never
-    /// going beyond `t + h_limit`. Returns the step and the proposed next step size. A step cut
-    /// to `h_limit` is first tried by [`rk4_step`] (see the module documentation); the proposal
-    /// after it is the step size it was cut from.
+    /// Takes one accepted step from `(t, y)` (with `k1 = f(t, y)`) into `out`, trying `h_try`
+    /// first and never going beyond `t + h_limit`. Returns the proposed next step size. A step
+    /// cut to `h_limit` is first tried by [`rk4_step`] (see the module documentation); the
+    /// proposal after it is the step size it was cut from. On an error `out` holds the last
+    /// attempt.
+    #[allow(clippy::too_many_arguments)]
     pub fn step<const N: usize>(
         &self,
         f: &mut Rhs<'_, N>,
@@ -265,22 +270,23 @@ impl Dopri5 {
         k1: &[f64; N],
         h_try: f64,
         h_limit: f64,
-    ) -> Result<(DenseStep<N>, f64), StepError> {
+        out: &mut DenseStep<N>,
+    ) -> Result<f64, StepError> {
         let mut h = h_try.min(self.h_max).max(self.h_min);
         if h >= h_limit && h_limit > 0.0 {
-            let (_y1, _k5, e, dense) = rk4_step(f, t, y, k1, h_limit);
-            let err = self.err_norm(y, &dense.y1, &e);
-            if err <= 1.0 && dense.y1.iter().chain(dense.f1.iter()).all(|v| v.is_finite()) {
-                return Ok((dense, h));
+            let e = rk4_step(f, t, y, k1, h_limit, out);
+            let err = self.err_norm(y, &out.y1, &e);
+            if err <= 1.0 && out.y1.iter().chain(out.f1.iter()).all(|v| v.is_finite()) {
+                return Ok(h);
             }
         }
         let mut rejected = false;
         loop {
             let clamped = h >= h_limit;
             let hs = if clamped { h_limit } else { h };
-            let (_y1, _k7, e, dense) = dp_step(f, t, y, k1, hs);
-            let err = self.err_norm(y, &dense.y1, &e);
-            let finite = err.is_finite() && dense.y1.iter().all(|v| v.is_finite()) && dense.f1.iter().all(|v| v.is_finite());
+            let e = dp_step(f, t, y, k1, hs, out);
+            let err = self.err_norm(y, &out.y1, &e);
+            let finite = err.is_finite() && out.y1.iter().all(|v| v.is_finite()) && out.f1.iter().all(|v| v.is_finite());
             if finite && err <= 1.0 {
                 let fac = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
                 let fac = if rejected { fac.min(1.0) } else { fac };
@@ -288,7 +294,7 @@ impl Dopri5 {
                 if clamped {
                     h_next = h_next.max(h.min(self.h_max));
                 }
-                return Ok((dense, h_next));
+                return Ok(h_next);
             }
             rejected = true;
             let fac = if finite { (0.9 * err.powf(-0.2)).clamp(0.1, 0.9) } else { 0.25 };
@@ -383,14 +389,16 @@ pub fn solve<const N: usize>(
     let mut h = dp.initial_step(f, t, &y, &k1);
     let mut steps = 0;
     let mut g_prev = guard.as_mut().map(|g| g(t, &y)).unwrap_or(1.0);
+    let mut st = DenseStep::default();
     while t < t1 {
-        let (mut st, hn) = dp.step(f, t, &y, &k1, h, t1 - t)?;
+        let hn = dp.step(f, t, &y, &k1, h, t1 - t, &mut st)?;
         steps += 1;
         if let Some(g) = guard.as_mut() {
             let mut g1 = g(st.t1(), &st.y1);
             if g_prev > 0.0 && g1 <= 0.0 && st.method == Method::Rk4 {
                 // locate on the 4th-order dense output
-                st = dp_step(f, st.t0, &st.y0, &k1, st.h).3;
+                let (t0, y0, h) = (st.t0, st.y0, st.h);
+                dp_step(f, t0, &y0, &k1, h, &mut st);
                 g1 = g(st.t1(), &st.y1);
             }
             if g_prev > 0.0 && g1 <= 0.0 {
@@ -428,10 +436,12 @@ mod tests {
             let mut f = osc;
             let mut k1 = [0.0; 2];
             f(t, &y, &mut k1);
+            let mut d = DenseStep::default();
             for _ in 0..n {
-                let (y1, k7, _, _) = dp_step(&mut f, t, &y, &k1, h);
-                y = y1;
-                k1 = k7;
+                dp_step(&mut f, t, &y, &k1, h, &mut d);
+                assert_eq!((d.method, d.t0, d.h, d.y0, d.f0), (Method::DormandPrince5, t, h, y, k1));
+                y = d.y1;
+                k1 = d.f1;
                 t += h;
             }
             ((y[0] - 2.0f64.cos()).powi(2) + (y[1] + 2.0f64.sin()).powi(2)).sqrt()
@@ -453,7 +463,7 @@ mod tests {
         let mut k1 = [0.0; 2];
         f(0.0, &y, &mut k1);
         let e = |h: f64, f: &mut dyn FnMut(f64, &[f64; 2], &mut [f64; 2])| {
-            let (_, _, err, _) = dp_step(f, 0.0, &y, &k1, h);
+            let err = dp_step(f, 0.0, &y, &k1, h, &mut DenseStep::default());
             (err[0].powi(2) + err[1].powi(2)).sqrt()
         };
         let r = (e(0.2, &mut f) / e(0.1, &mut f)).log2();
@@ -469,12 +479,15 @@ mod tests {
             let mut f = osc;
             let mut k1 = [0.0; 2];
             f(t, &y, &mut k1);
+            let mut d = DenseStep::default();
             for _ in 0..n {
-                let (y1, k5, _, d) = rk4_step(&mut f, t, &y, &k1, h);
-                assert_eq!(d.method, Method::Rk4);
-                assert_eq!((d.y1, d.f1), (y1, k5));
-                y = y1;
-                k1 = k5;
+                rk4_step(&mut f, t, &y, &k1, h, &mut d);
+                assert_eq!((d.method, d.t0, d.h, d.y0, d.f0), (Method::Rk4, t, h, y, k1));
+                let mut f1 = [0.0; 2];
+                osc(t + h, &d.y1, &mut f1);
+                assert_eq!(d.f1, f1, "FSAL stage");
+                y = d.y1;
+                k1 = d.f1;
                 t += h;
             }
             ((y[0] - 2.0f64.cos()).powi(2) + (y[1] + 2.0f64.sin()).powi(2)).sqrt()
@@ -487,7 +500,7 @@ mod tests {
         let mut k1 = [0.0; 2];
         osc(0.0, &y, &mut k1);
         let e = |h: f64| {
-            let (_, _, err, _) = rk4_step(&mut osc, 0.0, &y, &k1, h);
+            let err = rk4_step(&mut osc, 0.0, &y, &k1, h, &mut DenseStep::default());
             (err[0].powi(2) + err[1].powi(2)).sqrt()
         };
         let r = (e(0.2) / e(0.1)).log2();
@@ -496,14 +509,14 @@ mod tests {
         // so the estimate h (k4 - k5) / 6 is h^4/72 + O(h^5)
         let mut expo = |_t: f64, y: &[f64; 1], dy: &mut [f64; 1]| dy[0] = y[0];
         let h = 1e-2;
-        let (_, _, err, _) = rk4_step(&mut expo, 0.0, &[1.0], &[1.0], h);
+        let err = rk4_step(&mut expo, 0.0, &[1.0], &[1.0], h, &mut DenseStep::default());
         let rel = (err[0] - h.powi(4) / 72.0).abs() / (h.powi(4) / 72.0);
         assert!(rel < 0.01, "{rel}");
     }
 
     #[test]
     fn each_attempt_evaluates_two_stages_at_its_end_the_fsal_one_last() {
-        // `hybrid` relies on this to give the FSAL stage at a communication point exact trigonometry
+        // `hybrid` keeps the last evaluation as the FSAL stage for the restart at the step end
         let y = [1.0, 0.0];
         let mut k1 = [0.0; 2];
         osc(0.0, &y, &mut k1);
@@ -514,9 +527,10 @@ mod tests {
                 calls.push((t, *y));
                 osc(t, y, dy);
             };
-            let d = match method {
-                Method::DormandPrince5 => dp_step(&mut f, 0.0, &y, &k1, h).3,
-                Method::Rk4 => rk4_step(&mut f, 0.0, &y, &k1, h).3,
+            let mut d = DenseStep::default();
+            match method {
+                Method::DormandPrince5 => dp_step(&mut f, 0.0, &y, &k1, h, &mut d),
+                Method::Rk4 => rk4_step(&mut f, 0.0, &y, &k1, h, &mut d),
             };
             let at_end: Vec<_> = calls.iter().filter(|c| c.0 == 0.0 + h).collect();
             assert_eq!(at_end.len(), 2, "{method:?}");
@@ -529,17 +543,18 @@ mod tests {
             n += 1;
             osc(t, y, dy);
         };
-        let (d, h_next) = dp.step(&mut f, 0.0, &y, &k1, 0.05, 0.01).unwrap();
+        let mut d = DenseStep::default();
+        let h_next = dp.step(&mut f, 0.0, &y, &k1, 0.05, 0.01, &mut d).unwrap();
         assert_eq!((d.method, d.h, h_next, n), (Method::Rk4, 0.01, 0.05, 4));
         n = 0;
         let mut f = |t: f64, y: &[f64; 2], dy: &mut [f64; 2]| {
             n += 1;
             osc(t, y, dy);
         };
-        let (d, _) = dp.step(&mut f, 0.0, &y, &k1, 0.05, 0.04).unwrap();
+        dp.step(&mut f, 0.0, &y, &k1, 0.05, 0.04, &mut d).unwrap();
         assert_eq!((d.method, d.h, n), (Method::DormandPrince5, 0.04, 4 + 6), "RK4 at 0.04 misses 1e-9");
         // not cut: Dormand-Prince straight away
-        let (d, _) = dp.step(&mut osc, 0.0, &y, &k1, 0.01, 0.05).unwrap();
+        dp.step(&mut osc, 0.0, &y, &k1, 0.01, 0.05, &mut d).unwrap();
         assert_eq!(d.method, Method::DormandPrince5);
     }
 
@@ -550,7 +565,8 @@ mod tests {
         let mut k1 = [0.0; 2];
         f(0.0, &y, &mut k1);
         let h = 0.1;
-        let (_, _, _, d) = dp_step(&mut f, 0.0, &y, &k1, h);
+        let mut d = DenseStep::default();
+        dp_step(&mut f, 0.0, &y, &k1, h, &mut d);
         let mut maxe: f64 = 0.0;
         for i in 0..=10 {
             let t = h * i as f64 / 10.0;
@@ -561,12 +577,42 @@ mod tests {
         let e0 = d.eval(0.0);
         assert_eq!(e0, y);
         // and it converges like h^5 locally
-        let (_, _, _, d2) = dp_step(&mut f, 0.0, &y, &k1, h / 2.0);
+        let mut d2 = DenseStep::default();
+        dp_step(&mut f, 0.0, &y, &k1, h / 2.0, &mut d2);
         let t = h / 2.0 * 0.37;
         let err2 = (d2.eval(t)[0] - t.cos()).abs();
         let t = h * 0.37;
         let err1 = (d.eval(t)[0] - t.cos()).abs();
         assert!(err1 / err2 > 16.0, "{}", err1 / err2);
+    }
+
+    #[test]
+    fn rk4_dense_output_is_the_cubic_hermite_interpolant() {
+        let y = [1.0, 0.0];
+        let mut k1 = [0.0; 2];
+        osc(0.0, &y, &mut k1);
+        let mut d = DenseStep::default();
+        let h = 0.1;
+        rk4_step(&mut osc, 0.0, &y, &k1, h, &mut d);
+        assert_eq!(d.eval(0.0), y);
+        assert_eq!(d.eval(h), d.y1);
+        // its derivative at the ends is f0 and f1
+        let dt = 1e-6;
+        for (t, f) in [(dt, d.f0), (h - dt, d.f1)] {
+            let (a, b) = (d.eval(t - dt), d.eval(t + dt));
+            for i in 0..2 {
+                assert!(((b[i] - a[i]) / (2.0 * dt) - f[i]).abs() < 1e-5, "{t} {i}");
+            }
+        }
+        // and its error is O(h^4) in the step (cubic)
+        let err = |d: &DenseStep<2>, h: f64| {
+            let t = 0.37 * h;
+            (d.eval(t)[0] - t.cos()).abs().max((d.eval(t)[1] + t.sin()).abs())
+        };
+        let mut d2 = DenseStep::default();
+        rk4_step(&mut osc, 0.0, &y, &k1, h / 2.0, &mut d2);
+        let order = (err(&d, h) / err(&d2, h / 2.0)).log2();
+        assert!(order > 3.6 && order < 4.6, "{order}");
     }
 
     #[test]

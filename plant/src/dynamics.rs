@@ -35,8 +35,10 @@ pub struct Model {
     pub d: [[f64; 6]; 6],
     /// `b_j = sum_k m_k a_kj` (first moments).
     pub b: [f64; 6],
-    /// `b_j g0`.
-    pub bg: [f64; 6],
+    /// `b_j g0 cos phi` and `b_j g0 sin phi`: the gravity force on `th_j` is
+    /// `gc_j cos th_j + gs_j sin th_j`.
+    pub gc: [f64; 6],
+    pub gs: [f64; 6],
     pub mtot: f64,
     /// Gravity vector in the slope frame, `g0 (sin phi, -cos phi)`.
     pub grav: [f64; 2],
@@ -125,8 +127,8 @@ impl Model {
             }
         }
         let (sphi, cphi) = p.phi.sin_cos();
-        let bg = b.map(|b| b * p.g0);
-        Model { p: p.clone(), d, b, bg, mtot: p.total_mass(), grav: [p.g0 * sphi, -p.g0 * cphi], cphi, sphi }
+        let (gc, gs) = (b.map(|b| b * p.g0 * cphi), b.map(|b| b * p.g0 * sphi));
+        Model { p: p.clone(), d, b, gc, gs, mtot: p.total_mass(), grav: [p.g0 * sphi, -p.g0 * cphi], cphi, sphi }
     }
 
     /// `D(th)` in absolute coordinates.
@@ -144,21 +146,43 @@ impl Model {
         dm
     }
 
-    /// The lower triangle of `M = S^T D S` (the upper one is zero).
+    /// The lower triangle of `M = S^T D S` into `m` (the upper one is not written), and the
+    /// bias `C(q, qd) qd + g(q)` (no spring, absolute-angle form mapped by `S^T`): one pass over
+    /// the coupled segment pairs.
     #[inline(always)]
-    fn mass_matrix_lower(&self, t: &Trig) -> [[f64; 6]; 6] {
-        let mut m = [[0.0; 6]; 6];
+    fn mass_and_bias(&self, t: &Trig, thd: &[f64; 6], m: &mut [[f64; 6]; 6]) -> [f64; 6] {
+        let mut h = self.gravity_abs(t);
+        let w2 = thd.map(|w| w * w);
         for i in 0..6 {
             m[i][i] = self.d[i][i];
         }
-        for_each_pair!(|i, j| m[j][i] = self.d[i][j] * (t.c[i] * t.c[j] + t.s[i] * t.s[j]));
-        st_x_s_lower(&mut m);
-        m
+        for j in 3..6 {
+            m[j][2] = 0.0; // the torso and the swing leg are not coupled
+        }
+        for_each_pair!(|i, j| {
+            let (ci, si, cj, sj) = (t.c[i], t.s[i], t.c[j], t.s[j]);
+            let dij = self.d[i][j];
+            // D_ij = d_ij cos(th_i - th_j)
+            m[j][i] = dij * (ci * cj + si * sj);
+            // C_abs thd: sum_j P_ij thd_j^2 with the antisymmetric P_ij = d_ij sin(th_i - th_j)
+            let p = dij * (si * cj - ci * sj);
+            h[i] += p * w2[j];
+            h[j] -= p * w2[i];
+        });
+        st_x_s_lower(m);
+        st_mul(&h)
+    }
+
+    /// Gravity forces on the absolute angles, `b_i g0 cos(th_i - phi)`.
+    #[inline(always)]
+    fn gravity_abs(&self, t: &Trig) -> [f64; 6] {
+        std::array::from_fn(|i| self.gc[i] * t.c[i] + self.gs[i] * t.s[i])
     }
 
     #[inline]
     pub fn mass_matrix_t(&self, t: &Trig) -> [[f64; 6]; 6] {
-        let mut m = self.mass_matrix_lower(t);
+        let mut m = [[0.0; 6]; 6];
+        self.mass_and_bias(t, &[0.0; 6], &mut m);
         for i in 0..6 {
             for j in i + 1..6 {
                 m[i][j] = m[j][i];
@@ -186,32 +210,9 @@ impl Model {
         st_x_s(&ca)
     }
 
-    /// `C(q, qd) qd + g(q)` (no spring), absolute-angle form mapped by `S^T`.
-    #[inline(always)]
-    pub fn bias_t(&self, t: &Trig, thd: &[f64; 6]) -> [f64; 6] {
-        let mut h = [0.0; 6];
-        for i in 0..6 {
-            // gravity: b_i g0 cos(th_i - phi)
-            h[i] = self.bg[i] * (t.c[i] * self.cphi + t.s[i] * self.sphi);
-        }
-        let w2 = [thd[0] * thd[0], thd[1] * thd[1], thd[2] * thd[2], thd[3] * thd[3], thd[4] * thd[4], thd[5] * thd[5]];
-        for_each_pair!(|i, j| {
-            // C_abs thd: sum_j P_ij thd_j^2 with the antisymmetric P_ij = d_ij sin(th_i - th_j)
-            let p = self.d[i][j] * (t.s[i] * t.c[j] - t.c[i] * t.s[j]);
-            h[i] += p * w2[j];
-            h[j] -= p * w2[i];
-        });
-        st_mul(&h)
-    }
-
     /// Gravity vector `g(q) = dV_g/dq` (without the spring).
     pub fn gravity_vector(&self, q: &[f64; 6]) -> [f64; 6] {
-        let t = Trig::from_q(q);
-        let mut h = [0.0; 6];
-        for i in 0..6 {
-            h[i] = self.bg[i] * (t.c[i] * self.cphi + t.s[i] * self.sphi);
-        }
-        st_mul(&h)
+        st_mul(&self.gravity_abs(&Trig::from_q(q)))
     }
 
     /// Ankle spring torque (eq. 2) on joint 2.
@@ -264,7 +265,7 @@ impl Model {
     pub fn state_terms_into(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints, out: &mut StateTerms) {
         let trig = Trig::from_q(q);
         let thd = abs_angles(qd);
-        out.factor.l = self.mass_matrix_lower(&trig);
+        out.bias = self.mass_and_bias(&trig, &thd, &mut out.factor.l);
         let a = &mut out.factor.l;
         // rows 1 and 5 of the symmetric M from its lower triangle
         out.m0 = [a[0][0], a[1][0], a[2][0], a[3][0], a[4][0], a[5][0]];
@@ -272,7 +273,6 @@ impl Model {
         mask_held(a, |i| cons.held(i));
         out.factor_ok = out.factor.factor();
         out.cons = cons;
-        out.bias = self.bias_t(&trig, &thd);
         out.trig = trig;
         out.thd = thd;
         out.spring = self.spring_torque(q);

@@ -582,3 +582,19 @@ fn random_call_sequences_never_crash() {
         eprintln!("{}: 50000 calls, {ok} succeeded, {refused} refused", fmu.display());
     }
 }
+
+#[test]
+fn a_closed_stdout_ends_biped_quietly() {
+    // `biped ... | head`: the reader goes away before biped prints (the experiment takes a while).
+    let mut child = Command::new(env!("CARGO_BIN_EXE_biped"))
+        .args(["experiment", "disturbance", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run biped");
+    drop(child.stdout.take());
+    let o = child.wait_with_output().expect("wait for biped");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "biped panicked on a closed stdout: {err}");
+    assert_eq!(o.status.code(), Some(141), "stderr: {err}");
+}

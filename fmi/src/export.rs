@@ -70,18 +70,27 @@ pub unsafe fn with_instance<M: CoSimModel>(c: fmi2Component, function: &'static 
         inst.trace(function);
         if inst.state() == crate::instance::State::Fatal {
             // Only fmi2FreeInstance is allowed; it does not come through here.
-            return inst.fail(function, "not allowed in state Fatal");
+            return refuse_fatal(inst, function);
         }
         f(&mut *inst)
     }));
     match r {
         Ok(s) => s,
-        Err(p) => {
-            let msg = format!("panic inside the FMU: {}", panic_message(&*p));
-            let _ = catch_unwind(AssertUnwindSafe(|| inst.fatal(function, &msg)));
-            fmi2Fatal
-        }
+        Err(p) => panicked(inst, function, p),
     }
+}
+
+#[cold]
+fn refuse_fatal<M: CoSimModel>(inst: &mut Instance<M>, function: &str) -> fmi2Status {
+    inst.fail(function, "not allowed in state Fatal")
+}
+
+/// A panic of `function` was caught: the instance becomes fatal (logged).
+#[cold]
+fn panicked<M: CoSimModel>(inst: &mut Instance<M>, function: &str, p: Box<dyn std::any::Any + Send>) -> fmi2Status {
+    let msg = format!("panic inside the FMU: {}", panic_message(&*p));
+    let _ = catch_unwind(AssertUnwindSafe(|| inst.fatal(function, &msg)));
+    fmi2Fatal
 }
 
 /// A C array as a slice; `None` for NULL with `n > 0` (or a misaligned or
@@ -127,6 +136,7 @@ pub unsafe fn str_arg<'a>(s: fmi2String) -> Option<&'a str> {
     unsafe { CStr::from_ptr(s) }.to_str().ok()
 }
 
+#[cold]
 fn null_array(inst: &mut Instance<impl CoSimModel>, function: &str, what: &str) -> fmi2Status {
     inst.fail(function, &format!("{what} is NULL (or misaligned) although its length is not 0"))
 }

@@ -33,9 +33,9 @@
 
 use crate::abi::*;
 use crate::logging::{Logger, ModelLog};
-use crate::model::{CoSimModel, ModelError, Severity, StepOutcome};
+use crate::model::{CoSimModel, ModelError, Severity, StepOutcome, Value};
 use crate::snapshot;
-use crate::vars::{VarType, Variable};
+use crate::vars::{Access, VarType};
 use std::collections::HashSet;
 use std::ffi::CString;
 use std::path::PathBuf;
@@ -100,6 +100,7 @@ impl Mask {
     }
 
     /// Is `s` in the set?
+    #[inline]
     pub fn contains(self, s: State) -> bool {
         self.0 & s.bit() != 0
     }
@@ -226,9 +227,6 @@ pub struct Instance<M: CoSimModel> {
     /// The `fmi2FMUstate` pointers this instance allocated and not yet freed.
     snapshots: HashSet<usize>,
     resources: Option<PathBuf>,
-    /// The undo log of the setters (empty between calls; kept for its
-    /// capacity, so that setting values does not allocate).
-    undo: Vec<(u32, Value<'static>)>,
 }
 
 /// Status of a model error.
@@ -245,13 +243,67 @@ fn worse(a: fmi2Status, b: fmi2Status) -> fmi2Status {
     a.max(b)
 }
 
-/// A value for one of the typed setters.
-#[derive(Debug, Clone, Copy)]
-enum Value<'a> {
-    Real(f64),
-    Integer(i32),
-    Boolean(bool),
-    String(&'a str),
+/// `out[i] = get(vrs[i])`.
+fn fill<T>(vrs: &[fmi2ValueReference], out: &mut [T], get: impl Fn(u32) -> T) {
+    for (o, &vr) in out.iter_mut().zip(vrs) {
+        *o = get(vr);
+    }
+}
+
+/// A value type of the typed setters: its FMI type, and how the values of a checked call
+/// reach the model.
+trait Scalar<'a>: Copy {
+    const TY: VarType;
+    fn value(self) -> Value<'a>;
+    fn write_one<M: CoSimModel>(model: &mut M, vr: u32, x: Self);
+    fn write<M: CoSimModel>(model: &mut M, vrs: &[fmi2ValueReference], values: &[Self]) {
+        for (&vr, &x) in vrs.iter().zip(values) {
+            Self::write_one(model, vr, x);
+        }
+    }
+}
+
+impl Scalar<'_> for f64 {
+    const TY: VarType = VarType::Real;
+    fn value(self) -> Value<'static> {
+        Value::Real(self)
+    }
+    fn write_one<M: CoSimModel>(model: &mut M, vr: u32, x: f64) {
+        model.set_real(vr, x);
+    }
+    fn write<M: CoSimModel>(model: &mut M, vrs: &[fmi2ValueReference], values: &[f64]) {
+        model.set_reals(vrs, values);
+    }
+}
+
+impl Scalar<'_> for i32 {
+    const TY: VarType = VarType::Integer;
+    fn value(self) -> Value<'static> {
+        Value::Integer(self)
+    }
+    fn write_one<M: CoSimModel>(model: &mut M, vr: u32, x: i32) {
+        model.set_integer(vr, x);
+    }
+}
+
+impl Scalar<'_> for bool {
+    const TY: VarType = VarType::Boolean;
+    fn value(self) -> Value<'static> {
+        Value::Boolean(self)
+    }
+    fn write_one<M: CoSimModel>(model: &mut M, vr: u32, x: bool) {
+        model.set_boolean(vr, x);
+    }
+}
+
+impl<'a> Scalar<'a> for &'a str {
+    const TY: VarType = VarType::String;
+    fn value(self) -> Value<'a> {
+        Value::String(self)
+    }
+    fn write_one<M: CoSimModel>(model: &mut M, vr: u32, x: &'a str) {
+        model.set_string(vr, x);
+    }
 }
 
 impl<M: CoSimModel> Instance<M> {
@@ -286,7 +338,7 @@ impl<M: CoSimModel> Instance<M> {
             }
         };
         logger.trace(&format!("{f}: {} instantiated (GUID {})", info.model_identifier, info.guid));
-        Some(Instance { model, core: Core::default(), logger, strings: Vec::new(), snapshots: HashSet::new(), resources, undo: Vec::new() })
+        Some(Instance { model, core: Core::default(), logger, strings: Vec::new(), snapshots: HashSet::new(), resources })
     }
 
     /// The model (read only).
@@ -320,6 +372,7 @@ impl<M: CoSimModel> Instance<M> {
     }
 
     /// Reports an error of `function` and returns `fmi2Error`.
+    #[cold]
     pub fn fail(&mut self, function: &str, message: &str) -> fmi2Status {
         self.logger.status(fmi2Error, &format!("{function}: {message}"));
         fmi2Error
@@ -333,12 +386,18 @@ impl<M: CoSimModel> Instance<M> {
     }
 
     /// Checks that `function` may be called in the current state.
+    #[inline]
     pub fn check_state(&mut self, function: &str, mask: Mask) -> Result<(), fmi2Status> {
         if mask.contains(self.core.state) {
             Ok(())
         } else {
-            Err(self.fail(function, &format!("not allowed in state {:?}", self.core.state)))
+            Err(self.wrong_state(function))
         }
+    }
+
+    #[cold]
+    fn wrong_state(&mut self, function: &str) -> fmi2Status {
+        self.fail(function, &format!("not allowed in state {:?}", self.core.state))
     }
 
     fn report(&mut self, function: &str, e: &ModelError) -> fmi2Status {
@@ -451,72 +510,52 @@ impl<M: CoSimModel> Instance<M> {
         fmi2OK
     }
 
-    /// The variable of value reference `vr`, which must be of type `ty` (`Err` logged).
-    /// On every get/set's path: the error is reported out of line.
+    /// Checks the state and the lengths of a get call and that every value reference is of a
+    /// variable of type `ty` (`Err` logged: why the first that is not is refused).
     #[inline]
-    fn variable(&mut self, function: &str, vr: fmi2ValueReference, ty: VarType) -> Result<&'static Variable, fmi2Status> {
-        match M::variables().by_vr(vr) {
-            Some(v) if v.ty == ty => Ok(v),
-            found => Err(self.bad_variable(function, vr, ty, found)),
-        }
-    }
-
-    #[cold]
-    fn bad_variable(&mut self, function: &str, vr: fmi2ValueReference, ty: VarType, found: Option<&Variable>) -> fmi2Status {
-        match found {
-            None => self.fail(function, &format!("unknown value reference {vr}")),
-            Some(v) => self.fail(function, &format!("value reference {vr} ({}) is of type {}, not {}", v.name, v.ty.name(), ty.name())),
-        }
-    }
-
-    /// Looks up every value reference, checking type; `Err` names the first bad one.
-    fn lookup(&mut self, function: &str, vrs: &[fmi2ValueReference], ty: VarType) -> Result<(), fmi2Status> {
-        for &vr in vrs {
-            self.variable(function, vr, ty)?;
-        }
-        Ok(())
-    }
-
     fn check_get(&mut self, function: &str, vrs: &[fmi2ValueReference], n_values: usize, ty: VarType) -> Result<(), fmi2Status> {
         self.check_state(function, masks::GET)?;
         if n_values != vrs.len() {
             return Err(self.fail(function, "value array and value-reference array differ in length"));
         }
-        self.lookup(function, vrs, ty)
+        let (table, need) = (M::variables(), Access::read(ty));
+        match vrs.iter().find(|&&vr| !table.access(vr).allows(need)) {
+            None => Ok(()),
+            Some(&vr) => Err(self.bad_variable(function, vr, ty)),
+        }
     }
 
-    /// The common getter: each value reference is checked as it is read (on an error the values
-    /// are undefined, as the standard allows).
-    fn get_values<T>(&mut self, function: &str, ty: VarType, vrs: &[fmi2ValueReference], values: &mut [T], get: impl Fn(&M, u32) -> T) -> fmi2Status {
-        if let Err(s) = self.check_state(function, masks::GET) {
+    /// Why `vr` is not a variable of type `ty` (unknown or of another type), reported; the status.
+    #[cold]
+    fn bad_variable(&mut self, function: &str, vr: fmi2ValueReference, ty: VarType) -> fmi2Status {
+        match M::variables().by_vr(vr) {
+            None => self.fail(function, &format!("unknown value reference {vr}")),
+            Some(v) => self.fail(function, &format!("value reference {vr} ({}) is of type {}, not {}", v.name, v.ty.name(), ty.name())),
+        }
+    }
+
+    /// The common getter: the whole call is checked, then the model reads the values.
+    fn get_values<T>(&mut self, function: &str, ty: VarType, vrs: &[fmi2ValueReference], values: &mut [T], read: impl FnOnce(&M, &[u32], &mut [T])) -> fmi2Status {
+        if let Err(s) = self.check_get(function, vrs, values.len(), ty) {
             return s;
         }
-        if values.len() != vrs.len() {
-            return self.fail(function, "value array and value-reference array differ in length");
-        }
-        let table = M::variables();
-        for (v, &vr) in values.iter_mut().zip(vrs) {
-            match table.by_vr(vr) {
-                Some(var) if var.ty == ty => *v = get(&self.model, vr),
-                found => return self.bad_variable(function, vr, ty, found),
-            }
-        }
+        read(&self.model, vrs, values);
         fmi2OK
     }
 
     /// `fmi2GetReal`.
     pub fn get_real(&mut self, vrs: &[fmi2ValueReference], values: &mut [f64]) -> fmi2Status {
-        self.get_values("fmi2GetReal", VarType::Real, vrs, values, M::get_real)
+        self.get_values("fmi2GetReal", VarType::Real, vrs, values, M::get_reals)
     }
 
     /// `fmi2GetInteger`.
     pub fn get_integer(&mut self, vrs: &[fmi2ValueReference], values: &mut [i32]) -> fmi2Status {
-        self.get_values("fmi2GetInteger", VarType::Integer, vrs, values, M::get_integer)
+        self.get_values("fmi2GetInteger", VarType::Integer, vrs, values, |m, vrs, out| fill(vrs, out, |vr| m.get_integer(vr)))
     }
 
     /// `fmi2GetBoolean`.
     pub fn get_boolean(&mut self, vrs: &[fmi2ValueReference], values: &mut [bool]) -> fmi2Status {
-        self.get_values("fmi2GetBoolean", VarType::Boolean, vrs, values, M::get_boolean)
+        self.get_values("fmi2GetBoolean", VarType::Boolean, vrs, values, |m, vrs, out| fill(vrs, out, |vr| m.get_boolean(vr)))
     }
 
     /// `fmi2GetString`: the returned C strings stay valid until the next
@@ -527,103 +566,48 @@ impl<M: CoSimModel> Instance<M> {
         Ok(self.strings.iter().map(|s| s.as_ptr()).collect())
     }
 
-    /// The variable `vr` may be written now? (`Err` logged, out of line.)
-    #[inline]
-    fn check_settable(&mut self, function: &str, v: &Variable) -> Result<(), fmi2Status> {
-        let ok = match self.core.state {
-            State::Instantiated | State::InitializationMode => v.settable_before_step_mode(),
-            State::StepComplete => v.settable_in_step_mode(),
-            _ => false,
-        };
-        if ok {
-            Ok(())
-        } else {
-            Err(self.not_settable(function, v))
-        }
-    }
-
-    #[cold]
-    fn not_settable(&mut self, function: &str, v: &Variable) -> fmi2Status {
-        let when = match self.core.state {
-            State::StepComplete => "after initialisation",
-            _ => "in this state",
-        };
-        self.fail(function, &format!("value reference {} ({}, causality {:?}, variability {:?}) cannot be set {when}", v.vr, v.name, v.causality, v.variability))
-    }
-
-    fn model_get(&self, vr: u32, like: &Value<'_>) -> Option<Value<'static>> {
-        match like {
-            Value::Real(_) => Some(Value::Real(self.model.get_real(vr))),
-            Value::Integer(_) => Some(Value::Integer(self.model.get_integer(vr))),
-            Value::Boolean(_) => Some(Value::Boolean(self.model.get_boolean(vr))),
-            Value::String(_) => None,
-        }
-    }
-
-    fn model_set(&mut self, vr: u32, v: Value<'_>) -> Result<(), ModelError> {
-        match v {
-            Value::Real(x) => self.model.set_real(vr, x),
-            Value::Integer(x) => self.model.set_integer(vr, x),
-            Value::Boolean(x) => self.model.set_boolean(vr, x),
-            Value::String(x) => self.model.set_string(vr, x),
-        }
-    }
-
-    /// The common setter (`values[i]` is the value of `vrs[i]`): state,
-    /// lookup, settability and value checks of *all* values first, then the
-    /// writes; if the model refuses one, the values written before it are
-    /// restored. Does not allocate (the undo log keeps its capacity).
-    fn set_values<'v, T: Copy>(&mut self, function: &str, ty: VarType, vrs: &[fmi2ValueReference], values: &[T], value: impl Fn(T) -> Value<'v>) -> fmi2Status {
+    /// The common setter (`values[i]` is the value of `vrs[i]`): all or nothing. Every value is
+    /// checked (the state, the value reference's type and settability in one table look-up, a
+    /// Real's finiteness, then the model's [`CoSimModel::check_value`]) before the model writes
+    /// them all, so a refused call changes nothing and no undo is needed.
+    fn set_values<'v, T: Scalar<'v>>(&mut self, function: &str, vrs: &[fmi2ValueReference], values: &[T]) -> fmi2Status {
         if let Err(s) = self.check_state(function, masks::SET) {
             return s;
         }
         if values.len() != vrs.len() {
             return self.fail(function, "value array and value-reference array differ in length");
         }
-        // every value checked before any is written: a predicate on the hot path, the reasons
-        // worked out (and reported) out of line for the first value it refuses
-        let table = M::variables();
-        let step_mode = self.core.state == State::StepComplete;
-        for (&vr, &x) in vrs.iter().zip(values) {
-            let finite = !matches!(value(x), Value::Real(r) if !r.is_finite());
-            let settable = table
-                .by_vr(vr)
-                .is_some_and(|v| v.ty == ty && if step_mode { v.settable_in_step_mode() } else { v.settable_before_step_mode() });
-            if !(finite && settable) {
-                return self.refuse_value(function, ty, vr, value(x));
-            }
-        }
+        let (table, need) = (M::variables(), Access::write(T::TY, self.core.state == State::StepComplete));
         let mut status = fmi2OK;
-        let mut undo = std::mem::take(&mut self.undo);
         for (&vr, &x) in vrs.iter().zip(values) {
-            let value = value(x);
-            let old = self.model_get(vr, &value);
-            match self.model_set(vr, value) {
-                Ok(()) => {}
-                Err(e) if e.severity == Severity::Warning => status = worse(status, self.report(function, &e)),
-                Err(e) => {
-                    self.undo = undo;
+            let value = x.value();
+            let finite = !matches!(value, Value::Real(r) if !r.is_finite());
+            if !(finite && table.access(vr).allows(need)) {
+                return self.refuse_value(function, T::TY, vr, value);
+            }
+            if let Err(e) = self.model.check_value(vr, value) {
+                if e.severity != Severity::Warning {
                     return self.refused(function, vr, e);
                 }
-            }
-            if let Some(old) = old {
-                undo.push((vr, old));
+                status = worse(status, self.report(function, &e));
             }
         }
-        undo.clear();
-        self.undo = undo;
+        T::write(&mut self.model, vrs, values);
         status
     }
 
     /// Why [`Self::set_values`] refuses to write `v` to `vr`, reported; the status.
     #[cold]
     fn refuse_value(&mut self, function: &str, ty: VarType, vr: fmi2ValueReference, v: Value<'_>) -> fmi2Status {
-        let var = match self.variable(function, vr, ty) {
-            Ok(var) => var,
-            Err(s) => return s,
+        let var = match M::variables().by_vr(vr) {
+            Some(var) if var.ty == ty => var,
+            _ => return self.bad_variable(function, vr, ty),
         };
-        if let Err(s) = self.check_settable(function, var) {
-            return s;
+        let step_mode = self.core.state == State::StepComplete;
+        if !Access::of(var).allows(Access::write(ty, step_mode)) {
+            let when = if step_mode { "after initialisation" } else { "in this state" };
+            let what = format!("value reference {vr} ({}, causality {:?}, variability {:?}) cannot be set {when}", var.name, var.causality, var.variability);
+            return self.fail(function, &what);
         }
         // what is left of the predicate: a Real that is not finite
         let what = match v {
@@ -633,37 +617,31 @@ impl<M: CoSimModel> Instance<M> {
         self.fail(function, &format!("value reference {vr} ({}): {what}", var.name))
     }
 
-    /// The model refused the value of `vr` (an error, not a warning): restores the values written
-    /// before it in this call (the undo log), reports, and returns the status.
+    /// The model refused the value of `vr` (an error, not a warning): reports, and returns the status.
     #[cold]
     fn refused(&mut self, function: &str, vr: fmi2ValueReference, e: ModelError) -> fmi2Status {
-        let mut undo = std::mem::take(&mut self.undo);
-        for (vr, old) in undo.drain(..).rev() {
-            let _ = self.model_set(vr, old);
-        }
-        self.undo = undo;
         let name = M::variables().by_vr(vr).map_or("?", |v| v.name.as_str());
         self.report(function, &ModelError { severity: e.severity, message: format!("value reference {vr} ({name}): {}", e.message) })
     }
 
     /// `fmi2SetReal`: NaN and infinities are refused.
     pub fn set_real(&mut self, vrs: &[fmi2ValueReference], values: &[f64]) -> fmi2Status {
-        self.set_values("fmi2SetReal", VarType::Real, vrs, values, Value::Real)
+        self.set_values("fmi2SetReal", vrs, values)
     }
 
     /// `fmi2SetInteger`.
     pub fn set_integer(&mut self, vrs: &[fmi2ValueReference], values: &[i32]) -> fmi2Status {
-        self.set_values("fmi2SetInteger", VarType::Integer, vrs, values, Value::Integer)
+        self.set_values("fmi2SetInteger", vrs, values)
     }
 
     /// `fmi2SetBoolean`.
     pub fn set_boolean(&mut self, vrs: &[fmi2ValueReference], values: &[bool]) -> fmi2Status {
-        self.set_values("fmi2SetBoolean", VarType::Boolean, vrs, values, Value::Boolean)
+        self.set_values("fmi2SetBoolean", vrs, values)
     }
 
     /// `fmi2SetString`.
     pub fn set_string(&mut self, vrs: &[fmi2ValueReference], values: &[&str]) -> fmi2Status {
-        self.set_values("fmi2SetString", VarType::String, vrs, values, Value::String)
+        self.set_values("fmi2SetString", vrs, values)
     }
 
     /// `fmi2DoStep` from `t` to `t + h`.

@@ -105,6 +105,8 @@ pub struct Logger {
     sink: Sink,
     instance_name: CString,
     categories: Vec<Category>,
+    /// Whether [`LOG_CALLS`] is enabled: [`Logger::trace`] runs on every call.
+    calls: bool,
 }
 
 /// Turns arbitrary text into a C string, replacing interior NULs.
@@ -120,7 +122,7 @@ impl Logger {
             .into_iter()
             .map(|(name, description)| Category { name, description, enabled: logging_on && name != LOG_CALLS })
             .collect();
-        Logger { sink, instance_name: c_string(instance_name), categories }
+        Logger { sink, instance_name: c_string(instance_name), categories, calls: false }
     }
 
     /// The instance name messages are reported under.
@@ -163,6 +165,7 @@ impl Logger {
         for c in self.categories.iter_mut().filter(|c| names.contains(&c.name)) {
             c.enabled = on;
         }
+        self.calls = self.enabled(LOG_CALLS);
         Ok(())
     }
 
@@ -200,8 +203,9 @@ impl Logger {
     }
 
     /// Trace line of a call (only under `logCalls`).
+    #[inline]
     pub fn trace(&mut self, message: &str) {
-        if self.enabled(LOG_CALLS) {
+        if self.calls {
             self.emit(fmi2OK, LOG_CALLS, message);
         }
     }

@@ -71,13 +71,30 @@ pub trait Log {
     fn log(&mut self, category: &str, message: &str);
 }
 
+/// A value on its way into a model, as [`CoSimModel::check_value`] sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value<'a> {
+    /// Of `fmi2SetReal`.
+    Real(f64),
+    /// Of `fmi2SetInteger`.
+    Integer(i32),
+    /// Of `fmi2SetBoolean`.
+    Boolean(bool),
+    /// Of `fmi2SetString`.
+    String(&'a str),
+}
+
 /// A model that co-simulates with a fixed variable table.
 ///
 /// Value references passed to the getters/setters have already been checked
 /// against the table by the instance (they exist and have the right type;
 /// setters only see variables whose causality/variability permits the write
-/// in the current state). Values passed to real setters are finite unless
-/// the model accepts otherwise: the instance refuses NaN and infinity.
+/// in the current state). Values passed to real setters are finite: the
+/// instance refuses NaN and infinity.
+///
+/// A set call is all or nothing: the instance checks every value of it (the
+/// table, finiteness, then [`CoSimModel::check_value`]) before it writes any,
+/// so the setters themselves cannot refuse.
 pub trait CoSimModel: Clone + Send + 'static {
     /// Static description (identifier, GUID, units, default experiment).
     fn info() -> ModelInfo;
@@ -94,32 +111,49 @@ pub trait CoSimModel: Clone + Send + 'static {
 
     /// Value of the Real variable `vr` (any causality; checked by the instance).
     fn get_real(&self, vr: u32) -> f64;
-    /// Writes the Real `vr` (an input or parameter the instance allows now; finite).
-    fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()>;
+    /// Values of the Real variables `vrs` into `out` (same length): one `fmi2GetReal`. The
+    /// default reads them one by one; a model with values derived from its inputs overrides it
+    /// to bring them up to date once per call.
+    fn get_reals(&self, vrs: &[u32], out: &mut [f64]) {
+        for (o, &vr) in out.iter_mut().zip(vrs) {
+            *o = self.get_real(vr);
+        }
+    }
+    /// Whether `value` may be written to `vr` (already known to be settable now and, for a
+    /// Real, finite): the model's own limits, e.g. a discrete input's range. Called for every
+    /// value of a set call before any is written; an `Err` refuses the whole call (a
+    /// [`Severity::Warning`] accepts the value with the message). Default: every value.
+    fn check_value(&self, _vr: u32, _value: Value<'_>) -> ModelResult<()> {
+        Ok(())
+    }
+    /// Writes the Real `vr` (an input or parameter the instance allows now; a value
+    /// [`CoSimModel::check_value`] accepted).
+    fn set_real(&mut self, vr: u32, value: f64);
+    /// Writes the Reals `vrs` (one `fmi2SetReal`, every value checked). The default writes them
+    /// one by one; a model with caches of derived values overrides it to clear them once.
+    fn set_reals(&mut self, vrs: &[u32], values: &[f64]) {
+        for (&vr, &x) in vrs.iter().zip(values) {
+            self.set_real(vr, x);
+        }
+    }
     /// Value of the Integer variable `vr`.
     fn get_integer(&self, _vr: u32) -> i32 {
         0
     }
-    /// Writes the Integer `vr`.
-    fn set_integer(&mut self, _vr: u32, _value: i32) -> ModelResult<()> {
-        Ok(())
-    }
+    /// Writes the Integer `vr` (see [`CoSimModel::set_real`]).
+    fn set_integer(&mut self, _vr: u32, _value: i32) {}
     /// Value of the Boolean variable `vr`.
     fn get_boolean(&self, _vr: u32) -> bool {
         false
     }
-    /// Writes the Boolean `vr`.
-    fn set_boolean(&mut self, _vr: u32, _value: bool) -> ModelResult<()> {
-        Ok(())
-    }
+    /// Writes the Boolean `vr` (see [`CoSimModel::set_real`]).
+    fn set_boolean(&mut self, _vr: u32, _value: bool) {}
     /// Value of the String variable `vr`.
     fn get_string(&self, _vr: u32) -> &str {
         ""
     }
-    /// Writes the String `vr`.
-    fn set_string(&mut self, _vr: u32, _value: &str) -> ModelResult<()> {
-        Ok(())
-    }
+    /// Writes the String `vr` (see [`CoSimModel::set_real`]).
+    fn set_string(&mut self, _vr: u32, _value: &str) {}
 
     /// `fmi2SetupExperiment`.
     fn setup_experiment(&mut self, _tolerance: Option<f64>, _start_time: f64, _stop_time: Option<f64>) -> ModelResult<()> {
@@ -147,8 +181,7 @@ pub trait CoSimModel: Clone + Send + 'static {
 }
 
 /// Empties a cache of values derived from a model's state (after a write or a step), without
-/// moving the cached value out as `OnceCell::take` does: the setters call this once per value,
-/// and only the first finds something to drop.
+/// moving the cached value out as `OnceCell::take` does.
 #[inline]
 pub fn clear_cache<T>(cell: &mut std::cell::OnceCell<T>) {
     if cell.get().is_some() {

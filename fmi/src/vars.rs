@@ -299,18 +299,58 @@ pub struct ModelInfo {
     pub needs_resources: bool,
 }
 
+/// What the getters and setters check of a value reference, in one byte: the variable's type
+/// and when it may be written. Derived from the [`Variable`] once, in [`VariableTable::new`], so
+/// that a whole get or set call is validated with one load and one mask per value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Access(u8);
+
+impl Access {
+    /// No variable has the value reference.
+    pub const NONE: Access = Access(0);
+    const BEFORE_STEP_MODE: u8 = 1 << 4;
+    const IN_STEP_MODE: u8 = 1 << 5;
+
+    const fn type_bit(ty: VarType) -> u8 {
+        1 << ty as u8
+    }
+
+    /// The access of a variable.
+    pub fn of(v: &Variable) -> Access {
+        let before = if v.settable_before_step_mode() { Self::BEFORE_STEP_MODE } else { 0 };
+        let step = if v.settable_in_step_mode() { Self::IN_STEP_MODE } else { 0 };
+        Access(Self::type_bit(v.ty) | before | step)
+    }
+
+    /// What reading a variable of type `ty` needs.
+    pub const fn read(ty: VarType) -> Access {
+        Access(Self::type_bit(ty))
+    }
+
+    /// What writing a variable of type `ty` needs, between communication steps (`step_mode`)
+    /// or before them (instantiated or in initialisation mode).
+    pub const fn write(ty: VarType, step_mode: bool) -> Access {
+        Access(Self::type_bit(ty) | if step_mode { Self::IN_STEP_MODE } else { Self::BEFORE_STEP_MODE })
+    }
+
+    /// Does the variable meet `need` (of [`Access::read`] or [`Access::write`])?
+    #[inline]
+    pub fn allows(self, need: Access) -> bool {
+        self.0 & need.0 == need.0
+    }
+}
+
 /// A model's variable table with lookups.
 #[derive(Debug, Clone)]
 pub struct VariableTable {
     vars: Vec<Variable>,
     /// `(vr, index into vars)`, sorted by `vr`.
     by_vr: Vec<(u32, usize)>,
-    /// `vr -> index into vars` (`u32::MAX` where no variable has that value
-    /// reference) when the value references are dense (at most four slots
-    /// per variable, as in this project's FMUs, where the value reference is
-    /// the index); empty otherwise, and `by_vr` is searched. [`Self::by_vr`]
-    /// is on every get/set's path.
-    dense: Vec<u32>,
+    /// `vr -> (index into vars, access)` (`(u32::MAX, Access::NONE)` where no variable has that
+    /// value reference) when the value references are dense (at most four slots per variable,
+    /// as in this project's FMUs, where the value reference is the index); empty otherwise, and
+    /// `by_vr` is searched. [`Self::access`] is on every get/set's path.
+    dense: Vec<(u32, Access)>,
 }
 
 impl VariableTable {
@@ -329,9 +369,9 @@ impl VariableTable {
         let slots = by_vr.last().map_or(0, |&(vr, _)| vr as usize + 1);
         let mut dense = Vec::new();
         if slots <= 4 * vars.len() {
-            dense = vec![u32::MAX; slots];
+            dense = vec![(u32::MAX, Access::NONE); slots];
             for &(vr, i) in &by_vr {
-                dense[vr as usize] = i as u32;
+                dense[vr as usize] = (i as u32, Access::of(&vars[i]));
             }
         }
         VariableTable { vars, by_vr, dense }
@@ -382,10 +422,19 @@ impl VariableTable {
     #[inline]
     pub fn by_vr(&self, vr: u32) -> Option<&Variable> {
         if !self.dense.is_empty() {
-            return self.vars.get(*self.dense.get(vr as usize)? as usize);
+            return self.vars.get(self.dense.get(vr as usize)?.0 as usize);
         }
         let i = self.by_vr.binary_search_by_key(&vr, |&(r, _)| r).ok()?;
         Some(&self.vars[self.by_vr[i].1])
+    }
+
+    /// The type and settability of the variable `vr` ([`Access::NONE`] if there is none).
+    #[inline]
+    pub fn access(&self, vr: u32) -> Access {
+        if !self.dense.is_empty() {
+            return self.dense.get(vr as usize).map_or(Access::NONE, |e| e.1);
+        }
+        self.by_vr(vr).map_or(Access::NONE, Access::of)
     }
 
     pub fn by_name(&self, name: &str) -> Option<&Variable> {
@@ -424,8 +473,28 @@ mod tests {
             }
             for vr in [2, 4, 6, 8, 999_999, u32::MAX] {
                 assert!(t.by_vr(vr).is_none(), "{vr}");
+                assert_eq!(t.access(vr), Access::NONE, "{vr}");
             }
         }
         assert!(table(&[]).by_vr(0).is_none());
+    }
+
+    #[test]
+    fn access_is_the_type_and_the_settability() {
+        let t = VariableTable::new(vec![
+            Variable::real_input("u", 0, 0.0, None, "an input"),
+            Variable::real_parameter("p", 1, 1.0, None, "a fixed parameter"),
+            Variable::integer_parameter("n", 2, 1, "a fixed parameter").tunable(),
+            Variable::real_output("y", 3, None, "an output"),
+        ]);
+        let (real, int) = (VarType::Real, VarType::Integer);
+        for (vr, read, before, step) in [(0, real, true, true), (1, real, true, false), (2, int, true, true), (3, real, false, false)] {
+            let a = t.access(vr);
+            assert!(a.allows(Access::read(read)) && !a.allows(Access::read(VarType::Boolean)), "{vr}");
+            assert_eq!(a.allows(Access::write(read, false)), before, "{vr}");
+            assert_eq!(a.allows(Access::write(read, true)), step, "{vr}");
+            assert_eq!(a, Access::of(t.by_vr(vr).unwrap()));
+        }
+        assert!(!t.access(0).allows(Access::write(int, false)), "the type is part of the access");
     }
 }

@@ -131,13 +131,15 @@ struct Unit {
     real_vrs: Vec<u32>,
     real_names: Vec<String>,
     reals: RefCell<Vec<f64>>,
-    /// Whether a Real output is read after every step (connected or
-    /// watched); the others are read on demand.
-    is_hot: Vec<bool>,
-    hot_idx: Vec<usize>,
+    /// Position in `hot_vrs` of each Real output read after every step
+    /// (connected or watched; `None`: read on demand, into `reals`). The
+    /// connected ones come first, in the order of their connections, so
+    /// that `hot_buf` starts with the values a [`Links::transfer`] sends.
+    hot_pos: Vec<Option<usize>>,
     hot_vrs: Vec<u32>,
+    /// The hot outputs' values, read by [`Unit::refresh_reals`].
     hot_buf: Vec<f64>,
-    /// The Real outputs that are not hot are out of date.
+    /// `reals` is out of date (its hot values are in `hot_buf`).
     cold_stale: Cell<bool>,
     int_vrs: Vec<u32>,
     int_names: Vec<String>,
@@ -189,8 +191,7 @@ impl Unit {
             real_vrs: Vec::new(),
             real_names: Vec::new(),
             reals: RefCell::new(Vec::new()),
-            is_hot: Vec::new(),
-            hot_idx: Vec::new(),
+            hot_pos: Vec::new(),
             hot_vrs: Vec::new(),
             hot_buf: Vec::new(),
             cold_stale: Cell::new(true),
@@ -230,7 +231,7 @@ impl Unit {
             u.outputs.insert(v.name.clone(), (v.ty, idx));
         }
         *u.reals.get_mut() = vec![0.0; u.real_vrs.len()];
-        u.is_hot = vec![false; u.real_vrs.len()];
+        u.hot_pos = vec![None; u.real_vrs.len()];
         *u.ints.get_mut() = vec![0; u.int_vrs.len()];
         *u.bools.get_mut() = vec![false; u.bool_vrs.len()];
         for (n, x) in start {
@@ -251,12 +252,18 @@ impl Unit {
         format!("{}: {what} returned {st:?}: {}", self.name, messages_text(&msgs, Status::Warning))
     }
 
+    #[inline]
     fn check(&self, what: &str, st: Status) -> Result<(), String> {
         if st.is_ok() {
             Ok(())
         } else {
-            Err(self.err(what, st))
+            Err(self.failed(what, st))
         }
+    }
+
+    #[cold]
+    fn failed(&self, what: &str, st: Status) -> String {
+        self.err(what, st)
     }
 
     fn set_value(&self, vr: u32, ty: VarType, x: f64, name: &str) -> Result<(), String> {
@@ -276,36 +283,25 @@ impl Unit {
         self.check(&format!("setting {name} = {x}"), st)
     }
 
-    /// Makes Real output `i` hot.
-    fn set_hot(&mut self, i: usize) {
-        if !self.is_hot[i] {
-            self.is_hot[i] = true;
-            self.hot_idx.push(i);
+    /// Makes Real output `i` hot; its position in `hot_buf`.
+    fn set_hot(&mut self, i: usize) -> usize {
+        *self.hot_pos[i].get_or_insert_with(|| {
             self.hot_vrs.push(self.real_vrs[i]);
             self.hot_buf.push(0.0);
-        }
+            self.hot_vrs.len() - 1
+        })
     }
 
-    /// After a step or an input change: reads the hot Real outputs (one
-    /// fmi2GetReal, no allocation) and marks the rest out of date.
+    /// After a step or an input change: reads the hot Real outputs into
+    /// `hot_buf` (one fmi2GetReal, no allocation) and marks the rest out of date.
     fn refresh_reals(&mut self) -> Result<(), String> {
         self.discrete_stale.set(true);
         self.cold_stale.set(true);
-        if self.hot_idx.len() == self.real_vrs.len() {
-            let st = self.inst.get_mut().get_real_into(&self.real_vrs, self.reals.get_mut());
-            self.cold_stale.set(false);
-            return self.check("fmi2GetReal of the outputs", st);
-        }
         let st = self.inst.get_mut().get_real_into(&self.hot_vrs, &mut self.hot_buf);
-        self.check("fmi2GetReal of the outputs", st)?;
-        let r = self.reals.get_mut();
-        for (&i, &x) in self.hot_idx.iter().zip(&self.hot_buf) {
-            r[i] = x;
-        }
-        Ok(())
+        self.check("fmi2GetReal of the outputs", st)
     }
 
-    /// Reads every Real output if some are out of date.
+    /// Reads every Real output into `reals` if it is out of date.
     fn refresh_all_reals(&self) -> Result<(), String> {
         if !self.cold_stale.get() {
             return Ok(());
@@ -354,9 +350,10 @@ impl Unit {
 
     fn real(&self, name: &str) -> Result<f64, String> {
         if let Some(&(VarType::Real, i)) = self.outputs.get(name) {
-            if !self.is_hot[i] {
-                self.refresh_all_reals()?;
+            if let Some(p) = self.hot_pos[i] {
+                return Ok(self.hot_buf[p]);
             }
+            self.refresh_all_reals()?;
             return Ok(self.reals.borrow()[i]);
         }
         let vr = self.var(name, VarType::Real)?;
@@ -394,10 +391,10 @@ impl Unit {
 /// Connections from one unit's outputs to the other's inputs.
 #[derive(Default)]
 struct Links {
-    /// Indices into the source's Real output cache.
+    /// Indices into the source's Real output cache; [`Links::make_hot`] makes
+    /// them the first hot outputs of the source, in this order.
     real_src: Vec<usize>,
     real_dst: Vec<u32>,
-    real_buf: Vec<f64>,
     int_src: Vec<u32>,
     int_dst: Vec<u32>,
     bool_src: Vec<u32>,
@@ -443,21 +440,24 @@ impl Links {
             }
             list.push(Connection { from, name: v.name.clone(), ty: v.ty.name() });
         }
-        l.real_buf = vec![0.0; l.real_src.len()];
         Ok(l)
     }
 
-    /// Copies the source's cached Real outputs (and reads its Integer and
-    /// Boolean ones) into the destination's inputs.
-    /// `discrete`: also the Integer and Boolean connections.
-    fn transfer(&mut self, src: &Unit, dst: &mut Unit, discrete: bool) -> Result<(), String> {
-        let r = src.reals.borrow();
-        for (b, &i) in self.real_buf.iter_mut().zip(&self.real_src) {
-            *b = r[i];
+    /// Makes the connected Real outputs the first hot outputs of `src` (it
+    /// has none yet), so that [`Links::transfer`] sends a prefix of its `hot_buf`.
+    fn make_hot(&self, src: &mut Unit) {
+        for (k, &i) in self.real_src.iter().enumerate() {
+            let p = src.set_hot(i);
+            debug_assert_eq!(p, k, "the connected outputs must be made hot first");
         }
-        drop(r);
+    }
+
+    /// Sends the source's hot Real outputs that are connected (read at its
+    /// last refresh; no copy) and reads its Integer and Boolean ones into the
+    /// destination's inputs. `discrete`: also the Integer and Boolean connections.
+    fn transfer(&self, src: &Unit, dst: &mut Unit, discrete: bool) -> Result<(), String> {
         if !self.real_dst.is_empty() {
-            let st = dst.inst.get_mut().set_real(&self.real_dst, &self.real_buf);
+            let st = dst.inst.get_mut().set_real(&self.real_dst, &src.hot_buf[..self.real_dst.len()]);
             dst.check("fmi2SetReal of the connected inputs", st)?;
         }
         if discrete && !self.int_src.is_empty() {
@@ -491,7 +491,7 @@ pub struct CoSim {
     terminated: Option<(f64, String)>,
     /// Inputs already exchanged at the current time.
     exchanged: bool,
-    /// Indices (into the plant's Real outputs) of [`WATCHED`] and their
+    /// Positions (in the plant's hot Real outputs) of [`WATCHED`] and their
     /// values at the last transfer of the plant's Integer/Boolean outputs.
     event_idx: Vec<usize>,
     event_seen: Vec<f64>,
@@ -529,14 +529,11 @@ impl CoSim {
         // The plant's connected Real outputs and the discrete ones that tell
         // an event happened are read after every step; the rest (some cost
         // a dynamics evaluation in the plant) on demand.
-        for &i in &to_controller.real_src {
-            plant.set_hot(i);
-        }
+        to_controller.make_hot(&mut plant);
         let mut event_idx = Vec::new();
         for n in WATCHED {
             if let Some(&(VarType::Real, i)) = plant.outputs.get(*n) {
-                plant.set_hot(i);
-                event_idx.push(i);
+                event_idx.push(plant.set_hot(i));
             }
         }
         if event_idx.len() != WATCHED.len() {
@@ -547,9 +544,7 @@ impl CoSim {
         // every exchange, the others (e.g. the parts of the torque) on
         // demand, at the first `controller_real` after the exchange.
         if let Some(c) = controller.as_mut() {
-            for &i in &to_plant.real_src {
-                c.set_hot(i);
-            }
+            to_plant.make_hot(c);
         }
         let x0_names = (1..=6).map(|i| format!("q0[{i}]")).chain((1..=6).map(|i| format!("qd0[{i}]")));
         let x0_vrs: Option<Vec<u32>> = x0_names.map(|n| plant.var(&n, VarType::Real).ok()).collect();
@@ -563,7 +558,9 @@ impl CoSim {
     pub fn watch_plant(&mut self, names: &[&str]) -> Result<(), String> {
         for n in names {
             match self.plant.outputs.get(*n) {
-                Some(&(VarType::Real, i)) => self.plant.set_hot(i),
+                Some(&(VarType::Real, i)) => {
+                    self.plant.set_hot(i);
+                }
                 _ => return Err(format!("plant has no Real output {n:?}")),
             }
         }
@@ -676,17 +673,13 @@ impl CoSim {
             // change only at events, and an event changes t_event (or
             // t_collision): read them only then (fmi::import's
             // get_integer allocates).
-            let discrete = self.discrete_dirty || self.event_idx.is_empty() || {
-                let r = self.plant.reals.borrow();
-                self.event_idx.iter().zip(&self.event_seen).any(|(&i, &seen)| r[i] != seen)
-            };
+            let hot = &self.plant.hot_buf;
+            let discrete = self.discrete_dirty || self.event_idx.is_empty() || self.event_idx.iter().zip(&self.event_seen).any(|(&p, &seen)| hot[p] != seen);
             self.to_controller.transfer(&self.plant, c, discrete)?;
             if discrete {
-                let r = self.plant.reals.borrow();
-                for (seen, &i) in self.event_seen.iter_mut().zip(&self.event_idx) {
-                    *seen = r[i];
+                for (seen, &p) in self.event_seen.iter_mut().zip(&self.event_idx) {
+                    *seen = hot[p];
                 }
-                drop(r);
                 self.discrete_dirty = false;
             }
             c.refresh_reals()?;

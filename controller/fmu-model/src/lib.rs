@@ -25,7 +25,7 @@ use controller::hybrid::{HybridController, HybridOutput, HybridParams, Mode, Ref
 use controller::params::ControllerParams;
 use controller::pd;
 use controller::{TorqueParts, WalkingController};
-use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
+use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome, Value};
 use fmi::serial::{Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, UnitDef, Variable, VariableTable};
 use plant::impact::wrap_pi;
@@ -219,8 +219,14 @@ fn slot(vr: u32) -> Slot {
     slots()[vr as usize].0
 }
 
-fn name(vr: u32) -> &'static str {
-    &table().as_slice()[vr as usize].name
+/// Refuses an Integer value out of its variable's range.
+fn check_integer(s: Slot, x: i32) -> ModelResult<()> {
+    match s {
+        Slot::Law if x != LAW_PD && x != LAW_HYBRID => Err(ModelError::error(format!("law must be 1 (PD + gravity compensation) or 2 (hybrid), got {x}"))),
+        Slot::Reference if ReferenceKind::from_code(x).is_none() => Err(ModelError::error(format!("reference must be 1 (quintic), 2 (cycle blend) or 3 (phase-indexed cycle blend), got {x}"))),
+        Slot::Phase if !(1..=3).contains(&x) => Err(ModelError::error(format!("phase must be 1, 2 or 3 (the plant's phase output), got {x}"))),
+        _ => Ok(()),
+    }
 }
 
 /// `law` values.
@@ -326,6 +332,37 @@ impl ControllerFmu {
         }
     }
 
+    /// The value of a Real variable: one dispatch on its slot.
+    #[inline]
+    fn real(&self, s: Slot) -> f64 {
+        let p = &self.controller.params;
+        match s {
+            Slot::Q(i) => self.q[i],
+            Slot::Qd(i) => self.qd[i],
+            Slot::Tau(i) => self.tau(i),
+            Slot::Distance => self.hybrid_out().map_or(0.0, |o| o.distance),
+            Slot::BasinC => self.settings.c,
+            Slot::TauGc(i) => self.parts().gc[i],
+            Slot::ThetaTorso => wrap_pi(pd::torso_angle(&self.q)),
+            Slot::ThetaSwingFoot => wrap_pi(pd::swing_foot_angle(&self.q)),
+            Slot::ETorso => pd::torso_error(p, &self.q),
+            Slot::Kp4 => p.kp4,
+            Slot::Kd4 => p.kd4,
+            Slot::Kp6 => p.kp6,
+            Slot::Kd6 => p.kd6,
+            Slot::Theta4d => p.torso_setpoint,
+            Slot::Theta6d => p.theta6_setpoint,
+            Slot::Phi => p.phi,
+            Slot::Phi0 => p.phi0,
+            Slot::Mass(i) => p.model.m[i],
+            Slot::Length(i) => p.model.l[i],
+            Slot::Com(i) => p.model.c[i],
+            Slot::Inertia(i) => p.model.inertia[i],
+            Slot::G0 => p.model.g0,
+            _ => 0.0,
+        }
+    }
+
     fn invalidate(&mut self) {
         fmi::model::clear_cache(&mut self.parts);
         fmi::model::clear_cache(&mut self.out);
@@ -373,60 +410,58 @@ impl CoSimModel for ControllerFmu {
     }
 
     fn get_real(&self, vr: u32) -> f64 {
-        let p = &self.controller.params;
-        match slot(vr) {
-            Slot::Q(i) => self.q[i],
-            Slot::Qd(i) => self.qd[i],
-            Slot::Tau(i) => self.tau(i),
-            Slot::Distance => self.hybrid_out().map_or(0.0, |o| o.distance),
-            Slot::BasinC => self.settings.c,
-            Slot::TauGc(i) => self.parts().gc[i],
-            Slot::ThetaTorso => wrap_pi(pd::torso_angle(&self.q)),
-            Slot::ThetaSwingFoot => wrap_pi(pd::swing_foot_angle(&self.q)),
-            Slot::ETorso => pd::torso_error(p, &self.q),
-            Slot::Kp4 => p.kp4,
-            Slot::Kd4 => p.kd4,
-            Slot::Kp6 => p.kp6,
-            Slot::Kd6 => p.kd6,
-            Slot::Theta4d => p.torso_setpoint,
-            Slot::Theta6d => p.theta6_setpoint,
-            Slot::Phi => p.phi,
-            Slot::Phi0 => p.phi0,
-            Slot::Mass(i) => p.model.m[i],
-            Slot::Length(i) => p.model.l[i],
-            Slot::Com(i) => p.model.c[i],
-            Slot::Inertia(i) => p.model.inertia[i],
-            Slot::G0 => p.model.g0,
-            _ => 0.0,
+        self.real(slot(vr))
+    }
+
+    fn get_reals(&self, vrs: &[u32], out: &mut [f64]) {
+        let slots = slots();
+        for (o, &vr) in out.iter_mut().zip(vrs) {
+            *o = self.real(slots[vr as usize].0);
         }
     }
 
-    fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()> {
-        self.invalidate();
-        let p = &mut self.controller.params;
-        match slot(vr) {
-            Slot::Q(i) => self.q[i] = value,
-            Slot::Qd(i) => self.qd[i] = value,
-            Slot::Kp4 => p.kp4 = value,
-            Slot::Kd4 => p.kd4 = value,
-            Slot::Kp6 => p.kp6 = value,
-            Slot::Kd6 => p.kd6 = value,
-            Slot::Theta4d => p.torso_setpoint = value,
-            Slot::Theta6d => p.theta6_setpoint = value,
-            Slot::Phi => {
-                p.phi = value;
-                p.model.phi = value;
-            }
-            Slot::Phi0 => p.phi0 = value,
-            Slot::Mass(i) => p.model.m[i] = value,
-            Slot::Length(i) => p.model.l[i] = value,
-            Slot::Com(i) => p.model.c[i] = value,
-            Slot::Inertia(i) => p.model.inertia[i] = value,
-            Slot::G0 => p.model.g0 = value,
-            Slot::BasinC => self.settings.c = value,
-            _ => return Err(ModelError::error(format!("{} is an output and cannot be set", name(vr)))),
+    /// The discrete inputs and parameters have ranges (inlined: a no-op for the Reals).
+    #[inline]
+    fn check_value(&self, vr: u32, value: Value<'_>) -> ModelResult<()> {
+        match value {
+            Value::Integer(x) => check_integer(slot(vr), x),
+            _ => Ok(()),
         }
-        Ok(())
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) {
+        self.set_reals(&[vr], &[value]);
+    }
+
+    /// The outputs follow the inputs: their caches are cleared once per call.
+    fn set_reals(&mut self, vrs: &[u32], values: &[f64]) {
+        self.invalidate();
+        let (slots, p) = (slots(), &mut self.controller.params);
+        for (&vr, &value) in vrs.iter().zip(values) {
+            match slots[vr as usize].0 {
+                Slot::Q(i) => self.q[i] = value,
+                Slot::Qd(i) => self.qd[i] = value,
+                Slot::Kp4 => p.kp4 = value,
+                Slot::Kd4 => p.kd4 = value,
+                Slot::Kp6 => p.kp6 = value,
+                Slot::Kd6 => p.kd6 = value,
+                Slot::Theta4d => p.torso_setpoint = value,
+                Slot::Theta6d => p.theta6_setpoint = value,
+                Slot::Phi => {
+                    p.phi = value;
+                    p.model.phi = value;
+                }
+                Slot::Phi0 => p.phi0 = value,
+                Slot::Mass(i) => p.model.m[i] = value,
+                Slot::Length(i) => p.model.l[i] = value,
+                Slot::Com(i) => p.model.c[i] = value,
+                Slot::Inertia(i) => p.model.inertia[i] = value,
+                Slot::G0 => p.model.g0 = value,
+                Slot::BasinC => self.settings.c = value,
+                // outputs: the instance lets no write through to them
+                _ => {}
+            }
+        }
     }
 
     fn get_integer(&self, vr: u32) -> i32 {
@@ -441,20 +476,16 @@ impl CoSimModel for ControllerFmu {
         }
     }
 
-    fn set_integer(&mut self, vr: u32, value: i32) -> ModelResult<()> {
+    /// A value [`CoSimModel::check_value`] accepted.
+    fn set_integer(&mut self, vr: u32, value: i32) {
         self.invalidate();
         match slot(vr) {
-            Slot::Law if value == LAW_PD || value == LAW_HYBRID => self.law = value,
-            Slot::Law => return Err(ModelError::error(format!("law must be 1 (PD + gravity compensation) or 2 (hybrid), got {value}"))),
-            Slot::Reference => {
-                self.settings.reference = ReferenceKind::from_code(value).ok_or_else(|| ModelError::error(format!("reference must be 1 (quintic), 2 (cycle blend) or 3 (phase-indexed cycle blend), got {value}")))?
-            }
-            Slot::Phase if (1..=3).contains(&value) => self.phase = value,
-            Slot::Phase => return Err(ModelError::error(format!("phase must be 1, 2 or 3 (the plant's phase output), got {value}"))),
+            Slot::Law => self.law = value,
+            Slot::Reference => self.settings.reference = ReferenceKind::from_code(value).unwrap_or(self.settings.reference),
+            Slot::Phase => self.phase = value,
             Slot::Step => self.step = value,
-            _ => return Err(ModelError::error(format!("{} is an output and cannot be set", name(vr)))),
+            _ => {}
         }
-        Ok(())
     }
 
     fn get_boolean(&self, vr: u32) -> bool {
@@ -464,13 +495,11 @@ impl CoSimModel for ControllerFmu {
         }
     }
 
-    fn set_boolean(&mut self, vr: u32, value: bool) -> ModelResult<()> {
+    fn set_boolean(&mut self, vr: u32, value: bool) {
         self.invalidate();
-        match slot(vr) {
-            Slot::GravityCompensation => self.controller.params.gravity_compensation = value,
-            _ => return Err(ModelError::error(format!("{} cannot be set", name(vr)))),
+        if slot(vr) == Slot::GravityCompensation {
+            self.controller.params.gravity_compensation = value;
         }
-        Ok(())
     }
 
     fn exit_initialization(&mut self, log: &mut dyn Log) -> ModelResult<()> {

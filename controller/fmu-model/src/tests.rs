@@ -17,8 +17,8 @@ const QD: [f64; 6] = [0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
 
 fn with_inputs(m: &mut ControllerFmu, q: &[f64; 6], qd: &[f64; 6]) {
     for i in 0..6 {
-        m.set_real(vr(&format!("q[{}]", i + 1)), q[i]).unwrap();
-        m.set_real(vr(&format!("qd[{}]", i + 1)), qd[i]).unwrap();
+        m.set_real(vr(&format!("q[{}]", i + 1)), q[i]);
+        m.set_real(vr(&format!("qd[{}]", i + 1)), qd[i]);
     }
 }
 
@@ -87,7 +87,7 @@ fn outputs_follow_the_current_inputs() {
     // new inputs, no step in between: new outputs (direct feedthrough)
     let mut q2 = Q;
     q2[2] += 0.1;
-    m.set_real(vr("q[3]"), q2[2]).unwrap();
+    m.set_real(vr("q[3]"), q2[2]);
     assert!((m.get_real(vr("tau[3]")) - (expected_tau3 - 15.0)).abs() < 1e-9);
     assert_eq!(m.get_integer(vr("mode")), 1);
     // do_step accepts any h and changes nothing
@@ -106,8 +106,8 @@ fn gravity_compensation_through_the_variables() {
     assert_eq!(taus(&m, "tau_gc"), [0.0; 6], "phi == phi0");
     let mut m = ControllerFmu::default();
     with_inputs(&mut m, &Q, &QD);
-    m.set_real(vr("phi"), 0.0).unwrap();
-    m.set_integer(vr("phase"), 2).unwrap();
+    m.set_real(vr("phi"), 0.0);
+    m.set_integer(vr("phase"), 2);
     m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
     let gc = taus(&m, "tau_gc");
     let p = ControllerParams { phi: 0.0, model: plant::params::Params { phi: 0.0, ..plant::params::Params::reference_gait() }, ..ControllerParams::default() };
@@ -119,15 +119,15 @@ fn gravity_compensation_through_the_variables() {
         assert!((tau[i] - pd[i] - gc[i]).abs() < 1e-12);
     }
     // phase 3: the knee is not compensated
-    m.set_integer(vr("phase"), 3).unwrap();
+    m.set_integer(vr("phase"), 3);
     assert_eq!(m.get_real(vr("tau_gc[5]")), 0.0);
     // a mismatched model copy changes the compensation
-    m.set_integer(vr("phase"), 2).unwrap();
+    m.set_integer(vr("phase"), 2);
     let mut m2 = m.clone();
-    m2.set_real(vr("m[3]"), 25.0).unwrap();
+    m2.set_real(vr("m[3]"), 25.0);
     assert!((m2.get_real(vr("tau_gc[3]")) - gc[2]).abs() > 1e-3);
     // switched off
-    m.set_boolean(vr("gravity_compensation"), false).unwrap();
+    m.set_boolean(vr("gravity_compensation"), false);
     assert_eq!(taus(&m, "tau_gc"), [0.0; 6]);
     assert_eq!(taus(&m, "tau"), pd);
 }
@@ -136,22 +136,20 @@ fn gravity_compensation_through_the_variables() {
 fn getters_and_setters_round_trip_and_refuse() {
     let mut m = ControllerFmu::default();
     for (n, v) in [("Kp4", 1.0), ("Kd4", 2.0), ("Kp6", 3.0), ("Kd6", 4.0), ("theta4d", 1.5), ("theta6d", 0.1), ("phi", 0.01), ("phi0", 0.02), ("m[2]", 9.0), ("l[3]", 0.7), ("c[4]", 0.1), ("I[5]", 0.5), ("g0", 9.8), ("q[4]", -3.0), ("qd[6]", 0.3)] {
-        m.set_real(vr(n), v).unwrap();
+        m.set_real(vr(n), v);
         assert_eq!(m.get_real(vr(n)), v, "{n}");
     }
     assert_eq!(m.params().phi, 0.01);
     assert_eq!(m.params().model.phi, 0.01);
-    m.set_integer(vr("step"), 7).unwrap();
+    m.set_integer(vr("step"), 7);
     assert_eq!(m.get_integer(vr("step")), 7);
-    m.set_integer(vr("phase"), 3).unwrap();
+    m.set_integer(vr("phase"), 3);
     assert_eq!(m.get_integer(vr("phase")), 3);
     for bad in [0, 4, -1] {
-        let e = m.set_integer(vr("phase"), bad).unwrap_err();
+        let e = m.check_value(vr("phase"), Value::Integer(bad)).unwrap_err();
         assert!(e.message.contains("phase"));
         assert_eq!(m.get_integer(vr("phase")), 3);
     }
-    assert!(m.set_real(vr("tau[2]"), 1.0).is_err());
-    assert!(m.set_integer(vr("mode"), 2).is_err());
     m.reset().unwrap();
     assert_eq!(m.get_real(vr("Kp4")), 150.0);
     assert_eq!(m.get_integer(vr("phase")), 1);
@@ -161,7 +159,7 @@ fn getters_and_setters_round_trip_and_refuse() {
 fn invalid_parameters_are_refused_naming_the_variable() {
     for (name, value) in [("Kp4", -1.0), ("Kd6", -0.1), ("phi", 1.0), ("phi0", -0.8), ("m[3]", 0.0), ("l[2]", 0.5), ("c[5]", 1.0), ("I[6]", 0.0), ("g0", -9.81)] {
         let mut m = ControllerFmu::default();
-        m.set_real(vr(name), value).unwrap();
+        m.set_real(vr(name), value);
         let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
         assert!(err.message.contains(name), "{name}: {}", err.message);
     }
@@ -175,11 +173,11 @@ fn serialised_state_round_trips() {
     let mut a = ControllerFmu::default();
     with_inputs(&mut a, &Q, &QD);
     for (n, v) in [("Kp4", 120.0), ("phi", 0.0), ("phi0", 0.06), ("m[3]", 18.0), ("g0", 9.7), ("theta4d", 1.7)] {
-        a.set_real(vr(n), v).unwrap();
+        a.set_real(vr(n), v);
     }
-    a.set_integer(vr("phase"), 3).unwrap();
-    a.set_integer(vr("step"), 4).unwrap();
-    a.set_boolean(vr("gravity_compensation"), false).unwrap();
+    a.set_integer(vr("phase"), 3);
+    a.set_integer(vr("step"), 4);
+    a.set_boolean(vr("gravity_compensation"), false);
     let mut w = Writer::new();
     a.serialize(&mut w);
     let bytes = w.into_bytes();
@@ -195,7 +193,7 @@ fn serialised_state_round_trips() {
         }
     }
     assert_eq!(a.params(), b.params());
-    b.set_boolean(vr("gravity_compensation"), true).unwrap();
+    b.set_boolean(vr("gravity_compensation"), true);
     assert_ne!(a.get_real(vr("tau[2]")), b.get_real(vr("tau[2]")));
     for cut in [0, 1, bytes.len() / 2, bytes.len() - 1] {
         assert!(ControllerFmu::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
@@ -213,28 +211,32 @@ fn hybrid_at(x: &[f64; 12], step: i32) -> ControllerFmu {
 
 fn hybrid_with(x: &[f64; 12], step: i32, reference: ReferenceKind) -> ControllerFmu {
     let mut m = ControllerFmu::instantiate(Some(&resources())).unwrap();
-    m.set_integer(vr("law"), LAW_HYBRID).unwrap();
-    m.set_integer(vr("reference"), reference.code()).unwrap();
+    m.set_integer(vr("law"), LAW_HYBRID);
+    m.set_integer(vr("reference"), reference.code());
     m.setup_experiment(None, 0.0, None).unwrap();
     m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
     let (q, qd): ([f64; 6], [f64; 6]) = (std::array::from_fn(|i| x[i]), std::array::from_fn(|i| x[6 + i]));
     with_inputs(&mut m, &q, &qd);
-    m.set_integer(vr("phase"), 2).unwrap();
-    m.set_integer(vr("step"), step).unwrap();
+    m.set_integer(vr("phase"), 2);
+    m.set_integer(vr("step"), step);
     m
 }
 
 #[test]
 fn hybrid_law_without_resources_is_refused_with_a_reason() {
     let mut m = ControllerFmu::instantiate(None).unwrap();
-    m.set_integer(vr("law"), LAW_HYBRID).unwrap();
+    m.set_integer(vr("law"), LAW_HYBRID);
     let e = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
     assert!(e.message.contains("resources"), "{}", e.message);
     let mut m = ControllerFmu::instantiate(Some(std::path::Path::new("/nonexistent"))).unwrap();
-    m.set_integer(vr("law"), LAW_HYBRID).unwrap();
+    m.set_integer(vr("law"), LAW_HYBRID);
     assert!(m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err().message.contains("hinf_gains.json"));
-    assert!(m.set_integer(vr("law"), 3).is_err());
-    assert!(m.set_integer(vr("reference"), 0).is_err());
+    assert!(m.check_value(vr("law"), Value::Integer(3)).unwrap_err().message.contains("law must be 1"));
+    assert!(m.check_value(vr("reference"), Value::Integer(0)).unwrap_err().message.contains("reference must be 1"));
+    for ok in [1, 2, 3] {
+        m.check_value(vr("reference"), Value::Integer(ok)).unwrap();
+    }
+    assert!(m.check_value(vr("reference"), Value::Integer(4)).unwrap_err().message.contains("3 (phase-indexed"));
     // Law 1 does not need them.
     let mut m = ControllerFmu::instantiate(None).unwrap();
     m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
@@ -275,6 +277,36 @@ fn hybrid_law_is_pd_on_the_cycle_and_h_infinity_away_from_it() {
     assert_ne!(taus(&t, "tau"), t0, "the time-indexed reference moves with time");
     // Reset keeps the resources: law 2 initialises again.
     m.reset().unwrap();
-    m.set_integer(vr("law"), LAW_HYBRID).unwrap();
+    m.set_integer(vr("law"), LAW_HYBRID);
     m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
+}
+
+/// Through the instance: refused calls (an output, a phase out of range, in a call with valid
+/// values before them) change nothing and say why; accepted ones write every value.
+#[test]
+fn the_instance_refuses_whole_calls() {
+    use fmi::abi::*;
+    use fmi::instance::{InstantiateArgs, Instance};
+    use fmi::logging::{Logger, Sink};
+    use std::sync::{Arc, Mutex};
+    let log: Arc<Mutex<Vec<String>>> = Arc::default();
+    let l = log.clone();
+    let sink = Sink::Rust(Box::new(move |_, _, m| l.lock().unwrap().push(m.to_string())));
+    let args = InstantiateArgs { instance_name: "c", fmu_type: fmi2CoSimulation, guid: ControllerFmu::info().guid, resource_location: None, logging_on: false };
+    let mut i = Instance::<ControllerFmu>::new(args, Logger::new(sink, "c", &[], false)).unwrap();
+    let last = || log.lock().unwrap().last().cloned().unwrap_or_default();
+    assert_eq!(i.set_real(&[vr("q[1]"), vr("tau[2]")], &[1.0, 1.0]), fmi2Error);
+    assert!(last().contains("tau[2], causality Output"), "{}", last());
+    assert_eq!(i.set_integer(&[vr("step"), vr("phase")], &[5, 0]), fmi2Error);
+    assert!(last().contains(&format!("value reference {} (phase): phase must be 1, 2 or 3", vr("phase"))), "{}", last());
+    assert_eq!(i.set_integer(&[vr("mode")], &[2]), fmi2Error);
+    assert_eq!((i.model().get_real(vr("q[1]")), i.model().get_integer(vr("step"))), (0.0, 0), "nothing written");
+    assert_eq!(i.set_real(&[vr("q[1]"), vr("qd[1]")], &[1.0, 2.0]), fmi2OK);
+    assert_eq!(i.set_integer(&[vr("step"), vr("phase")], &[5, 2]), fmi2OK);
+    assert_eq!((i.model().get_real(vr("qd[1]")), i.model().get_integer(vr("phase"))), (2.0, 2));
+    let mut tau = [0.0; 6];
+    let vrs: Vec<u32> = (1..=6).map(|k| vr(&format!("tau[{k}]"))).collect();
+    assert_eq!(i.enter_initialization_mode(), fmi2OK);
+    assert_eq!(i.get_real(&vrs, &mut tau), fmi2OK);
+    assert_eq!(tau, taus(i.model(), "tau"));
 }

@@ -4,7 +4,7 @@
 //! (`t_terminate`) and, on request, panics (`panic_on_step`) and model
 //! errors (`fail_on_step`).
 
-use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
+use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome, Value};
 use fmi::serial::{Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, Variable, VariableTable};
 use std::path::Path;
@@ -136,18 +136,23 @@ impl CoSimModel for Oscillator {
         }
     }
 
-    fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()> {
+    fn check_value(&self, vr: u32, value: Value<'_>) -> ModelResult<()> {
+        match (vr, value) {
+            (VR::M, Value::Real(m)) if m <= 0.0 => Err(ModelError::error(format!("m = {m} must be > 0"))),
+            _ => Ok(()),
+        }
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) {
         match vr {
             VR::K => self.k = value,
             VR::C => self.c = value,
-            VR::M if value <= 0.0 => return Err(ModelError::error(format!("m = {value} must be > 0"))),
             VR::M => self.m = value,
             VR::X0 => self.x0 = value,
             VR::F => self.f = value,
             VR::T_TERMINATE => self.t_terminate = value,
-            _ => return Err(ModelError::error(format!("value reference {vr} is not settable"))),
+            _ => {}
         }
-        Ok(())
     }
 
     fn get_integer(&self, vr: u32) -> i32 {
@@ -158,12 +163,10 @@ impl CoSimModel for Oscillator {
         }
     }
 
-    fn set_integer(&mut self, vr: u32, value: i32) -> ModelResult<()> {
-        match vr {
-            VR::MODE => self.mode = value,
-            _ => return Err(ModelError::error(format!("value reference {vr} is not settable"))),
+    fn set_integer(&mut self, vr: u32, value: i32) {
+        if vr == VR::MODE {
+            self.mode = value;
         }
-        Ok(())
     }
 
     fn get_boolean(&self, vr: u32) -> bool {
@@ -175,13 +178,12 @@ impl CoSimModel for Oscillator {
         }
     }
 
-    fn set_boolean(&mut self, vr: u32, value: bool) -> ModelResult<()> {
+    fn set_boolean(&mut self, vr: u32, value: bool) {
         match vr {
             VR::PANIC_ON_STEP => self.panic_on_step = value,
             VR::FAIL_ON_STEP => self.fail_on_step = value,
-            _ => return Err(ModelError::error(format!("value reference {vr} is not settable"))),
+            _ => {}
         }
-        Ok(())
     }
 
     fn get_string(&self, vr: u32) -> &str {
@@ -191,12 +193,10 @@ impl CoSimModel for Oscillator {
         }
     }
 
-    fn set_string(&mut self, vr: u32, value: &str) -> ModelResult<()> {
-        match vr {
-            VR::LABEL => self.label = value.to_string(),
-            _ => return Err(ModelError::error(format!("value reference {vr} is not settable"))),
+    fn set_string(&mut self, vr: u32, value: &str) {
+        if vr == VR::LABEL {
+            self.label = value.to_string();
         }
-        Ok(())
     }
 
     fn setup_experiment(&mut self, _tolerance: Option<f64>, start_time: f64, _stop_time: Option<f64>) -> ModelResult<()> {

@@ -74,8 +74,8 @@ fn simulation_matches_the_model_run_in_process() {
     assert_eq!(i.set_real(&[VR::K, VR::X0], &[4.0, 0.5]), Status::OK);
     assert_eq!(i.exit_initialization_mode(), Status::OK);
     let mut m = Oscillator::default();
-    m.set_real(VR::K, 4.0).unwrap();
-    m.set_real(VR::X0, 0.5).unwrap();
+    m.set_real(VR::K, 4.0);
+    m.set_real(VR::X0, 0.5);
     struct NoLog;
     impl fmi::model::Log for NoLog {
         fn log(&mut self, _: &str, _: &str) {}
@@ -85,7 +85,7 @@ fn simulation_matches_the_model_run_in_process() {
     for n in 0..100 {
         let f = (n as f64 * 0.1).sin();
         assert_eq!(i.set_real(&[VR::F], &[f]), Status::OK);
-        m.set_real(VR::F, f).unwrap();
+        m.set_real(VR::F, f);
         assert_eq!(i.do_step(t, 0.01, true), Status::OK);
         m.do_step(t, 0.01, &mut NoLog).unwrap();
         t += 0.01;

@@ -315,28 +315,43 @@ fn log_events(sim: &mut Biped, log: &mut dyn Log) {
 }
 
 impl PlantFmu {
-    fn output(&self, s: Slot) -> f64 {
-        let Some(sim) = &self.sim else {
-            return match s {
-                Slot::Q(i) | Slot::Qc(i) => self.q0[i],
-                Slot::Qd(i) | Slot::Qdc(i) => self.qd0[i],
-                _ => 0.0,
-            };
-        };
-        let c = &self.collision;
-        // Outputs read from the state directly: the state and the collision record.
+    /// The value of a Real variable: one dispatch on its slot. Before the initialisation the
+    /// state outputs are the initial state and the others 0.
+    #[inline(always)]
+    fn real(&self, s: Slot) -> f64 {
+        let p = &self.params;
+        let (sim, c) = (self.sim.as_ref(), &self.collision);
         match s {
-            Slot::CollisionTime => return c.t,
-            Slot::StepLength => return c.step_length,
-            Slot::Qc(i) => return c.q[i],
-            Slot::Qdc(i) => return c.qd[i],
-            Slot::Q(i) => return sim.state.q[i],
-            Slot::Qd(i) => return sim.state.qd[i],
-            Slot::ToeY => return sim.state.toe_y,
-            Slot::LastEvent => return sim.state.last_event_time,
-            _ => {}
+            Slot::Tau(i) => self.tau[i],
+            Slot::D(i) => self.d[i],
+            Slot::Q(i) => sim.map_or(self.q0[i], |sim| sim.state.q[i]),
+            Slot::Qd(i) => sim.map_or(self.qd0[i], |sim| sim.state.qd[i]),
+            Slot::Qc(i) => sim.map_or(self.q0[i], |_| c.q[i]),
+            Slot::Qdc(i) => sim.map_or(self.qd0[i], |_| c.qd[i]),
+            Slot::ToeY => sim.map_or(0.0, |sim| sim.state.toe_y),
+            Slot::LastEvent => sim.map_or(0.0, |sim| sim.state.last_event_time),
+            Slot::CollisionTime => sim.map_or(0.0, |_| c.t),
+            Slot::StepLength => sim.map_or(0.0, |_| c.step_length),
+            Slot::Mass(i) => p.m[i],
+            Slot::Length(i) => p.l[i],
+            Slot::Com(i) => p.c[i],
+            Slot::Inertia(i) => p.inertia[i],
+            Slot::K0 => p.k0,
+            Slot::KM => p.km,
+            Slot::Phi => p.phi,
+            Slot::G0 => p.g0,
+            Slot::Mu => p.mu,
+            Slot::FallHeight => p.fall_height,
+            Slot::Q0(i) => self.q0[i],
+            Slot::Qd0(i) => self.qd0[i],
+            Slot::Tol => self.tol,
+            s => sim.map_or(0.0, |sim| self.derived(sim, s)),
         }
-        // The others cost a dynamics evaluation: computed on the first read of one of them.
+    }
+
+    /// The outputs that cost a dynamics evaluation: computed on the first read of one of them.
+    #[inline(never)]
+    fn derived(&self, sim: &Biped, s: Slot) -> f64 {
         let d = self.derived.get_or_init(|| Derived {
             energy: sim.energy(),
             reaction: sim.ground_reaction(&self.tau, &self.d),
@@ -384,49 +399,45 @@ impl CoSimModel for PlantFmu {
     }
 
     fn get_real(&self, vr: u32) -> f64 {
-        let p = &self.params;
-        match slot(vr) {
-            Slot::Tau(i) => self.tau[i],
-            Slot::D(i) => self.d[i],
-            Slot::Mass(i) => p.m[i],
-            Slot::Length(i) => p.l[i],
-            Slot::Com(i) => p.c[i],
-            Slot::Inertia(i) => p.inertia[i],
-            Slot::K0 => p.k0,
-            Slot::KM => p.km,
-            Slot::Phi => p.phi,
-            Slot::G0 => p.g0,
-            Slot::Mu => p.mu,
-            Slot::FallHeight => p.fall_height,
-            Slot::Q0(i) => self.q0[i],
-            Slot::Qd0(i) => self.qd0[i],
-            Slot::Tol => self.tol,
-            s => self.output(s),
+        self.real(slot(vr))
+    }
+
+    fn get_reals(&self, vrs: &[u32], out: &mut [f64]) {
+        let slots = slots();
+        for (o, &vr) in out.iter_mut().zip(vrs) {
+            *o = self.real(slots[vr as usize].0);
         }
     }
 
-    fn set_real(&mut self, vr: u32, value: f64) -> ModelResult<()> {
+    fn set_real(&mut self, vr: u32, value: f64) {
+        self.set_reals(&[vr], &[value]);
+    }
+
+    /// The inputs change the ground reaction: the derived outputs are cleared once per call.
+    fn set_reals(&mut self, vrs: &[u32], values: &[f64]) {
         fmi::model::clear_cache(&mut self.derived);
-        let p = &mut self.params;
-        match slot(vr) {
-            Slot::Tau(i) => self.tau[i] = value,
-            Slot::D(i) => self.d[i] = value,
-            Slot::Mass(i) => p.m[i] = value,
-            Slot::Length(i) => p.l[i] = value,
-            Slot::Com(i) => p.c[i] = value,
-            Slot::Inertia(i) => p.inertia[i] = value,
-            Slot::K0 => p.k0 = value,
-            Slot::KM => p.km = value,
-            Slot::Phi => p.phi = value,
-            Slot::G0 => p.g0 = value,
-            Slot::Mu => p.mu = value,
-            Slot::FallHeight => p.fall_height = value,
-            Slot::Q0(i) => self.q0[i] = value,
-            Slot::Qd0(i) => self.qd0[i] = value,
-            Slot::Tol => self.tol = value,
-            _ => return Err(ModelError::error(format!("{} is an output and cannot be set", table().as_slice()[vr as usize].name))),
+        let (slots, p) = (slots(), &mut self.params);
+        for (&vr, &value) in vrs.iter().zip(values) {
+            match slots[vr as usize].0 {
+                Slot::Tau(i) => self.tau[i] = value,
+                Slot::D(i) => self.d[i] = value,
+                Slot::Mass(i) => p.m[i] = value,
+                Slot::Length(i) => p.l[i] = value,
+                Slot::Com(i) => p.c[i] = value,
+                Slot::Inertia(i) => p.inertia[i] = value,
+                Slot::K0 => p.k0 = value,
+                Slot::KM => p.km = value,
+                Slot::Phi => p.phi = value,
+                Slot::G0 => p.g0 = value,
+                Slot::Mu => p.mu = value,
+                Slot::FallHeight => p.fall_height = value,
+                Slot::Q0(i) => self.q0[i] = value,
+                Slot::Qd0(i) => self.qd0[i] = value,
+                Slot::Tol => self.tol = value,
+                // outputs: the instance lets no write through to them
+                _ => {}
+            }
         }
-        Ok(())
     }
 
     fn get_integer(&self, vr: u32) -> i32 {
@@ -655,7 +666,7 @@ mod tests {
     fn non_physical_parameters_are_refused_naming_the_variable() {
         for (name, value) in [("m[2]", -1.0), ("l[4]", 0.0), ("I[3]", -0.1), ("mu", -1.0), ("tol", 0.0), ("q0[1]", 3.3)] {
             let mut m = PlantFmu::default();
-            m.set_real(table().vr(name), value).unwrap();
+            m.set_real(table().vr(name), value);
             let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
             assert!(err.message.contains(name), "{name}: {}", err.message);
         }
@@ -685,8 +696,21 @@ mod tests {
     fn getters_and_setters_round_trip() {
         let mut m = PlantFmu::default();
         let vr = table().vr("K0");
-        m.set_real(vr, -35.0).unwrap();
+        m.set_real(vr, -35.0);
         assert_eq!(m.get_real(vr), -35.0);
-        assert!(m.set_real(table().vr("q[1]"), 1.0).is_err());
+        // a whole call reads what the values one by one give, before and after the start
+        let vrs: Vec<u32> = ["K0", "tau[2]", "q[1]", "qdc[2]", "E", "grf_n", "t_event", "q0[3]"].iter().map(|n| table().vr(n)).collect();
+        for started_yet in [false, true] {
+            if started_yet {
+                m.set_reals(&[table().vr("K0"), table().vr("tau[2]")], &[-35.0, 1.5]);
+                started(&mut m);
+            }
+            let one_by_one: Vec<f64> = vrs.iter().map(|&vr| m.get_real(vr)).collect();
+            let mut at_once = vec![0.0; vrs.len()];
+            m.get_reals(&vrs, &mut at_once);
+            assert_eq!(at_once, one_by_one);
+            assert_eq!(at_once[1], if started_yet { 1.5 } else { 0.0 });
+            assert_eq!(at_once[2] != 0.0 && at_once[5] != 0.0, started_yet, "{at_once:?}");
+        }
     }
 }

@@ -33,7 +33,7 @@
 
 use crate::abi::*;
 use crate::logging::{Logger, ModelLog};
-use crate::model::{CoSimModel, ModelError, Severity, StepOutcome, Value};
+use crate::model::{fill, CoSimModel, ModelError, Severity, StepOutcome, Value};
 use crate::snapshot;
 use crate::vars::{Access, VarType};
 use std::collections::HashSet;
@@ -241,13 +241,6 @@ fn severity_status(s: Severity) -> fmi2Status {
 /// The worse of two statuses.
 fn worse(a: fmi2Status, b: fmi2Status) -> fmi2Status {
     a.max(b)
-}
-
-/// `out[i] = get(vrs[i])`.
-fn fill<T>(vrs: &[fmi2ValueReference], out: &mut [T], get: impl Fn(u32) -> T) {
-    for (o, &vr) in out.iter_mut().zip(vrs) {
-        *o = get(vr);
-    }
 }
 
 /// A value type of the typed setters: its FMI type, and how the values of a checked call

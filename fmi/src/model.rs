@@ -115,9 +115,7 @@ pub trait CoSimModel: Clone + Send + 'static {
     /// default reads them one by one; a model with values derived from its inputs overrides it
     /// to bring them up to date once per call.
     fn get_reals(&self, vrs: &[u32], out: &mut [f64]) {
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            *o = self.get_real(vr);
-        }
+        fill(vrs, out, |vr| self.get_real(vr));
     }
     /// Whether `value` may be written to `vr` (already known to be settable now and, for a
     /// Real, finite): the model's own limits, e.g. a discrete input's range. Called for every
@@ -178,6 +176,15 @@ pub trait CoSimModel: Clone + Send + 'static {
 
     /// Read what `serialize` wrote (same `STATE_VERSION`); reject anything else.
     fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError>;
+}
+
+/// `out[i] = get(vrs[i])`: a get call read value by value (the getters' default, and the loop of
+/// a model's own `get_reals`).
+#[inline]
+pub fn fill<T>(vrs: &[u32], out: &mut [T], get: impl Fn(u32) -> T) {
+    for (o, &vr) in out.iter_mut().zip(vrs) {
+        *o = get(vr);
+    }
 }
 
 /// Empties a cache of values derived from a model's state (after a write or a step), without

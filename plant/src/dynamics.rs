@@ -42,8 +42,6 @@ pub struct Model {
     pub mtot: f64,
     /// Gravity vector in the slope frame, `g0 (sin phi, -cos phi)`.
     pub grav: [f64; 2],
-    pub cphi: f64,
-    pub sphi: f64,
 }
 
 /// Which coordinates are held by constraints.
@@ -128,7 +126,7 @@ impl Model {
         }
         let (sphi, cphi) = p.phi.sin_cos();
         let (gc, gs) = (b.map(|b| b * p.g0 * cphi), b.map(|b| b * p.g0 * sphi));
-        Model { p: p.clone(), d, b, gc, gs, mtot: p.total_mass(), grav: [p.g0 * sphi, -p.g0 * cphi], cphi, sphi }
+        Model { p: p.clone(), d, b, gc, gs, mtot: p.total_mass(), grav: [p.g0 * sphi, -p.g0 * cphi] }
     }
 
     /// `D(th)` in absolute coordinates.

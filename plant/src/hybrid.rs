@@ -591,7 +591,6 @@ impl Biped {
         }
     }
 
-
     /// All guard values at `(t, y)` in the current mode (safe side > 0).
     fn guards(&self, model: &Model, input: &mut Input<'_>, t: f64, y: &Y) -> [f64; NG] {
         self.eval(model, input, t, y).0

@@ -415,9 +415,7 @@ impl CoSimModel for ControllerFmu {
 
     fn get_reals(&self, vrs: &[u32], out: &mut [f64]) {
         let slots = slots();
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            *o = self.real(slots[vr as usize].0);
-        }
+        fmi::model::fill(vrs, out, |vr| self.real(slots[vr as usize].0));
     }
 
     /// The discrete inputs and parameters have ranges (inlined: a no-op for the Reals).

@@ -404,9 +404,7 @@ impl CoSimModel for PlantFmu {
 
     fn get_reals(&self, vrs: &[u32], out: &mut [f64]) {
         let slots = slots();
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            *o = self.real(slots[vr as usize].0);
-        }
+        fmi::model::fill(vrs, out, |vr| self.real(slots[vr as usize].0));
     }
 
     fn set_real(&mut self, vr: u32, value: f64) {

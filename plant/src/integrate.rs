@@ -83,6 +83,17 @@ impl<const N: usize> Default for DenseStep<N> {
 }
 
 impl<const N: usize> DenseStep<N> {
+    /// The step's start `(t0, y0)`, its derivative `f0 = f(t0, y0)`, size and method (the rest is
+    /// written by the method).
+    #[inline]
+    fn start(&mut self, t0: f64, h: f64, y0: &[f64; N], f0: &[f64; N], method: Method) {
+        self.t0 = t0;
+        self.h = h;
+        self.y0 = *y0;
+        self.f0 = *f0;
+        self.method = method;
+    }
+
     pub fn t1(&self) -> f64 {
         self.t0 + self.h
     }
@@ -146,11 +157,7 @@ pub fn dp_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f
         err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
         out.r4[i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
     }
-    out.t0 = t;
-    out.h = h;
-    out.y0 = *y;
-    out.f0 = *k1;
-    out.method = Method::DormandPrince5;
+    out.start(t, h, y, k1, Method::DormandPrince5);
     err
 }
 
@@ -187,12 +194,8 @@ pub fn rk4_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[
     for i in 0..N {
         err[i] = h6 * (k4[i] - out.f1[i]);
     }
-    out.t0 = t;
-    out.h = h;
-    out.y0 = *y;
-    out.f0 = *k1;
     out.r4 = [0.0; N];
-    out.method = Method::Rk4;
+    out.start(t, h, y, k1, Method::Rk4);
     err
 }
 

@@ -247,6 +247,8 @@ impl Unit {
         Ok(u)
     }
 
+    /// The message of a failed call (with the unit's pending log messages); only on error paths.
+    #[cold]
     fn err(&self, what: &str, st: Status) -> String {
         let msgs = self.inst.borrow().take_messages();
         format!("{}: {what} returned {st:?}: {}", self.name, messages_text(&msgs, Status::Warning))
@@ -257,13 +259,8 @@ impl Unit {
         if st.is_ok() {
             Ok(())
         } else {
-            Err(self.failed(what, st))
+            Err(self.err(what, st))
         }
-    }
-
-    #[cold]
-    fn failed(&self, what: &str, st: Status) -> String {
-        self.err(what, st)
     }
 
     fn set_value(&self, vr: u32, ty: VarType, x: f64, name: &str) -> Result<(), String> {

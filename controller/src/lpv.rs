@@ -352,7 +352,7 @@ mod tests {
     const FP_QD: [f64; 6] = [0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
 
     fn models() -> Vec<Model> {
-        vec![Model::new(&Params::reference_gait()), Model::new(&Params::default())]
+        vec![Model::new(&Params::walking_preset()), Model::new(&Params::default())]
     }
 
     /// A random pose around the fixed point (knee bent: `q5 <= 0`) and random velocities.
@@ -416,7 +416,7 @@ mod tests {
 
     #[test]
     fn flat_phase_uses_q1_pi_and_zero_q1_rate() {
-        let model = Model::new(&Params::reference_gait());
+        let model = Model::new(&Params::walking_preset());
         let mut r = Rng(7);
         let (q, qd) = random_state(&mut r, Phase::Flat);
         let mut q2 = q;
@@ -489,7 +489,7 @@ mod tests {
     #[test]
     fn the_toe_law_is_needed_in_the_toe_phase() {
         // The flat-phase law applied while the foot rotates misses the q1 coupling: a large error.
-        let model = Model::new(&Params::reference_gait());
+        let model = Model::new(&Params::walking_preset());
         let (q, qd) = (FP_Q, FP_QD);
         let mut qd1 = qd;
         qd1[0] = 0.8;
@@ -510,7 +510,7 @@ mod tests {
     #[test]
     fn u_from_tau_inverts_the_computed_torque() {
         let mut r = Rng(99);
-        let model = Model::new(&Params::reference_gait());
+        let model = Model::new(&Params::walking_preset());
         for phase in [Phase::Flat, Phase::Toe] {
             for _ in 0..100 {
                 let (q, qd) = random_state(&mut r, phase);
@@ -529,7 +529,7 @@ mod tests {
     fn disturbance_enters_as_b1_w() {
         // x~' = A x~ + B1 w + B2 u with w from w_from_disturbance, plant disturbance d (incl. d[0] in the toe phase).
         let mut r = Rng(4242);
-        let model = Model::new(&Params::reference_gait());
+        let model = Model::new(&Params::walking_preset());
         for (phase, foot) in [(Phase::Flat, FootContact::Flat), (Phase::Toe, FootContact::Toe)] {
             for _ in 0..50 {
                 let (q, qd) = random_state(&mut r, phase);
@@ -550,7 +550,7 @@ mod tests {
     #[test]
     fn a_has_the_block_structure_of_eq_24() {
         let mut r = Rng(5);
-        let model = Model::new(&Params::reference_gait());
+        let model = Model::new(&Params::walking_preset());
         for phase in [Phase::Flat, Phase::Toe] {
             for _ in 0..50 {
                 let (q, qd) = random_state(&mut r, phase);
@@ -615,7 +615,7 @@ mod tests {
     /// notes' fixed point (as reference) for a variation of one error at a time (the paper's Fig. 7).
     #[test]
     fn fig7_norm_report() {
-        let model = Model::new(&Params::reference_gait());
+        let model = Model::new(&Params::walking_preset());
         for phase in [Phase::Flat, Phase::Toe] {
             let a0 = a_matrix(&model, phase, &FP_Q, &FP_QD).norm();
             println!("{phase:?}: ||A|| at the fixed point = {a0:.4}");
@@ -639,7 +639,7 @@ mod tests {
 
     #[test]
     fn a_of_rho_evaluates_at_the_shifted_reference() {
-        let model = Model::new(&Params::reference_gait());
+        let model = Model::new(&Params::walking_preset());
         let (q_d, qd_d) = (FP_Q, FP_QD);
         for phase in [Phase::Flat, Phase::Toe] {
             assert_eq!(a_of_rho(&model, phase, &[0.0; 3], &q_d, &qd_d), a_matrix(&model, phase, &q_d, &qd_d));

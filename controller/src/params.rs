@@ -43,7 +43,7 @@ pub const THREE_DEG: f64 = 3.0 * std::f64::consts::PI / 180.0;
 
 impl Default for ControllerParams {
     /// The walking preset: paper gains, torso set point 1.75 rad, `phi = phi0 = 3 deg`, gravity
-    /// compensation on, model [`Params::reference_gait`].
+    /// compensation on, model [`Params::walking_preset`].
     fn default() -> Self {
         ControllerParams {
             kp4: 150.0,
@@ -55,7 +55,7 @@ impl Default for ControllerParams {
             phi: THREE_DEG,
             phi0: THREE_DEG,
             gravity_compensation: true,
-            model: Params::reference_gait(),
+            model: Params::walking_preset(),
         }
     }
 }
@@ -106,7 +106,7 @@ mod tests {
         p.validate().unwrap();
         assert_eq!((p.kp4, p.kd4, p.kp6, p.kd6), (150.0, 100.0, 80.0, 10.0));
         assert_eq!(p.torso_setpoint, 1.75);
-        assert_eq!(p.model, Params::reference_gait());
+        assert_eq!(p.model, Params::walking_preset());
         assert_eq!(p.beta(), 0.0);
         let q = ControllerParams::paper();
         q.validate().unwrap();
@@ -136,7 +136,7 @@ mod tests {
             assert_eq!(p.validate().unwrap_err().name, name);
         }
         // a stale model.phi is ignored
-        let p = ControllerParams { model: Params { phi: 2.0, ..Params::reference_gait() }, ..ControllerParams::default() };
+        let p = ControllerParams { model: Params { phi: 2.0, ..Params::walking_preset() }, ..ControllerParams::default() };
         p.validate().unwrap();
     }
 }

@@ -168,7 +168,7 @@ fn phase2_misses_exactly_the_q1_term() {
 /// every event (continuous feedback). Returns (steps, failure).
 fn walk(c: &WalkingController, plant_slope: f64, t_end: f64) -> (u32, Option<plant::hybrid::Failure>, f64) {
     let (q0, qd0) = split(&FIXED_POINT);
-    let mut b = Biped::new(Params { phi: plant_slope, ..Params::reference_gait() }, q0, qd0, 1e-9).unwrap();
+    let mut b = Biped::new(Params { phi: plant_slope, ..Params::walking_preset() }, q0, qd0, 1e-9).unwrap();
     let mut t = 0.0;
     while t < t_end {
         t = (t + 1e-3).min(t_end);
@@ -198,7 +198,7 @@ fn zero_order_hold_at_one_millisecond_also_walks() {
     // What a Gauss-Seidel master does: read tau at the communication point, hold it for 1 ms.
     let c = WalkingController::default();
     let (q0, qd0) = split(&FIXED_POINT);
-    let mut b = Biped::new(Params::reference_gait(), q0, qd0, 1e-9).unwrap();
+    let mut b = Biped::new(Params::walking_preset(), q0, qd0, 1e-9).unwrap();
     let mut t = 0.0;
     while b.state.step < 10 {
         let tau = c.torques(&b.state.q, &b.state.qd, b.phase());

@@ -7,7 +7,8 @@
 //! Real-time factor = 10 s / the reported time.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use master::defaults::{walking_plant_start, DEFAULT_GAIT_X0};
+use master::defaults::walking_plant_start;
+use plant::WALKING_GAIT_X0;
 use master::{CoSim, CoSimOptions, StepStatus};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -29,7 +30,7 @@ fn bench(c: &mut Criterion) {
     g.sample_size(20).measurement_time(Duration::from_secs(8));
     g.bench_function("10 s walking, 1 ms step, plant + controller FMUs", |b| {
         b.iter(|| {
-            sim.initialize(Some(&DEFAULT_GAIT_X0)).unwrap();
+            sim.initialize(Some(&WALKING_GAIT_X0)).unwrap();
             for _ in 0..10_000 {
                 assert_eq!(sim.step().unwrap(), StepStatus::Ok, "the robot fell at t = {}", sim.time());
             }

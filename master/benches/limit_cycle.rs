@@ -2,7 +2,8 @@
 //! notes' fixed point, including the eigenvalues and their h/2 accuracy check). Target <= 0.5 s.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use master::gait::{find_gait_3deg, gait_controller, gait_plant, GAIT_3DEG, MAP_TOL};
+use master::gait::{find_gait_3deg, MAP_TOL};
+use plant::WALKING_GAIT_X0;
 use master::inprocess::InProcessMap;
 use master::poincare::ReturnMap;
 use std::hint::black_box;
@@ -11,8 +12,8 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("limit_cycle");
     g.sample_size(10);
     g.bench_function("find_gait_3deg", |b| b.iter(|| black_box(find_gait_3deg().unwrap().max_abs_eigenvalue)));
-    let mut map = InProcessMap::new(gait_plant(), gait_controller(), MAP_TOL);
-    g.bench_function("one_return_map", |b| b.iter(|| black_box(map.map(&GAIT_3DEG).unwrap().period)));
+    let mut map = InProcessMap::new(Params::walking_preset(), ControllerParams::default(), MAP_TOL);
+    g.bench_function("one_return_map", |b| b.iter(|| black_box(map.map(&WALKING_GAIT_X0).unwrap().period)));
     g.finish();
 }
 

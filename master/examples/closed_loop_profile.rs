@@ -10,7 +10,8 @@
 //! communication steps, the hip position at the end and the stepping's wall
 //! time (a rough figure; the benchmark is `benches/closed_loop.rs`).
 
-use master::defaults::{walking_plant_start, DEFAULT_GAIT_X0};
+use master::defaults::walking_plant_start;
+use plant::WALKING_GAIT_X0;
 use master::{CoSim, CoSimOptions, StepStatus};
 use std::path::PathBuf;
 
@@ -19,7 +20,7 @@ fn main() {
     let dir = std::env::var_os("BIPED_FMU_DIR").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"));
     let opts = CoSimOptions { step: 1e-3, plant_start: walking_plant_start(), ..CoSimOptions::default() };
     let mut sim = CoSim::new(&dir.join("biped_plant.fmu"), Some(&dir.join("biped_controller.fmu")), opts).expect("load the FMUs (run `cargo xtask fmu`)");
-    sim.initialize(Some(&DEFAULT_GAIT_X0)).expect("initialise");
+    sim.initialize(Some(&WALKING_GAIT_X0)).expect("initialise");
     let n = (seconds / 1e-3).round() as u64;
     let start = std::time::Instant::now();
     for _ in 0..n {

@@ -1,6 +1,7 @@
 //! The `biped` command line.
 
-use crate::defaults::{walking_plant_start, DEFAULT_GAIT_X0, DEFAULT_STEP};
+use crate::defaults::{walking_plant_start, DEFAULT_STEP};
+use plant::WALKING_GAIT_X0;
 use crate::record::Recording;
 use crate::system::{CoSim, CoSimMap, CoSimOptions};
 use clap::{Args, Parser, Subcommand};
@@ -181,7 +182,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<(), String> {
         return Err(format!("--stop must be finite and >= 0, not {}", a.stop));
     }
     let mut cosim = a.fmu.cosim(&[], &[])?;
-    let x0 = (!a.fmu.sets_initial_state()).then_some(&DEFAULT_GAIT_X0);
+    let x0 = (!a.fmu.sets_initial_state()).then_some(&WALKING_GAIT_X0);
     cosim.initialize(x0)?;
     let record = a.out.is_some() || a.plot.is_some();
     let mut rec = record.then(|| Recording::new(cosim.output_names()));
@@ -240,7 +241,7 @@ pub fn limit_cycle(a: &LimitCycleArgs) -> Result<(), String> {
     let mut map = CoSimMap::new(cosim)?;
     let opts = crate::poincare::NewtonOptions { tol: a.tol, max_iter: a.max_iter, verbose: a.fmu.verbose, ..Default::default() };
     let clock = std::time::Instant::now();
-    let lc = crate::poincare::find_limit_cycle(&mut map, DEFAULT_GAIT_X0, &opts)?;
+    let lc = crate::poincare::find_limit_cycle(&mut map, WALKING_GAIT_X0, &opts)?;
     let wall = clock.elapsed().as_secs_f64();
     if let Some(path) = &a.samples {
         write_cycle_samples(path, phi, &lc.fixed_point, a.sample_interval)?;
@@ -271,10 +272,10 @@ pub fn limit_cycle(a: &LimitCycleArgs) -> Result<(), String> {
 
 /// The in-process cycle at slope `phi` near `x0`, sampled every `dt`, written as JSON.
 fn write_cycle_samples(path: &std::path::Path, phi: f64, x0: &[f64; 12], dt: f64) -> Result<(), String> {
-    use crate::gait::{find_gait, gait_controller, gait_newton, gait_plant, MAP_TOL};
-    let mut plant = gait_plant();
+    use crate::gait::{find_gait, gait_newton, MAP_TOL};
+    let mut plant = Params::walking_preset();
     plant.phi = phi;
-    let mut ctrl = gait_controller();
+    let mut ctrl = ControllerParams::default();
     ctrl.phi = phi;
     let lc = find_gait(&plant, &ctrl, *x0, &gait_newton()).map_err(|e| format!("--samples: the in-process cycle: {e}"))?;
     let samples = crate::hybrid_loop::cycle_samples(&plant, &ctrl, &lc.fixed_point, dt, MAP_TOL)?;

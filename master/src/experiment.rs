@@ -101,13 +101,13 @@ impl Setup {
     /// As [`Setup::builtin`] with these gains and cycle files (JSON text).
     pub fn with(gains: &str, cycle: &str) -> Result<Setup, String> {
         let cycle = LimitCycleSamples::from_json(cycle).map_err(|e| e.to_string())?;
-        let plant = crate::gait::gait_plant();
+        let plant = plant::Params::walking_preset();
         if (cycle.slope - plant.phi).abs() > 1e-12 {
             return Err(format!("the limit-cycle samples are for slope {} rad, the plant's is {}", cycle.slope, plant.phi));
         }
         Ok(Setup {
             plant,
-            controller: crate::gait::gait_controller(),
+            controller: controller::ControllerParams::default(),
             hybrid: HybridParams::default(),
             gains: Arc::new(HinfSchedule::from_json(gains).map_err(|e| e.to_string())?),
             cycle: Arc::new(cycle),

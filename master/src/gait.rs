@@ -18,22 +18,6 @@ pub const PAPER_FIXED_POINT: [f64; 12] = [std::f64::consts::PI, -1.30, -0.55, -3
 /// below the Newton tolerance and the finite-difference step).
 pub const MAP_TOL: f64 = 1e-11;
 
-/// The refined fixed point of the in-process gait at 3 degrees, just after the ground collision
-/// (`[q; qd]`), with [`gait_plant`] and [`gait_controller`]: `K0 = -35`, `KM = 50`, torso set
-/// point 1.75 rad, all else the paper (Table 1, gains 150/100/80/10, `theta6d = 0`, slope 3 deg).
-/// Measured by `find_gait_3deg()` (integrator tol [`MAP_TOL`], Newton tol 1e-10).
-pub const GAIT_3DEG: [f64; 12] = plant::params::REFERENCE_GAIT_X0;
-
-/// Plant parameters of the gait: `Params::reference_gait()` (`K0 = -35`, `KM = 50`, 3 deg).
-pub fn gait_plant() -> Params {
-    Params::reference_gait()
-}
-
-/// Controller parameters of the gait: gains 150/100/80/10, torso 1.75 rad, `theta6d = 0`,
-/// `phi = phi0 = 3 deg` (no compensation).
-pub fn gait_controller() -> ControllerParams {
-    ControllerParams::default()
-}
 
 /// Newton options used for the gait searches.
 pub fn gait_newton() -> NewtonOptions {
@@ -48,7 +32,7 @@ pub fn find_gait(plant: &Params, ctrl: &ControllerParams, x0: [f64; 12], opts: &
 
 /// The in-process limit cycle at 3 degrees from the notes' fixed point.
 pub fn find_gait_3deg() -> Result<LimitCycle, String> {
-    find_gait(&gait_plant(), &gait_controller(), NOTES_FIXED_POINT, &gait_newton())
+    find_gait(&Params::walking_preset(), &ControllerParams::default(), NOTES_FIXED_POINT, &gait_newton())
 }
 
 // ---- diagnostics of one step -----------------------------------------------------------------
@@ -320,14 +304,14 @@ pub struct SlopeResult {
     pub last_step_change: Option<f64>,
 }
 
-/// Walks `n_steps` in-process on slope `phi_deg` from [`GAIT_3DEG`] (the same slope-frame state),
+/// Walks `n_steps` in-process on slope `phi_deg` from [`WALKING_GAIT_X0`] (the same slope-frame state),
 /// with the compensation (controller `phi` = plant slope, `phi0` = 3 deg) or without
 /// (`phi = phi0 = 3 deg`: zero compensation).
 pub fn slope_walk(phi_deg: f64, compensation: bool, n_steps: usize) -> SlopeResult {
     let phi = phi_deg.to_radians();
-    let plant = Params { phi, ..gait_plant() };
-    let ctrl = ControllerParams { phi: if compensation { phi } else { 3f64.to_radians() }, ..gait_controller() };
-    let w: Result<WalkSummary, String> = simulate_inprocess(&plant, &ctrl, &GAIT_3DEG, n_steps, crate::inprocess::WALK_TOL);
+    let plant = Params { phi, ..Params::walking_preset() };
+    let ctrl = ControllerParams { phi: if compensation { phi } else { 3f64.to_radians() }, ..ControllerParams::default() };
+    let w: Result<WalkSummary, String> = simulate_inprocess(&plant, &ctrl, &WALKING_GAIT_X0, n_steps, crate::inprocess::WALK_TOL);
     match w {
         Ok(w) => {
             let n = w.records.len();
@@ -352,11 +336,11 @@ pub fn slope_walk(phi_deg: f64, compensation: bool, n_steps: usize) -> SlopeResu
 
 // ---- zero-order hold convergence ------------------------------------------------------------
 
-/// One communication step of the ZOH study: one step from [`GAIT_3DEG`] and the ZOH fixed point.
+/// One communication step of the ZOH study: one step from [`WALKING_GAIT_X0`] and the ZOH fixed point.
 #[derive(Clone, Debug, Serialize)]
 pub struct ZohResult {
     pub dt: f64,
-    /// One step from `GAIT_3DEG`: the ZOH loop's crossing.
+    /// One step from `WALKING_GAIT_X0`: the ZOH loop's crossing.
     pub period: f64,
     pub t_knee_strike: Option<f64>,
     pub t_foot_rotation: Option<f64>,
@@ -365,7 +349,7 @@ pub struct ZohResult {
     pub d_period: f64,
     pub d_knee_strike: f64,
     pub d_state: f64,
-    /// The ZOH map's own fixed point (Newton), if found: distance to `GAIT_3DEG` and max |eig|.
+    /// The ZOH map's own fixed point (Newton), if found: distance to `WALKING_GAIT_X0` and max |eig|.
     pub fixed_point_distance: Option<f64>,
     pub max_abs_eigenvalue: Option<f64>,
     pub fixed_point_error: Option<String>,
@@ -373,15 +357,15 @@ pub struct ZohResult {
 
 /// The in-process ZOH loop against the continuous loop, for each communication step in `dts`.
 pub fn zoh_study(dts: &[f64]) -> Result<(Crossing, Vec<ZohResult>), String> {
-    let mut cont = InProcessMap::new(gait_plant(), gait_controller(), MAP_TOL);
-    let c = cont.map(&GAIT_3DEG)?;
+    let mut cont = InProcessMap::new(Params::walking_preset(), ControllerParams::default(), MAP_TOL);
+    let c = cont.map(&WALKING_GAIT_X0)?;
     let mut out = Vec::new();
     for &dt in dts {
-        let mut m = ZohMap { plant: gait_plant(), ctrl: gait_controller(), tol: MAP_TOL, dt };
-        let z = m.map(&GAIT_3DEG)?;
+        let mut m = ZohMap { plant: Params::walking_preset(), ctrl: ControllerParams::default(), tol: MAP_TOL, dt };
+        let z = m.map(&WALKING_GAIT_X0)?;
         let d_state = (0..12).map(|i| (z.x[i] - c.x[i]).abs()).fold(0.0, f64::max);
-        let (fpd, me, fe) = match find_limit_cycle(&mut m, GAIT_3DEG, &NewtonOptions { accuracy_check: false, fd_step: 1e-6, tol: 1e-9, ..Default::default() }) {
-            Ok(lc) => (Some((0..12).map(|i| (lc.fixed_point[i] - GAIT_3DEG[i]).abs()).fold(0.0, f64::max)), Some(lc.max_abs_eigenvalue), None),
+        let (fpd, me, fe) = match find_limit_cycle(&mut m, WALKING_GAIT_X0, &NewtonOptions { accuracy_check: false, fd_step: 1e-6, tol: 1e-9, ..Default::default() }) {
+            Ok(lc) => (Some((0..12).map(|i| (lc.fixed_point[i] - WALKING_GAIT_X0[i]).abs()).fold(0.0, f64::max)), Some(lc.max_abs_eigenvalue), None),
             Err(e) => (None, None, Some(e)),
         };
         out.push(ZohResult {

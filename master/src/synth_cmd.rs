@@ -4,7 +4,7 @@
 //!
 //! The reference state of `A(rho)` is the walking gait's state half-way to the knee strike: the
 //! gait is simulated in process (continuous loop, `controller::WalkingController` with its
-//! defaults, plant `Params::reference_gait()`) from [`DEFAULT_GAIT_X0`]. Both designs use it
+//! defaults, plant `Params::walking_preset()`) from [`WALKING_GAIT_X0`]. Both designs use it
 //! (the flat-foot `A(rho)` ignores `q1`).
 
 use std::path::PathBuf;
@@ -21,7 +21,7 @@ use synth::biped::{phase_name, synthesize_phase, BipedSynthConfig, PhaseResult, 
 use synth::hinf_lpv::Formulation;
 use synth::solve::Backend;
 
-use crate::defaults::DEFAULT_GAIT_X0;
+use plant::WALKING_GAIT_X0;
 use crate::inprocess::{simulate_inprocess, Law, WALK_TOL};
 
 /// Which designs to synthesise.
@@ -117,9 +117,9 @@ pub struct SynthArgs {
 /// The gait's state `(q, qd)` half-way to the knee strike, the plant phase there, and the
 /// time.
 pub fn reference_state() -> Result<([f64; 6], [f64; 6], i32, f64), String> {
-    let plant = Params::reference_gait();
+    let plant = Params::walking_preset();
     let ctrl = ControllerParams::default();
-    let walk = simulate_inprocess(&plant, &ctrl, &DEFAULT_GAIT_X0, 1, WALK_TOL)?;
+    let walk = simulate_inprocess(&plant, &ctrl, &WALKING_GAIT_X0, 1, WALK_TOL)?;
     let t_knee = walk
         .records
         .first()
@@ -127,8 +127,8 @@ pub fn reference_state() -> Result<([f64; 6], [f64; 6], i32, f64), String> {
         .ok_or_else(|| format!("the default gait did not reach a knee strike ({:?})", walk.failure))?;
     let t_mid = 0.5 * t_knee;
     let (mut q, mut qd) = ([0.0; 6], [0.0; 6]);
-    q.copy_from_slice(&DEFAULT_GAIT_X0[..6]);
-    qd.copy_from_slice(&DEFAULT_GAIT_X0[6..]);
+    q.copy_from_slice(&WALKING_GAIT_X0[..6]);
+    qd.copy_from_slice(&WALKING_GAIT_X0[6..]);
     let law = Law::new(ctrl);
     let mut b = Biped::new(plant, q, qd, WALK_TOL).map_err(|e| format!("{}: {}", e.name, e.message))?;
     b.drain_events();
@@ -269,7 +269,7 @@ pub fn synth(a: &SynthArgs) -> Result<(), String> {
     }
     let clock = Instant::now();
     let (q, qd, ref_phase, t_ref) = reference_state()?;
-    let model = Model::new(&Params::reference_gait());
+    let model = Model::new(&Params::walking_preset());
     let phases: &[Phase] = match a.phase {
         PhaseArg::Flat => &[Phase::Flat],
         PhaseArg::Toe => &[Phase::Toe],

@@ -198,8 +198,8 @@ fn save_restore_and_reinitialise_are_reproducible() {
     let c = controller();
     let opts = CoSimOptions { plant_start: master::defaults::walking_plant_start(), ..CoSimOptions::default() };
     let mut s = CoSim::new(&p, c.as_deref(), opts).unwrap();
-    s.initialize(Some(&master::defaults::DEFAULT_GAIT_X0)).unwrap();
-    assert_eq!(s.plant_real("q[2]").unwrap(), master::defaults::DEFAULT_GAIT_X0[1]);
+    s.initialize(Some(&plant::WALKING_GAIT_X0)).unwrap();
+    assert_eq!(s.plant_real("q[2]").unwrap(), plant::WALKING_GAIT_X0[1]);
     assert_eq!(s.plant_real("K0").unwrap(), -35.0);
     for _ in 0..100 {
         assert_eq!(s.step().unwrap(), StepStatus::Ok);
@@ -223,7 +223,7 @@ fn save_restore_and_reinitialise_are_reproducible() {
     assert_eq!(a, b, "restore does not continue identically");
     s.free_snapshot(snap).unwrap();
     // Re-initialisation (fmi2Reset) gives the same run again.
-    s.initialize(Some(&master::defaults::DEFAULT_GAIT_X0)).unwrap();
+    s.initialize(Some(&plant::WALKING_GAIT_X0)).unwrap();
     assert_eq!(s.time(), 0.0);
     for _ in 0..100 {
         s.step().unwrap();
@@ -265,7 +265,7 @@ fn limit_cycle_through_the_fmus_is_stable() {
     let x = numbers(&v["fixed_point"]);
     assert_eq!(x.len(), 12);
     // Near the notes' fixed point.
-    for (a, b) in x.iter().zip(master::defaults::DEFAULT_GAIT_X0) {
+    for (a, b) in x.iter().zip(plant::WALKING_GAIT_X0) {
         assert!((a - b).abs() < 0.02, "{x:?}");
     }
     let period = v["period"].as_f64().unwrap();
@@ -284,7 +284,7 @@ fn the_stepping_loop_does_not_allocate() {
     let c = controller();
     let opts = CoSimOptions { plant_start: master::defaults::walking_plant_start(), ..CoSimOptions::default() };
     let mut s = CoSim::new(&p, c.as_deref(), opts).unwrap();
-    s.initialize(Some(&master::defaults::DEFAULT_GAIT_X0)).unwrap();
+    s.initialize(Some(&plant::WALKING_GAIT_X0)).unwrap();
     for _ in 0..10 {
         s.step().unwrap();
     }
@@ -313,7 +313,7 @@ fn the_stepping_loop_does_not_allocate() {
 #[test]
 fn hybrid_law_through_the_fmus_matches_the_in_process_loop() {
     let (Some(p), Some(k)) = (plant(), controller()) else { return };
-    let mut x0 = master::defaults::DEFAULT_GAIT_X0;
+    let mut x0 = plant::WALKING_GAIT_X0;
     x0[2] += 0.3;
     let opts = CoSimOptions { plant_start: master::defaults::walking_plant_start(), controller_start: vec![("law".into(), 2.0)], ..CoSimOptions::default() };
     let mut sim = CoSim::new(&p, Some(&k), opts).unwrap();
@@ -352,7 +352,7 @@ fn eight_instances_on_two_threads_match_serial_runs_bit_for_bit() {
     const N: usize = 8;
     const STEPS: usize = 1500;
     let start = |i: usize| {
-        let mut x0 = master::defaults::DEFAULT_GAIT_X0;
+        let mut x0 = plant::WALKING_GAIT_X0;
         x0[7] += 1e-4 * i as f64;
         x0
     };
@@ -406,7 +406,7 @@ fn eight_instances_on_two_threads_match_serial_runs_bit_for_bit() {
 #[test]
 fn reset_rerun_and_serialised_restore_are_bit_identical() {
     let (Some(p), Some(k)) = (plant(), controller()) else { return };
-    let mut x0 = master::defaults::DEFAULT_GAIT_X0;
+    let mut x0 = plant::WALKING_GAIT_X0;
     x0[2] += 0.3;
     let make = || {
         let opts = CoSimOptions { plant_start: master::defaults::walking_plant_start(), controller_start: vec![("law".into(), 2.0)], ..CoSimOptions::default() };

@@ -5,13 +5,13 @@
 use controller::hybrid::ReferenceKind;
 use master::experiment::{basin, disturbance, zero_velocity, Eq28, Setup, EQ28_AMPLITUDE};
 use master::experiment_cmd::{basin_directions, BASIN_AMPLITUDES};
-use master::gait::{gait_controller, gait_plant, MAP_TOL};
+use master::gait::MAP_TOL;
 use master::hybrid_loop::cycle_samples;
 
 #[test]
 fn committed_cycle_samples_are_those_of_the_gait() {
     let s = Setup::builtin().unwrap();
-    let fresh = cycle_samples(&gait_plant(), &gait_controller(), &master::defaults::DEFAULT_GAIT_X0, 0.005, MAP_TOL).unwrap();
+    let fresh = cycle_samples(&Params::walking_preset(), &ControllerParams::default(), &plant::WALKING_GAIT_X0, 0.005, MAP_TOL).unwrap();
     let c = &s.cycle;
     assert_eq!(c.samples.len(), fresh.samples.len());
     assert!((c.knee_strike.t - fresh.knee_strike.t).abs() < 1e-9);

@@ -14,8 +14,8 @@ fn limit_cycle_at_3deg_converges_and_is_stable() {
     assert!(lc.max_abs_eigenvalue < 1.0, "max |eig| {}", lc.max_abs_eigenvalue);
     assert!((1.0..1.25).contains(&lc.period), "period {}", lc.period);
     // the stored constant is this fixed point
-    let d = (0..12).map(|i| (lc.fixed_point[i] - GAIT_3DEG[i]).abs()).fold(0.0, f64::max);
-    assert!(d < 1e-8, "GAIT_3DEG is stale by {d:e}");
+    let d = (0..12).map(|i| (lc.fixed_point[i] - WALKING_GAIT_X0[i]).abs()).fold(0.0, f64::max);
+    assert!(d < 1e-8, "WALKING_GAIT_X0 is stale by {d:e}");
     // the notes' cross-check: max |eig| 0.451, T 1.119 s, L 0.431 m, knee strike 1.094 s, toe phase from the start
     assert!((lc.max_abs_eigenvalue - 0.451).abs() < 0.005);
     assert!((lc.step_length - 0.431).abs() < 0.001);
@@ -23,13 +23,13 @@ fn limit_cycle_at_3deg_converges_and_is_stable() {
     assert!(lc.t_foot_rotation.is_none());
     assert!(lc.eigenvalue_accuracy < 1e-3, "eigenvalue accuracy {}", lc.eigenvalue_accuracy);
     // the section: the rebuilt fixed point has the swing toe on the ground
-    let sec = Section::from_params(&gait_plant());
+    let sec = Section::from_params(&Params::walking_preset());
     assert!(sec.swing_toe_height(&lc.fixed_point).abs() < 1e-14);
 }
 
 #[test]
 fn closed_loop_walks_50_steps_at_3deg() {
-    let w = simulate_inprocess(&gait_plant(), &gait_controller(), &GAIT_3DEG, 50, WALK_TOL).unwrap();
+    let w = simulate_inprocess(&Params::walking_preset(), &ControllerParams::default(), &WALKING_GAIT_X0, 50, WALK_TOL).unwrap();
     assert_eq!(w.steps, 50, "failure {:?}", w.failure);
     assert!(w.failure.is_none());
     let last = w.records.last().unwrap();
@@ -39,10 +39,10 @@ fn closed_loop_walks_50_steps_at_3deg() {
 
 #[test]
 fn zoh_loop_converges_to_the_continuous_loop() {
-    let mut cont = InProcessMap::new(gait_plant(), gait_controller(), MAP_TOL);
-    let c = cont.map(&GAIT_3DEG).unwrap();
+    let mut cont = InProcessMap::new(Params::walking_preset(), ControllerParams::default(), MAP_TOL);
+    let c = cont.map(&WALKING_GAIT_X0).unwrap();
     let err = |dt: f64| {
-        let z = ZohMap { plant: gait_plant(), ctrl: gait_controller(), tol: MAP_TOL, dt }.map(&GAIT_3DEG).unwrap();
+        let z = ZohMap { plant: Params::walking_preset(), ctrl: ControllerParams::default(), tol: MAP_TOL, dt }.map(&WALKING_GAIT_X0).unwrap();
         ((z.t_knee_strike.unwrap() - c.t_knee_strike.unwrap()).abs(), (z.period - c.period).abs())
     };
     let (k1, p1) = err(1e-3);
@@ -51,7 +51,7 @@ fn zoh_loop_converges_to_the_continuous_loop() {
     // first order: a 10x smaller step gives about 10x smaller event-time errors
     assert!(k1 / k01 > 5.0 && p1 / p01 > 5.0, "ratios {} {}", k1 / k01, p1 / p01);
     // and the ZOH loop walks too
-    let w = simulate_zoh(&gait_plant(), &gait_controller(), &GAIT_3DEG, 10, WALK_TOL, 1e-4).unwrap();
+    let w = simulate_zoh(&Params::walking_preset(), &ControllerParams::default(), &WALKING_GAIT_X0, 10, WALK_TOL, 1e-4).unwrap();
     assert_eq!(w.steps, 10, "{:?}", w.failure);
 }
 
@@ -59,7 +59,7 @@ fn zoh_loop_converges_to_the_continuous_loop() {
 #[ignore]
 fn report_gait_3deg() {
     let t0 = Instant::now();
-    let mut map = InProcessMap::new(gait_plant(), gait_controller(), MAP_TOL);
+    let mut map = InProcessMap::new(Params::walking_preset(), ControllerParams::default(), MAP_TOL);
     let c = map.map(&NOTES_FIXED_POINT).unwrap();
     println!("one map: {:?} in {:?}", c, t0.elapsed());
     let t0 = Instant::now();
@@ -67,11 +67,11 @@ fn report_gait_3deg() {
     println!("search {:?}", t0.elapsed());
     println!("{}", serde_json::to_string_pretty(&lc).unwrap());
     println!("fixed point {:?}", lc.fixed_point);
-    let sec = Section::from_params(&gait_plant());
+    let sec = Section::from_params(&Params::walking_preset());
     let xp = sec.project(&PAPER_FIXED_POINT).unwrap();
     println!("paper state projected onto the section: {xp:?}");
     println!("one step from it (gait controller): {:?}", map.map(&xp));
-    let w = simulate_inprocess(&gait_plant(), &gait_controller(), &xp, 50, WALK_TOL).unwrap();
+    let w = simulate_inprocess(&Params::walking_preset(), &ControllerParams::default(), &xp, 50, WALK_TOL).unwrap();
     println!("walk from it: {} steps, {:?}", w.steps, w.failure);
     let pp = GaitParams::PAPER;
     let mut pm = InProcessMap::new(pp.plant(), pp.controller(), MAP_TOL);
@@ -82,11 +82,11 @@ fn report_gait_3deg() {
 #[test]
 #[ignore]
 fn report_geometry_and_fd() {
-    let g = step_geometry(&gait_plant(), &gait_controller(), &GAIT_3DEG, MAP_TOL);
+    let g = step_geometry(&Params::walking_preset(), &ControllerParams::default(), &WALKING_GAIT_X0, MAP_TOL);
     println!("{}", serde_json::to_string(&g).unwrap());
     for h in [1e-7, 3e-7, 1e-6, 3e-6, 1e-5, 3e-5] {
-        let mut map = InProcessMap::new(gait_plant(), gait_controller(), MAP_TOL);
-        let lc = find_limit_cycle(&mut map, GAIT_3DEG, &NewtonOptions { fd_step: h, ..gait_newton() }).unwrap();
+        let mut map = InProcessMap::new(Params::walking_preset(), ControllerParams::default(), MAP_TOL);
+        let lc = find_limit_cycle(&mut map, WALKING_GAIT_X0, &NewtonOptions { fd_step: h, ..gait_newton() }).unwrap();
         println!("fd {h:e}: max|eig| {:.6} acc {:.2e} res {:.2e}", lc.max_abs_eigenvalue, lc.eigenvalue_accuracy, lc.residual);
     }
 }
@@ -101,7 +101,7 @@ fn report_continuation() {
     ];
     for (name, to) in legs {
         let t0 = Instant::now();
-        let c = continuation(GaitParams::NOTES, to, GAIT_3DEG, 0.05, 1e-3);
+        let c = continuation(GaitParams::NOTES, to, WALKING_GAIT_X0, 0.05, 1e-3);
         println!("== leg {name}: {} points in {:?}; stopped: {:?}; stability lost at {:?}", c.points.len(), t0.elapsed(), c.stopped, c.stability_lost_at);
         for p in &c.points {
             println!(

@@ -13,7 +13,7 @@ const GAINS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../controller/resource
 fn committed_gains_parse_and_verify_on_the_fine_grid() {
     let text = std::fs::read_to_string(GAINS).unwrap();
     let s = HinfSchedule::from_json(&text).unwrap();
-    let model = Model::new(&Params::reference_gait());
+    let model = Model::new(&Params::walking_preset());
     for g in [&s.flat, &s.toe] {
         let d = &g.design;
         assert!(d.verification_grid.iter().all(|&n| n >= 3 * d.grid[0]), "fine grid {:?}", d.verification_grid);
@@ -31,7 +31,7 @@ fn committed_gains_parse_and_verify_on_the_fine_grid() {
 fn toe_design_on_the_paper_grid_verifies() {
     let (q, qd, phase, _t) = master::synth_cmd::reference_state().unwrap();
     assert_eq!(phase, 2, "the gait rotates about the toe half-way to the knee strike");
-    let model = Model::new(&Params::reference_gait());
+    let model = Model::new(&Params::walking_preset());
     let cfg = BipedSynthConfig::paper(Phase::Toe, q, qd);
     let r = synthesize_phase(&model, &cfg, None).unwrap();
     let d = &r.design;

@@ -22,5 +22,5 @@ pub fn gait() -> Biped {
     let mut qd = [0.0; 6];
     q.copy_from_slice(&FIXED_POINT[..6]);
     qd.copy_from_slice(&FIXED_POINT[6..]);
-    Biped::new(Params::reference_gait(), q, qd, 1e-9).unwrap()
+    Biped::new(Params::walking_preset(), q, qd, 1e-9).unwrap()
 }

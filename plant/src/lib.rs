@@ -14,4 +14,4 @@ pub mod hybrid;
 
 pub use contact::GroundReaction;
 pub use hybrid::{Biped, Event, EventKind, Failure, FootContact, HybridState, Knee};
-pub use params::{ParamError, Params};
+pub use params::{ParamError, Params, WALKING_GAIT_X0};

@@ -48,10 +48,10 @@ impl Default for Params {
 }
 
 /// The fixed point of the walking gait at 3 degrees (`[q; qd]` just after a ground collision) with
-/// [`Params::reference_gait`] and the walking controller (torso set point 1.75 rad, the paper's
+/// [`Params::walking_preset`] and the walking controller (torso set point 1.75 rad, the paper's
 /// gains), found by the in-process Newton search of `master::gait::find_gait_3deg` and checked
 /// against it by a test there (`docs/results.md`, section 1).
-pub const REFERENCE_GAIT_X0: [f64; 12] = [
+pub const WALKING_GAIT_X0: [f64; 12] = [
     3.138164122173962,
     -1.4363604269111279,
     0.10683242742738643,
@@ -68,7 +68,7 @@ pub const REFERENCE_GAIT_X0: [f64; 12] = [
 
 impl Params {
     /// The stable reference-gait preset of the project notes (K0 = -35, KM = 50).
-    pub fn reference_gait() -> Self {
+    pub fn walking_preset() -> Self {
         Params { k0: -35.0, km: 50.0, ..Params::default() }
     }
 

@@ -38,7 +38,7 @@ fn split(x: &[f64; 12]) -> ([f64; 6], [f64; 6]) {
 
 fn gait_biped() -> Biped {
     let (q0, qd0) = split(&FIXED_POINT);
-    Biped::new(Params::reference_gait(), q0, qd0, 1e-10).unwrap()
+    Biped::new(Params::walking_preset(), q0, qd0, 1e-10).unwrap()
 }
 
 #[test]
@@ -438,7 +438,7 @@ fn world_positions_are_continuous_across_the_collision() {
 #[test]
 fn failures_are_detected() {
     // slip: no friction
-    let mut p = Params::reference_gait();
+    let mut p = Params::walking_preset();
     p.mu = 0.01;
     let (q0, qd0) = split(&FIXED_POINT);
     let mut b = Biped::new(p, q0, qd0, 1e-10).unwrap();
@@ -485,7 +485,7 @@ fn failures_are_detected() {
 fn collision_energy_balance_with_consistent_leg_parameters() {
     // with c2, I2 equal to the combined swing leg's, the world-frame energy changes at the
     // collision only by the impact's kinetic loss and the jump of the stance-ankle spring potential
-    let mut p = Params::reference_gait();
+    let mut p = Params::walking_preset();
     p.c[1] = (p.m[3] * p.c[3] + p.m[4] * (p.l[3] + p.c[4])) / (p.m[3] + p.m[4]);
     p.inertia[1] = p.inertia[3] + p.m[3] * (p.c[3] - p.c[1]).powi(2) + p.inertia[4] + p.m[4] * (p.l[3] + p.c[4] - p.c[1]).powi(2);
     let (q0, qd0) = split(&FIXED_POINT);
@@ -522,7 +522,7 @@ fn collision_energy_balance_with_consistent_leg_parameters() {
 fn event_times_converge_with_the_tolerance() {
     let run = |tol: f64| {
         let (q0, qd0) = split(&FIXED_POINT);
-        let mut b = Biped::new(Params::reference_gait(), q0, qd0, tol).unwrap();
+        let mut b = Biped::new(Params::walking_preset(), q0, qd0, tol).unwrap();
         let mut pd = pd_with(1.75, 0.0);
         let (mut tk, mut tc) = (f64::NAN, f64::NAN);
         loop {
@@ -699,7 +699,7 @@ fn held_inputs_over_1ms_steps_converge_with_the_tolerance() {
     // steps are then taken by the short-step RK4(3) pair, event steps by Dormand-Prince
     let run = |tol: f64| {
         let (q0, qd0) = split(&FIXED_POINT);
-        let mut b = Biped::new(Params::reference_gait(), q0, qd0, tol).unwrap();
+        let mut b = Biped::new(Params::walking_preset(), q0, qd0, tol).unwrap();
         let mut pd = pd_with(1.75, 0.0);
         let (mut tk, mut tc) = (f64::NAN, f64::NAN);
         for k in 1..=1300 {

@@ -13,7 +13,7 @@ import pytest
 from conftest import ROOT, fmu_path
 
 STOP, H = 3.0, 1e-3
-# the walking preset that `biped simulate` sets on the plant (plant::Params::reference_gait())
+# the walking preset that `biped simulate` sets on the plant (plant::Params::walking_preset())
 PRESET = {"K0": -35.0, "KM": 50.0}
 
 

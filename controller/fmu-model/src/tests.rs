@@ -110,7 +110,7 @@ fn gravity_compensation_through_the_variables() {
     m.set_integer(vr("phase"), 2);
     m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
     let gc = taus(&m, "tau_gc");
-    let p = ControllerParams { phi: 0.0, model: plant::params::Params { phi: 0.0, ..plant::params::Params::reference_gait() }, ..ControllerParams::default() };
+    let p = ControllerParams { phi: 0.0, model: plant::params::Params { phi: 0.0, ..plant::params::Params::walking_preset() }, ..ControllerParams::default() };
     assert_eq!(gc, controller::gravity_compensation(&p, &Q, 2));
     assert!(gc[1].abs() > 1.0 && gc[0] == 0.0 && m.get_real(vr("tau[1]")) == 0.0);
     let tau = taus(&m, "tau");
@@ -244,7 +244,7 @@ fn hybrid_law_without_resources_is_refused_with_a_reason() {
 
 #[test]
 fn hybrid_law_is_pd_on_the_cycle_and_h_infinity_away_from_it() {
-    let x = plant::params::REFERENCE_GAIT_X0;
+    let x = plant::params::WALKING_GAIT_X0;
     let m = hybrid_at(&x, 0);
     assert_eq!(m.get_integer(vr("mode")), 1);
     assert!(m.get_real(vr("distance")) < 0.05);

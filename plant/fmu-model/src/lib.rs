@@ -12,14 +12,14 @@ use fmi::vars::{si_units, DefaultExperiment, ModelInfo, Variable, VariableTable}
 use plant::contact::GroundReaction;
 use plant::hybrid::{Biped, EventKind, Failure, FootContact, HybridState, Knee};
 use std::cell::OnceCell;
-use plant::params::{Params, REFERENCE_GAIT_X0};
+use plant::params::{Params, WALKING_GAIT_X0};
 use std::path::Path;
 use std::sync::OnceLock;
 
 /// Default initial state: the walking gait's fixed point just after a ground collision
-/// ([`plant::params::REFERENCE_GAIT_X0`]), so that the plant with the default controller FMU walks.
-pub const DEFAULT_Q0: [f64; 6] = first6(&REFERENCE_GAIT_X0);
-pub const DEFAULT_QD0: [f64; 6] = last6(&REFERENCE_GAIT_X0);
+/// ([`plant::params::WALKING_GAIT_X0`]), so that the plant with the default controller FMU walks.
+pub const DEFAULT_Q0: [f64; 6] = first6(&WALKING_GAIT_X0);
+pub const DEFAULT_QD0: [f64; 6] = last6(&WALKING_GAIT_X0);
 
 const fn first6(x: &[f64; 12]) -> [f64; 6] {
     [x[0], x[1], x[2], x[3], x[4], x[5]]
@@ -33,7 +33,7 @@ const fn last6(x: &[f64; 12]) -> [f64; 6] {
 /// `KM = 50` N m/rad; the paper's printed `K0 = -10`, `KM = 30` give no stable gait in this model,
 /// docs/results.md).
 fn default_params() -> Params {
-    Params::reference_gait()
+    Params::walking_preset()
 }
 
 /// Default integrator tolerance (relative and absolute).

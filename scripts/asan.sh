@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # AddressSanitizer (with LeakSanitizer) over the seeded random C-ABI call fuzzer of
-# master/tests/cosim.rs (random_call_sequences_never_crash: 50,000 calls on each FMU).
+# analysis/tests/cosim.rs (random_call_sequences_never_crash: 50,000 calls on each FMU).
 #
 # The FMU libraries, fmi::import and the test are built with -Zsanitizer=address on the stable
 # toolchain (RUSTC_BOOTSTRAP=1 allows the -Z flag; the sanitizer runtime ships with rust-std, no
@@ -13,7 +13,7 @@
 # the libraries mapped until exit so LeakSanitizer sees their per-process tables as reachable.
 #
 # Usage: bash scripts/asan.sh [TEST_FILTER]   (default: random_call_sequences_never_crash;
-#        "" runs every test of master/tests/cosim.rs)
+#        "" runs every test of analysis/tests/cosim.rs)
 # Takes about 7 minutes from scratch on 2 cores (mostly the instrumented build), 1 s to run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -46,8 +46,8 @@ with zipfile.ZipFile(src) as zi, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED)
 EOF
 done
 
-echo "== asan: instrumented master/tests/cosim.rs"
-cargo test --release --target "$triple" -p biped --test cosim --no-run
+echo "== asan: instrumented analysis/tests/cosim.rs"
+cargo test --release --target "$triple" -p analysis --test cosim --no-run
 
 echo "== asan: run ${filter:-every test}"
 export BIPED_FMU_DIR=$CARGO_TARGET_DIR/fmu
@@ -55,7 +55,7 @@ export FMI_IMPORT_NODELETE=1
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1:strict_string_checks=1}
 start=$(date +%s%N)
 set +e
-cargo test --release --target "$triple" -p biped --test cosim -- ${filter:+"$filter"} --nocapture 2>&1 | tee "$CARGO_TARGET_DIR/asan.log"
+cargo test --release --target "$triple" -p analysis --test cosim -- ${filter:+"$filter"} --nocapture 2>&1 | tee "$CARGO_TARGET_DIR/asan.log"
 status=${PIPESTATUS[0]}
 set -e
 ms=$((($(date +%s%N) - start) / 1000000))

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: build the FMUs, run the closed-loop walk (plant FMU + controller FMU
-# stepped by the Rust master `biped`) and write its CSV, JSON summary and plots to
+# stepped by the Rust engine through `biped`) and write its CSV, JSON summary and plots to
 # out/; then the plant alone (zero-torque fall, and a PD written in Python) with fmpy.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -4,14 +4,14 @@
 //! schema, loads the shared library with `libloading` and calls the C ABI with its own bindgen
 //! bindings of the standard's headers.
 //!
-//! Compared, bit for bit, with this project's importer and master (`fmi::import` under
-//! `master::CoSim`):
+//! Compared, bit for bit, with this project's importer and engine (`fmi::import` under
+//! `cosim::CoSim`):
 //! * the plant alone, until it falls: `q[1..6]` after every step, the time of the fall
 //!   (`fmi2LastSuccessfulTime`) and `fmi2Terminated`;
-//! * the closed loop plant + controller in the master's Gauss-Seidel order, 3000 steps of 1 ms:
+//! * the closed loop plant + controller in the engine's Gauss-Seidel order, 3000 steps of 1 ms:
 //!   `q[1..6]` after every step, `tau[1..6]` and the plant's `step` count at the end.
 //!
-//! The FMUs are built by `cargo xtask fmu` from the test (as `master/tests/cosim.rs` does), so
+//! The FMUs are built by `cargo xtask fmu` from the test (as `analysis/tests/cosim.rs` does), so
 //! the test does not depend on the order of `scripts/test.sh`; `BIPED_FMU_DIR` points it to FMUs
 //! built elsewhere instead. Without cargo it is skipped with a message.
 
@@ -20,12 +20,13 @@ use fmi_rs::fmi2::instance::{CoSimulation, Common, InstanceCS};
 use fmi_rs::fmi2::schema::{Causality, ScalarVariableElement};
 use fmi_rs::fmi2::Fmi2Error;
 use fmi_rs::traits::FmiImport;
-use master::{CoSim, CoSimOptions, StepStatus};
+use analysis::walking::biped_options;
+use cosim::{CoSim, StepStatus};
 use std::path::Path;
 
 const H: f64 = 1e-3;
 
-use master::built_fmus::fmu;
+use analysis::built_fmus::fmu;
 
 /// Scalar types the connections use.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,8 +115,8 @@ fn the_model_descriptions_parse_with_the_crates_strict_schema() {
 #[test]
 fn plant_alone_falls_at_the_same_time_bit_for_bit() {
     let Some(p) = fmu("biped_plant") else { return };
-    // Ours: the master without a controller (zero torques).
-    let mut sim = CoSim::new(&p, None, CoSimOptions::default()).expect("our importer");
+    // Ours: the engine without a controller (zero torques).
+    let mut sim = CoSim::new(&p, None, biped_options()).expect("our importer");
     sim.initialize(None).unwrap();
     let q = q_names();
     let mut ours = Vec::new();
@@ -151,18 +152,18 @@ fn plant_alone_falls_at_the_same_time_bit_for_bit() {
 }
 
 #[test]
-fn closed_loop_matches_our_master_bit_for_bit() {
+fn closed_loop_matches_our_engine_bit_for_bit() {
     let (Some(p), Some(k)) = (fmu("biped_plant"), fmu("biped_controller")) else { return };
     const STEPS: usize = 3000;
     let q = q_names();
     let tau: Vec<String> = (1..=6).map(|j| format!("tau[{j}]")).collect();
 
-    // Ours: the master with both FMUs' defaults (they walk down the 3 degree slope).
-    let mut sim = CoSim::new(&p, Some(&k), CoSimOptions::default()).expect("our importer");
+    // Ours: the engine with both FMUs' defaults (they walk down the 3 degree slope).
+    let mut sim = CoSim::new(&p, Some(&k), biped_options()).expect("our importer");
     sim.initialize(None).unwrap();
     let mut ours = Vec::with_capacity(STEPS);
     for n in 0..STEPS {
-        assert_eq!(sim.step().unwrap(), StepStatus::Ok, "our master, step {n}");
+        assert_eq!(sim.step().unwrap(), StepStatus::Ok, "our engine, step {n}");
         ours.push(bits(&q.iter().map(|n| sim.plant_real(n).unwrap()).collect::<Vec<_>>()));
     }
     sim.exchange().unwrap();
@@ -170,7 +171,7 @@ fn closed_loop_matches_our_master_bit_for_bit() {
     let ours_step = sim.plant_integer("step").unwrap();
     assert!(ours_step >= 2, "the closed loop walks ({ours_step} steps in {} s)", STEPS as f64 * H);
 
-    // Theirs: the fmi crate, connected by name as the master does (every output to the input of
+    // Theirs: the fmi crate, connected by name as the engine does (every output to the input of
     // the same name and type), stepped in the same order: plant outputs -> controller inputs,
     // controller outputs -> plant inputs, fmi2DoStep(plant), fmi2DoStep(controller).
     let (plant, ctrl) = (Loaded::open(&p), Loaded::open(&k));
@@ -188,7 +189,7 @@ fn closed_loop_matches_our_master_bit_for_bit() {
     let mut names = Vec::new();
     let (to_ctrl, to_plant) = (links(&plant, &ctrl, &mut names), links(&ctrl, &plant, &mut names));
     let expected: Vec<String> = sim.connections().iter().map(|c| c.name.clone()).collect();
-    assert_eq!(names, expected, "the same connections as the master, plant -> controller first");
+    assert_eq!(names, expected, "the same connections as the engine, plant -> controller first");
     assert!(to_plant.len() == 6 && to_ctrl.len() >= 12, "q, qd (and more) to the controller, tau to the plant");
     let mut pi = plant.initialised("plant");
     let mut ci = ctrl.initialised("controller");

@@ -1,0 +1,44 @@
+//! The walking preset as the engine sees it: the plant's start values, the outputs that signal
+//! an event, the parameters of the initial state, and the default communication step.
+
+use cosim::CoSimOptions;
+
+/// Default communication step (s).
+pub const DEFAULT_STEP: f64 = 1e-3;
+
+/// Default slope of the controller's reference (`phi0`), degrees.
+pub const DEFAULT_PHI0_DEG: f64 = 3.0;
+
+/// The plant's Real outputs that change at every event (`t_event`) and ground collision
+/// (`t_collision`): the engine sends the plant's Integer and Boolean outputs to the controller
+/// only after one of them changed.
+pub const EVENT_OUTPUTS: [&str; 2] = ["t_event", "t_collision"];
+
+/// The plant's parameters that hold its initial state `[q0[1..6], qd0[1..6]]`.
+pub fn initial_state_names() -> Vec<String> {
+    (1..=6).map(|i| format!("q0[{i}]")).chain((1..=6).map(|i| format!("qd0[{i}]"))).collect()
+}
+
+/// The plant start values of the walking preset, `plant::Params::walking_preset()`
+/// (`K0 = -35` N m, `KM = 50` N m/rad).
+pub fn walking_plant_start() -> Vec<(String, f64)> {
+    let p = plant::Params::walking_preset();
+    vec![("K0".into(), p.k0), ("KM".into(), p.km)]
+}
+
+/// What the engine must know about the biped plant FMU: [`EVENT_OUTPUTS`] and
+/// [`initial_state_names`]; communication step [`DEFAULT_STEP`], no start values.
+pub fn biped_options() -> CoSimOptions {
+    CoSimOptions {
+        step: DEFAULT_STEP,
+        event_outputs: EVENT_OUTPUTS.iter().map(|s| s.to_string()).collect(),
+        initial_state: initial_state_names(),
+        ..CoSimOptions::default()
+    }
+}
+
+/// [`biped_options`] with the walking preset's plant start values ([`walking_plant_start`]):
+/// the options of `biped simulate` before the user's own.
+pub fn walking_options() -> CoSimOptions {
+    CoSimOptions { plant_start: walking_plant_start(), ..biped_options() }
+}

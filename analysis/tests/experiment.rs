@@ -1,0 +1,112 @@
+//! The experiments of sections 4.2-4.3 with the hybrid controller (in process, zero-order hold at
+//! 1 ms). These assert what this model does (docs/results.md, section "Hybrid controller"), which
+//! differs from the paper in places; each difference is explained there.
+
+use controller::hybrid::ReferenceKind;
+use analysis::experiment::{basin, basin_directions, disturbance, zero_velocity, Eq28, Setup, BASIN_AMPLITUDES, EQ28_AMPLITUDE};
+use analysis::gait::MAP_TOL;
+use controller::ControllerParams;
+use plant::Params;
+use analysis::hybrid_loop::cycle_samples;
+
+#[test]
+fn committed_cycle_samples_are_those_of_the_gait() {
+    let s = Setup::builtin().unwrap();
+    let fresh = cycle_samples(&Params::walking_preset(), &ControllerParams::default(), &plant::WALKING_GAIT_X0, 0.005, MAP_TOL).unwrap();
+    let c = &s.cycle;
+    assert_eq!(c.samples.len(), fresh.samples.len());
+    assert!((c.knee_strike.t - fresh.knee_strike.t).abs() < 1e-9);
+    for (a, b) in c.samples.iter().zip(&fresh.samples).chain(std::iter::once((&c.knee_strike, &fresh.knee_strike))) {
+        for k in 0..6 {
+            assert!((a.q[k] - b.q[k]).abs() < 1e-8 && (a.qd[k] - b.qd[k]).abs() < 1e-7, "sample at {}: regenerate with `biped limit-cycle --slope 3 --samples controller/resources/limit_cycle.json`", a.t);
+        }
+    }
+}
+
+#[test]
+fn eq_28_peaks_at_t_f_with_the_printed_amplitudes() {
+    let d = Eq28::default();
+    // At t_f = 0.1 s the envelope is 1: d_i = a_i sin(w_i t_f).
+    let at = d.at(0.1);
+    assert_eq!(at[0], 0.0);
+    assert!((at[1] - 0.24 * (7.2 * std::f64::consts::PI * 0.1).sin()).abs() < 1e-15);
+    // Three sigmas away it has decayed to exp(-4.5).
+    let far = d.at(0.1 + 3.0 * d.sigma);
+    for i in 1..6 {
+        assert!(far[i].abs() <= EQ28_AMPLITUDE[i] * (-4.5f64).exp() + 1e-15);
+    }
+}
+
+#[test]
+fn from_zero_velocity_pd_alone_does_not_reach_the_cycle() {
+    let s = Setup::builtin().unwrap();
+    let (o, _) = zero_velocity(&s).unwrap();
+    assert!(!o.pd_only.converged && o.pd_only.fallen, "{:?}", o.pd_only);
+    assert_eq!(o.pd_only.hinf_phases, 0);
+    // The hybrid controller switches to H-infinity at once (the standing state is far from the cycle).
+    assert_eq!(o.hybrid.hinf_starts.first(), Some(&0.0), "{:?}", o.hybrid);
+}
+
+#[test]
+fn the_paper_disturbance_stays_inside_the_basin_and_both_recover() {
+    let s = Setup::builtin().unwrap();
+    let (o, runs) = disturbance(&s, &Eq28::default()).unwrap();
+    for (name, out) in [("hybrid", &o.hybrid), ("pd_only", &o.pd_only)] {
+        assert!(out.converged, "{name}: {out:?}");
+        assert_eq!(out.hinf_phases, 0, "{name}");
+        assert!(out.left_basin_at.is_none(), "{name}");
+    }
+    let dmax = runs.pd_only.samples.iter().map(|x| x.distance).fold(0.0, f64::max);
+    assert!(dmax < s.hybrid.c, "max distance {dmax}");
+}
+
+#[test]
+fn a_larger_disturbance_makes_the_supervisor_switch() {
+    let mut s = Setup::builtin().unwrap();
+    s.hybrid.c = 0.05;
+    let (o, _) = disturbance(&s, &Eq28 { scale: 10.0, ..Eq28::default() }).unwrap();
+    assert!(o.hybrid.hinf_phases >= 1, "{:?}", o.hybrid);
+    assert!(o.hybrid.left_basin_at.is_some());
+    // Without H-infinity the robot does not survive it.
+    assert!(o.pd_only.fallen, "{:?}", o.pd_only);
+}
+
+/// `C` for this gait (the paper's 0.15 is "empirically obtained" for its own; this gait's basin
+/// is smaller, and the 1 ms zero-order-hold loop is up to 0.016 from the cycle's samples).
+const C_THIS_GAIT: f64 = 0.03;
+
+#[test]
+fn with_the_phase_reference_the_hybrid_controller_recovers_where_pd_alone_falls() {
+    let mut s = Setup::builtin().unwrap();
+    s.hybrid.c = C_THIS_GAIT;
+    assert_eq!(s.hybrid.reference, ReferenceKind::Phase, "the default reference");
+    for scale in [1.5, 2.0] {
+        let (o, _) = disturbance(&s, &Eq28 { scale, ..Eq28::default() }).unwrap();
+        assert!(o.pd_only.fallen, "x{scale}: {:?}", o.pd_only);
+        assert!(o.hybrid.converged && !o.hybrid.fallen && o.hybrid.hinf_phases >= 1, "x{scale}: {:?}", o.hybrid);
+    }
+    // The same supervisor with the time-indexed reference falls too.
+    s.hybrid.reference = ReferenceKind::CycleBlend;
+    let (o, _) = disturbance(&s, &Eq28 { scale: 2.0, ..Eq28::default() }).unwrap();
+    assert!(o.hybrid.fallen && o.hybrid.hinf_phases >= 1, "{:?}", o.hybrid);
+}
+
+#[test]
+fn with_a_tight_threshold_the_printed_disturbance_is_recovered_in_one_step() {
+    let mut s = Setup::builtin().unwrap();
+    s.hybrid.c = 0.02;
+    let (o, _) = disturbance(&s, &Eq28::default()).unwrap();
+    assert!(o.hybrid.left_basin_at.is_some(), "{:?}", o.hybrid);
+    assert_eq!(o.hybrid.steps_to_converge, Some(1), "{:?}", o.hybrid);
+    let pd = o.pd_only.steps_to_converge.expect("PD alone recovers too, more slowly");
+    assert!(pd > 3, "PD alone: {pd} steps");
+}
+
+#[test]
+fn the_hybrid_controller_enlarges_the_basin() {
+    let mut s = Setup::builtin().unwrap();
+    s.hybrid.c = C_THIS_GAIT;
+    let b = basin(&s, &BASIN_AMPLITUDES, &basin_directions()).unwrap();
+    let (h, p) = (b.fraction_hybrid, b.fraction_pd_only);
+    assert!(h >= p + 0.1, "hybrid {h}, PD alone {p}");
+}

@@ -1,0 +1,133 @@
+//! The `biped` command line.
+
+use crate::commands::{experiment::ExperimentArgs, limit_cycle::LimitCycleArgs, simulate::SimulateArgs, synth::SynthArgs};
+use analysis::walking::{walking_options, DEFAULT_STEP};
+use clap::{Args, Parser, Subcommand};
+use cosim::{CoSim, CoSimOptions, Side};
+use std::path::PathBuf;
+
+/// The biped co-simulation master (FMI 2.0 co-simulation).
+#[derive(Parser, Debug)]
+#[command(name = "biped", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Co-simulate the plant FMU with the controller FMU (Gauss-Seidel, fixed step).
+    Simulate(SimulateArgs),
+    /// Search the limit cycle (fixed point of the return map) on a slope.
+    LimitCycle(LimitCycleArgs),
+    /// The paper's experiments with the hybrid controller (in-process, zero-order hold).
+    Experiment(ExperimentArgs),
+    /// Synthesise the nonlinear H-infinity gains (both sub-phases) and write the gains file.
+    Synth(SynthArgs),
+}
+
+/// The FMUs and the stepping.
+#[derive(Args, Debug, Clone)]
+pub struct FmuArgs {
+    /// The plant FMU.
+    #[arg(long, default_value = "target/fmu/biped_plant.fmu")]
+    pub plant: PathBuf,
+    /// The controller FMU, or `none` for the plant alone (zero torques).
+    #[arg(long, default_value = "target/fmu/biped_controller.fmu")]
+    pub controller: String,
+    /// Communication step (s).
+    #[arg(long, default_value_t = DEFAULT_STEP)]
+    pub step: f64,
+    /// A plant start value NAME=VALUE (repeatable; after the walking preset K0 = -35, KM = 50).
+    /// Setting any q0[i] or qd0[i] replaces the default gait initial state by the plant's own
+    /// start values plus these.
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pub set: Vec<(String, f64)>,
+    /// A controller start value NAME=VALUE (repeatable).
+    #[arg(long = "set-controller", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pub set_controller: Vec<(String, f64)>,
+    /// Print every FMU log message (debug logging on) and the connections to stderr.
+    #[arg(long)]
+    pub verbose: bool,
+}
+
+/// Parses `NAME=VALUE` (VALUE a number, or true/false).
+pub fn parse_assignment(s: &str) -> Result<(String, f64), String> {
+    let (n, v) = s.split_once('=').ok_or_else(|| format!("expected NAME=VALUE, got {s:?}"))?;
+    let n = n.trim();
+    if n.is_empty() {
+        return Err(format!("empty name in {s:?}"));
+    }
+    let v = v.trim();
+    let x = match v {
+        "true" => 1.0,
+        "false" => 0.0,
+        _ => v.parse::<f64>().map_err(|e| format!("{n}: {v:?} is not a number ({e})"))?,
+    };
+    Ok((n.to_string(), x))
+}
+
+impl FmuArgs {
+    /// The controller path, `None` for `none`. A missing default controller FMU is an error with a hint.
+    pub fn controller_path(&self) -> Result<Option<PathBuf>, String> {
+        if self.controller == "none" {
+            return Ok(None);
+        }
+        let p = PathBuf::from(&self.controller);
+        if !p.exists() {
+            return Err(format!(
+                "controller FMU {} not found (build it with `cargo xtask fmu`, or pass --controller none for the plant alone)",
+                p.display()
+            ));
+        }
+        Ok(Some(p))
+    }
+
+    fn check_plant(&self) -> Result<(), String> {
+        if !self.plant.exists() {
+            return Err(format!("plant FMU {} not found (build it with `cargo xtask fmu`)", self.plant.display()));
+        }
+        Ok(())
+    }
+
+    /// Whether the user gave the initial state (any `q0[i]`/`qd0[i]`).
+    pub fn sets_initial_state(&self) -> bool {
+        self.set.iter().any(|(n, _)| n.starts_with("q0[") || n.starts_with("qd0["))
+    }
+
+    /// Builds the co-simulation with the walking preset plus `extra` plant
+    /// and controller start values and the user's.
+    pub fn cosim(&self, extra_plant: &[(String, f64)], extra_controller: &[(String, f64)]) -> Result<CoSim, String> {
+        self.check_plant()?;
+        let controller = self.controller_path()?;
+        let defaults = walking_options();
+        let mut plant_start = defaults.plant_start.clone();
+        plant_start.extend_from_slice(extra_plant);
+        plant_start.extend(self.set.iter().cloned());
+        let mut controller_start = if controller.is_some() { extra_controller.to_vec() } else { Vec::new() };
+        controller_start.extend(self.set_controller.iter().cloned());
+        let opts = CoSimOptions { step: self.step, plant_start, controller_start, verbose: self.verbose, ..defaults };
+        let cosim = CoSim::new(&self.plant, controller.as_deref(), opts)?;
+        if self.verbose {
+            eprintln!("connections ({}):", cosim.connections().len());
+            for c in cosim.connections() {
+                let (a, b) = match c.from {
+                    Side::Plant => ("plant", "controller"),
+                    Side::Controller => ("controller", "plant"),
+                };
+                eprintln!("  {a}.{n} -> {b}.{n} ({t})", n = c.name, t = c.ty);
+            }
+        }
+        Ok(cosim)
+    }
+}
+
+/// Runs the command line; `Err` is printed by `main` with exit status 1.
+pub fn run(cli: &Cli) -> Result<(), String> {
+    match &cli.command {
+        Command::Simulate(a) => crate::commands::simulate::run(a),
+        Command::LimitCycle(a) => crate::commands::limit_cycle::run(a),
+        Command::Experiment(a) => crate::commands::experiment::run(a),
+        Command::Synth(a) => crate::commands::synth::run(a),
+    }
+}

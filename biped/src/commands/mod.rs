@@ -1,0 +1,6 @@
+//! One module per `biped` subcommand: its options and its report.
+
+pub mod experiment;
+pub mod limit_cycle;
+pub mod simulate;
+pub mod synth;

@@ -1,0 +1,78 @@
+//! `biped simulate`: the plant FMU with a controller FMU (or alone) for a fixed time, with its
+//! summary, a CSV of every output and plots.
+
+use crate::cli::FmuArgs;
+use analysis::plot::{plant_geometry, write_plots};
+use analysis::simulate::simulate;
+use clap::Args;
+use cosim::{write_csv, Recording, Side};
+use plant::WALKING_GAIT_X0;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub fmu: FmuArgs,
+    /// Stop time (s).
+    #[arg(long, default_value_t = 10.0)]
+    pub stop: f64,
+    /// Write every plant and controller output per communication step to this CSV file.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Write joints.svg, phase_planes.svg and stick.svg into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `biped simulate`.
+pub fn run(a: &SimulateArgs) -> Result<(), String> {
+    if !(a.stop.is_finite() && a.stop >= 0.0) {
+        return Err(format!("--stop must be finite and >= 0, not {}", a.stop));
+    }
+    let mut cosim = a.fmu.cosim(&[], &[])?;
+    let x0 = (!a.fmu.sets_initial_state()).then_some(WALKING_GAIT_X0.as_slice());
+    cosim.initialize(x0)?;
+    let record = a.out.is_some() || a.plot.is_some();
+    let mut rec = record.then(|| Recording::new(cosim.output_names()));
+    let summary = simulate(&mut cosim, a.stop, rec.as_mut())?;
+    if let (Some(path), Some(rec)) = (&a.out, &rec) {
+        write_csv(path, rec)?;
+    }
+    let mut plots = Vec::new();
+    if let (Some(dir), Some(rec)) = (&a.plot, &rec) {
+        plots = write_plots(dir, rec, &plant_geometry(&cosim)?)?;
+    }
+    if a.json {
+        let s = serde_json::to_string(&summary).map_err(|e| e.to_string())?;
+        println!("{s}");
+    } else {
+        let controller = if cosim.has_controller() { a.fmu.controller.as_str() } else { "none" };
+        println!("plant {}, controller {controller}, step {} s", a.fmu.plant.display(), summary.communication_step);
+        let np = summary.connections.iter().filter(|c| c.from == Side::Plant).count();
+        println!("connections: {np} plant -> controller, {} controller -> plant", summary.connections.len() - np);
+        match &summary.failure_reason {
+            Some(r) => println!("FELL at t = {:.6} s (failure {}): {r}", summary.t_end, summary.failure),
+            None => println!("ran to t = {} s without failure", summary.t_end),
+        }
+        println!("steps: {}", summary.steps);
+        if let Some(p) = summary.period_mean {
+            println!("mean step period: {p:.6} s");
+        }
+        if let Some(l) = summary.step_length_mean {
+            println!("mean step length: {l:.6} m");
+        }
+        println!("mean speed (hip): {:.6} m/s", summary.mean_speed);
+        println!("{} communication steps in {:.3} s wall: {:.0}x real time", summary.communication_steps, summary.wall_time_s, summary.real_time_factor);
+        if let Some(p) = &a.out {
+            println!("wrote {}", p.display());
+        }
+        for p in &plots {
+            println!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+

@@ -1,0 +1,205 @@
+//! Tests of the `biped` command line through the biped FMUs: the closed loop, the plant alone,
+//! CSV and plots, errors, the limit cycle, a closed stdout.
+//!
+//! The FMUs are built once per test run with `cargo xtask fmu` from the
+//! workspace root (into `target/fmu`); set
+//! `BIPED_FMU_DIR` to use FMUs built elsewhere instead. Without cargo the
+//! tests are skipped with a message.
+
+use analysis::built_fmus::fmu_dir;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn plant() -> Option<PathBuf> {
+    let p = fmu_dir()?.join("biped_plant.fmu");
+    assert!(p.exists(), "{} missing after the FMU build", p.display());
+    Some(p)
+}
+
+fn controller() -> Option<PathBuf> {
+    let p = fmu_dir()?.join("biped_controller.fmu");
+    if !p.exists() {
+        eprintln!("SKIPPED: {} does not exist (the controller FMU is not built by `cargo xtask fmu` yet)", p.display());
+        return None;
+    }
+    Some(p)
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("biped-cosim-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `biped` with `args`; returns (exit status success, stdout, stderr).
+fn biped(args: &[&str], cwd: Option<&Path>) -> (bool, String, String) {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_biped"));
+    c.args(args);
+    if let Some(d) = cwd {
+        c.current_dir(d);
+    }
+    let o = c.output().expect("run biped");
+    (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+fn simulate_json(extra: &[&str]) -> Value {
+    let mut args = vec!["simulate", "--json"];
+    args.extend_from_slice(extra);
+    let (ok, out, err) = biped(&args, None);
+    assert!(ok, "biped {args:?} failed: {err}");
+    let lines: Vec<&str> = out.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "--json must print one line, got {out:?}");
+    serde_json::from_str(lines[0]).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"))
+}
+
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+}
+
+#[test]
+fn closed_loop_walks_ten_seconds() {
+    let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    let v = simulate_json(&["--stop", "10", "--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()]);
+    assert_eq!(v["fallen"], Value::Bool(false), "{v}");
+    assert_eq!(v["failure"].as_i64(), Some(0), "{v}");
+    let steps = v["steps"].as_i64().expect("steps is an integer");
+    assert!(steps >= 7, "only {steps} steps: {v}");
+    let times = numbers(&v["step_times"]);
+    let lengths = numbers(&v["step_lengths"]);
+    assert_eq!(times.len() as i64, steps);
+    assert_eq!(lengths.len() as i64, steps);
+    let diffs: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let period = diffs.iter().sum::<f64>() / diffs.len() as f64;
+    assert!((1.0..=1.25).contains(&period), "mean step period {period} s: {v}");
+    assert!((v["period_mean"].as_f64().unwrap() - period).abs() < 1e-12);
+    for l in &lengths {
+        assert!((0.38..=0.48).contains(l), "step length {l} m: {v}");
+    }
+    assert!((v["t_end"].as_f64().unwrap() - 10.0).abs() < 1e-9);
+    assert!(v["mean_speed"].as_f64().unwrap() > 0.2, "{v}");
+    // Connected by name: the torques one way, the joint states the other.
+    let conns = v["connections"].as_array().unwrap();
+    let has = |from: &str, name: &str| conns.iter().any(|c| c["from"] == from && c["name"] == name);
+    for i in 1..=6 {
+        assert!(has("plant", &format!("q[{i}]")) && has("plant", &format!("qd[{i}]")), "{conns:?}");
+    }
+    assert!(has("controller", "tau[2]"), "{conns:?}");
+}
+
+#[test]
+fn plant_alone_falls_and_that_is_a_result() {
+    let Some(p) = plant() else { return };
+    let v = simulate_json(&["--stop", "10", "--plant", p.to_str().unwrap(), "--controller", "none"]);
+    assert_eq!(v["fallen"], Value::Bool(true), "{v}");
+    assert_ne!(v["failure"].as_i64(), Some(0), "{v}");
+    let t_end = v["t_end"].as_f64().unwrap();
+    assert!(t_end > 0.0 && t_end < 10.0, "{v}");
+    assert!(v["failure_reason"].as_str().is_some_and(|s| !s.is_empty()), "{v}");
+    assert_eq!(v["connections"].as_array().unwrap().len(), 0);
+}
+
+#[test]
+fn csv_has_a_header_and_one_row_per_communication_point() {
+    let Some(p) = plant() else { return };
+    let c = controller();
+    let d = tmp("csv");
+    let csv = d.join("run.csv");
+    let cpath = c.as_ref().map_or("none".to_string(), |c| c.to_str().unwrap().to_string());
+    let v = simulate_json(&["--stop", "0.5", "--plant", p.to_str().unwrap(), "--controller", &cpath, "--out", csv.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "time");
+    for n in ["q[1]", "qd[6]", "phase", "step", "fallen", "failure", "hip_y", "t_collision", "step_length", "qc[3]", "qdc[6]"] {
+        assert!(header.contains(&n), "{n} not in {header:?}");
+    }
+    if c.is_some() {
+        assert!(header.contains(&"tau[2]"), "controller outputs missing: {header:?}");
+    }
+    let rows: Vec<&str> = lines.collect();
+    let n = v["communication_steps"].as_u64().unwrap() as usize;
+    assert_eq!(rows.len(), n + 1, "one row per communication point, including t = 0 and the end");
+    if c.is_some() {
+        assert_eq!(n, 500);
+    }
+    for r in &rows {
+        assert_eq!(r.split(',').count(), header.len());
+    }
+    let first: Vec<f64> = rows[0].split(',').map(|x| x.parse().unwrap()).collect();
+    assert_eq!(first[0], 0.0);
+    let last: f64 = rows[rows.len() - 1].split(',').next().unwrap().parse().unwrap();
+    assert!((last - v["t_end"].as_f64().unwrap()).abs() < 1e-12);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn plots_are_written() {
+    let Some(p) = plant() else { return };
+    let c = controller();
+    let d = tmp("plot");
+    let cpath = c.as_ref().map_or("none".to_string(), |c| c.to_str().unwrap().to_string());
+    let stop = if c.is_some() { "2.5" } else { "1" };
+    let (ok, _, err) = biped(&["simulate", "--stop", stop, "--plant", p.to_str().unwrap(), "--controller", &cpath, "--plot", d.to_str().unwrap()], None);
+    assert!(ok, "{err}");
+    for f in ["joints.svg", "phase_planes.svg", "stick.svg"] {
+        let s = std::fs::read_to_string(d.join(f)).unwrap();
+        assert!(s.starts_with("<svg") && s.contains("<polyline"), "{f}: not an SVG with lines");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn missing_default_controller_is_a_clear_error() {
+    let d = tmp("nocontroller");
+    let (ok, _, err) = biped(&["simulate", "--plant", "nonexistent.fmu"], Some(&d));
+    assert!(!ok);
+    assert!(err.contains("nonexistent.fmu"), "{err}");
+    if let Some(p) = plant() {
+        let (ok, _, err) = biped(&["simulate", "--plant", p.to_str().unwrap()], Some(&d));
+        assert!(!ok);
+        assert!(err.contains("--controller none"), "{err}");
+    }
+    let (ok, _, err) = biped(&["simulate", "--set", "q0[1]"], Some(&d));
+    assert!(!ok && err.contains("NAME=VALUE"), "{err}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn limit_cycle_through_the_fmus_is_stable() {
+    let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    let (ok, out, err) = biped(&["limit-cycle", "--slope", "3", "--json", "--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()], None);
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"));
+    let x = numbers(&v["fixed_point"]);
+    assert_eq!(x.len(), 12);
+    // Near the notes' fixed point.
+    for (a, b) in x.iter().zip(plant::WALKING_GAIT_X0) {
+        assert!((a - b).abs() < 0.02, "{x:?}");
+    }
+    let period = v["period"].as_f64().unwrap();
+    assert!((1.0..=1.25).contains(&period), "{v}");
+    assert!((0.38..=0.48).contains(&v["step_length"].as_f64().unwrap()), "{v}");
+    let eig = v["eigenvalues"].as_array().unwrap();
+    assert!(!eig.is_empty() && eig.iter().all(|e| e.as_array().is_some_and(|p| p.len() == 2)), "{v}");
+    let m = v["max_abs_eigenvalue"].as_f64().unwrap();
+    assert!(m > 0.0 && m < 1.0, "not stable: {v}");
+    assert_eq!(v["slope_deg"].as_f64(), Some(3.0));
+}
+
+#[test]
+fn a_closed_stdout_ends_biped_quietly() {
+    // `biped ... | head`: the reader goes away before biped prints (the experiment takes a while).
+    let mut child = Command::new(env!("CARGO_BIN_EXE_biped"))
+        .args(["experiment", "disturbance", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run biped");
+    drop(child.stdout.take());
+    let o = child.wait_with_output().expect("wait for biped");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "biped panicked on a closed stdout: {err}");
+    assert_eq!(o.status.code(), Some(141), "stderr: {err}");
+}

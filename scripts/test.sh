@@ -1,8 +1,15 @@
 #!/usr/bin/env bash
-# Runs every test: cargo test (workspace), the C ABI program, pytest with fmpy.
+# Runs every test: the format and lint checks first (quick to fail), then cargo test
+# (workspace), the C ABI program, pytest with fmpy.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+
+echo "== cargo fmt --check"
+cargo fmt --all --check
+
+echo "== cargo clippy (every target, warnings are errors)"
+cargo clippy --workspace --all-targets -- -D warnings
 
 echo "== cargo test"
 cargo test --workspace --release 2>&1

@@ -88,7 +88,8 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
     if !(a.step.is_finite() && a.step > 0.0) {
         return Err(format!("--step must be > 0, not {}", a.step));
     }
-    if !(a.c.is_finite() && a.c > 0.0) || !(a.sigma.is_finite() && a.sigma > 0.0) || !a.scale.is_finite() || !a.t_f.is_finite() {
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    if !(positive(a.c) && positive(a.sigma) && a.scale.is_finite() && a.t_f.is_finite()) {
         return Err("--c and --sigma must be > 0, --scale and --t-f finite".into());
     }
     if a.steps == 0 {

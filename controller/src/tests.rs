@@ -2,7 +2,7 @@
 
 use super::*;
 use plant::dynamics::Model;
-use plant::hybrid::{mode_accel, Biped, FootContact, Knee};
+use plant::hybrid::{mode_accel, Advance, AdvanceToEvent, Biped, FootContact, Knee};
 use plant::params::Params;
 use std::f64::consts::PI;
 
@@ -175,8 +175,9 @@ fn walk(c: &WalkingController, plant_slope: f64, t_end: f64) -> (u32, Option<pla
         loop {
             let phase = b.phase();
             match b.advance_to_event(t, &mut |_, q, qd| (c.torques(q, qd, phase), [0.0; 6])) {
-                Ok(Some(_)) => continue,
-                Ok(None) => break,
+                Ok(AdvanceToEvent::Event(_)) => continue,
+                Ok(AdvanceToEvent::Reached) => break,
+                Ok(AdvanceToEvent::Stuck { t, reason }) => panic!("the integration is stuck at t = {t} s: {}", reason.describe()),
                 Err(f) => return (b.state.step, Some(f), b.state.t),
             }
         }
@@ -204,7 +205,7 @@ fn zero_order_hold_at_one_millisecond_also_walks() {
         let tau = c.torques(&b.state.q, &b.state.qd, b.phase());
         t += 1e-3;
         let r = b.advance(t, &mut |_, _, _| (tau, [0.0; 6]));
-        assert!(r.is_ok(), "failed: {r:?} at t = {} after {} steps", b.state.t, b.state.step);
+        assert_eq!(r, Ok(Advance::Reached), "failed: {r:?} at t = {} after {} steps", b.state.t, b.state.step);
         assert!(t < 12.0);
     }
 }

@@ -2,7 +2,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use plant::dynamics::{Constraints, Model};
-use plant::hybrid::{Biped, EventKind};
+use plant::hybrid::{AdvanceToEvent, Biped, EventKind};
 use plant::params::Params;
 use std::f64::consts::PI;
 
@@ -46,7 +46,7 @@ fn benches(c: &mut Criterion) {
             let mut s = gait();
             loop {
                 match s.advance_to_event(3.0, &mut pd) {
-                    Ok(Some(EventKind::GroundCollision)) | Ok(None) | Err(_) => break,
+                    Ok(AdvanceToEvent::Event(EventKind::GroundCollision) | AdvanceToEvent::Reached | AdvanceToEvent::Stuck { .. }) | Err(_) => break,
                     _ => {}
                 }
             }

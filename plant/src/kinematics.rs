@@ -10,9 +10,9 @@
 
 use crate::params::Params;
 
-/// Unit vector of an absolute angle, (Y, Z).
+/// Unit vector of an absolute angle, (Y, Z): the `e(th)` of the module documentation.
 #[inline]
-pub fn e(th: f64) -> [f64; 2] {
+pub fn unit_vector(th: f64) -> [f64; 2] {
     [th.cos(), th.sin()]
 }
 

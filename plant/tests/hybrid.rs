@@ -49,7 +49,7 @@ fn scenario_unforced_is_physical_and_fails() {
     let e0 = b.energy();
     let mut t = 0.0;
     let mut impact_seen = false;
-    let mut res = Ok(());
+    let mut res = Ok(Advance::Reached);
     let mut max_drift: f64 = 0.0;
     while t < 5.0 {
         t += 0.005;
@@ -96,13 +96,13 @@ fn reference_gait_one_step_report() {
     let mut fail = None;
     loop {
         match b.advance_to_event(5.0, &mut pd) {
-            Ok(Some(EventKind::GroundCollision)) => break,
-            Ok(Some(k)) => {
+            Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => break,
+            Ok(AdvanceToEvent::Event(k)) => {
                 if k == EventKind::KneeStrike {
                     knee_t = b.state.t;
                 }
             }
-            Ok(None) => break,
+            Ok(AdvanceToEvent::Reached | AdvanceToEvent::Stuck { .. }) => break,
             Err(f) => {
                 fail = Some(f);
                 break;
@@ -126,8 +126,8 @@ fn reference_gait_one_step_report() {
     for _ in 0..4 {
         loop {
             match b.advance_to_event(t_prev + 5.0, &mut pd) {
-                Ok(Some(EventKind::GroundCollision)) | Ok(None) => break,
-                Ok(Some(_)) => {}
+                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) | Ok(AdvanceToEvent::Reached | AdvanceToEvent::Stuck { .. }) => break,
+                Ok(AdvanceToEvent::Event(_)) => {}
                 Err(f) => panic!("failed {f:?}"),
             }
         }
@@ -181,7 +181,7 @@ fn knee_strike_time_is_located_exactly() {
     let mut found = None;
     while t < 2.0 && found.is_none() {
         t += 0.05;
-        b.advance(t, &mut input).unwrap();
+        assert_eq!(b.advance(t, &mut input), Ok(Advance::Reached));
         for e in b.drain_events() {
             if e.kind == EventKind::KneeStrike {
                 found = Some(e.t);
@@ -214,7 +214,7 @@ fn heel_contact_time_is_located_and_foot_lands() {
     loop {
         t += 0.01;
         let prev = b.clone();
-        b.advance(t, &mut input).unwrap();
+        assert_eq!(b.advance(t, &mut input), Ok(Advance::Reached));
         let ev = b.drain_events();
         if let Some(e) = ev.iter().find(|e| e.kind == EventKind::HeelContact) {
             println!("{:.12} {}", e.t, e.message);
@@ -228,12 +228,12 @@ fn heel_contact_time_is_located_and_foot_lands() {
     // re-run and stop exactly at the event: after the inelastic heel strike the heel is at rest
     let mut b2 = Biped::new(p.clone(), q0, qd0, 1e-10).unwrap();
     let mut input2 = computed(&p, [acc, 0.0, 0.0, 0.0, 0.0, 0.0], Constraints::NONE);
-    assert_eq!(b2.advance_to_event(1.0, &mut input2), Ok(Some(EventKind::HeelContact)));
+    assert_eq!(b2.advance_to_event(1.0, &mut input2), Ok(AdvanceToEvent::Event(EventKind::HeelContact)));
     assert_eq!(b2.state.q[0], PI);
     assert_eq!(b2.state.qd[0], 0.0);
     // the impact dissipates: kinetic energy just before vs just after
     let mut pre = Biped::new(p.clone(), q0, qd0, 1e-10).unwrap();
-    pre.advance(te - 1e-12, &mut input2).unwrap();
+    assert_eq!(pre.advance(te - 1e-12, &mut input2), Ok(Advance::Reached));
     let m = Model::new(&p);
     let (k0, k1) = (m.kinetic_energy(&pre.state.q, &pre.state.qd), m.kinetic_energy(&b2.state.q, &b2.state.qd));
     println!("kinetic energy at heel strike {k0:.6} -> {k1:.6}");
@@ -365,28 +365,103 @@ fn nan_inputs_do_not_crash_and_keep_the_state() {
     let st = b.state.clone();
     let mut bad = |_t: f64, _q: &[f64; 6], _qd: &[f64; 6]| ([0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0], [0.0; 6]);
     let r = b.advance(0.1, &mut bad);
-    assert!(r.is_ok());
+    assert_eq!(r, Ok(Advance::Stuck { t: 0.0, reason: StuckReason::NonFiniteDynamics }));
     assert!(b.state.q.iter().chain(b.state.qd.iter()).all(|v| v.is_finite()));
     assert_eq!(b.state, st);
     // NaN t_end: nothing happens
     let mut pd = pd_with(1.75, 0.0);
-    assert!(b.advance(f64::NAN, &mut pd).is_ok());
+    assert_eq!(b.advance(f64::NAN, &mut pd), Ok(Advance::Stuck { t: 0.0, reason: StuckReason::NonFiniteEndTime }));
     assert_eq!(b.state, st);
     // and it still works afterwards
-    b.advance(0.1, &mut pd).unwrap();
+    assert_eq!(b.advance(0.1, &mut pd), Ok(Advance::Reached));
     assert_eq!(b.state.t, 0.1);
+}
+
+#[test]
+fn nan_inputs_on_the_way_give_the_stuck_outcome() {
+    // inputs that turn NaN inside the communication step: the step size underflows, and the state
+    // is kept at the last good time, before t_end
+    let mut pd = pd_with(1.75, 0.0);
+    let mut pd_then_nan = pd_with(1.75, 0.0);
+    let mut bad = |t: f64, q: &[f64; 6], qd: &[f64; 6]| {
+        let (mut tau, d) = pd_then_nan(t, q, qd);
+        if t > 0.05 {
+            tau[2] = f64::NAN;
+        }
+        (tau, d)
+    };
+    for stop_at_events in [false, true] {
+        let mut b = gait_biped();
+        let (t, reason) = if stop_at_events {
+            match b.advance_to_event(0.1, &mut bad) {
+                Ok(AdvanceToEvent::Stuck { t, reason }) => (t, reason),
+                r => panic!("{r:?}"),
+            }
+        } else {
+            match b.advance(0.1, &mut bad) {
+                Ok(Advance::Stuck { t, reason }) => (t, reason),
+                r => panic!("{r:?}"),
+            }
+        };
+        println!("stuck at t = {t} ({reason:?}: {})", reason.describe());
+        assert_eq!(reason, StuckReason::StepTooSmall);
+        assert_eq!(t, b.state.t);
+        assert!(b.state.t > 0.0 && b.state.t <= 0.05 && b.state.t < 0.1, "{}", b.state.t);
+        assert!(b.state.q.iter().chain(b.state.qd.iter()).all(|v| v.is_finite()));
+        assert_eq!(b.state.failure, None);
+        // the same call again stays where it is
+        let st = b.state.clone();
+        assert_eq!(b.advance(0.1, &mut bad), Ok(Advance::Stuck { t, reason: StuckReason::StepTooSmall }));
+        assert_eq!(b.state, st);
+        // and good inputs continue from the kept state
+        assert_eq!(b.advance(0.1, &mut pd), Ok(Advance::Reached));
+        assert_eq!(b.state.t, 0.1);
+    }
+}
+
+#[test]
+fn degenerate_calls_of_advance_do_nothing() {
+    let mut pd = pd_with(1.75, 0.0);
+    let mut b = gait_biped();
+    assert_eq!(b.advance(0.1, &mut pd), Ok(Advance::Reached));
+    let st = b.state.clone();
+    // t_end at or before the current time: already reached
+    assert_eq!(b.advance(0.1, &mut pd), Ok(Advance::Reached));
+    assert_eq!(b.advance(0.05, &mut pd), Ok(Advance::Reached));
+    assert_eq!(b.advance_to_event(0.05, &mut pd), Ok(AdvanceToEvent::Reached));
+    assert_eq!(b.state, st);
+    // non-finite t_end
+    for t_end in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        assert_eq!(b.advance(t_end, &mut pd), Ok(Advance::Stuck { t: 0.1, reason: StuckReason::NonFiniteEndTime }));
+        assert_eq!(b.advance_to_event(t_end, &mut pd), Ok(AdvanceToEvent::Stuck { t: 0.1, reason: StuckReason::NonFiniteEndTime }));
+        assert_eq!(b.state, st);
+    }
+    // parameters changed to invalid values
+    let good = b.params.clone();
+    b.params.mu = f64::NAN;
+    assert_eq!(b.advance(0.2, &mut pd), Ok(Advance::Stuck { t: 0.1, reason: StuckReason::InvalidParams }));
+    assert_eq!(b.state, st);
+    b.params = good;
+    // a non-finite state set from outside
+    let mut c = b.clone();
+    c.state.qd[2] = f64::NAN;
+    assert_eq!(c.advance(0.2, &mut pd), Ok(Advance::Stuck { t: 0.1, reason: StuckReason::NonFiniteState }));
+    assert!(c.state.qd[2].is_nan());
+    // and the untouched one continues
+    assert_eq!(b.advance(0.2, &mut pd), Ok(Advance::Reached));
+    assert_eq!(b.state.t, 0.2);
 }
 
 #[test]
 fn communication_steps_do_not_change_the_solution() {
     let mut pd = pd_with(1.75, 0.0);
     let mut a = gait_biped();
-    a.advance(0.6, &mut pd).unwrap();
+    assert_eq!(a.advance(0.6, &mut pd), Ok(Advance::Reached));
     let mut b = gait_biped();
     let mut t = 0.0;
     for _ in 0..600 {
         t += 0.001;
-        b.advance(t, &mut pd).unwrap();
+        assert_eq!(b.advance(t, &mut pd), Ok(Advance::Reached));
         assert_eq!(b.state.t, t); // ends exactly at t_end
     }
     let d = (0..6).map(|i| (a.state.q[i] - b.state.q[i]).abs().max((a.state.qd[i] - b.state.qd[i]).abs())).fold(0.0, f64::max);
@@ -402,18 +477,18 @@ fn world_positions_are_continuous_across_the_collision() {
     loop {
         let before = b.clone();
         match b.advance_to_event(3.0, &mut pd).unwrap() {
-            Some(EventKind::GroundCollision) => {
+            AdvanceToEvent::Event(EventKind::GroundCollision) => {
                 // re-run the last segment and compare just before / just after
                 let hip_b = {
                     let mut c = before.clone();
-                    c.advance(b.state.t - 1e-9, &mut pd).unwrap();
+                    assert_eq!(c.advance(b.state.t - 1e-9, &mut pd), Ok(Advance::Reached));
                     c.hip_position()
                 };
                 let hip_a = b.hip_position();
                 assert!((hip_a[0] - hip_b[0]).abs() < 1e-8 && (hip_a[1] - hip_b[1]).abs() < 1e-8, "{hip_a:?} {hip_b:?}");
                 let com_b = {
                     let mut c = before.clone();
-                    c.advance(b.state.t - 1e-9, &mut pd).unwrap();
+                    assert_eq!(c.advance(b.state.t - 1e-9, &mut pd), Ok(Advance::Reached));
                     (c.com_position(), c.energy())
                 };
                 let com_a = b.com_position();
@@ -426,8 +501,8 @@ fn world_positions_are_continuous_across_the_collision() {
                 assert_eq!(b.state.qd[0], 0.0);
                 break;
             }
-            Some(_) => {}
-            None => panic!("no collision"),
+            AdvanceToEvent::Event(_) => {}
+            AdvanceToEvent::Reached | AdvanceToEvent::Stuck { .. } => panic!("no collision"),
         }
     }
     let ev = b.drain_events();
@@ -495,13 +570,13 @@ fn collision_energy_balance_with_consistent_leg_parameters() {
     loop {
         let before = b.clone();
         match b.advance_to_event(3.0, &mut pd).unwrap() {
-            Some(EventKind::GroundCollision) => {
+            AdvanceToEvent::Event(EventKind::GroundCollision) => {
                 let mut c = before.clone();
                 // state at the collision time, before the impact (advance to just before and
                 // extrapolate nothing: the event time is within 1e-12 s of the located root)
                 let ev = b.drain_events();
                 let te = ev.last().unwrap().t;
-                c.advance(te - 1e-12, &mut pd).unwrap();
+                assert_eq!(c.advance(te - 1e-12, &mut pd), Ok(Advance::Reached));
                 let (q, qd) = (c.state.q, c.state.qd);
                 let col = plant::impact::ground_collision(&m, &q, &qd).unwrap();
                 let dke = col.kinetic_after - col.kinetic_before;
@@ -512,8 +587,8 @@ fn collision_energy_balance_with_consistent_leg_parameters() {
                 assert!((de - dke - dvs).abs() < 1e-6, "{}", de - dke - dvs);
                 break;
             }
-            Some(_) => {}
-            None => panic!("no collision"),
+            AdvanceToEvent::Event(_) => {}
+            AdvanceToEvent::Reached | AdvanceToEvent::Stuck { .. } => panic!("no collision"),
         }
     }
 }
@@ -527,12 +602,12 @@ fn event_times_converge_with_the_tolerance() {
         let (mut tk, mut tc) = (f64::NAN, f64::NAN);
         loop {
             match b.advance_to_event(3.0, &mut pd) {
-                Ok(Some(EventKind::KneeStrike)) => tk = b.state.t,
-                Ok(Some(EventKind::GroundCollision)) => {
+                Ok(AdvanceToEvent::Event(EventKind::KneeStrike)) => tk = b.state.t,
+                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
                     tc = b.state.t;
                     break;
                 }
-                Ok(Some(_)) => {}
+                Ok(AdvanceToEvent::Event(_)) => {}
                 _ => break,
             }
         }
@@ -554,12 +629,12 @@ fn event_times_converge_with_the_tolerance() {
 fn restore_continues_bit_exactly() {
     let mut pd = pd_with(1.75, 0.0);
     let mut a = gait_biped();
-    a.advance(0.5, &mut pd).unwrap();
+    assert_eq!(a.advance(0.5, &mut pd), Ok(Advance::Reached));
     let saved = (a.params.clone(), a.tol, a.state.clone(), a.step_size_hint());
     assert!(saved.3 > 0.0);
     let mut b = Biped::restore(saved.0, saved.1, saved.2, saved.3);
-    a.advance(1.5, &mut pd).unwrap();
-    b.advance(1.5, &mut pd).unwrap();
+    assert_eq!(a.advance(1.5, &mut pd), Ok(Advance::Reached));
+    assert_eq!(b.advance(1.5, &mut pd), Ok(Advance::Reached));
     assert_eq!(a.state, b.state);
     assert_eq!(a.state.step, 1);
 }
@@ -606,18 +681,18 @@ fn knee_strike_with_flat_foot_is_consistent() {
             for _ in 0..5 {
                 let before = b.clone();
                 match b.advance_to_event(2.0, &mut input) {
-                    Ok(Some(EventKind::KneeStrike)) => {
+                    Ok(AdvanceToEvent::Event(EventKind::KneeStrike)) => {
                         res = Some(before);
                         break;
                     }
-                    Ok(Some(_)) => {}
+                    Ok(AdvanceToEvent::Event(_)) => {}
                     _ => break,
                 }
             }
             let Some(before) = res else { continue };
             let te = b.state.t;
             let mut pre = before.clone();
-            pre.advance(te - 1e-12, &mut input).unwrap();
+            assert_eq!(pre.advance(te - 1e-12, &mut input), Ok(Advance::Reached));
             let flat_before = pre.state.foot == FootContact::Flat;
             println!("q4 {q4}, tau5 {tau5}: knee strike at {te:.6}, foot {:?} -> {:?}, qd1 {:.3e}", pre.state.foot, b.state.foot, b.state.qd[0]);
             for e in b.drain_events() {
@@ -704,7 +779,7 @@ fn held_inputs_over_1ms_steps_converge_with_the_tolerance() {
         let (mut tk, mut tc) = (f64::NAN, f64::NAN);
         for k in 1..=1300 {
             let (tau, d) = pd(0.0, &b.state.q, &b.state.qd);
-            b.advance(k as f64 * 1e-3, &mut |_, _, _| (tau, d)).unwrap();
+            assert_eq!(b.advance(k as f64 * 1e-3, &mut |_, _, _| (tau, d)), Ok(Advance::Reached));
             for e in b.drain_events() {
                 match e.kind {
                     EventKind::KneeStrike => tk = e.t,

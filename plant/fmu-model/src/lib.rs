@@ -10,7 +10,7 @@ use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
 use fmi::serial::{Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, Variable, VariableTable};
 use plant::contact::GroundReaction;
-use plant::hybrid::{Biped, EventKind, Failure, FootContact, HybridState, Knee};
+use plant::hybrid::{Advance, AdvanceToEvent, Biped, EventKind, Failure, FootContact, HybridState, Knee};
 use std::cell::OnceCell;
 use plant::params::{Params, WALKING_GAIT_X0};
 use std::path::Path;
@@ -484,22 +484,24 @@ impl CoSimModel for PlantFmu {
         let result = loop {
             let toe_before = sim.state.toe_y;
             match sim.advance_to_event(t_end, &mut |_, _, _| (tau, d)) {
-                Ok(Some(EventKind::GroundCollision)) => {
+                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
                     let s = &sim.state;
                     self.collision = CollisionRecord { t: s.t, q: s.q, qd: s.qd, step_length: s.toe_y - toe_before };
                 }
-                Ok(Some(_)) => {}
-                Ok(None) => break Ok(()),
+                Ok(AdvanceToEvent::Event(_)) => {}
+                Ok(AdvanceToEvent::Reached) => break Ok(Advance::Reached),
+                Ok(AdvanceToEvent::Stuck { t, reason }) => break Ok(Advance::Stuck { t, reason }),
                 Err(f) => break Err(f),
             }
         };
         log_events(sim, log);
         match result {
-            Ok(()) if sim.state.t < t_end => Err(ModelError::error(format!(
+            // the state is kept at its last good time t = sim.state.t < t_end
+            Ok(Advance::Stuck { t, .. }) => Err(ModelError::error(format!(
                 "the integration could not proceed past t = {} s (non-finite dynamics); the state is kept",
-                sim.state.t
+                t
             ))),
-            Ok(()) => Ok(StepOutcome::Completed),
+            Ok(Advance::Reached) => Ok(StepOutcome::Completed),
             Err(f) => Ok(StepOutcome::Terminated { time: sim.state.t, reason: format!("{} at t = {:.12} s", f.describe(), sim.state.t) }),
         }
     }

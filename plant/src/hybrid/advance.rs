@@ -1,0 +1,328 @@
+//! The integrate-locate-apply loop: [`Biped::advance`] and [`Biped::advance_to_event`], and
+//! their outcomes.
+
+use std::sync::Arc;
+
+use crate::dynamics::Model;
+use crate::integrate::{dp_step, find_root, DenseStep, Dopri5, Method, StepError};
+
+use super::guards::{zero_bands, Guard, GuardState, GUARDS, GUARD_COUNT};
+use super::ode::{derivative_from_accel, join, mode_constraints, split, state_derivative, state_derivative_recorded, Input, StateVector};
+use super::{Biped, EventKind, Failure};
+
+/// How [`Biped::advance`] ended, when it did not end in a failure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Advance {
+    /// The state is at `t_end` (or was already at or past it: nothing to do).
+    Reached,
+    /// The integration could not proceed: the state is kept at the last good time `t`
+    /// (`== state.t`), for the `reason` given (see [`StuckReason`] for when `t < t_end`).
+    Stuck {
+        /// The time the state is kept at, s (`state.t`).
+        t: f64,
+        /// Why the integration could not proceed.
+        reason: StuckReason,
+    },
+}
+
+/// How [`Biped::advance_to_event`] ended, when it did not end in a failure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AdvanceToEvent {
+    /// Stopped right after this event (discrete transition), at `state.t <= t_end`.
+    Event(EventKind),
+    /// The state is at `t_end` (or was already at or past it) with no event on the way.
+    Reached,
+    /// As [`Advance::Stuck`] (no event on the way).
+    Stuck {
+        /// The time the state is kept at, s (`state.t`).
+        t: f64,
+        /// Why the integration could not proceed.
+        reason: StuckReason,
+    },
+}
+
+/// Why [`Biped::advance`] could not proceed. The first three are checked before anything is done
+/// (the state is unchanged); the others arise on the way, with the state kept at the last good
+/// time `state.t < t_end` (`<=` for [`StuckReason::NoProgress`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StuckReason {
+    /// `t_end` is NaN or infinite.
+    NonFiniteEndTime,
+    /// `state.t`, `state.q` or `state.qd` is not finite (a state set from outside).
+    NonFiniteState,
+    /// `params` (a pub field) were changed to values that do not validate.
+    InvalidParams,
+    /// The accelerations at the current state are undefined or not finite (non-finite inputs, or
+    /// singular constrained dynamics).
+    NonFiniteDynamics,
+    /// The integrator's step size fell below its minimum (a non-finite right-hand side on the way,
+    /// e.g. from non-finite inputs, or extreme stiffness).
+    StepTooSmall,
+    /// More than 1000 events in a row at one time (an event loop).
+    NoProgress,
+}
+
+impl StuckReason {
+    /// A one-line description, for logs.
+    pub fn describe(self) -> &'static str {
+        match self {
+            StuckReason::NonFiniteEndTime => "the end time is not finite",
+            StuckReason::NonFiniteState => "the state is not finite",
+            StuckReason::InvalidParams => "the parameters are not valid",
+            StuckReason::NonFiniteDynamics => "the accelerations are not finite (non-finite inputs or singular dynamics)",
+            StuckReason::StepTooSmall => "the integrator's step size underflowed (non-finite dynamics on the way)",
+            StuckReason::NoProgress => "events keep occurring at the same time",
+        }
+    }
+}
+
+impl Biped {
+    /// Integrates to `t_end` with the input function (`tau[0]` ignored), applying every event on
+    /// the way.
+    ///
+    /// * `Ok(Advance::Reached)`: `state.t == t_end`. Also when `t_end <= state.t` at the call
+    ///   (nothing is done).
+    /// * `Ok(Advance::Stuck { t, reason })`: the integration cannot proceed and the state is kept
+    ///   at the last good time `t == state.t`. A non-finite `t_end`
+    ///   ([`StuckReason::NonFiniteEndTime`]), a non-finite state
+    ///   ([`StuckReason::NonFiniteState`]) or invalid `params` ([`StuckReason::InvalidParams`])
+    ///   do nothing; on the way (e.g. non-finite inputs make the step size underflow) the state is
+    ///   kept with `t < t_end`. Calling again retries from the kept state.
+    /// * `Err(failure)`: stopped at the failure time (`state.t` = that time, `state.failure` set).
+    ///   Calling again after a failure returns the failure at once (before any of the checks
+    ///   above).
+    pub fn advance(&mut self, t_end: f64, input: &mut Input<'_>) -> Result<Advance, Failure> {
+        match self.integrate(t_end, input, false)? {
+            AdvanceToEvent::Reached => Ok(Advance::Reached),
+            AdvanceToEvent::Stuck { t, reason } => Ok(Advance::Stuck { t, reason }),
+            AdvanceToEvent::Event(_) => unreachable!("the integration stops at events only when asked to"),
+        }
+    }
+
+    /// Like [`Biped::advance`], but stops right after the first event (discrete transition) on the
+    /// way: `Ok(AdvanceToEvent::Event(kind))` then, with `state.t` the event time (an event due
+    /// at the start, e.g. a heel already pressed on the ground, is applied and returned at once).
+    /// A failure is `Err(failure)`, as for `advance`; `Reached` and `Stuck` are `advance`'s
+    /// outcomes with no event on the way.
+    pub fn advance_to_event(&mut self, t_end: f64, input: &mut Input<'_>) -> Result<AdvanceToEvent, Failure> {
+        self.integrate(t_end, input, true)
+    }
+
+    /// The model of the current `params` for `advance`: the cached one, or, if `params` changed,
+    /// a new one (`None` if they are not valid).
+    fn advance_model(&mut self) -> Option<Arc<Model>> {
+        match &self.model {
+            Some(m) if m.p == self.params => Some(m.clone()),
+            _ => {
+                self.model = None;
+                self.stage = None;
+                self.params.validate().ok()?;
+                let m = Arc::new(Model::new(&self.params));
+                self.model = Some(m.clone());
+                Some(m)
+            }
+        }
+    }
+
+    /// The stuck outcome at the current state.
+    fn stuck(&self, reason: StuckReason) -> AdvanceToEvent {
+        AdvanceToEvent::Stuck { t: self.state.t, reason }
+    }
+
+    /// The outcome of stopping at an event: the first event logged since there were `n0` (every
+    /// event application logs one, or fails).
+    fn first_event_since(&self, n0: usize) -> AdvanceToEvent {
+        AdvanceToEvent::Event(self.events[n0].kind)
+    }
+
+    /// The loop of [`Biped::advance`] and [`Biped::advance_to_event`] (`stop_at_event`): integrate
+    /// a continuous mode step by step, sample the guards on each step's dense output, locate the
+    /// first crossing, apply its event, and continue in the new mode.
+    fn integrate(&mut self, t_end: f64, input: &mut Input<'_>, stop_at_event: bool) -> Result<AdvanceToEvent, Failure> {
+        if let Some(f) = self.state.failure {
+            return Err(f);
+        }
+        if !t_end.is_finite() {
+            return Ok(self.stuck(StuckReason::NonFiniteEndTime));
+        }
+        let s = &self.state;
+        if !s.t.is_finite() || s.q.iter().chain(s.qd.iter()).any(|v| !v.is_finite()) {
+            return Ok(self.stuck(StuckReason::NonFiniteState));
+        }
+        if t_end <= s.t {
+            return Ok(AdvanceToEvent::Reached);
+        }
+        let Some(model) = self.advance_model() else {
+            return Ok(self.stuck(StuckReason::InvalidParams));
+        };
+        let model = &*model;
+        let dp = Dopri5::new(self.tol);
+        let bands = zero_bands(model);
+        let n0 = self.events.len();
+        let mut g_start = self.settle(model, input)?;
+        if stop_at_event && self.events.len() > n0 {
+            return Ok(self.first_event_since(n0));
+        }
+        // safeguard against event loops that make no progress in time
+        let mut same_time = 0u32;
+        let mut last_event_t = f64::NAN;
+        let mut st = DenseStep::default();
+        'segment: while self.state.t < t_end {
+            let cons = mode_constraints(self.state.foot, self.state.knee);
+            let mut t = self.state.t;
+            let mut y = join(&self.state.q, &self.state.qd);
+            let mut k1 = [0.0; 12];
+            let (g0, acc0) = g_start;
+            derivative_from_accel(&acc0, &self.state.qd, cons, &mut k1);
+            if !acc0.ok || !k1.iter().all(|v| v.is_finite()) {
+                return Ok(self.stuck(StuckReason::NonFiniteDynamics)); // keep the state
+            }
+            if !(self.h > 0.0 && self.h.is_finite()) {
+                let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| state_derivative(model, cons, input, tt, yy, dy);
+                self.h = dp.initial_step(&mut f, t, &y, &k1);
+            }
+            // guard states at the segment start
+            let mut gs = [GuardState::Inactive; GUARD_COUNT];
+            for &g in GUARDS.iter() {
+                if self.guard_active(g) {
+                    let v = g0[g as usize];
+                    gs[g as usize] = if v > bands[g as usize] { GuardState::Armed(t, v) } else { GuardState::Pending(t, v.min(0.0)) };
+                }
+            }
+            loop {
+                // the right-hand sides record themselves in `self.stage`: the last one evaluated is
+                // the FSAL stage at the step's end, kept for the guards there and for the restart
+                let h_next = {
+                    let stage = &mut self.stage;
+                    let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| state_derivative_recorded(model, cons, input, tt, yy, dy, stage);
+                    match dp.step(&mut f, t, &y, &k1, self.h, t_end - t, &mut st) {
+                        Ok(h_next) => h_next,
+                        Err(StepError::StepTooSmall) => {
+                            self.state.t = t;
+                            let (q, qd) = split(&y);
+                            self.state.q = q;
+                            self.state.qd = qd;
+                            return Ok(self.stuck(StuckReason::StepTooSmall));
+                        }
+                    }
+                };
+                // a step in which a guard fires is located on the 4th-order dense output: a step by
+                // the short-step method (`Method::Rk4`) is redone by Dormand-Prince first
+                let gs_start = gs;
+                let fired = loop {
+                    // sample the guards on the dense output (the end, and the middle of steps longer than 2.5 ms)
+                    let ns = if st.h > 2.5e-3 { 2 } else { 1 };
+                    let mut fired: Option<(f64, Guard)> = None;
+                    for js in 1..=ns {
+                        let ts = if js == ns { st.t1() } else { st.t0 + st.h * js as f64 / ns as f64 };
+                        let ys = st.eval(ts);
+                        let gv = match &self.stage {
+                            Some(l) if js == ns && l.t == ts && l.y == ys => {
+                                let (q, _) = split(&ys);
+                                self.guard_values_from_accel(model, &q, &l.acc)
+                            }
+                            _ => self.guard_values(model, input, ts, &ys),
+                        };
+                        for &g in GUARDS.iter() {
+                            let k = g as usize;
+                            let v = gv[k];
+                            let eps = bands[k];
+                            match gs[k] {
+                                GuardState::Inactive => {}
+                                GuardState::Pending(tp, vr) => {
+                                    if v > eps {
+                                        gs[k] = GuardState::Armed(ts, v);
+                                    } else if v >= vr - eps {
+                                        gs[k] = GuardState::Pending(ts, vr);
+                                    } else {
+                                        // left the zero band on the wrong side: fires where it started
+                                        if fired.map_or(true, |(tf, _)| tp < tf) {
+                                            fired = Some((tp, g));
+                                        }
+                                    }
+                                }
+                                GuardState::Armed(ta, va) => {
+                                    if v <= 0.0 {
+                                        let mut gf = |tt: f64| {
+                                            let yy = st.eval(tt);
+                                            self.guard_values(model, input, tt, &yy)[k]
+                                        };
+                                        let r = find_root(&mut gf, ta, ts, va, v, 1e-13);
+                                        if fired.map_or(true, |(tf, _)| r.t_hi < tf) {
+                                            fired = Some((r.t_hi, g));
+                                        }
+                                    } else if v > eps {
+                                        gs[k] = GuardState::Armed(ts, v);
+                                    }
+                                }
+                            }
+                        }
+                        if fired.is_some() {
+                            break;
+                        }
+                    }
+                    if fired.is_some() && st.method == Method::Rk4 {
+                        let stage = &mut self.stage;
+                        let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| state_derivative_recorded(model, cons, input, tt, yy, dy, stage);
+                        let mut redo = DenseStep::default();
+                        dp_step(&mut f, st.t0, &st.y0, &k1, st.h, &mut redo);
+                        if redo.y1.iter().chain(redo.f1.iter()).all(|v| v.is_finite()) {
+                            st = redo;
+                            gs = gs_start;
+                            continue;
+                        }
+                    }
+                    break fired;
+                };
+                if let Some((te, g)) = fired {
+                    // exact event state: a final short step from the step start to the event time
+                    let ye = if te > st.t0 {
+                        let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| state_derivative(model, cons, input, tt, yy, dy);
+                        let mut short = DenseStep::default();
+                        dp_step(&mut f, st.t0, &st.y0, &k1, te - st.t0, &mut short);
+                        if short.y1.iter().all(|v| v.is_finite()) { short.y1 } else { st.eval(te) }
+                    } else {
+                        st.y0
+                    };
+                    let (q, qd) = split(&ye);
+                    self.state.t = te;
+                    self.state.q = q;
+                    self.state.qd = qd;
+                    self.h = h_next.min(self.h.max(1e-6));
+                    if te == last_event_t {
+                        same_time += 1;
+                        if same_time > 1000 {
+                            // no progress: keep the state (documented defensive behaviour)
+                            return Ok(self.stuck(StuckReason::NoProgress));
+                        }
+                    } else {
+                        same_time = 0;
+                        last_event_t = te;
+                    }
+                    self.apply_event(model, input, g)?;
+                    g_start = self.settle(model, input)?;
+                    if stop_at_event {
+                        return Ok(self.first_event_since(n0));
+                    }
+                    continue 'segment;
+                }
+                self.h = h_next;
+                if st.h >= t_end - t {
+                    t = t_end;
+                } else {
+                    t = st.t1();
+                }
+                y = st.y1;
+                k1 = st.f1;
+                let (q, qd) = split(&y);
+                self.state.t = t;
+                self.state.q = q;
+                self.state.qd = qd;
+                if t >= t_end {
+                    break 'segment;
+                }
+            }
+        }
+        Ok(AdvanceToEvent::Reached)
+    }
+}

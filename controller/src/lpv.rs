@@ -398,7 +398,7 @@ mod tests {
                 }
                 assert_eq!(p.g1, g[0]);
                 // spring folded into g_a on joint 2 only
-                let spring = model.p.k0 - model.p.km * q[1];
+                let spring = model.params.k0 - model.params.km * q[1];
                 assert!((p.ga[0] - (g[1] - spring)).abs() < 1e-13);
                 for i in 1..5 {
                     assert_eq!(p.ga[i], g[i + 1]);

@@ -65,7 +65,7 @@ pub fn ground_reaction(
 /// `lambda1 = sum_k [ m_k (y_k (zdd_k - g_z) - z_k (ydd_k - g_y)) + I_k thdd_k ] - d1`,
 /// `N = sum_k m_k (zdd_k - g_z)`. Returns `(y_fri, lambda1, N)`.
 pub fn fri_moment_balance(model: &Model, q: &[f64; 6], qd: &[f64; 6], qdd: &[f64; 6], d1: f64) -> (f64, f64, f64) {
-    let p = &model.p;
+    let p = &model.params;
     let t = Trig::from_q(q);
     let thd = abs_angles(qd);
     let thdd = abs_angles(qdd);

@@ -30,7 +30,8 @@ macro_rules! for_each_pair {
 /// Precomputed constants of the dynamics for one parameter set.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
-    pub p: Params,
+    /// The parameters the constants were computed from.
+    pub params: Params,
     /// `d_ij` (symmetric, inertia on the diagonal).
     pub d: [[f64; 6]; 6],
     /// `b_j = sum_k m_k a_kj` (first moments).
@@ -126,7 +127,7 @@ impl Model {
         }
         let (sphi, cphi) = p.phi.sin_cos();
         let (gc, gs) = (b.map(|b| b * p.g0 * cphi), b.map(|b| b * p.g0 * sphi));
-        Model { p: p.clone(), d, b, gc, gs, mtot: p.total_mass(), grav: [p.g0 * sphi, -p.g0 * cphi] }
+        Model { params: p.clone(), d, b, gc, gs, mtot: p.total_mass(), grav: [p.g0 * sphi, -p.g0 * cphi] }
     }
 
     /// `D(th)` in absolute coordinates.
@@ -216,7 +217,7 @@ impl Model {
     /// Ankle spring torque (eq. 2) on joint 2.
     #[inline]
     pub fn spring_torque(&self, q: &[f64; 6]) -> f64 {
-        self.p.k0 - self.p.km * q[1]
+        self.params.k0 - self.params.km * q[1]
     }
 
     pub fn kinetic_energy(&self, q: &[f64; 6], qd: &[f64; 6]) -> f64 {
@@ -237,13 +238,13 @@ impl Model {
         let th = abs_angles(q);
         let mut v = 0.0;
         for j in 0..6 {
-            v += self.b[j] * self.p.g0 * (th[j] - self.p.phi).sin();
+            v += self.b[j] * self.params.g0 * (th[j] - self.params.phi).sin();
         }
         v + self.spring_potential(q)
     }
 
     pub fn spring_potential(&self, q: &[f64; 6]) -> f64 {
-        -self.p.k0 * q[1] + 0.5 * self.p.km * q[1] * q[1]
+        -self.params.k0 * q[1] + 0.5 * self.params.km * q[1] * q[1]
     }
 
     pub fn energy(&self, q: &[f64; 6], qd: &[f64; 6]) -> f64 {

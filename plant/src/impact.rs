@@ -98,7 +98,7 @@ pub fn floating_mass_matrix(model: &Model, q: &[f64; 6]) -> Mat8 {
 /// (Y, Z), swing foot angular velocity `thd6`, knee rate `qd5`.
 pub fn collision_jacobian(model: &Model, q: &[f64; 6]) -> SMatrix<f64, 4, 8> {
     let t = Trig::from_q(q);
-    let a = coeffs(&model.p, BodyPoint::SwingToe);
+    let a = coeffs(&model.params, BodyPoint::SwingToe);
     let mut py = [0.0; 6];
     let mut pz = [0.0; 6];
     for j in 0..6 {
@@ -154,11 +154,11 @@ pub fn ground_collision(model: &Model, q: &[f64; 6], qd: &[f64; 6]) -> Option<Co
     let t = Trig::from_q(q);
     let th6 = abs_angles(q)[5];
     // moment impulse mu on th6 equals a heel normal impulse f_h with mu = -l6 cos(th6) f_h
-    let heel_n = -f[2] / (model.p.l[5] * th6.cos());
+    let heel_n = -f[2] / (model.params.l[5] * th6.cos());
     let toe_n = f[1] - heel_n;
     let qdp = [xp[2], xp[3], xp[4], xp[5], xp[6], xp[7]];
     let thd = abs_angles(&qdp);
-    let heel = point_vel(&coeffs(&model.p, BodyPoint::StanceHeel), &t, &thd);
+    let heel = point_vel(&coeffs(&model.params, BodyPoint::StanceHeel), &t, &thd);
     let out = Collision {
         xd: [xp[0], xp[1], xp[2], xp[3], xp[4], xp[5], xp[6], xp[7]],
         impulse: [f[0], f[1], f[2], f[3]],
@@ -236,7 +236,7 @@ pub fn relabel(q: &[f64; 6], qd: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
 /// Angular momentum about point `pt` (stance frame) of the whole robot with floating-base velocity
 /// `xd = (yd, zd, qd1..qd6)`; `skip_swing_foot` leaves segment 6 out.
 pub fn angular_momentum(model: &Model, q: &[f64; 6], xd: &[f64; 8], pt: [f64; 2], skip_swing_foot: bool) -> f64 {
-    let p = &model.p;
+    let p = &model.params;
     let t = Trig::from_q(q);
     let qd = [xd[2], xd[3], xd[4], xd[5], xd[6], xd[7]];
     let thd = abs_angles(&qd);

@@ -13,5 +13,5 @@ pub mod impact;
 pub mod hybrid;
 
 pub use contact::GroundReaction;
-pub use hybrid::{Biped, Event, EventKind, Failure, FootContact, HybridState, Knee};
+pub use hybrid::{Advance, AdvanceToEvent, Biped, Event, EventKind, Failure, FootContact, HybridState, Knee, StuckReason};
 pub use params::{ParamError, Params, WALKING_GAIT_X0};

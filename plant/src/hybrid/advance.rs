@@ -112,7 +112,7 @@ impl Biped {
     /// a new one (`None` if they are not valid).
     fn advance_model(&mut self) -> Option<Arc<Model>> {
         match &self.model {
-            Some(m) if m.p == self.params => Some(m.clone()),
+            Some(m) if m.params == self.params => Some(m.clone()),
             _ => {
                 self.model = None;
                 self.stage = None;

@@ -71,7 +71,7 @@ impl Biped {
     pub(super) fn apply_event(&mut self, model: &Model, input: &mut Input<'_>, g: Guard) -> Result<(), Failure> {
         let t = self.state.t;
         self.state.last_event_time = t;
-        let p = model.p.clone();
+        let p = model.params.clone();
         match g {
             Guard::Hip => {
                 let z = self.point_position(BodyPoint::Hip)[1];
@@ -178,7 +178,7 @@ impl Biped {
         };
         let mut note = String::new();
         if flat {
-            let l1 = model.p.l[0];
+            let l1 = model.params.l[0];
             if pr.impulse[0] > 0.0 {
                 // the impulse would have to pull the heel down: the heel lifts instead
                 pr = match impact::knee_strike(model, &self.state.q, &self.state.qd, false) {
@@ -204,7 +204,7 @@ impl Biped {
     /// Ground collision of the swing foot: feasibility checks, the impact, the relabelling of the
     /// legs (a new step), and the new stance foot's and knee's modes.
     fn ground_collision(&mut self, model: &Model, input: &mut Input<'_>) -> Result<(), Failure> {
-        let p = &model.p;
+        let p = &model.params;
         let (q, qd) = (self.state.q, self.state.qd);
         let col = match impact::ground_collision(model, &q, &qd) {
             Some(c) => c,
@@ -255,5 +255,5 @@ impl Biped {
 
 /// The foot length `l1` (heel to toe), m: the flat-foot FRI must lie in `[-l1, 0]`.
 fn foot_length(model: &Model) -> f64 {
-    model.p.l[0]
+    model.params.l[0]
 }

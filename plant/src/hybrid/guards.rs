@@ -87,9 +87,9 @@ const GEO_EPS: f64 = 1e-12;
 
 /// Pending band of a guard (its "zero").
 pub(super) fn zero_band(model: &Model, g: Guard) -> f64 {
-    let w = model.mtot * model.p.g0;
+    let w = model.mtot * model.params.g0;
     match g {
-        Guard::FootRotation | Guard::HeelRotation => 1e-9 * w * model.p.l[0],
+        Guard::FootRotation | Guard::HeelRotation => 1e-9 * w * model.params.l[0],
         Guard::LiftOff | Guard::Slip => 1e-9 * w,
         _ => GEO_EPS,
     }
@@ -145,7 +145,7 @@ impl Biped {
     pub(super) fn guard_values_from_accel(&self, model: &Model, q: &[f64; 6], a: &Accel) -> [f64; GUARD_COUNT] {
         let f = reaction_force(model, a);
         let tr = &a.trig;
-        let p = &model.p;
+        let p = &model.params;
         let z = |bp: BodyPoint| point_pos(&coeffs(p, bp), tr)[1];
         let mut g = [f64::INFINITY; GUARD_COUNT];
         let lam = a.lambda_foot;

@@ -153,7 +153,7 @@ impl Biped {
             let knee = Constraints { foot: true, knee: s.knee == Knee::Locked };
             let a = model.accel(&s.q, &s.qd, tau, d, knee);
             let f = reaction_force(model, &a);
-            if a.lambda_foot <= 0.0 && a.lambda_foot >= -model.p.l[0] * f[1] {
+            if a.lambda_foot <= 0.0 && a.lambda_foot >= -model.params.l[0] * f[1] {
                 return FootContact::Flat;
             }
         }
@@ -198,7 +198,7 @@ impl Biped {
     /// The model of the current `params` (the cached one if they did not change).
     fn model(&self) -> Cow<'_, Model> {
         match &self.model {
-            Some(m) if m.p == self.params => Cow::Borrowed(&**m),
+            Some(m) if m.params == self.params => Cow::Borrowed(&**m),
             _ => Cow::Owned(Model::new(&self.params)),
         }
     }

@@ -1,5 +1,4 @@
-//! The integrate-locate-apply loop: [`Biped::advance`] and [`Biped::advance_to_event`], and
-//! their outcomes.
+//! The integrate-locate-apply loop of `Biped::advance` and `advance_to_event`, and its outcomes.
 
 use std::sync::Arc;
 
@@ -92,7 +91,7 @@ impl Biped {
     ///   Calling again after a failure returns the failure at once (before any of the checks
     ///   above).
     pub fn advance(&mut self, t_end: f64, input: &mut Input<'_>) -> Result<Advance, Failure> {
-        match self.integrate(t_end, input, false)? {
+        match self.integrate_to(t_end, input, false)? {
             AdvanceToEvent::Reached => Ok(Advance::Reached),
             AdvanceToEvent::Stuck { t, reason } => Ok(Advance::Stuck { t, reason }),
             AdvanceToEvent::Event(_) => unreachable!("the integration stops at events only when asked to"),
@@ -105,7 +104,7 @@ impl Biped {
     /// A failure is `Err(failure)`, as for `advance`; `Reached` and `Stuck` are `advance`'s
     /// outcomes with no event on the way.
     pub fn advance_to_event(&mut self, t_end: f64, input: &mut Input<'_>) -> Result<AdvanceToEvent, Failure> {
-        self.integrate(t_end, input, true)
+        self.integrate_to(t_end, input, true)
     }
 
     /// The model of the current `params` for `advance`: the cached one, or, if `params` changed,
@@ -138,7 +137,7 @@ impl Biped {
     /// The loop of [`Biped::advance`] and [`Biped::advance_to_event`] (`stop_at_event`): integrate
     /// a continuous mode step by step, sample the guards on each step's dense output, locate the
     /// first crossing, apply its event, and continue in the new mode.
-    fn integrate(&mut self, t_end: f64, input: &mut Input<'_>, stop_at_event: bool) -> Result<AdvanceToEvent, Failure> {
+    fn integrate_to(&mut self, t_end: f64, input: &mut Input<'_>, stop_at_event: bool) -> Result<AdvanceToEvent, Failure> {
         if let Some(f) = self.state.failure {
             return Err(f);
         }

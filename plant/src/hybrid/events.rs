@@ -1,5 +1,7 @@
-//! Applying events: failures, the foot's rotation about the toe, the heel, knee and ground
-//! impacts (with the relabelling of the legs), and the events already due at a mode entry.
+//! Applying events: failures, foot rotation, heel, knee and ground impacts, events due at entry.
+//!
+//! The ground impact relabels the legs (a new step); a mode entry first applies the events whose
+//! guards are already violated there.
 
 use std::f64::consts::PI;
 

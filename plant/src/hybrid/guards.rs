@@ -1,5 +1,6 @@
-//! The guards of the automaton: which ones a mode watches, their values (safe side > 0), their
-//! zero bands, and the per-guard detection state of the event location.
+//! The guards: which ones a mode watches, their values (safe side > 0) and their zero bands.
+//!
+//! Also the per-guard detection state that the event location in `advance` keeps.
 
 use std::f64::consts::PI;
 

@@ -1,6 +1,7 @@
-//! The hybrid automaton: continuous modes {Flat, Toe} x {Free, Locked}, event detection on the
-//! integrator's dense output, impacts, relabelling and failure guards. This file holds the
-//! [`Biped`] type, its construction and its queries; the submodules hold the concepts:
+//! The hybrid automaton's `Biped`: its construction, its queries and the public API.
+//!
+//! Continuous modes {Flat, Toe} x {Free, Locked}, event detection on the integrator's dense output,
+//! impacts, relabelling and failure guards. The submodules hold the concepts:
 //!
 //! * `state`: the mode labels, failures, the serialisable state and the events;
 //! * `ode`: the state vector, inputs and right-hand sides of the continuous modes;

@@ -1,5 +1,6 @@
-//! The continuous modes' ODE: the state vector `y = [q; qd]`, the inputs, the right-hand sides
-//! (with the kept FSAL stage) and the pure-ODE integration of one mode.
+//! The continuous modes' ODE: state vector, inputs, right-hand sides, pure-ODE integration.
+//!
+//! The state vector is `y = [q; qd]`; the recording right-hand side keeps the FSAL stage.
 
 use crate::dynamics::{Accel, Constraints, Model, StateTerms};
 use crate::integrate::StepError;

@@ -1,5 +1,6 @@
-//! The hybrid state: the continuous mode's labels (foot contact, knee), the failures, the state
-//! record that the FMU serialises, and the events with their codes.
+//! The hybrid state: mode labels (foot contact, knee), failures, state record, events, codes.
+//!
+//! The state record is plain data that the FMU serialises field by field.
 
 /// How the stance foot touches the ground.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

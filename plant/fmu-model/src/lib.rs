@@ -693,6 +693,20 @@ mod tests {
     }
 
     #[test]
+    fn non_finite_inputs_are_an_error_and_keep_the_state() {
+        let mut m = PlantFmu::default();
+        started(&mut m);
+        let q_vr = table().vr("q[2]");
+        let q_before = m.get_real(q_vr);
+        m.set_real(table().vr("tau[3]"), f64::NAN);
+        let err = m.do_step(0.0, 1e-3, &mut Quiet(Vec::new())).unwrap_err();
+        assert_eq!(err.severity, fmi::model::Severity::Error);
+        assert_eq!(err.message, "the integration could not proceed past t = 0 s (non-finite dynamics); the state is kept");
+        assert_eq!(m.get_real(q_vr), q_before);
+        assert!(!m.get_boolean(table().vr("fallen")));
+    }
+
+    #[test]
     fn getters_and_setters_round_trip() {
         let mut m = PlantFmu::default();
         let vr = table().vr("K0");

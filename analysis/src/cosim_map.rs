@@ -1,6 +1,7 @@
 //! The return map through the FMUs: from a state on the Poincare section to the state just
 //! after the next ground collision, stepped by the engine.
 
+use crate::error::StepError;
 use crate::poincare::{Crossing, ReturnMap, Section};
 use cosim::{CoSim, StepStatus};
 
@@ -32,7 +33,7 @@ impl CoSimMap {
 }
 
 impl ReturnMap for CoSimMap {
-    fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, String> {
+    fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, StepError> {
         let c = &mut self.cosim;
         c.initialize(Some(x.as_slice()))?;
         let step0 = c.plant_integer("step")?;
@@ -43,7 +44,7 @@ impl ReturnMap for CoSimMap {
         loop {
             let st = c.step()?;
             if let StepStatus::Terminated { time, reason } = st {
-                return Err(format!("the robot failed before the next collision, at t = {time:.6} s: {reason}"));
+                return Err(StepError::Terminated { t: time, reason });
             }
             // Only on an event: the Integer outputs are read when a discrete Real changed.
             let te = c.plant_real("t_event")?;
@@ -73,7 +74,7 @@ impl ReturnMap for CoSimMap {
                 }
             }
             if c.time() > self.max_time {
-                return Err(format!("no ground collision within {} s", self.max_time));
+                return Err(StepError::NoCollision { within: self.max_time });
             }
         }
     }

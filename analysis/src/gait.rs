@@ -5,7 +5,7 @@
 use crate::inprocess::{simulate_inprocess, ControllerParams, InProcessMap, Law, WalkSummary, ZohMap};
 use crate::poincare::{find_limit_cycle, Crossing, LimitCycle, NewtonOptions, ReturnMap, Section};
 use plant::kinematics::BodyPoint;
-use plant::{Biped, EventKind, Params, WALKING_GAIT_X0};
+use plant::{AdvanceToEvent, Biped, EventKind, Params, WALKING_GAIT_X0};
 use serde::Serialize;
 
 /// The notes' fixed point of the reference gait (`K0 = -35`, `KM = 50`, torso 1.75 rad).
@@ -96,28 +96,28 @@ pub fn step_geometry(plant: &Params, ctrl: &ControllerParams, x: &[f64; 12], tol
         let phase = b.phase();
         let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
         match b.advance_to_event(t_next, &mut input) {
-            Ok(Some(EventKind::GroundCollision)) => {
+            Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
                 g.period = b.state.t;
                 // after the relabelling the old swing foot is the stance foot: th6- = q1+ - pi
                 g.theta6_at_collision = b.state.q[0] - std::f64::consts::PI;
                 break;
             }
-            Ok(Some(EventKind::FootRotation)) => {
+            Ok(AdvanceToEvent::Event(EventKind::FootRotation)) => {
                 if g.t_foot_rotation.is_none() {
                     g.t_foot_rotation = Some(b.state.t)
                 }
             }
-            Ok(Some(EventKind::KneeStrike)) => {
+            Ok(AdvanceToEvent::Event(EventKind::KneeStrike)) => {
                 g.t_knee_strike = Some(b.state.t);
                 g.clearance_at_knee_strike = low(&b);
                 g.min_swing_clearance = g.min_swing_clearance.min(low(&b));
             }
-            Ok(Some(_)) => {}
-            Ok(None) => {
-                if b.state.t < t_next {
-                    g.failure = Some(format!("integration stopped at {}", b.state.t));
-                    break;
-                }
+            Ok(AdvanceToEvent::Event(_)) => {}
+            Ok(AdvanceToEvent::Stuck { t, .. }) => {
+                g.failure = Some(format!("integration stopped at {t}"));
+                break;
+            }
+            Ok(AdvanceToEvent::Reached) => {
                 t_next += SAMPLE_DT;
                 if b.state.t > crate::inprocess::MAX_STEP_TIME {
                     g.failure = Some("no ground collision".into());

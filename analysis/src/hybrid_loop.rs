@@ -13,9 +13,10 @@ use std::sync::Arc;
 use controller::cycle::{CycleSample, LimitCycleSamples, CYCLE_VERSION};
 use controller::hybrid::{HybridController, SupervisorState};
 use controller::{modes, ControllerParams, WalkingController};
-use plant::{Biped, EventKind, Params};
+use plant::{AdvanceToEvent, Biped, EventKind, Params};
 use serde::Serialize;
 
+use crate::error::StepError;
 use crate::inprocess::{new_biped, step_continuous, StepEvents, StepRecord, MAX_STEP_TIME};
 
 /// One evaluation of a law.
@@ -136,28 +137,26 @@ pub fn run_zoh(
         let mut input = |t: f64, _q: &[f64; 6], _qd: &[f64; 6]| (ctl.tau, disturbance(t));
         loop {
             match b.advance_to_event(t_next, &mut input) {
-                Ok(Some(EventKind::GroundCollision)) => {
+                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
                     run.records.push(ev.record(&b));
                     ev = StepEvents::start(&b);
                     step += 1;
                     b.drain_events();
                 }
-                Ok(Some(kind)) => ev.note(kind, b.state.t),
-                Ok(None) => {
-                    if b.state.t < t_next {
-                        run.failure = Some(format!("integration stopped at t = {} s", b.state.t));
-                        break 'outer;
-                    }
-                    break;
+                Ok(AdvanceToEvent::Event(kind)) => ev.note(kind, b.state.t),
+                Ok(AdvanceToEvent::Stuck { t, reason }) => {
+                    run.failure = Some(StepError::Stuck { t, reason }.to_string());
+                    break 'outer;
                 }
+                Ok(AdvanceToEvent::Reached) => break,
                 Err(f) => {
-                    run.failure = Some(ev.failure(&b, f));
+                    run.failure = Some(ev.failure(&b, f).to_string());
                     break 'outer;
                 }
             }
         }
         if b.state.t - ev.t0 > MAX_STEP_TIME {
-            run.failure = Some(format!("no ground collision within {MAX_STEP_TIME} s"));
+            run.failure = Some(StepError::NoCollision { within: MAX_STEP_TIME }.to_string());
             break;
         }
     }
@@ -190,8 +189,9 @@ pub fn cycle_samples(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12], dt
             let phase = b.phase();
             let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
             match b.advance_to_event(t_end, &mut input) {
-                Ok(Some(EventKind::GroundCollision)) => return Err("collision before the end of the samples".into()),
-                Ok(_) => {}
+                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => return Err("collision before the end of the samples".into()),
+                Ok(AdvanceToEvent::Event(_) | AdvanceToEvent::Reached) => {}
+                Ok(AdvanceToEvent::Stuck { t, reason }) => return Err(StepError::Stuck { t, reason }.to_string()),
                 Err(f) => return Err(f.describe().into()),
             }
         }

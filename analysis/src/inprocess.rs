@@ -11,8 +11,9 @@
 //!   through any events inside the step (as the plant FMU's `doStep` does: it steps event by event
 //!   with the same held input). The communication grid starts at the initial state (`t = 0`).
 
+use crate::error::StepError;
 use crate::poincare::{Crossing, ReturnMap, Section};
-use plant::{Biped, EventKind, Params};
+use plant::{AdvanceToEvent, Biped, EventKind, Params};
 
 pub use controller::ControllerParams;
 
@@ -87,9 +88,9 @@ impl StepEvents {
         }
     }
 
-    /// The message of a failure of the step `b` is in.
-    pub(crate) fn failure(&self, b: &Biped, f: plant::Failure) -> String {
-        format!("{} at t = {:.6} s (step time {:.6} s)", f.describe(), b.state.t, b.state.t - self.t0)
+    /// A failure of the step `b` is in.
+    pub(crate) fn failure(&self, b: &Biped, f: plant::Failure) -> StepError {
+        StepError::Failed { failure: f, t: b.state.t, step_time: b.state.t - self.t0 }
     }
 
     pub(crate) fn note(&mut self, kind: EventKind, t: f64) {
@@ -108,24 +109,19 @@ pub const WALK_TOL: f64 = plant::hybrid::DEFAULT_TOL;
 pub const MAX_STEP_TIME: f64 = 5.0;
 
 /// Advances the continuous closed loop until the next ground collision.
-pub(crate) fn step_continuous(b: &mut Biped, law: &Law) -> Result<StepRecord, String> {
+pub(crate) fn step_continuous(b: &mut Biped, law: &Law) -> Result<StepRecord, StepError> {
     let mut ev = StepEvents::start(b);
     let t_max = b.state.t + MAX_STEP_TIME;
     loop {
         let phase = b.phase();
         let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
         match b.advance_to_event(t_max, &mut input) {
-            Ok(Some(EventKind::GroundCollision)) => {
+            Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
                 return Ok(ev.record(b));
             }
-            Ok(Some(k)) => ev.note(k, b.state.t),
-            Ok(None) => {
-                return Err(if b.state.t < t_max {
-                    format!("integration stopped at t = {} s", b.state.t)
-                } else {
-                    format!("no ground collision within {MAX_STEP_TIME} s")
-                })
-            }
+            Ok(AdvanceToEvent::Event(k)) => ev.note(k, b.state.t),
+            Ok(AdvanceToEvent::Stuck { t, reason }) => return Err(StepError::Stuck { t, reason }),
+            Ok(AdvanceToEvent::Reached) => return Err(StepError::NoCollision { within: MAX_STEP_TIME }),
             Err(f) => return Err(ev.failure(b, f)),
         }
     }
@@ -134,7 +130,7 @@ pub(crate) fn step_continuous(b: &mut Biped, law: &Law) -> Result<StepRecord, St
 /// Advances the zero-order-hold loop (communication step `dt`, grid `t_k = k dt`) until a
 /// communication step that contains a ground collision has been started; returns the collision's
 /// record (the state right after it). `hold` carries the torque held over the current step.
-fn step_zoh(b: &mut Biped, law: &Law, dt: f64, k: &mut u64, hold: &mut Option<(f64, [f64; 6])>) -> Result<StepRecord, String> {
+fn step_zoh(b: &mut Biped, law: &Law, dt: f64, k: &mut u64, hold: &mut Option<(f64, [f64; 6])>) -> Result<StepRecord, StepError> {
     let mut ev = StepEvents::start(b);
     let t_max = b.state.t + MAX_STEP_TIME;
     loop {
@@ -150,27 +146,24 @@ fn step_zoh(b: &mut Biped, law: &Law, dt: f64, k: &mut u64, hold: &mut Option<(f
             }
         };
         if b.state.t > t_max {
-            return Err(format!("no ground collision within {MAX_STEP_TIME} s"));
+            return Err(StepError::NoCollision { within: MAX_STEP_TIME });
         }
         let mut input = |_t: f64, _q: &[f64; 6], _qd: &[f64; 6]| (tau, [0.0; 6]);
         match b.advance_to_event(t_end, &mut input) {
-            Ok(Some(EventKind::GroundCollision)) => {
+            Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
                 return Ok(ev.record(b));
             }
-            Ok(Some(kind)) => ev.note(kind, b.state.t),
-            Ok(None) => {
-                if b.state.t < t_end {
-                    return Err(format!("integration stopped at t = {} s", b.state.t));
-                }
-            }
+            Ok(AdvanceToEvent::Event(kind)) => ev.note(kind, b.state.t),
+            Ok(AdvanceToEvent::Stuck { t, reason }) => return Err(StepError::Stuck { t, reason }),
+            Ok(AdvanceToEvent::Reached) => {}
             Err(f) => return Err(ev.failure(b, f)),
         }
     }
 }
 
-pub(crate) fn new_biped(plant: &Params, x: &[f64; 12], tol: f64) -> Result<Biped, String> {
+pub(crate) fn new_biped(plant: &Params, x: &[f64; 12], tol: f64) -> Result<Biped, StepError> {
     let (q, qd) = split(x);
-    let mut b = Biped::new(plant.clone(), q, qd, tol).map_err(|e| format!("initial state rejected: {}: {}", e.name, e.message))?;
+    let mut b = Biped::new(plant.clone(), q, qd, tol).map_err(|e| StepError::Invalid(format!("initial state rejected: {}: {}", e.name, e.message)))?;
     b.drain_events();
     Ok(b)
 }
@@ -195,7 +188,7 @@ fn crossing(r: StepRecord) -> Crossing {
 }
 
 impl ReturnMap for InProcessMap {
-    fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, String> {
+    fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, StepError> {
         let law = Law::new(self.ctrl.clone());
         let mut b = new_biped(&self.plant, x, self.tol)?;
         step_continuous(&mut b, &law).map(crossing)
@@ -216,7 +209,7 @@ pub struct ZohMap {
 }
 
 impl ReturnMap for ZohMap {
-    fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, String> {
+    fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, StepError> {
         let law = Law::new(self.ctrl.clone());
         let mut b = new_biped(&self.plant, x, self.tol)?;
         let mut k = 0;
@@ -228,7 +221,7 @@ impl ReturnMap for ZohMap {
     }
 }
 
-fn walk(plant: &Params, x0: &[f64; 12], tol: f64, n_steps: usize, mut step: impl FnMut(&mut Biped) -> Result<StepRecord, String>) -> Result<WalkSummary, String> {
+fn walk(plant: &Params, x0: &[f64; 12], tol: f64, n_steps: usize, mut step: impl FnMut(&mut Biped) -> Result<StepRecord, StepError>) -> Result<WalkSummary, String> {
     let mut b = new_biped(plant, x0, tol)?;
     let mut records = Vec::with_capacity(n_steps);
     let mut failure = None;
@@ -236,7 +229,7 @@ fn walk(plant: &Params, x0: &[f64; 12], tol: f64, n_steps: usize, mut step: impl
         match step(&mut b) {
             Ok(r) => records.push(r),
             Err(e) => {
-                failure = Some(e);
+                failure = Some(e.to_string());
                 break;
             }
         }

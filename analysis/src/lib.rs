@@ -8,6 +8,7 @@
 
 pub mod built_fmus;
 pub mod cosim_map;
+pub mod error;
 pub mod experiment;
 pub mod gait;
 pub mod hybrid_loop;
@@ -19,3 +20,4 @@ pub mod synthesis;
 pub mod walking;
 
 pub use cosim_map::CoSimMap;
+pub use error::StepError;

@@ -25,6 +25,8 @@ use nalgebra::{SMatrix, SVector};
 use plant::Params;
 use serde::Serialize;
 
+use crate::error::StepError;
+
 /// Number of reduced coordinates on the section.
 pub const NR: usize = 8;
 /// Indices (into `x = [q; qd]`) of the reduced coordinates `[q1, q2, q3, q4, qd2, qd3, qd4, qd6]`.
@@ -52,7 +54,7 @@ pub struct Crossing {
 /// A return map `x -> x+` from the section to the section.
 pub trait ReturnMap {
     /// Runs from `x` (a state on the section) until the next ground collision.
-    fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, String>;
+    fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, StepError>;
     /// The geometry of the section (segment lengths for the toe-height relation). Defaults to
     /// Table 1's lengths.
     fn section(&self) -> Section {
@@ -318,14 +320,14 @@ mod tests {
     }
 
     impl ReturnMap for Toy {
-        fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, String> {
+        fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, StepError> {
             let xr = VecR::from_row_slice(&self.sec.reduce(x));
             let xs = VecR::from_row_slice(&self.xs);
             let d = xr - xs;
             let mut y = xs + self.a * d;
             y[1] += 0.3 * d[0] * d[0];
             let yr: [f64; NR] = y.into();
-            Ok(Crossing { x: self.sec.rebuild(&yr)?, period: 1.0, step_length: 0.4, t_foot_rotation: Some(0.2), t_knee_strike: Some(0.9) })
+            Ok(Crossing { x: self.sec.rebuild(&yr).map_err(StepError::Invalid)?, period: 1.0, step_length: 0.4, t_foot_rotation: Some(0.2), t_knee_strike: Some(0.9) })
         }
     }
 

@@ -9,10 +9,11 @@
 
 use controller::hinf::{HinfGain, HinfGains, HinfSchedule, GAINS_VERSION};
 use controller::ControllerParams;
-use plant::{Biped, Params, WALKING_GAIT_X0};
+use plant::{AdvanceToEvent, Biped, Params, WALKING_GAIT_X0};
 use serde_json::{json, Value};
 use synth::biped::{PhaseResult, StepStats};
 
+use crate::error::StepError;
 use crate::inprocess::{simulate_inprocess, Law, WALK_TOL};
 
 /// The gait's state `(q, qd)` half-way to the knee strike, the plant phase there, and the
@@ -37,8 +38,11 @@ pub fn reference_state() -> Result<([f64; 6], [f64; 6], i32, f64), String> {
         let phase = b.phase();
         let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
         match b.advance_to_event(t_mid, &mut input) {
-            Ok(Some(plant::EventKind::GroundCollision)) => return Err("ground collision before half the knee-strike time".into()),
-            Ok(_) => {}
+            Ok(AdvanceToEvent::Event(plant::EventKind::GroundCollision)) => {
+                return Err("ground collision before half the knee-strike time".into())
+            }
+            Ok(AdvanceToEvent::Event(_) | AdvanceToEvent::Reached) => {}
+            Ok(AdvanceToEvent::Stuck { t, reason }) => return Err(StepError::Stuck { t, reason }.to_string()),
             Err(f) => return Err(format!("{} at t = {:.6} s", f.describe(), b.state.t)),
         }
     }

@@ -87,7 +87,7 @@ impl LimitCycleSamples {
             return err(format!("period {} is not positive", self.period));
         }
         let ks = self.knee_strike.t;
-        if !(ks > 0.0 && ks < self.period) || !finite(&self.knee_strike) {
+        if !(ks > 0.0 && ks < self.period && finite(&self.knee_strike)) {
             return err(format!("knee strike at {ks} s is not inside the step (0, {})", self.period));
         }
         if self.samples.iter().filter(|s| s.t < ks).count() < 2 {

@@ -132,7 +132,8 @@ impl HinfGain {
         let r_inv_sqrt = matrix::<5, 5>(&design.r_inv_sqrt, &format!("{} design R^(-1/2)", design.phase))?;
         let c2 = matrix::<5, 10>(&design.c2, &format!("{} design C2", design.phase))?;
         for (i, b) in design.rho_box.iter().enumerate() {
-            if !(b[0] < b[1]) {
+            // Not `b[0] < b[1]`, NaN included.
+            if b[0].partial_cmp(&b[1]) != Some(std::cmp::Ordering::Less) {
                 return Err(GainsError(format!("{} design: empty scheduling interval {i}: {b:?}", design.phase)));
             }
         }
@@ -160,10 +161,10 @@ impl HinfGain {
     pub fn clamp(&self, rho: &[f64; 3]) -> ([f64; 3], bool) {
         let mut r = *rho;
         let mut clamped = false;
-        for i in 0..3 {
-            let c = r[i].clamp(self.rho_box[i][0], self.rho_box[i][1]);
-            clamped |= c != r[i] || r[i].is_nan();
-            r[i] = if r[i].is_nan() { 0.0 } else { c };
+        for (ri, b) in r.iter_mut().zip(&self.rho_box) {
+            let c = ri.clamp(b[0], b[1]);
+            clamped |= c != *ri || ri.is_nan();
+            *ri = if ri.is_nan() { 0.0 } else { c };
         }
         (r, clamped)
     }

@@ -171,6 +171,9 @@ impl Default for HybridParams {
 }
 
 /// Which law acts.
+// The plan is held inline, not boxed: the supervisor state stays `Copy` and switching to
+// H-infinity allocates nothing in the control step (the FMU constructs `Mode::Hinf(plan)`).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Mode {
     /// PD (eq. 15) + gravity compensation (eq. 18).

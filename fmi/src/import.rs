@@ -801,7 +801,7 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
     let mut current: Option<ScalarVariable> = None;
     let mut section = String::new();
     let mut seen_root = false;
-    let x = |m: String| ImportError::Xml(m);
+    let invalid = ImportError::Xml;
     loop {
         let ev = reader.read_event().map_err(|e| ImportError::Xml(format!("at byte {}: {e}", reader.buffer_position())))?;
         let (e, empty) = match &ev {
@@ -834,7 +834,7 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
                 md.generation_tool = get(&attrs, "generationTool").unwrap_or_default().to_string();
             }
             "CoSimulation" => {
-                let id = get(&attrs, "modelIdentifier").ok_or_else(|| x("CoSimulation without modelIdentifier".into()))?.to_string();
+                let id = get(&attrs, "modelIdentifier").ok_or_else(|| invalid("CoSimulation without modelIdentifier".into()))?.to_string();
                 let flags = attrs.into_iter().filter(|(k, _)| k != "modelIdentifier").collect();
                 md.co_simulation = Some(CoSimulation { model_identifier: id, flags });
             }
@@ -842,14 +842,14 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
             "Category" => md.log_categories.push(get(&attrs, "name").unwrap_or_default().to_string()),
             "DefaultExperiment" => md.default_experiment = attrs,
             "ScalarVariable" => {
-                let vname = get(&attrs, "name").ok_or_else(|| x("ScalarVariable without name".into()))?.to_string();
+                let vname = get(&attrs, "name").ok_or_else(|| invalid("ScalarVariable without name".into()))?.to_string();
                 let vr = get(&attrs, "valueReference")
                     .and_then(|s| s.parse::<u32>().ok())
-                    .ok_or_else(|| x(format!("{vname}: missing or invalid valueReference")))?;
+                    .ok_or_else(|| invalid(format!("{vname}: missing or invalid valueReference")))?;
                 let v = ScalarVariable {
-                    causality: parse_causality(get(&attrs, "causality").unwrap_or("local")).map_err(|m| x(format!("{vname}: {m}")))?,
-                    variability: parse_variability(get(&attrs, "variability").unwrap_or("continuous")).map_err(|m| x(format!("{vname}: {m}")))?,
-                    initial: get(&attrs, "initial").map(parse_initial).transpose().map_err(|m| x(format!("{vname}: {m}")))?,
+                    causality: parse_causality(get(&attrs, "causality").unwrap_or("local")).map_err(|m| invalid(format!("{vname}: {m}")))?,
+                    variability: parse_variability(get(&attrs, "variability").unwrap_or("continuous")).map_err(|m| invalid(format!("{vname}: {m}")))?,
+                    initial: get(&attrs, "initial").map(parse_initial).transpose().map_err(|m| invalid(format!("{vname}: {m}")))?,
                     description: get(&attrs, "description").unwrap_or_default().to_string(),
                     name: vname,
                     vr,
@@ -860,7 +860,7 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
                     max: None,
                 };
                 if empty {
-                    return Err(x(format!("{}: ScalarVariable without a type element", v.name)));
+                    return Err(invalid(format!("{}: ScalarVariable without a type element", v.name)));
                 }
                 current = Some(v);
             }
@@ -880,7 +880,7 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
             }
             "Outputs" | "InitialUnknowns" | "Derivatives" if !empty => section = name.clone(),
             "Unknown" => {
-                let i = get(&attrs, "index").and_then(|s| s.parse::<usize>().ok()).ok_or_else(|| x("Unknown without a valid index".into()))?;
+                let i = get(&attrs, "index").and_then(|s| s.parse::<usize>().ok()).ok_or_else(|| invalid("Unknown without a valid index".into()))?;
                 match section.as_str() {
                     "Outputs" => md.outputs.push(i),
                     "InitialUnknowns" => md.initial_unknowns.push(i),
@@ -891,31 +891,31 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
         }
     }
     if !seen_root {
-        return Err(x("no fmiModelDescription element".into()));
+        return Err(invalid("no fmiModelDescription element".into()));
     }
     Ok(md)
 }
 
 /// Unpacks a `.fmu` (zip) into `dir`, refusing entries that would land outside it.
 pub fn unpack(fmu: &Path, dir: &Path) -> Result<(), ImportError> {
-    let a = |e: String| ImportError::Archive(format!("{}: {e}", fmu.display()));
-    let file = std::fs::File::open(fmu).map_err(|e| a(e.to_string()))?;
-    let mut zip = zip::ZipArchive::new(file).map_err(|e| a(e.to_string()))?;
+    let archive = |e: String| ImportError::Archive(format!("{}: {e}", fmu.display()));
+    let file = std::fs::File::open(fmu).map_err(|e| archive(e.to_string()))?;
+    let mut zip = zip::ZipArchive::new(file).map_err(|e| archive(e.to_string()))?;
     for i in 0..zip.len() {
-        let mut entry = zip.by_index(i).map_err(|e| a(e.to_string()))?;
+        let mut entry = zip.by_index(i).map_err(|e| archive(e.to_string()))?;
         let Some(rel) = entry.enclosed_name() else {
-            return Err(a(format!("entry {} escapes the archive", entry.name())));
+            return Err(archive(format!("entry {} escapes the archive", entry.name())));
         };
         let out = dir.join(rel);
         if entry.is_dir() {
-            std::fs::create_dir_all(&out).map_err(|e| a(e.to_string()))?;
+            std::fs::create_dir_all(&out).map_err(|e| archive(e.to_string()))?;
             continue;
         }
         if let Some(p) = out.parent() {
-            std::fs::create_dir_all(p).map_err(|e| a(e.to_string()))?;
+            std::fs::create_dir_all(p).map_err(|e| archive(e.to_string()))?;
         }
-        let mut f = std::fs::File::create(&out).map_err(|e| a(format!("{}: {e}", out.display())))?;
-        std::io::copy(&mut entry, &mut f).map_err(|e| a(e.to_string()))?;
+        let mut f = std::fs::File::create(&out).map_err(|e| archive(format!("{}: {e}", out.display())))?;
+        std::io::copy(&mut entry, &mut f).map_err(|e| archive(e.to_string()))?;
     }
     Ok(())
 }
@@ -923,12 +923,12 @@ pub fn unpack(fmu: &Path, dir: &Path) -> Result<(), ImportError> {
 /// Reads `modelDescription.xml` straight from a `.fmu` without unpacking it.
 pub fn read_model_description(fmu: &Path) -> Result<ModelDescription, ImportError> {
     use std::io::Read;
-    let a = |e: String| ImportError::Archive(format!("{}: {e}", fmu.display()));
-    let file = std::fs::File::open(fmu).map_err(|e| a(e.to_string()))?;
-    let mut zip = zip::ZipArchive::new(file).map_err(|e| a(e.to_string()))?;
-    let mut entry = zip.by_name("modelDescription.xml").map_err(|e| a(e.to_string()))?;
+    let archive = |e: String| ImportError::Archive(format!("{}: {e}", fmu.display()));
+    let file = std::fs::File::open(fmu).map_err(|e| archive(e.to_string()))?;
+    let mut zip = zip::ZipArchive::new(file).map_err(|e| archive(e.to_string()))?;
+    let mut entry = zip.by_name("modelDescription.xml").map_err(|e| archive(e.to_string()))?;
     let mut s = String::new();
-    entry.read_to_string(&mut s).map_err(|e| a(e.to_string()))?;
+    entry.read_to_string(&mut s).map_err(|e| archive(e.to_string()))?;
     parse_model_description(&s)
 }
 

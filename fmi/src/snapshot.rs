@@ -26,7 +26,8 @@
 
 use crate::instance::{Core, Snapshot, State};
 use crate::model::CoSimModel;
-use crate::serial::{Reader, SerialError, Writer};
+use crate::serial::{Field, Reader, SerialError, Writer};
+use crate::serial_record;
 
 /// Magic bytes opening every serialised state.
 pub const MAGIC: [u8; 8] = *b"FMI2RSST";
@@ -45,51 +46,87 @@ pub fn fnv1a64(chunks: &[&[u8]]) -> u64 {
     h
 }
 
-fn write_core(w: &mut Writer, c: &Core) {
-    w.u8(c.state.code());
-    w.f64(c.time);
-    w.f64(c.start_time);
-    w.bool(c.stop_time.is_some());
-    w.f64(c.stop_time.unwrap_or(0.0));
-    w.bool(c.tolerance.is_some());
-    w.f64(c.tolerance.unwrap_or(0.0));
-    w.bool(c.terminated);
-    w.f64(c.last_successful_time);
+impl Field for State {
+    /// The state's [`State::code`]; `Fatal` is refused on reading (it cannot be restored).
+    fn write(&self, w: &mut Writer) {
+        w.u8(self.code());
+    }
+    fn read(r: &mut Reader<'_>) -> Result<Self, SerialError> {
+        let code = r.u8()?;
+        match State::from_code(code) {
+            None => Err(SerialError::Invalid(format!("state code {code}"))),
+            Some(State::Fatal) => Err(SerialError::Invalid("a state saved in Fatal cannot be restored".into())),
+            Some(state) => Ok(state),
+        }
+    }
 }
 
-fn read_core(r: &mut Reader<'_>) -> Result<Core, SerialError> {
-    let code = r.u8()?;
-    let state = State::from_code(code).ok_or_else(|| SerialError::Invalid(format!("state code {code}")))?;
-    if state == State::Fatal {
-        return Err(SerialError::Invalid("a state saved in Fatal cannot be restored".into()));
+serial_record! {
+    /// The layer fields of the payload, in the order of the bytes: [`Core`] with each optional
+    /// time as a flag and a value (0 when undefined).
+    #[derive(Debug, Clone, PartialEq)]
+    struct CoreRecord {
+        state: State,
+        time: f64,
+        start_time: f64,
+        stop_time_defined: bool,
+        stop_time: f64,
+        tolerance_defined: bool,
+        tolerance: f64,
+        terminated: bool,
+        last_successful_time: f64,
     }
-    let time = r.f64()?;
-    let start_time = r.f64()?;
-    let stop_defined = r.bool()?;
-    let stop = r.f64()?;
-    let tol_defined = r.bool()?;
-    let tol = r.f64()?;
-    let terminated = r.bool()?;
-    let last_successful_time = r.f64()?;
-    if ![time, start_time, stop, tol, last_successful_time].iter().all(|x| x.is_finite()) {
-        return Err(SerialError::Invalid("non-finite time".into()));
+    check = CoreRecord::check;
+}
+
+impl CoreRecord {
+    /// Every time is finite (an undefined one too).
+    fn check(&self) -> Result<(), SerialError> {
+        let times = [self.time, self.start_time, self.stop_time, self.tolerance, self.last_successful_time];
+        if !times.iter().all(|x| x.is_finite()) {
+            return Err(SerialError::Invalid("non-finite time".into()));
+        }
+        Ok(())
     }
-    Ok(Core {
-        state,
-        time,
-        start_time,
-        stop_time: stop_defined.then_some(stop),
-        tolerance: tol_defined.then_some(tol),
-        terminated,
-        last_successful_time,
-    })
+}
+
+impl From<&Core> for CoreRecord {
+    fn from(c: &Core) -> Self {
+        let Core { state, time, start_time, stop_time, tolerance, terminated, last_successful_time } = *c;
+        CoreRecord {
+            state,
+            time,
+            start_time,
+            stop_time_defined: stop_time.is_some(),
+            stop_time: stop_time.unwrap_or(0.0),
+            tolerance_defined: tolerance.is_some(),
+            tolerance: tolerance.unwrap_or(0.0),
+            terminated,
+            last_successful_time,
+        }
+    }
+}
+
+impl From<CoreRecord> for Core {
+    fn from(r: CoreRecord) -> Self {
+        let CoreRecord { state, time, start_time, stop_time_defined, stop_time, tolerance_defined, tolerance, terminated, last_successful_time } = r;
+        Core {
+            state,
+            time,
+            start_time,
+            stop_time: stop_time_defined.then_some(stop_time),
+            tolerance: tolerance_defined.then_some(tolerance),
+            terminated,
+            last_successful_time,
+        }
+    }
 }
 
 /// Serialises a snapshot.
 pub fn encode<M: CoSimModel>(s: &Snapshot<M>) -> Vec<u8> {
     let info = M::info();
     let mut payload = Writer::new();
-    write_core(&mut payload, &s.core);
+    CoreRecord::from(&s.core).write(&mut payload);
     s.model.serialize(&mut payload);
     let payload = payload.into_bytes();
     let mut head = Writer::new();
@@ -148,8 +185,79 @@ pub fn decode<M: CoSimModel>(bytes: &[u8]) -> Result<Snapshot<M>, String> {
         return Err(format!("serialized FMU state has model state version {state_version}; this FMU reads version {}", M::STATE_VERSION));
     }
     let mut p = Reader::new(payload);
-    let core = read_core(&mut p).map_err(|e| format!("serialized FMU state: layer fields: {e}"))?;
+    let core = CoreRecord::read(&mut p).map(Core::from).map_err(|e| format!("serialized FMU state: layer fields: {e}"))?;
     let model = M::deserialize(&mut p).map_err(|e| format!("serialized FMU state: model payload: {e}"))?;
     p.finish().map_err(|e| format!("serialized FMU state: model payload: {e}"))?;
     Ok(Snapshot { model, core })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn changed() -> Core {
+        Core {
+            state: State::StepFailed,
+            time: 1.5,
+            start_time: 0.25,
+            stop_time: Some(4.0),
+            tolerance: Some(1e-7),
+            terminated: true,
+            last_successful_time: 1.25,
+        }
+    }
+
+    #[test]
+    fn layer_fields_round_trip_with_every_field_changed() {
+        let c = changed();
+        let (record, default) = (CoreRecord::from(&c), CoreRecord::from(&Core::default()));
+        assert!(record.same_fields(&default).is_empty(), "unchanged: {:?}", record.same_fields(&default));
+        let mut w = Writer::new();
+        record.write(&mut w);
+        let mut r = Reader::new(w.bytes());
+        let back = Core::from(CoreRecord::read(&mut r).unwrap());
+        r.finish().unwrap();
+        assert_eq!(back, c);
+        assert_eq!(Core::from(CoreRecord::from(&Core::default())), Core::default());
+    }
+
+    #[test]
+    fn layer_fields_keep_their_byte_layout() {
+        let c = changed();
+        let mut w = Writer::new();
+        CoreRecord::from(&c).write(&mut w);
+        let mut by_hand = Writer::new();
+        by_hand.u8(State::StepFailed.code());
+        by_hand.f64(1.5);
+        by_hand.f64(0.25);
+        by_hand.bool(true);
+        by_hand.f64(4.0);
+        by_hand.bool(true);
+        by_hand.f64(1e-7);
+        by_hand.bool(true);
+        by_hand.f64(1.25);
+        assert_eq!(w.bytes(), by_hand.bytes());
+        let b = w.into_bytes();
+        for cut in 0..b.len() {
+            assert!(CoreRecord::read(&mut Reader::new(&b[..cut])).is_err(), "truncated at {cut} was accepted");
+        }
+    }
+
+    #[test]
+    fn layer_fields_refuse_bad_codes_and_non_finite_times() {
+        let bytes = |c: &Core, edit: &dyn Fn(&mut Vec<u8>)| {
+            let mut w = Writer::new();
+            CoreRecord::from(c).write(&mut w);
+            let mut b = w.into_bytes();
+            edit(&mut b);
+            CoreRecord::read(&mut Reader::new(&b)).map(|_| ())
+        };
+        let c = changed();
+        assert_eq!(bytes(&c, &|b| b[0] = 99), Err(SerialError::Invalid("state code 99".into())));
+        assert_eq!(bytes(&c, &|b| b[0] = State::Fatal.code()), Err(SerialError::Invalid("a state saved in Fatal cannot be restored".into())));
+        let undefined_nan = Core { stop_time: None, ..c.clone() };
+        let nan = f64::NAN.to_bits().to_le_bytes();
+        assert_eq!(bytes(&undefined_nan, &|b| b[18..26].copy_from_slice(&nan)), Err(SerialError::Invalid("non-finite time".into())));
+        assert_eq!(bytes(&c, &|b| b[17] = 2), Err(SerialError::Invalid("boolean byte 2".into())));
+    }
 }

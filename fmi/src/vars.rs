@@ -69,7 +69,8 @@ pub struct Variable {
     /// Structured name, e.g. `q[1]` (`variableNamingConvention="structured"`).
     pub name: String,
     /// Value reference, unique within the variables of the same [`VarType`]
-    /// (this crate keeps them unique across all types).
+    /// (this crate keeps them unique across all types). The constructors leave it 0: a
+    /// [`TableBuilder`] numbers the variables by position, [`Variable::with_vr`] sets one.
     pub vr: u32,
     pub ty: VarType,
     pub causality: Causality,
@@ -86,10 +87,10 @@ pub struct Variable {
 }
 
 impl Variable {
-    fn new(name: impl Into<String>, vr: u32, ty: VarType, description: impl Into<String>) -> Self {
+    fn new(name: impl Into<String>, ty: VarType, description: impl Into<String>) -> Self {
         Variable {
             name: name.into(),
-            vr,
+            vr: 0,
             ty,
             causality: Causality::Local,
             variability: Variability::Continuous,
@@ -103,105 +104,111 @@ impl Variable {
     }
 
     /// A Real parameter (`causality="parameter" variability="fixed" initial="exact"`).
-    pub fn real_parameter(name: impl Into<String>, vr: u32, start: f64, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+    pub fn real_parameter(name: impl Into<String>, start: f64, unit: Option<&'static str>, description: impl Into<String>) -> Self {
         Variable {
             causality: Causality::Parameter,
             variability: Variability::Fixed,
             initial: Some(Initial::Exact),
             start: Some(Start::Real(start)),
             unit,
-            ..Self::new(name, vr, VarType::Real, description)
+            ..Self::new(name, VarType::Real, description)
         }
     }
 
     /// An Integer parameter (fixed, exact).
-    pub fn integer_parameter(name: impl Into<String>, vr: u32, start: i32, description: impl Into<String>) -> Self {
+    pub fn integer_parameter(name: impl Into<String>, start: i32, description: impl Into<String>) -> Self {
         Variable {
             causality: Causality::Parameter,
             variability: Variability::Fixed,
             initial: Some(Initial::Exact),
             start: Some(Start::Integer(start)),
-            ..Self::new(name, vr, VarType::Integer, description)
+            ..Self::new(name, VarType::Integer, description)
         }
     }
 
     /// A Boolean parameter (fixed, exact).
-    pub fn boolean_parameter(name: impl Into<String>, vr: u32, start: bool, description: impl Into<String>) -> Self {
+    pub fn boolean_parameter(name: impl Into<String>, start: bool, description: impl Into<String>) -> Self {
         Variable {
             causality: Causality::Parameter,
             variability: Variability::Fixed,
             initial: Some(Initial::Exact),
             start: Some(Start::Boolean(start)),
-            ..Self::new(name, vr, VarType::Boolean, description)
+            ..Self::new(name, VarType::Boolean, description)
         }
     }
 
     /// A String parameter (fixed, exact).
-    pub fn string_parameter(name: impl Into<String>, vr: u32, start: &str, description: impl Into<String>) -> Self {
+    pub fn string_parameter(name: impl Into<String>, start: &str, description: impl Into<String>) -> Self {
         Variable {
             causality: Causality::Parameter,
             variability: Variability::Fixed,
             initial: Some(Initial::Exact),
             start: Some(Start::String(start.to_string())),
-            ..Self::new(name, vr, VarType::String, description)
+            ..Self::new(name, VarType::String, description)
         }
     }
 
     /// A continuous Real input (inputs carry a start value and no `initial`).
-    pub fn real_input(name: impl Into<String>, vr: u32, start: f64, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+    pub fn real_input(name: impl Into<String>, start: f64, unit: Option<&'static str>, description: impl Into<String>) -> Self {
         Variable {
             causality: Causality::Input,
             variability: Variability::Continuous,
             start: Some(Start::Real(start)),
             unit,
-            ..Self::new(name, vr, VarType::Real, description)
+            ..Self::new(name, VarType::Real, description)
         }
     }
 
     /// A discrete Integer input.
-    pub fn integer_input(name: impl Into<String>, vr: u32, start: i32, description: impl Into<String>) -> Self {
+    pub fn integer_input(name: impl Into<String>, start: i32, description: impl Into<String>) -> Self {
         Variable {
             causality: Causality::Input,
             variability: Variability::Discrete,
             start: Some(Start::Integer(start)),
-            ..Self::new(name, vr, VarType::Integer, description)
+            ..Self::new(name, VarType::Integer, description)
         }
     }
 
     /// A continuous Real output, `initial="calculated"` (no start value).
-    pub fn real_output(name: impl Into<String>, vr: u32, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+    pub fn real_output(name: impl Into<String>, unit: Option<&'static str>, description: impl Into<String>) -> Self {
         Variable {
             causality: Causality::Output,
             variability: Variability::Continuous,
             initial: Some(Initial::Calculated),
             unit,
-            ..Self::new(name, vr, VarType::Real, description)
+            ..Self::new(name, VarType::Real, description)
         }
     }
 
     /// A discrete Real output (piecewise constant, e.g. an event time).
-    pub fn real_discrete_output(name: impl Into<String>, vr: u32, unit: Option<&'static str>, description: impl Into<String>) -> Self {
-        Variable { variability: Variability::Discrete, ..Self::real_output(name, vr, unit, description) }
+    pub fn real_discrete_output(name: impl Into<String>, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+        Variable { variability: Variability::Discrete, ..Self::real_output(name, unit, description) }
     }
 
     /// A discrete Integer output, `initial="calculated"`.
-    pub fn integer_output(name: impl Into<String>, vr: u32, description: impl Into<String>) -> Self {
+    pub fn integer_output(name: impl Into<String>, description: impl Into<String>) -> Self {
         Variable {
             causality: Causality::Output,
             variability: Variability::Discrete,
             initial: Some(Initial::Calculated),
-            ..Self::new(name, vr, VarType::Integer, description)
+            ..Self::new(name, VarType::Integer, description)
         }
     }
 
     /// A discrete Boolean output, `initial="calculated"`.
-    pub fn boolean_output(name: impl Into<String>, vr: u32, description: impl Into<String>) -> Self {
+    pub fn boolean_output(name: impl Into<String>, description: impl Into<String>) -> Self {
         Variable {
             causality: Causality::Output,
             variability: Variability::Discrete,
             initial: Some(Initial::Calculated),
-            ..Self::new(name, vr, VarType::Boolean, description)
+            ..Self::new(name, VarType::Boolean, description)
         }
+    }
+
+    /// Builder: set the value reference (for tables not numbered by a [`TableBuilder`]).
+    pub fn with_vr(mut self, vr: u32) -> Self {
+        self.vr = vr;
+        self
     }
 
     /// Builder: set `min`.
@@ -235,6 +242,39 @@ impl Variable {
     pub fn settable_in_step_mode(&self) -> bool {
         self.causality == Causality::Input
             || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
+    }
+}
+
+/// A model's variables in value-reference order, each with what it stands for in the model
+/// (its slot): [`TableBuilder::push`] gives a variable the value reference of its position.
+#[derive(Debug, Clone)]
+pub struct TableBuilder<S> {
+    entries: Vec<(S, Variable)>,
+}
+
+impl<S> Default for TableBuilder<S> {
+    fn default() -> Self {
+        TableBuilder { entries: Vec::new() }
+    }
+}
+
+impl<S> TableBuilder<S> {
+    /// An empty table.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Appends `variable` for `slot`, with the next value reference (the number of variables
+    /// pushed before it).
+    pub fn push(&mut self, slot: S, variable: Variable) -> &mut Self {
+        let vr = u32::try_from(self.entries.len()).expect("fewer than 2^32 variables");
+        self.entries.push((slot, variable.with_vr(vr)));
+        self
+    }
+
+    /// The slots and variables, in value-reference order (`entries[vr]`).
+    pub fn into_entries(self) -> Vec<(S, Variable)> {
+        self.entries
     }
 }
 
@@ -460,7 +500,7 @@ mod tests {
     use super::*;
 
     fn table(vrs: &[u32]) -> VariableTable {
-        VariableTable::new(vrs.iter().map(|&vr| Variable::real_output(format!("y{vr}"), vr, None, "an output")).collect())
+        VariableTable::new(vrs.iter().map(|&vr| Variable::real_output(format!("y{vr}"), None, "an output").with_vr(vr)).collect())
     }
 
     #[test]
@@ -480,12 +520,22 @@ mod tests {
     }
 
     #[test]
+    fn a_builder_numbers_the_variables_by_position() {
+        let mut b = TableBuilder::new();
+        b.push('u', Variable::real_input("u", 0.0, None, "an input")).push('y', Variable::real_output("y", None, "an output").with_vr(7));
+        b.push('n', Variable::integer_output("n", "a count"));
+        let entries = b.into_entries();
+        let got: Vec<(char, &str, u32)> = entries.iter().map(|(s, v)| (*s, v.name.as_str(), v.vr)).collect();
+        assert_eq!(got, [('u', "u", 0), ('y', "y", 1), ('n', "n", 2)]);
+    }
+
+    #[test]
     fn access_is_the_type_and_the_settability() {
         let t = VariableTable::new(vec![
-            Variable::real_input("u", 0, 0.0, None, "an input"),
-            Variable::real_parameter("p", 1, 1.0, None, "a fixed parameter"),
-            Variable::integer_parameter("n", 2, 1, "a fixed parameter").tunable(),
-            Variable::real_output("y", 3, None, "an output"),
+            Variable::real_input("u", 0.0, None, "an input"),
+            Variable::real_parameter("p", 1.0, None, "a fixed parameter").with_vr(1),
+            Variable::integer_parameter("n", 1, "a fixed parameter").tunable().with_vr(2),
+            Variable::real_output("y", None, "an output").with_vr(3),
         ]);
         let (real, int) = (VarType::Real, VarType::Integer);
         for (vr, read, before, step) in [(0, real, true, true), (1, real, true, false), (2, int, true, true), (3, real, false, false)] {

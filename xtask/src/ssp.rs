@@ -250,16 +250,16 @@ mod tests {
     #[test]
     fn connects_outputs_to_inputs_of_the_same_name_and_refuses_a_type_clash() {
         let a = vec![
-            Variable::real_output("x", 0, Some("rad"), "x"),
-            Variable::integer_output("n", 1, "n"),
-            Variable::real_output("unused", 2, None, "not an input anywhere"),
-            Variable::real_input("u", 3, 0.0, None, "u"),
-            Variable::real_parameter("p", 4, 1.0, None, "a parameter is no connector"),
+            Variable::real_output("x", Some("rad"), "x").with_vr(0),
+            Variable::integer_output("n", "n").with_vr(1),
+            Variable::real_output("unused", None, "not an input anywhere").with_vr(2),
+            Variable::real_input("u", 0.0, None, "u").with_vr(3),
+            Variable::real_parameter("p", 1.0, None, "a parameter is no connector").with_vr(4),
         ];
         let b = vec![
-            Variable::real_input("x", 10, 0.0, Some("rad"), "x"),
-            Variable::integer_input("n", 11, 0, "n"),
-            Variable::real_output("u", 12, None, "u"),
+            Variable::real_input("x", 0.0, Some("rad"), "x").with_vr(10),
+            Variable::integer_input("n", 0, "n").with_vr(11),
+            Variable::real_output("u", None, "u").with_vr(12),
         ];
         let comps = [
             Component { name: "a", source: "resources/a.fmu".into(), info: info("a"), vars: &a },
@@ -269,7 +269,7 @@ mod tests {
         let names: Vec<_> = c.iter().map(|k| format!("{}.{}->{}.{}", k.start_element, k.start_connector, k.end_element, k.end_connector)).collect();
         assert_eq!(names, ["a.x->b.x", "a.n->b.n", "b.u->a.u"]);
         // an input nothing feeds comes from the system
-        let b2 = vec![Variable::real_input("x", 10, 0.0, Some("rad"), "x"), Variable::real_input("w", 13, 0.0, None, "w")];
+        let b2 = vec![Variable::real_input("x", 0.0, Some("rad"), "x").with_vr(10), Variable::real_input("w", 0.0, None, "w").with_vr(13)];
         let comps2 = [
             Component { name: "a", source: "resources/a.fmu".into(), info: info("a"), vars: &a },
             Component { name: "b", source: "resources/b.fmu".into(), info: info("b"), vars: &b2 },
@@ -285,7 +285,7 @@ mod tests {
         assert!(!text.contains("name=\"p\""));
         assert!(text.contains("<ssc:Unit name=\"rad\">\n      <ssc:BaseUnit rad=\"1\"/>"));
         assert!(text.contains("stepSize=\"0.001\" order=\"a b\""));
-        let clash = vec![Variable::integer_input("x", 20, 0, "x")];
+        let clash = vec![Variable::integer_input("x", 0, "x").with_vr(20)];
         let comps = [
             Component { name: "a", source: "a".into(), info: info("a"), vars: &a },
             Component { name: "c", source: "c".into(), info: info("c"), vars: &clash },

@@ -26,8 +26,8 @@ use controller::params::ControllerParams;
 use controller::pd;
 use controller::{TorqueParts, WalkingController};
 use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome, Value};
-use fmi::serial::{Reader, SerialError, Writer};
-use fmi::vars::{si_units, DefaultExperiment, ModelInfo, UnitDef, Variable, VariableTable};
+use fmi::serial::{Field, Reader, SerialError, Writer};
+use fmi::vars::{si_units, DefaultExperiment, ModelInfo, TableBuilder, UnitDef, Variable, VariableTable};
 use plant::impact::wrap_pi;
 use std::cell::OnceCell;
 use std::collections::HashMap;
@@ -91,123 +91,122 @@ const TAU: [&str; 6] = [
 /// Extra unit of the derivative gains.
 const GAIN_D_UNIT: &str = "N.m.s/rad";
 
-type Maker = Box<dyn Fn(u32) -> Variable>;
-
 /// The slot table. A value reference is the index into this list.
 pub fn slots() -> &'static [(Slot, Variable)] {
     static TABLE: OnceLock<Vec<(Slot, Variable)>> = OnceLock::new();
     TABLE.get_or_init(build_slots)
 }
 
-fn six(s: &mut Vec<(Slot, Maker)>, slot: fn(usize) -> Slot, mk: impl Fn(usize, u32) -> Variable + Clone + 'static) {
-    for i in 0..6 {
-        let mk = mk.clone();
-        s.push((slot(i), Box::new(move |vr| mk(i, vr))));
-    }
-}
-
 fn build_slots() -> Vec<(Slot, Variable)> {
     let p = ControllerParams::default();
-    let mut s: Vec<(Slot, Maker)> = Vec::new();
-    six(&mut s, Slot::Q, |i, vr| {
-        Variable::real_input(format!("q[{}]", i + 1), vr, 0.0, Some("rad"), format!("Plant coordinate q{} (connect to the plant's output q[{}])", i + 1, i + 1))
-    });
-    six(&mut s, Slot::Qd, |i, vr| Variable::real_input(format!("qd[{}]", i + 1), vr, 0.0, Some("rad/s"), format!("Rate of q[{}] (connect to the plant's output qd[{}])", i + 1, i + 1)));
-    s.push((
+    let mut t = TableBuilder::new();
+    for i in 0..6 {
+        let n = i + 1;
+        t.push(Slot::Q(i), Variable::real_input(format!("q[{n}]"), 0.0, Some("rad"), format!("Plant coordinate q{n} (connect to the plant's output q[{n}])")));
+    }
+    for i in 0..6 {
+        let n = i + 1;
+        t.push(Slot::Qd(i), Variable::real_input(format!("qd[{n}]"), 0.0, Some("rad/s"), format!("Rate of q[{n}] (connect to the plant's output qd[{n}])")));
+    }
+    t.push(
         Slot::Phase,
-        Box::new(|vr| {
-            Variable::integer_input(
-                "phase",
-                vr,
-                1,
-                "Plant sub-phase (connect to the plant's phase): 1 foot flat, 2 toe rotation, 3 knee locked; selects the gravity-compensated joints (other values are refused)",
-            )
-        }),
-    ));
-    s.push((Slot::Step, Box::new(|vr| Variable::integer_input("step", vr, 0, "Plant step count (connect to the plant's step): the hybrid supervisor (law 2) recognises a new step by its change; not used by law 1"))));
-    six(&mut s, Slot::Tau, |i, vr| Variable::real_output(format!("tau[{}]", i + 1), vr, Some("N.m"), TAU[i]));
-    let outs: Vec<(Slot, Maker)> = vec![
-        (Slot::Mode, Box::new(|vr| Variable::integer_output("mode", vr, "Law acting now: 1 PD (eq 15) + gravity compensation (eq 18); 2 nonlinear H-infinity tracking (law 2, chosen by the supervisor)"))),
-        (Slot::ThetaTorso, Box::new(|vr| Variable::real_output("theta_torso", vr, Some("rad"), "Absolute torso angle q1+q2+q3 from +Y (the paper's theta4), wrapped to (-pi, pi]"))),
-        (
-            Slot::ThetaSwingFoot,
-            Box::new(|vr| Variable::real_output("theta_swing_foot", vr, Some("rad"), "Absolute swing-foot angle q1+q2+q4+q5+q6 (heel to toe) from +Y, wrapped to (-pi, pi]; 0 is parallel to the ground")),
+        Variable::integer_input(
+            "phase",
+            1,
+            "Plant sub-phase (connect to the plant's phase): 1 foot flat, 2 toe rotation, 3 knee locked; selects the gravity-compensated joints (other values are refused)",
         ),
-        (Slot::ETorso, Box::new(|vr| Variable::real_output("e_torso", vr, Some("rad"), "Torso set-point error theta4d - theta_torso, wrapped to (-pi, pi]"))),
-    ];
-    s.extend(outs);
-    six(&mut s, Slot::TauGc, |i, vr| {
-        Variable::real_output(
-            format!("tau_gc[{}]", i + 1),
-            vr,
-            Some("N.m"),
-            format!("Gravity-compensation part of tau[{}]: g(q; phi) - g(q; phi0) on the compensated joints (eq 18), 0 when phi = phi0 or gravity_compensation is false{}", i + 1, if i == 0 { "; always 0 (unactuated toe)" } else { "" }),
-        )
-    });
-    let (kp4, kd4, kp6, kd6, th4, th6, phi, phi0, g0) = (p.kp4, p.kd4, p.kp6, p.kd6, p.torso_setpoint, p.theta6_setpoint, p.phi, p.phi0, p.model.g0);
-    let gains: Vec<(Slot, Maker)> = vec![
-        (Slot::Kp4, Box::new(move |vr| Variable::real_parameter("Kp4", vr, kp4, Some("N.m/rad"), "Torso PD proportional gain (eq 15; paper 150)").with_min(0.0))),
-        (Slot::Kd4, Box::new(move |vr| Variable::real_parameter("Kd4", vr, kd4, Some(GAIN_D_UNIT), "Torso PD derivative gain (eq 15; paper 100)").with_min(0.0))),
-        (Slot::Kp6, Box::new(move |vr| Variable::real_parameter("Kp6", vr, kp6, Some("N.m/rad"), "Swing-foot PD proportional gain (eq 15; paper 80)").with_min(0.0))),
-        (Slot::Kd6, Box::new(move |vr| Variable::real_parameter("Kd6", vr, kd6, Some(GAIN_D_UNIT), "Swing-foot PD derivative gain (eq 15; paper 10)").with_min(0.0))),
-        (
-            Slot::Theta4d,
-            Box::new(move |vr| Variable::real_parameter("theta4d", vr, th4, Some("rad"), "Torso set point: absolute torso angle q1+q2+q3 (1.75 rad walks with the reference gait; the paper's 80 deg = 1.3963 rad does not)")),
+    );
+    t.push(
+        Slot::Step,
+        Variable::integer_input("step", 0, "Plant step count (connect to the plant's step): the hybrid supervisor (law 2) recognises a new step by its change; not used by law 1"),
+    );
+    for (i, desc) in TAU.iter().enumerate() {
+        t.push(Slot::Tau(i), Variable::real_output(format!("tau[{}]", i + 1), Some("N.m"), *desc));
+    }
+    t.push(
+        Slot::Mode,
+        Variable::integer_output("mode", "Law acting now: 1 PD (eq 15) + gravity compensation (eq 18); 2 nonlinear H-infinity tracking (law 2, chosen by the supervisor)"),
+    );
+    t.push(Slot::ThetaTorso, Variable::real_output("theta_torso", Some("rad"), "Absolute torso angle q1+q2+q3 from +Y (the paper's theta4), wrapped to (-pi, pi]"));
+    t.push(
+        Slot::ThetaSwingFoot,
+        Variable::real_output("theta_swing_foot", Some("rad"), "Absolute swing-foot angle q1+q2+q4+q5+q6 (heel to toe) from +Y, wrapped to (-pi, pi]; 0 is parallel to the ground"),
+    );
+    t.push(Slot::ETorso, Variable::real_output("e_torso", Some("rad"), "Torso set-point error theta4d - theta_torso, wrapped to (-pi, pi]"));
+    for i in 0..6 {
+        let n = i + 1;
+        let toe = if i == 0 { "; always 0 (unactuated toe)" } else { "" };
+        let desc = format!("Gravity-compensation part of tau[{n}]: g(q; phi) - g(q; phi0) on the compensated joints (eq 18), 0 when phi = phi0 or gravity_compensation is false{toe}");
+        t.push(Slot::TauGc(i), Variable::real_output(format!("tau_gc[{n}]"), Some("N.m"), desc));
+    }
+    t.push(Slot::Kp4, Variable::real_parameter("Kp4", p.kp4, Some("N.m/rad"), "Torso PD proportional gain (eq 15; paper 150)").with_min(0.0));
+    t.push(Slot::Kd4, Variable::real_parameter("Kd4", p.kd4, Some(GAIN_D_UNIT), "Torso PD derivative gain (eq 15; paper 100)").with_min(0.0));
+    t.push(Slot::Kp6, Variable::real_parameter("Kp6", p.kp6, Some("N.m/rad"), "Swing-foot PD proportional gain (eq 15; paper 80)").with_min(0.0));
+    t.push(Slot::Kd6, Variable::real_parameter("Kd6", p.kd6, Some(GAIN_D_UNIT), "Swing-foot PD derivative gain (eq 15; paper 10)").with_min(0.0));
+    t.push(
+        Slot::Theta4d,
+        Variable::real_parameter(
+            "theta4d",
+            p.torso_setpoint,
+            Some("rad"),
+            "Torso set point: absolute torso angle q1+q2+q3 (1.75 rad walks with the reference gait; the paper's 80 deg = 1.3963 rad does not)",
         ),
-        (Slot::Theta6d, Box::new(move |vr| Variable::real_parameter("theta6d", vr, th6, Some("rad"), "Swing-foot set point: absolute swing-foot angle (0 = parallel to the ground)"))),
-        (Slot::Phi, Box::new(move |vr| Variable::real_parameter("phi", vr, phi, Some("rad"), "Actual ground slope (set it equal to the plant's phi)"))),
-        (
-            Slot::Phi0,
-            Box::new(move |vr| Variable::real_parameter("phi0", vr, phi0, Some("rad"), "Slope the gait was designed for; the gravity compensation makes the robot feel this slope (eq 16-18)")),
+    );
+    t.push(Slot::Theta6d, Variable::real_parameter("theta6d", p.theta6_setpoint, Some("rad"), "Swing-foot set point: absolute swing-foot angle (0 = parallel to the ground)"));
+    t.push(Slot::Phi, Variable::real_parameter("phi", p.phi, Some("rad"), "Actual ground slope (set it equal to the plant's phi)"));
+    t.push(
+        Slot::Phi0,
+        Variable::real_parameter("phi0", p.phi0, Some("rad"), "Slope the gait was designed for; the gravity compensation makes the robot feel this slope (eq 16-18)"),
+    );
+    t.push(
+        Slot::GravityCompensation,
+        Variable::boolean_parameter(
+            "gravity_compensation",
+            true,
+            "Apply the gravity compensation of eq 18 (exact in phase 1, inexact by the unactuated toe term in phases 2 and 3 with the foot rotating)",
         ),
-        (
-            Slot::GravityCompensation,
-            Box::new(|vr| Variable::boolean_parameter("gravity_compensation", vr, true, "Apply the gravity compensation of eq 18 (exact in phase 1, inexact by the unactuated toe term in phases 2 and 3 with the foot rotating)")),
-        ),
-    ];
-    s.extend(gains);
-    let m = p.model;
-    let (pm, pl, pc, pi) = (m.m, m.l, m.c, m.inertia);
+    );
+    let m = &p.model;
     let copy = "the controller's model copy, used by the gravity compensation; may differ from the plant's";
-    six(&mut s, Slot::Mass, move |i, vr| Variable::real_parameter(format!("m[{}]", i + 1), vr, pm[i], Some("kg"), format!("Mass of the {} ({copy})", BODY[i])).with_min(0.0));
-    six(&mut s, Slot::Length, move |i, vr| Variable::real_parameter(format!("l[{}]", i + 1), vr, pl[i], Some("m"), format!("Length of the {} ({copy})", BODY[i])).with_min(0.0));
-    six(&mut s, Slot::Com, move |i, vr| {
-        Variable::real_parameter(format!("c[{}]", i + 1), vr, pc[i], Some("m"), format!("Centre of mass of the {}, {} ({copy})", BODY[i], COM_FROM[i])).with_min(0.0)
-    });
-    six(&mut s, Slot::Inertia, move |i, vr| {
-        Variable::real_parameter(format!("I[{}]", i + 1), vr, pi[i], Some("kg.m2"), format!("Moment of inertia of the {} about its centre of mass ({copy})", BODY[i])).with_min(0.0)
-    });
-    s.push((Slot::G0, Box::new(move |vr| Variable::real_parameter("g0", vr, g0, Some("m/s2"), format!("Gravitational acceleration ({copy})")).with_min(0.0))));
+    for (i, body) in BODY.iter().enumerate() {
+        t.push(Slot::Mass(i), Variable::real_parameter(format!("m[{}]", i + 1), m.m[i], Some("kg"), format!("Mass of the {body} ({copy})")).with_min(0.0));
+    }
+    for (i, body) in BODY.iter().enumerate() {
+        t.push(Slot::Length(i), Variable::real_parameter(format!("l[{}]", i + 1), m.l[i], Some("m"), format!("Length of the {body} ({copy})")).with_min(0.0));
+    }
+    for (i, (body, from)) in BODY.iter().zip(COM_FROM).enumerate() {
+        let desc = format!("Centre of mass of the {body}, {from} ({copy})");
+        t.push(Slot::Com(i), Variable::real_parameter(format!("c[{}]", i + 1), m.c[i], Some("m"), desc).with_min(0.0));
+    }
+    for (i, body) in BODY.iter().enumerate() {
+        let desc = format!("Moment of inertia of the {body} about its centre of mass ({copy})");
+        t.push(Slot::Inertia(i), Variable::real_parameter(format!("I[{}]", i + 1), m.inertia[i], Some("kg.m2"), desc).with_min(0.0));
+    }
+    t.push(Slot::G0, Variable::real_parameter("g0", m.g0, Some("m/s2"), format!("Gravitational acceleration ({copy})")).with_min(0.0));
     let h = HybridParams::default();
-    let hybrid: Vec<(Slot, Maker)> = vec![
-        (
-            Slot::Law,
-            Box::new(|vr| {
-                Variable::integer_parameter(
-                    "law",
-                    vr,
-                    LAW_PD,
-                    "Control law: 1 PD + gravity compensation (eq 15-18); 2 hybrid (eq 27 supervisor, nonlinear H-infinity tracking before the knee strike; needs the resources hinf_gains.json and limit_cycle.json)",
-                )
-            }),
+    t.push(
+        Slot::Law,
+        Variable::integer_parameter(
+            "law",
+            LAW_PD,
+            "Control law: 1 PD + gravity compensation (eq 15-18); 2 hybrid (eq 27 supervisor, nonlinear H-infinity tracking before the knee strike; needs the resources hinf_gains.json and limit_cycle.json)",
         ),
-        (Slot::BasinC, Box::new(move |vr| Variable::real_parameter("C", vr, h.c, Some("rad"), "Basin size of eq 27 (law 2): H-infinity when the distance to the limit cycle exceeds C (paper 0.15)").with_min(0.0))),
-        (
-            Slot::Reference,
-            Box::new(move |vr| {
-                Variable::integer_parameter(
-                    "reference",
-                    vr,
-                    h.reference.code(),
-                    "H-infinity reference (law 2): 1 a quintic per joint from the departure state to the cycle's knee-strike state; 2 the cycle from its nearest sample plus a quintic taking the departure error to zero at the knee strike; 3 as 2, indexed by the stance leg's absolute angle q1+q2 instead of time",
-                )
-            }),
+    );
+    t.push(
+        Slot::BasinC,
+        Variable::real_parameter("C", h.c, Some("rad"), "Basin size of eq 27 (law 2): H-infinity when the distance to the limit cycle exceeds C (paper 0.15)").with_min(0.0),
+    );
+    t.push(
+        Slot::Reference,
+        Variable::integer_parameter(
+            "reference",
+            h.reference.code(),
+            "H-infinity reference (law 2): 1 a quintic per joint from the departure state to the cycle's knee-strike state; 2 the cycle from its nearest sample plus a quintic taking the departure error to zero at the knee strike; 3 as 2, indexed by the stance leg's absolute angle q1+q2 instead of time",
         ),
-        (Slot::Distance, Box::new(|vr| Variable::real_output("distance", vr, Some("rad"), "Eq 27: distance of q to the nearest limit-cycle sample (law 2; 0 with law 1)"))),
-        (Slot::HinfPhases, Box::new(|vr| Variable::integer_output("hinf_phases", vr, "Number of H-infinity phases started since the initialisation (law 2)"))),
-    ];
-    s.extend(hybrid);
-    s.into_iter().enumerate().map(|(i, (slot, mk))| (slot, mk(i as u32))).collect()
+    );
+    t.push(Slot::Distance, Variable::real_output("distance", Some("rad"), "Eq 27: distance of q to the nearest limit-cycle sample (law 2; 0 with law 1)"));
+    t.push(Slot::HinfPhases, Variable::integer_output("hinf_phases", "Number of H-infinity phases started since the initialisation (law 2)"));
+    t.into_entries()
 }
 
 fn table() -> &'static VariableTable {
@@ -278,7 +277,7 @@ pub struct ControllerFmu {
     /// The current communication point.
     t: f64,
     /// The hybrid law's output for the current inputs and time.
-    out: OnceCell<HybridOutput>,
+    hybrid_output: OnceCell<HybridOutput>,
 }
 
 impl Default for ControllerFmu {
@@ -297,7 +296,7 @@ impl Default for ControllerFmu {
             hybrid: None,
             supervisor: SupervisorState::default(),
             t: 0.0,
-            out: OnceCell::new(),
+            hybrid_output: OnceCell::new(),
         }
     }
 }
@@ -322,7 +321,7 @@ impl ControllerFmu {
 
     fn hybrid_out(&self) -> Option<&HybridOutput> {
         let h = self.hybrid.as_ref()?;
-        Some(self.out.get_or_init(|| h.update(&self.supervisor, self.t, &self.q, &self.qd, self.phase, self.step).1))
+        Some(self.hybrid_output.get_or_init(|| h.update(&self.supervisor, self.t, &self.q, &self.qd, self.phase, self.step).1))
     }
 
     fn tau(&self, i: usize) -> f64 {
@@ -365,7 +364,7 @@ impl ControllerFmu {
 
     fn invalidate(&mut self) {
         fmi::model::clear_cache(&mut self.parts);
-        fmi::model::clear_cache(&mut self.out);
+        fmi::model::clear_cache(&mut self.hybrid_output);
     }
 
     fn build_hybrid(&mut self) -> ModelResult<()> {
@@ -559,92 +558,16 @@ impl CoSimModel for ControllerFmu {
     const STATE_VERSION: u32 = 2;
 
     fn serialize(&self, w: &mut Writer) {
-        let p = &self.controller.params;
-        for x in [p.kp4, p.kd4, p.kp6, p.kd6, p.torso_setpoint, p.theta6_setpoint, p.phi, p.phi0] {
-            w.f64(x);
-        }
-        w.bool(p.gravity_compensation);
-        for a in [&p.model.m, &p.model.l, &p.model.c, &p.model.inertia] {
-            w.f64s(a);
-        }
-        w.f64(p.model.g0);
-        w.f64s(&self.q);
-        w.f64s(&self.qd);
-        w.i32(self.phase);
-        w.i32(self.step);
-        w.i32(self.law);
-        w.f64(self.settings.c);
-        w.i32(self.settings.reference.code());
-        w.f64(self.t);
-        w.str(&self.resource_dir.as_ref().map_or(String::new(), |p| p.to_string_lossy().into_owned()));
-        let s = &self.supervisor;
-        w.i32(s.step.unwrap_or(i32::MIN));
-        w.bool(s.step.is_some());
-        w.bool(s.pending);
-        w.u32(s.switches);
-        match &s.mode {
-            Mode::Pd => w.bool(false),
-            Mode::Hinf(plan) => {
-                w.bool(true);
-                w.f64(plan.t0());
-                w.f64s(&plan.from_q);
-                w.f64s(&plan.from_qd);
-            }
-        }
+        ControllerRecord::of(self).write(w);
     }
 
     fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError> {
-        let mut m = ControllerFmu::default();
-        let p = &mut m.controller.params;
-        for x in [&mut p.kp4, &mut p.kd4, &mut p.kp6, &mut p.kd6, &mut p.torso_setpoint, &mut p.theta6_setpoint, &mut p.phi, &mut p.phi0] {
-            *x = r.f64()?;
-        }
-        p.model.phi = p.phi;
-        p.gravity_compensation = r.bool()?;
-        for a in [&mut p.model.m, &mut p.model.l, &mut p.model.c, &mut p.model.inertia] {
-            r.f64_into(a)?;
-        }
-        p.model.g0 = r.f64()?;
-        r.f64_into(&mut m.q)?;
-        r.f64_into(&mut m.qd)?;
-        m.phase = r.i32()?;
-        m.step = r.i32()?;
-        if !(1..=3).contains(&m.phase) {
-            return Err(SerialError::Invalid(format!("phase {}", m.phase)));
-        }
-        if !m.q.iter().chain(&m.qd).all(|x| x.is_finite()) {
-            return Err(SerialError::Invalid("non-finite input value".into()));
-        }
-        m.law = r.i32()?;
-        m.settings.c = r.f64()?;
-        m.settings.reference = ReferenceKind::from_code(r.i32()?).ok_or_else(|| SerialError::Invalid("reference".into()))?;
-        m.t = r.f64()?;
-        let dir = r.str()?;
-        if !dir.is_empty() {
-            m = ControllerFmu { resources: load_resources(Path::new(&dir)), resource_dir: Some(PathBuf::from(dir)), ..m };
-        }
-        let step = r.i32()?;
-        let has_step = r.bool()?;
-        m.supervisor.step = has_step.then_some(step);
-        m.supervisor.pending = r.bool()?;
-        m.supervisor.switches = r.u32()?;
-        let hinf = r.bool()?;
-        if m.law != LAW_PD && m.law != LAW_HYBRID {
-            return Err(SerialError::Invalid(format!("law {}", m.law)));
-        }
-        m.build_hybrid().map_err(|e| SerialError::Invalid(e.message))?;
-        if hinf {
-            let t0 = r.f64()?;
-            let mut q = [0.0; 6];
-            let mut qd = [0.0; 6];
-            r.f64_into(&mut q)?;
-            r.f64_into(&mut qd)?;
-            let h = m.hybrid.as_ref().ok_or_else(|| SerialError::Invalid("an H-infinity phase without the hybrid law".into()))?;
-            m.supervisor.mode = Mode::Hinf(h.plan(t0, &q, &qd));
-        }
-        Ok(m)
+        ControllerRecord::read(r)?.into_model()
     }
 }
+
+mod state;
+use state::ControllerRecord;
 
 #[cfg(test)]
 mod tests;

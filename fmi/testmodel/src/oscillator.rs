@@ -5,7 +5,7 @@
 //! errors (`fail_on_step`).
 
 use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome, Value};
-use fmi::serial::{Reader, SerialError, Writer};
+use fmi::serial::{Field, Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, Variable, VariableTable};
 use std::path::Path;
 use std::sync::OnceLock;
@@ -30,23 +30,25 @@ pub mod VR {
     pub const ENERGY: u32 = 14;
 }
 
-/// The oscillator model.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Oscillator {
-    x: f64,
-    v: f64,
-    k: f64,
-    c: f64,
-    m: f64,
-    x0: f64,
-    f: f64,
-    mode: i32,
-    steps: i32,
-    label: String,
-    t_terminate: f64,
-    panic_on_step: bool,
-    fail_on_step: bool,
-    time: f64,
+fmi::serial_record! {
+    /// The oscillator model; its serialised state (`STATE_VERSION` 3) is these fields in this order.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct Oscillator {
+        x: f64,
+        v: f64,
+        k: f64,
+        c: f64,
+        m: f64,
+        x0: f64,
+        f: f64,
+        t_terminate: f64,
+        time: f64,
+        mode: i32,
+        steps: i32,
+        label: String,
+        panic_on_step: bool,
+        fail_on_step: bool,
+    }
 }
 
 impl Default for Oscillator {
@@ -74,21 +76,21 @@ fn table() -> &'static VariableTable {
     static T: OnceLock<VariableTable> = OnceLock::new();
     T.get_or_init(|| {
         VariableTable::new(vec![
-            Variable::real_output("x", VR::X, Some("m"), "Position"),
-            Variable::real_output("v", VR::V, Some("m/s"), "Velocity, der(x)"),
-            Variable::real_parameter("k", VR::K, 1.0, Some("N/m"), "Spring stiffness").with_min(0.0),
-            Variable::real_parameter("c", VR::C, 0.1, Some("N.s/m"), "Damping <coefficient> & \"friction\"").with_min(0.0).tunable(),
-            Variable::real_parameter("m", VR::M, 1.0, Some("kg"), "Mass").with_min(0.0),
-            Variable::real_parameter("x0", VR::X0, 1.0, Some("m"), "Initial position"),
-            Variable::real_input("F", VR::F, 0.0, Some("N"), "External force"),
-            Variable::integer_input("mode", VR::MODE, 0, "Force multiplier (discrete input)"),
-            Variable::integer_output("steps", VR::STEPS, "Completed communication steps"),
-            Variable::boolean_output("moving", VR::MOVING, "True while |v| > 1e-6"),
-            Variable::string_parameter("label", VR::LABEL, "osc", "A free text label"),
-            Variable::real_parameter("t_terminate", VR::T_TERMINATE, 1e9, Some("s"), "The model ends the simulation at this time (terminal event)"),
-            Variable::boolean_parameter("panic_on_step", VR::PANIC_ON_STEP, false, "Test hook: fmi2DoStep panics"),
-            Variable::boolean_parameter("fail_on_step", VR::FAIL_ON_STEP, false, "Test hook: fmi2DoStep fails with fmi2Error"),
-            Variable::real_output("E", VR::ENERGY, Some("J"), "Kinetic plus spring energy"),
+            Variable::real_output("x", Some("m"), "Position").with_vr(VR::X),
+            Variable::real_output("v", Some("m/s"), "Velocity, der(x)").with_vr(VR::V),
+            Variable::real_parameter("k", 1.0, Some("N/m"), "Spring stiffness").with_min(0.0).with_vr(VR::K),
+            Variable::real_parameter("c", 0.1, Some("N.s/m"), "Damping <coefficient> & \"friction\"").with_min(0.0).tunable().with_vr(VR::C),
+            Variable::real_parameter("m", 1.0, Some("kg"), "Mass").with_min(0.0).with_vr(VR::M),
+            Variable::real_parameter("x0", 1.0, Some("m"), "Initial position").with_vr(VR::X0),
+            Variable::real_input("F", 0.0, Some("N"), "External force").with_vr(VR::F),
+            Variable::integer_input("mode", 0, "Force multiplier (discrete input)").with_vr(VR::MODE),
+            Variable::integer_output("steps", "Completed communication steps").with_vr(VR::STEPS),
+            Variable::boolean_output("moving", "True while |v| > 1e-6").with_vr(VR::MOVING),
+            Variable::string_parameter("label", "osc", "A free text label").with_vr(VR::LABEL),
+            Variable::real_parameter("t_terminate", 1e9, Some("s"), "The model ends the simulation at this time (terminal event)").with_vr(VR::T_TERMINATE),
+            Variable::boolean_parameter("panic_on_step", false, "Test hook: fmi2DoStep panics").with_vr(VR::PANIC_ON_STEP),
+            Variable::boolean_parameter("fail_on_step", false, "Test hook: fmi2DoStep fails with fmi2Error").with_vr(VR::FAIL_ON_STEP),
+            Variable::real_output("E", Some("J"), "Kinetic plus spring energy").with_vr(VR::ENERGY),
         ])
     })
 }
@@ -249,26 +251,45 @@ impl CoSimModel for Oscillator {
     const STATE_VERSION: u32 = 3;
 
     fn serialize(&self, w: &mut Writer) {
-        for x in [self.x, self.v, self.k, self.c, self.m, self.x0, self.f, self.t_terminate, self.time] {
-            w.f64(x);
-        }
-        w.i32(self.mode);
-        w.i32(self.steps);
-        w.str(&self.label);
-        w.bool(self.panic_on_step);
-        w.bool(self.fail_on_step);
+        self.write(w);
     }
 
     fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError> {
-        let mut m = Oscillator::default();
-        for x in [&mut m.x, &mut m.v, &mut m.k, &mut m.c, &mut m.m, &mut m.x0, &mut m.f, &mut m.t_terminate, &mut m.time] {
-            *x = r.f64()?;
+        Oscillator::read(r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn serialised_state_round_trips_with_every_field_changed() {
+        let changed = Oscillator {
+            x: 2.0,
+            v: -1.0,
+            k: 3.0,
+            c: 0.5,
+            m: 2.5,
+            x0: -1.0,
+            f: 4.0,
+            t_terminate: 7.0,
+            time: 1.5,
+            mode: 2,
+            steps: 9,
+            label: "changed".into(),
+            panic_on_step: true,
+            fail_on_step: true,
+        };
+        assert_eq!(changed.same_fields(&Oscillator::default()), Vec::<&str>::new());
+        let mut w = Writer::new();
+        changed.serialize(&mut w);
+        let bytes = w.into_bytes();
+        let mut r = Reader::new(&bytes);
+        assert_eq!(Oscillator::deserialize(&mut r).unwrap(), changed);
+        r.finish().unwrap();
+        for cut in 0..bytes.len() {
+            assert!(Oscillator::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
         }
-        m.mode = r.i32()?;
-        m.steps = r.i32()?;
-        m.label = r.str()?;
-        m.panic_on_step = r.bool()?;
-        m.fail_on_step = r.bool()?;
-        Ok(m)
     }
 }

@@ -7,27 +7,14 @@
 //! only maps variables onto it.
 
 use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
-use fmi::serial::{Reader, SerialError, Writer};
-use fmi::vars::{si_units, DefaultExperiment, ModelInfo, Variable, VariableTable};
+use fmi::serial::{Codec, Field, Reader, SerialError, Writer};
+use fmi::vars::{si_units, DefaultExperiment, ModelInfo, TableBuilder, Variable, VariableTable};
 use plant::contact::GroundReaction;
-use plant::hybrid::{Biped, EventKind, Failure, FootContact, HybridState, Knee};
+use plant::hybrid::{Biped, EventKind, Failure, FootContact, HybridState, Knee, DEFAULT_TOL};
 use std::cell::OnceCell;
 use plant::params::{Params, WALKING_GAIT_X0};
 use std::path::Path;
 use std::sync::OnceLock;
-
-/// Default initial state: the walking gait's fixed point just after a ground collision
-/// ([`plant::params::WALKING_GAIT_X0`]), so that the plant with the default controller FMU walks.
-pub const DEFAULT_Q0: [f64; 6] = first6(&WALKING_GAIT_X0);
-pub const DEFAULT_QD0: [f64; 6] = last6(&WALKING_GAIT_X0);
-
-const fn first6(x: &[f64; 12]) -> [f64; 6] {
-    [x[0], x[1], x[2], x[3], x[4], x[5]]
-}
-
-const fn last6(x: &[f64; 12]) -> [f64; 6] {
-    [x[6], x[7], x[8], x[9], x[10], x[11]]
-}
 
 /// Default parameters: Table 1 with the walking preset of the ankle spring (`K0 = -35` N m,
 /// `KM = 50` N m/rad; the paper's printed `K0 = -10`, `KM = 30` give no stable gait in this model,
@@ -35,9 +22,6 @@ const fn last6(x: &[f64; 12]) -> [f64; 6] {
 fn default_params() -> Params {
     Params::walking_preset()
 }
-
-/// Default integrator tolerance (relative and absolute).
-pub const DEFAULT_TOL: f64 = 1e-9;
 
 /// What a value reference stands for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -124,130 +108,116 @@ pub fn slots() -> &'static [(Slot, Variable)] {
 
 fn build_slots() -> Vec<(Slot, Variable)> {
     let p = default_params();
-    let mut s: Vec<(Slot, Box<dyn Fn(u32) -> Variable>)> = Vec::new();
-    for i in 0..6 {
+    let mut t = TableBuilder::new();
+    for (i, joint) in JOINT.iter().enumerate() {
         let n = i + 1;
         let desc = if i == 0 {
-            format!("Joint torque at the {}: has no effect, the toe is never actuated", JOINT[i])
+            format!("Joint torque at the {joint}: has no effect, the toe is never actuated")
         } else {
-            format!("Joint torque at the {} (joint {n}), acting on q[{n}]", JOINT[i])
+            format!("Joint torque at the {joint} (joint {n}), acting on q[{n}]")
         };
-        s.push((Slot::Tau(i), Box::new(move |vr| Variable::real_input(format!("tau[{n}]"), vr, 0.0, Some("N.m"), desc.clone()))));
+        t.push(Slot::Tau(i), Variable::real_input(format!("tau[{n}]"), 0.0, Some("N.m"), desc));
     }
     for i in 0..6 {
         let n = i + 1;
-        s.push((
-            Slot::D(i),
-            Box::new(move |vr| {
-                Variable::real_input(
-                    format!("d[{n}]"),
-                    vr,
-                    0.0,
-                    Some("N.m"),
-                    format!("Disturbance torque on q[{n}] (eq 22, 28); unlike tau[1], d[1] acts"),
-                )
-            }),
-        ));
+        t.push(Slot::D(i), Variable::real_input(format!("d[{n}]"), 0.0, Some("N.m"), format!("Disturbance torque on q[{n}] (eq 22, 28); unlike tau[1], d[1] acts")));
+    }
+    for (i, coord) in COORD.iter().enumerate() {
+        let n = i + 1;
+        t.push(Slot::Q(i), Variable::real_output(format!("q[{n}]"), Some("rad"), format!("q{n}: {coord}")));
     }
     for i in 0..6 {
         let n = i + 1;
-        s.push((Slot::Q(i), Box::new(move |vr| Variable::real_output(format!("q[{n}]"), vr, Some("rad"), format!("q{n}: {}", COORD[i])))));
+        t.push(Slot::Qd(i), Variable::real_output(format!("qd[{n}]"), Some("rad/s"), format!("Rate of q[{n}]")));
+    }
+    t.push(Slot::Phase, Variable::integer_output("phase", "Swing sub-phase: 1 stance foot flat, 2 rotation about the stance toe, 3 swing knee locked"));
+    t.push(Slot::Step, Variable::integer_output("step", "Ground collisions (steps) so far"));
+    t.push(Slot::Fallen, Variable::boolean_output("fallen", "True once the run ended in a failure (see failure); the FMU then reports fmi2Terminated"));
+    t.push(
+        Slot::Failure,
+        Variable::integer_output("failure", "0 none, 1 fall, 2 swing-foot scuff, 3 stance-foot lift-off, 4 slip, 5 rotation about the heel, 6 heel-first contact, 7 infeasible impact"),
+    );
+    t.push(Slot::Energy, Variable::real_output("E", Some("J"), "Total energy: kinetic + gravitational (slope frame, z = 0 at the ground) + ankle-spring potential"));
+    t.push(Slot::Fri, Variable::real_output("fri", Some("m"), "Foot Rotation Indicator along the slope from the stance toe (<= 0 under the foot, > 0 ahead of the toe)"));
+    t.push(Slot::GrfT, Variable::real_output("grf_t", Some("N"), "Ground reaction force on the stance foot, tangential (+Y, downhill)"));
+    t.push(Slot::GrfN, Variable::real_output("grf_n", Some("N"), "Ground reaction force on the stance foot, normal (+Z)"));
+    t.push(Slot::GrMoment, Variable::real_output("grm", Some("N.m"), "Ground reaction moment about the stance toe (zero while the foot rotates about the toe)"));
+    t.push(Slot::HipY, Variable::real_output("hip_y", Some("m"), "Hip position along the slope (world slope frame)"));
+    t.push(Slot::HipZ, Variable::real_output("hip_z", Some("m"), "Hip height above the ground"));
+    t.push(Slot::ComY, Variable::real_output("com_y", Some("m"), "Centre of mass along the slope (world slope frame)"));
+    t.push(Slot::ComZ, Variable::real_output("com_z", Some("m"), "Centre of mass height above the ground"));
+    t.push(
+        Slot::ToeY,
+        Variable::real_discrete_output("toe_y", Some("m"), "Stance toe position along the slope (world slope frame); jumps by the step length at each collision"),
+    );
+    t.push(
+        Slot::LastEvent,
+        Variable::real_discrete_output("t_event", Some("s"), "Time of the last event (foot rotation, heel contact, knee strike, ground collision)"),
+    );
+    t.push(Slot::CollisionTime, Variable::real_discrete_output("t_collision", Some("s"), "Time of the last ground collision (the start time before the first)"));
+    t.push(
+        Slot::StepLength,
+        Variable::real_discrete_output(
+            "step_length",
+            Some("m"),
+            "Length of the last step: distance along the slope between the old and the new stance toe (0 before the first)",
+        ),
+    );
+    for i in 0..6 {
+        let n = i + 1;
+        let desc = format!("q[{n}] just after the last ground collision and relabelling (the initial q[{n}] before the first): a point of the Poincare section");
+        t.push(Slot::Qc(i), Variable::real_discrete_output(format!("qc[{n}]"), Some("rad"), desc));
     }
     for i in 0..6 {
         let n = i + 1;
-        s.push((Slot::Qd(i), Box::new(move |vr| Variable::real_output(format!("qd[{n}]"), vr, Some("rad/s"), format!("Rate of q[{n}]")))));
+        let desc = format!("qd[{n}] just after the last ground collision (the initial qd[{n}] before the first)");
+        t.push(Slot::Qdc(i), Variable::real_discrete_output(format!("qdc[{n}]"), Some("rad/s"), desc));
     }
-    let outs: Vec<(Slot, Box<dyn Fn(u32) -> Variable>)> = vec![
-        (Slot::Phase, Box::new(|vr| Variable::integer_output("phase", vr, "Swing sub-phase: 1 stance foot flat, 2 rotation about the stance toe, 3 swing knee locked"))),
-        (Slot::Step, Box::new(|vr| Variable::integer_output("step", vr, "Ground collisions (steps) so far"))),
-        (Slot::Fallen, Box::new(|vr| Variable::boolean_output("fallen", vr, "True once the run ended in a failure (see failure); the FMU then reports fmi2Terminated"))),
-        (Slot::Failure, Box::new(|vr| Variable::integer_output("failure", vr, "0 none, 1 fall, 2 swing-foot scuff, 3 stance-foot lift-off, 4 slip, 5 rotation about the heel, 6 heel-first contact, 7 infeasible impact"))),
-        (Slot::Energy, Box::new(|vr| Variable::real_output("E", vr, Some("J"), "Total energy: kinetic + gravitational (slope frame, z = 0 at the ground) + ankle-spring potential"))),
-        (Slot::Fri, Box::new(|vr| Variable::real_output("fri", vr, Some("m"), "Foot Rotation Indicator along the slope from the stance toe (<= 0 under the foot, > 0 ahead of the toe)"))),
-        (Slot::GrfT, Box::new(|vr| Variable::real_output("grf_t", vr, Some("N"), "Ground reaction force on the stance foot, tangential (+Y, downhill)"))),
-        (Slot::GrfN, Box::new(|vr| Variable::real_output("grf_n", vr, Some("N"), "Ground reaction force on the stance foot, normal (+Z)"))),
-        (Slot::GrMoment, Box::new(|vr| Variable::real_output("grm", vr, Some("N.m"), "Ground reaction moment about the stance toe (zero while the foot rotates about the toe)"))),
-        (Slot::HipY, Box::new(|vr| Variable::real_output("hip_y", vr, Some("m"), "Hip position along the slope (world slope frame)"))),
-        (Slot::HipZ, Box::new(|vr| Variable::real_output("hip_z", vr, Some("m"), "Hip height above the ground"))),
-        (Slot::ComY, Box::new(|vr| Variable::real_output("com_y", vr, Some("m"), "Centre of mass along the slope (world slope frame)"))),
-        (Slot::ComZ, Box::new(|vr| Variable::real_output("com_z", vr, Some("m"), "Centre of mass height above the ground"))),
-        (Slot::ToeY, Box::new(|vr| Variable::real_discrete_output("toe_y", vr, Some("m"), "Stance toe position along the slope (world slope frame); jumps by the step length at each collision"))),
-        (Slot::LastEvent, Box::new(|vr| Variable::real_discrete_output("t_event", vr, Some("s"), "Time of the last event (foot rotation, heel contact, knee strike, ground collision)"))),
-        (Slot::CollisionTime, Box::new(|vr| Variable::real_discrete_output("t_collision", vr, Some("s"), "Time of the last ground collision (the start time before the first)"))),
-        (Slot::StepLength, Box::new(|vr| Variable::real_discrete_output("step_length", vr, Some("m"), "Length of the last step: distance along the slope between the old and the new stance toe (0 before the first)"))),
-    ];
-    s.extend(outs);
+    for (i, body) in BODY.iter().enumerate() {
+        let n = i + 1;
+        t.push(Slot::Mass(i), Variable::real_parameter(format!("m[{n}]"), p.m[i], Some("kg"), format!("Mass of the {body} (Table 1)")).with_min(0.0));
+    }
+    for (i, body) in BODY.iter().enumerate() {
+        let n = i + 1;
+        t.push(Slot::Length(i), Variable::real_parameter(format!("l[{n}]"), p.l[i], Some("m"), format!("Length of the {body} (Table 1)")).with_min(0.0));
+    }
+    for (i, (body, from)) in BODY.iter().zip(COM_FROM).enumerate() {
+        let n = i + 1;
+        let desc = format!("Centre of mass of the {body}, {from} (Table 1)");
+        t.push(Slot::Com(i), Variable::real_parameter(format!("c[{n}]"), p.c[i], Some("m"), desc).with_min(0.0));
+    }
+    for (i, body) in BODY.iter().enumerate() {
+        let n = i + 1;
+        let desc = format!("Moment of inertia of the {body} about its centre of mass (Table 1)");
+        t.push(Slot::Inertia(i), Variable::real_parameter(format!("I[{n}]"), p.inertia[i], Some("kg.m2"), desc).with_min(0.0));
+    }
+    t.push(
+        Slot::K0,
+        Variable::real_parameter("K0", p.k0, Some("N.m"), "Ankle spring preload (eq 2: tau_M = K0 - KM*q2 on the stance ankle); default: the walking preset, paper -10"),
+    );
+    t.push(Slot::KM, Variable::real_parameter("KM", p.km, Some("N.m/rad"), "Ankle spring stiffness (eq 2); default: the walking preset, paper 30"));
+    t.push(Slot::Phi, Variable::real_parameter("phi", p.phi, Some("rad"), "Ground slope (downhill along +Y)"));
+    t.push(Slot::G0, Variable::real_parameter("g0", p.g0, Some("m/s2"), "Gravitational acceleration").with_min(0.0));
+    t.push(Slot::Mu, Variable::real_parameter("mu", p.mu, Some("1"), "Coulomb friction coefficient between stance foot and ground").with_min(0.0));
+    t.push(Slot::FallHeight, Variable::real_parameter("fall_height", p.fall_height, Some("m"), "The robot has fallen when the hip comes below this height").with_min(0.0));
+    // The default initial state: the walking gait's fixed point just after a ground collision,
+    // so that the plant with the default controller FMU walks.
+    let (q0, qd0) = split(&WALKING_GAIT_X0);
     for i in 0..6 {
         let n = i + 1;
-        s.push((
-            Slot::Qc(i),
-            Box::new(move |vr| {
-                Variable::real_discrete_output(format!("qc[{n}]"), vr, Some("rad"), format!("q[{n}] just after the last ground collision and relabelling (the initial q[{n}] before the first): a point of the Poincare section"))
-            }),
-        ));
-    }
-    for i in 0..6 {
-        let n = i + 1;
-        s.push((
-            Slot::Qdc(i),
-            Box::new(move |vr| Variable::real_discrete_output(format!("qdc[{n}]"), vr, Some("rad/s"), format!("qd[{n}] just after the last ground collision (the initial qd[{n}] before the first)"))),
-        ));
-    }
-    let pm = p.m;
-    let pl = p.l;
-    let pc = p.c;
-    let pi = p.inertia;
-    for i in 0..6 {
-        let n = i + 1;
-        s.push((Slot::Mass(i), Box::new(move |vr| Variable::real_parameter(format!("m[{n}]"), vr, pm[i], Some("kg"), format!("Mass of the {} (Table 1)", BODY[i])).with_min(0.0))));
+        t.push(Slot::Q0(i), Variable::real_parameter(format!("q0[{n}]"), q0[i], Some("rad"), format!("Initial value of q[{n}]")));
     }
     for i in 0..6 {
         let n = i + 1;
-        s.push((Slot::Length(i), Box::new(move |vr| Variable::real_parameter(format!("l[{n}]"), vr, pl[i], Some("m"), format!("Length of the {} (Table 1)", BODY[i])).with_min(0.0))));
+        t.push(Slot::Qd0(i), Variable::real_parameter(format!("qd0[{n}]"), qd0[i], Some("rad/s"), format!("Initial value of qd[{n}]")));
     }
-    for i in 0..6 {
-        let n = i + 1;
-        s.push((
-            Slot::Com(i),
-            Box::new(move |vr| {
-                Variable::real_parameter(format!("c[{n}]"), vr, pc[i], Some("m"), format!("Centre of mass of the {}, {} (Table 1)", BODY[i], COM_FROM[i])).with_min(0.0)
-            }),
-        ));
-    }
-    for i in 0..6 {
-        let n = i + 1;
-        s.push((
-            Slot::Inertia(i),
-            Box::new(move |vr| {
-                Variable::real_parameter(format!("I[{n}]"), vr, pi[i], Some("kg.m2"), format!("Moment of inertia of the {} about its centre of mass (Table 1)", BODY[i])).with_min(0.0)
-            }),
-        ));
-    }
-    let (k0, km, phi, g0, mu, fh) = (p.k0, p.km, p.phi, p.g0, p.mu, p.fall_height);
-    let more: Vec<(Slot, Box<dyn Fn(u32) -> Variable>)> = vec![
-        (Slot::K0, Box::new(move |vr| Variable::real_parameter("K0", vr, k0, Some("N.m"), "Ankle spring preload (eq 2: tau_M = K0 - KM*q2 on the stance ankle); default: the walking preset, paper -10"))),
-        (Slot::KM, Box::new(move |vr| Variable::real_parameter("KM", vr, km, Some("N.m/rad"), "Ankle spring stiffness (eq 2); default: the walking preset, paper 30"))),
-        (Slot::Phi, Box::new(move |vr| Variable::real_parameter("phi", vr, phi, Some("rad"), "Ground slope (downhill along +Y)"))),
-        (Slot::G0, Box::new(move |vr| Variable::real_parameter("g0", vr, g0, Some("m/s2"), "Gravitational acceleration").with_min(0.0))),
-        (Slot::Mu, Box::new(move |vr| Variable::real_parameter("mu", vr, mu, Some("1"), "Coulomb friction coefficient between stance foot and ground").with_min(0.0))),
-        (Slot::FallHeight, Box::new(move |vr| Variable::real_parameter("fall_height", vr, fh, Some("m"), "The robot has fallen when the hip comes below this height").with_min(0.0))),
-    ];
-    s.extend(more);
-    for i in 0..6 {
-        let n = i + 1;
-        let start = DEFAULT_Q0[i];
-        s.push((Slot::Q0(i), Box::new(move |vr| Variable::real_parameter(format!("q0[{n}]"), vr, start, Some("rad"), format!("Initial value of q[{n}]")))));
-    }
-    for i in 0..6 {
-        let n = i + 1;
-        let start = DEFAULT_QD0[i];
-        s.push((Slot::Qd0(i), Box::new(move |vr| Variable::real_parameter(format!("qd0[{n}]"), vr, start, Some("rad/s"), format!("Initial value of qd[{n}]")))));
-    }
-    s.push((
-        Slot::Tol,
-        Box::new(|vr| Variable::real_parameter("tol", vr, DEFAULT_TOL, Some("1"), "Integrator tolerance (relative and absolute, Dormand-Prince 5(4))").with_min(0.0)),
-    ));
-    s.into_iter().enumerate().map(|(i, (slot, mk))| (slot, mk(i as u32))).collect()
+    t.push(Slot::Tol, Variable::real_parameter("tol", DEFAULT_TOL, Some("1"), "Integrator tolerance (relative and absolute, Dormand-Prince 5(4))").with_min(0.0));
+    t.into_entries()
+}
+
+/// A state `x = (q, qd)` as its halves `(q, qd)`.
+fn split(x: &[f64; 12]) -> ([f64; 6], [f64; 6]) {
+    (std::array::from_fn(|i| x[i]), std::array::from_fn(|i| x[6 + i]))
 }
 
 fn table() -> &'static VariableTable {
@@ -278,13 +248,15 @@ pub struct PlantFmu {
     derived: OnceCell<Derived>,
 }
 
-/// The state on the Poincare section: just after a ground collision.
-#[derive(Clone, Debug, PartialEq)]
-struct CollisionRecord {
-    t: f64,
-    q: [f64; 6],
-    qd: [f64; 6],
-    step_length: f64,
+fmi::serial_record! {
+    /// The state on the Poincare section: just after a ground collision.
+    #[derive(Clone, Debug, PartialEq)]
+    struct CollisionRecord {
+        t: f64,
+        q: [f64; 6],
+        qd: [f64; 6],
+        step_length: f64,
+    }
 }
 
 impl CollisionRecord {
@@ -304,7 +276,19 @@ struct Derived {
 
 impl Default for PlantFmu {
     fn default() -> Self {
-        PlantFmu { params: default_params(), q0: DEFAULT_Q0, qd0: DEFAULT_QD0, tol: DEFAULT_TOL, tau: [0.0; 6], d: [0.0; 6], sim: None, collision: CollisionRecord::initial(DEFAULT_Q0, DEFAULT_QD0), derived: OnceCell::new() }
+        // The walking gait's fixed point, as the table's start values.
+        let (q0, qd0) = split(&WALKING_GAIT_X0);
+        PlantFmu {
+            params: default_params(),
+            q0,
+            qd0,
+            tol: DEFAULT_TOL,
+            tau: [0.0; 6],
+            d: [0.0; 6],
+            sim: None,
+            collision: CollisionRecord::initial(q0, qd0),
+            derived: OnceCell::new(),
+        }
     }
 }
 
@@ -512,203 +496,131 @@ impl CoSimModel for PlantFmu {
     const STATE_VERSION: u32 = 1;
 
     fn serialize(&self, w: &mut Writer) {
-        let p = &self.params;
-        for a in [&p.m, &p.l, &p.c, &p.inertia] {
-            w.f64s(a);
-        }
-        for x in [p.k0, p.km, p.phi, p.g0, p.mu, p.fall_height, self.tol] {
-            w.f64(x);
-        }
-        for a in [&self.q0, &self.qd0, &self.tau, &self.d] {
-            w.f64s(a);
-        }
-        match &self.sim {
-            None => w.bool(false),
-            Some(sim) => {
-                w.bool(true);
-                let s = &sim.state;
-                w.f64(s.t);
-                w.f64s(&s.q);
-                w.f64s(&s.qd);
-                w.u8(s.foot.code());
-                w.u8(s.knee.code());
-                w.u32(s.step);
-                w.f64(s.toe_y);
-                w.f64(s.last_event_time);
-                w.i32(s.failure.map_or(0, Failure::code));
-                w.f64(sim.step_size_hint());
-            }
-        }
-        let c = &self.collision;
-        w.f64(c.t);
-        w.f64s(&c.q);
-        w.f64s(&c.qd);
-        w.f64(c.step_length);
+        PlantRecord::of(self).write(w);
     }
 
     fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError> {
-        let mut p = Params::default();
-        for a in [&mut p.m, &mut p.l, &mut p.c, &mut p.inertia] {
-            r.f64_into(a)?;
+        PlantRecord::read(r).map(PlantRecord::into_model)
+    }
+}
+
+fmi::serial_record! {
+    /// The serialised plant FMU (`STATE_VERSION` 1): these fields, in this order, are the bytes.
+    #[derive(Clone, Debug, PartialEq)]
+    struct PlantRecord {
+        m: [f64; 6],
+        l: [f64; 6],
+        c: [f64; 6],
+        inertia: [f64; 6],
+        k0: f64,
+        km: f64,
+        phi: f64,
+        g0: f64,
+        mu: f64,
+        fall_height: f64,
+        tol: f64,
+        q0: [f64; 6],
+        qd0: [f64; 6],
+        tau: [f64; 6],
+        d: [f64; 6],
+        /// The running simulation, if initialised.
+        sim: Option<SimRecord>,
+        collision: CollisionRecord,
+    }
+}
+
+fmi::serial_record! {
+    /// The running simulation: its [`HybridState`] and the integrator's next step size.
+    #[derive(Clone, Debug, PartialEq)]
+    struct SimRecord {
+        t: f64,
+        q: [f64; 6],
+        qd: [f64; 6],
+        foot: FootContact as FootCode,
+        knee: Knee as KneeCode,
+        step: u32,
+        toe_y: f64,
+        last_event_time: f64,
+        failure: Option<Failure> as FailureCode,
+        step_size: f64,
+    }
+    check = SimRecord::check;
+}
+
+impl PlantRecord {
+    fn of(m: &PlantFmu) -> Self {
+        let PlantFmu { params, q0, qd0, tol, tau, d, sim, collision, derived: _ } = m;
+        let Params { m, l, c, inertia, k0, km, phi, g0, mu, fall_height } = params.clone();
+        let (q0, qd0, tol, tau, d) = (*q0, *qd0, *tol, *tau, *d);
+        PlantRecord { m, l, c, inertia, k0, km, phi, g0, mu, fall_height, tol, q0, qd0, tau, d, sim: sim.as_ref().map(SimRecord::of), collision: collision.clone() }
+    }
+
+    fn into_model(self) -> PlantFmu {
+        let PlantRecord { m, l, c, inertia, k0, km, phi, g0, mu, fall_height, tol, q0, qd0, tau, d, sim, collision } = self;
+        let params = Params { m, l, c, inertia, k0, km, phi, g0, mu, fall_height };
+        let sim = sim.map(|s| s.restore(params.clone(), tol));
+        PlantFmu { params, q0, qd0, tol, tau, d, sim, collision, derived: OnceCell::new() }
+    }
+}
+
+impl SimRecord {
+    fn of(sim: &Biped) -> Self {
+        let HybridState { t, q, qd, foot, knee, step, toe_y, last_event_time, failure } = sim.state.clone();
+        SimRecord { t, q, qd, foot, knee, step, toe_y, last_event_time, failure, step_size: sim.step_size_hint() }
+    }
+
+    fn restore(self, params: Params, tol: f64) -> Biped {
+        let SimRecord { t, q, qd, foot, knee, step, toe_y, last_event_time, failure, step_size } = self;
+        Biped::restore(params, tol, HybridState { t, q, qd, foot, knee, step, toe_y, last_event_time, failure }, step_size)
+    }
+
+    /// The state the integrator continues from is finite.
+    fn check(&self) -> Result<(), SerialError> {
+        if !self.q.iter().chain(&self.qd).chain([&self.t, &self.toe_y, &self.step_size]).all(|x| x.is_finite()) {
+            return Err(SerialError::Invalid("non-finite state value".into()));
         }
-        for x in [&mut p.k0, &mut p.km, &mut p.phi, &mut p.g0, &mut p.mu, &mut p.fall_height] {
-            *x = r.f64()?;
+        Ok(())
+    }
+}
+
+/// [`FootContact`] as its `u8` code.
+struct FootCode;
+
+impl Codec<FootContact> for FootCode {
+    fn write(foot: &FootContact, w: &mut Writer) {
+        w.u8(foot.code());
+    }
+    fn read(r: &mut Reader<'_>) -> Result<FootContact, SerialError> {
+        FootContact::from_code(r.u8()?).ok_or_else(|| SerialError::Invalid("foot contact code".into()))
+    }
+}
+
+/// [`Knee`] as its `u8` code.
+struct KneeCode;
+
+impl Codec<Knee> for KneeCode {
+    fn write(knee: &Knee, w: &mut Writer) {
+        w.u8(knee.code());
+    }
+    fn read(r: &mut Reader<'_>) -> Result<Knee, SerialError> {
+        Knee::from_code(r.u8()?).ok_or_else(|| SerialError::Invalid("knee code".into()))
+    }
+}
+
+/// The failure as its `i32` code, 0 for none (the `failure` output's values).
+struct FailureCode;
+
+impl Codec<Option<Failure>> for FailureCode {
+    fn write(failure: &Option<Failure>, w: &mut Writer) {
+        w.i32(failure.map_or(0, Failure::code));
+    }
+    fn read(r: &mut Reader<'_>) -> Result<Option<Failure>, SerialError> {
+        match r.i32()? {
+            0 => Ok(None),
+            c => Failure::from_code(c).map(Some).ok_or_else(|| SerialError::Invalid(format!("failure code {c}"))),
         }
-        let mut m = PlantFmu { params: p, tol: r.f64()?, ..PlantFmu::default() };
-        for a in [&mut m.q0, &mut m.qd0, &mut m.tau, &mut m.d] {
-            r.f64_into(a)?;
-        }
-        if r.bool()? {
-            let mut state = HybridState {
-                t: r.f64()?,
-                q: [0.0; 6],
-                qd: [0.0; 6],
-                foot: FootContact::Flat,
-                knee: Knee::Free,
-                step: 0,
-                toe_y: 0.0,
-                last_event_time: 0.0,
-                failure: None,
-            };
-            r.f64_into(&mut state.q)?;
-            r.f64_into(&mut state.qd)?;
-            state.foot = FootContact::from_code(r.u8()?).ok_or_else(|| SerialError::Invalid("foot contact code".into()))?;
-            state.knee = Knee::from_code(r.u8()?).ok_or_else(|| SerialError::Invalid("knee code".into()))?;
-            state.step = r.u32()?;
-            state.toe_y = r.f64()?;
-            state.last_event_time = r.f64()?;
-            state.failure = match r.i32()? {
-                0 => None,
-                c => Some(Failure::from_code(c).ok_or_else(|| SerialError::Invalid(format!("failure code {c}")))?),
-            };
-            let h = r.f64()?;
-            let all_finite = state.q.iter().chain(&state.qd).chain([&state.t, &state.toe_y, &h]).all(|x| x.is_finite());
-            if !all_finite {
-                return Err(SerialError::Invalid("non-finite state value".into()));
-            }
-            m.sim = Some(Biped::restore(m.params.clone(), m.tol, state, h));
-        }
-        m.collision.t = r.f64()?;
-        r.f64_into(&mut m.collision.q)?;
-        r.f64_into(&mut m.collision.qd)?;
-        m.collision.step_length = r.f64()?;
-        Ok(m)
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use fmi::vars::VarType;
-
-    #[test]
-    fn table_is_consistent_and_names_are_the_papers() {
-        let t = table();
-        for (i, (_, v)) in slots().iter().enumerate() {
-            assert_eq!(v.vr as usize, i);
-        }
-        for n in 1..=6 {
-            for prefix in ["q", "qd", "tau", "d", "m", "l", "c", "I", "q0", "qd0"] {
-                assert!(t.by_name(&format!("{prefix}[{n}]")).is_some(), "{prefix}[{n}] missing");
-            }
-        }
-        for name in ["phase", "step", "fallen", "E", "fri", "grf_t", "grf_n", "hip_y", "com_z", "K0", "KM", "phi", "g0", "mu", "tol"] {
-            assert!(t.by_name(name).is_some(), "{name} missing");
-        }
-        assert_eq!(t.by_name("phase").unwrap().ty, VarType::Integer);
-        assert_eq!(t.by_name("fallen").unwrap().ty, VarType::Boolean);
-    }
-
-    struct Quiet(Vec<String>);
-    impl Log for Quiet {
-        fn log(&mut self, _category: &str, message: &str) {
-            self.0.push(message.to_string());
-        }
-    }
-
-    fn started(m: &mut PlantFmu) -> Quiet {
-        let mut log = Quiet(Vec::new());
-        m.exit_initialization(&mut log).unwrap();
-        log
-    }
-
-    fn trajectory(m: &mut PlantFmu, t0: f64, n: usize) -> Vec<f64> {
-        let mut log = Quiet(Vec::new());
-        let mut out = Vec::new();
-        for k in 0..n {
-            let t = t0 + k as f64 * 1e-3;
-            assert_eq!(m.do_step(t, 1e-3, &mut log).unwrap(), StepOutcome::Completed);
-            out.extend((0..12).map(|i| m.get_real(table().vr(&if i < 6 { format!("q[{}]", i + 1) } else { format!("qd[{}]", i - 5) }))));
-        }
-        out
-    }
-
-    #[test]
-    fn serialised_state_continues_bit_identically() {
-        let mut a = PlantFmu::default();
-        started(&mut a);
-        trajectory(&mut a, 0.0, 80);
-        let mut w = Writer::new();
-        a.serialize(&mut w);
-        let bytes = w.into_bytes();
-        let mut r = Reader::new(&bytes);
-        let mut b = PlantFmu::deserialize(&mut r).unwrap();
-        r.finish().unwrap();
-        assert_eq!(trajectory(&mut a, 0.08, 80), trajectory(&mut b, 0.08, 80));
-        for cut in [0, 1, bytes.len() / 2, bytes.len() - 1] {
-            assert!(PlantFmu::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
-        }
-    }
-
-    #[test]
-    fn non_physical_parameters_are_refused_naming_the_variable() {
-        for (name, value) in [("m[2]", -1.0), ("l[4]", 0.0), ("I[3]", -0.1), ("mu", -1.0), ("tol", 0.0), ("q0[1]", 3.3)] {
-            let mut m = PlantFmu::default();
-            m.set_real(table().vr(name), value);
-            let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
-            assert!(err.message.contains(name), "{name}: {}", err.message);
-        }
-    }
-
-    #[test]
-    fn zero_torques_fall_is_a_terminal_outcome() {
-        let mut m = PlantFmu::default();
-        started(&mut m);
-        let mut log = Quiet(Vec::new());
-        let mut t = 0.0;
-        let outcome = loop {
-            match m.do_step(t, 1e-2, &mut log).unwrap() {
-                StepOutcome::Completed => t += 1e-2,
-                o => break o,
-            }
-            assert!(t < 10.0, "the unactuated robot did not fall");
-        };
-        let StepOutcome::Terminated { time, reason } = outcome else { unreachable!() };
-        assert!(time >= t && time < t + 1e-2, "{time} outside the step starting at {t}");
-        assert!(!reason.is_empty());
-        assert!(m.get_boolean(table().vr("fallen")));
-        assert_ne!(m.get_integer(table().vr("failure")), 0);
-    }
-
-    #[test]
-    fn getters_and_setters_round_trip() {
-        let mut m = PlantFmu::default();
-        let vr = table().vr("K0");
-        m.set_real(vr, -35.0);
-        assert_eq!(m.get_real(vr), -35.0);
-        // a whole call reads what the values one by one give, before and after the start
-        let vrs: Vec<u32> = ["K0", "tau[2]", "q[1]", "qdc[2]", "E", "grf_n", "t_event", "q0[3]"].iter().map(|n| table().vr(n)).collect();
-        for started_yet in [false, true] {
-            if started_yet {
-                m.set_reals(&[table().vr("K0"), table().vr("tau[2]")], &[-35.0, 1.5]);
-                started(&mut m);
-            }
-            let one_by_one: Vec<f64> = vrs.iter().map(|&vr| m.get_real(vr)).collect();
-            let mut at_once = vec![0.0; vrs.len()];
-            m.get_reals(&vrs, &mut at_once);
-            assert_eq!(at_once, one_by_one);
-            assert_eq!(at_once[1], if started_yet { 1.5 } else { 0.0 });
-            assert_eq!(at_once[2] != 0.0 && at_once[5] != 0.0, started_yet, "{at_once:?}");
-        }
-    }
-}
+mod tests;

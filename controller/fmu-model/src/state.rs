@@ -1,0 +1,274 @@
+//! The controller FMU's serialised state: [`ControllerRecord`], its fields in the order of the
+//! bytes, and the conversions from and to the model.
+
+use super::*;
+use fmi::serial::Codec;
+use plant::params::Params;
+
+fmi::serial_record! {
+    /// The serialised controller FMU (`STATE_VERSION` 2): these fields, in this order, are the
+    /// bytes. The resources are not in it: they are read again from `resource_dir`.
+    #[derive(Clone, Debug, PartialEq)]
+    pub(crate) struct ControllerRecord {
+        kp4: f64,
+        kd4: f64,
+        kp6: f64,
+        kd6: f64,
+        torso_setpoint: f64,
+        theta6_setpoint: f64,
+        phi: f64,
+        phi0: f64,
+        gravity_compensation: bool,
+        m: [f64; 6],
+        l: [f64; 6],
+        c: [f64; 6],
+        inertia: [f64; 6],
+        g0: f64,
+        inputs: InputRecord,
+        law: i32,
+        basin_c: f64,
+        reference: ReferenceKind as ReferenceCode,
+        t: f64,
+        /// The `resources/` folder, empty if none was given.
+        resource_dir: String,
+        /// The supervisor's last step, `i32::MIN` if none ...
+        last_step: i32,
+        /// ... and whether it has one.
+        has_last_step: bool,
+        pending: bool,
+        switches: u32,
+        /// The H-infinity phase under way, if any.
+        hinf: Option<PlanRecord>,
+    }
+}
+
+fmi::serial_record! {
+    /// The inputs from the plant.
+    #[derive(Clone, Debug, PartialEq)]
+    struct InputRecord {
+        q: [f64; 6],
+        qd: [f64; 6],
+        phase: i32,
+        step: i32,
+    }
+    check = InputRecord::check;
+}
+
+fmi::serial_record! {
+    /// An H-infinity phase: its start and departure state (the plan is rebuilt from them and
+    /// the resources).
+    #[derive(Clone, Debug, PartialEq)]
+    struct PlanRecord {
+        t0: f64,
+        from_q: [f64; 6],
+        from_qd: [f64; 6],
+    }
+}
+
+impl InputRecord {
+    /// The phase is one of the plant's, the coordinates finite.
+    fn check(&self) -> Result<(), SerialError> {
+        if !(1..=3).contains(&self.phase) {
+            return Err(SerialError::Invalid(format!("phase {}", self.phase)));
+        }
+        if !self.q.iter().chain(&self.qd).all(|x| x.is_finite()) {
+            return Err(SerialError::Invalid("non-finite input value".into()));
+        }
+        Ok(())
+    }
+}
+
+/// [`ReferenceKind`] as its `i32` code.
+struct ReferenceCode;
+
+impl Codec<ReferenceKind> for ReferenceCode {
+    fn write(reference: &ReferenceKind, w: &mut Writer) {
+        w.i32(reference.code());
+    }
+    fn read(r: &mut Reader<'_>) -> Result<ReferenceKind, SerialError> {
+        ReferenceKind::from_code(r.i32()?).ok_or_else(|| SerialError::Invalid("reference".into()))
+    }
+}
+
+impl ControllerRecord {
+    pub(crate) fn of(fmu: &ControllerFmu) -> Self {
+        let ControllerFmu { controller, q, qd, phase, step, parts: _, law, settings, resource_dir, resources: _, hybrid: _, supervisor, t, hybrid_output: _ } = fmu;
+        let ControllerParams { kp4, kd4, kp6, kd6, torso_setpoint, theta6_setpoint, phi, phi0, gravity_compensation, model } = controller.params.clone();
+        // The model copy's phi is `phi`; its other fields are not parameters of the FMU.
+        let Params { m, l, c, inertia, g0, .. } = model;
+        let SupervisorState { mode, step: last_step, pending, switches } = *supervisor;
+        let hinf = match mode {
+            Mode::Pd => None,
+            Mode::Hinf(plan) => Some(PlanRecord { t0: plan.t0(), from_q: plan.from_q, from_qd: plan.from_qd }),
+        };
+        ControllerRecord {
+            kp4,
+            kd4,
+            kp6,
+            kd6,
+            torso_setpoint,
+            theta6_setpoint,
+            phi,
+            phi0,
+            gravity_compensation,
+            m,
+            l,
+            c,
+            inertia,
+            g0,
+            inputs: InputRecord { q: *q, qd: *qd, phase: *phase, step: *step },
+            law: *law,
+            basin_c: settings.c,
+            reference: settings.reference,
+            t: *t,
+            resource_dir: resource_dir.as_ref().map_or(String::new(), |p| p.to_string_lossy().into_owned()),
+            last_step: last_step.unwrap_or(i32::MIN),
+            has_last_step: last_step.is_some(),
+            pending,
+            switches,
+            hinf,
+        }
+    }
+
+    /// The model of the record: the resources are loaded from `resource_dir`, the hybrid law
+    /// and its H-infinity plan rebuilt; a law without its resources is refused.
+    pub(crate) fn into_model(self) -> Result<ControllerFmu, SerialError> {
+        let ControllerRecord {
+            kp4,
+            kd4,
+            kp6,
+            kd6,
+            torso_setpoint,
+            theta6_setpoint,
+            phi,
+            phi0,
+            gravity_compensation,
+            m,
+            l,
+            c,
+            inertia,
+            g0,
+            inputs: InputRecord { q, qd, phase, step },
+            law,
+            basin_c,
+            reference,
+            t,
+            resource_dir,
+            last_step,
+            has_last_step,
+            pending,
+            switches,
+            hinf,
+        } = self;
+        let mut fmu = ControllerFmu { q, qd, phase, step, law, t, ..ControllerFmu::default() };
+        let p = &mut fmu.controller.params;
+        (p.kp4, p.kd4, p.kp6, p.kd6, p.torso_setpoint, p.theta6_setpoint, p.phi, p.phi0) = (kp4, kd4, kp6, kd6, torso_setpoint, theta6_setpoint, phi, phi0);
+        p.gravity_compensation = gravity_compensation;
+        (p.model.m, p.model.l, p.model.c, p.model.inertia, p.model.g0, p.model.phi) = (m, l, c, inertia, g0, phi);
+        fmu.settings.c = basin_c;
+        fmu.settings.reference = reference;
+        if !resource_dir.is_empty() {
+            fmu.resources = load_resources(Path::new(&resource_dir));
+            fmu.resource_dir = Some(PathBuf::from(resource_dir));
+        }
+        fmu.supervisor = SupervisorState { step: has_last_step.then_some(last_step), pending, switches, ..SupervisorState::default() };
+        if law != LAW_PD && law != LAW_HYBRID {
+            return Err(SerialError::Invalid(format!("law {law}")));
+        }
+        fmu.build_hybrid().map_err(|e| SerialError::Invalid(e.message))?;
+        if let Some(PlanRecord { t0, from_q, from_qd }) = hinf {
+            let h = fmu.hybrid.as_ref().ok_or_else(|| SerialError::Invalid("an H-infinity phase without the hybrid law".into()))?;
+            fmu.supervisor.mode = Mode::Hinf(h.plan(t0, &from_q, &from_qd));
+        }
+        Ok(fmu)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A state in which every serialised field differs from the default's: law 2 in an
+    /// H-infinity phase, on the project's resources.
+    fn changed() -> ControllerRecord {
+        let p = ControllerParams::default();
+        let resources = Path::new(env!("CARGO_MANIFEST_DIR")).join("../resources");
+        let x = plant::params::WALKING_GAIT_X0;
+        let (q, qd): ([f64; 6], [f64; 6]) = (std::array::from_fn(|i| x[i] + 0.01), std::array::from_fn(|i| x[6 + i] - 0.01));
+        ControllerRecord {
+            kp4: p.kp4 + 1.0,
+            kd4: p.kd4 + 1.0,
+            kp6: p.kp6 + 1.0,
+            kd6: p.kd6 + 1.0,
+            torso_setpoint: p.torso_setpoint + 0.1,
+            theta6_setpoint: p.theta6_setpoint + 0.1,
+            phi: p.phi + 0.01,
+            phi0: p.phi0 - 0.01,
+            gravity_compensation: !p.gravity_compensation,
+            m: p.model.m.map(|v| v + 0.1),
+            l: p.model.l.map(|v| v + 0.01),
+            c: p.model.c.map(|v| v + 0.01),
+            inertia: p.model.inertia.map(|v| v + 0.1),
+            g0: 9.7,
+            inputs: InputRecord { q, qd, phase: 2, step: 4 },
+            law: LAW_HYBRID,
+            basin_c: 0.2,
+            reference: ReferenceKind::CycleBlend,
+            t: 0.5,
+            resource_dir: resources.to_string_lossy().into_owned(),
+            last_step: 3,
+            has_last_step: true,
+            pending: true,
+            switches: 2,
+            hinf: Some(PlanRecord { t0: 0.375, from_q: q.map(|v| v + 0.02), from_qd: qd.map(|v| v + 0.02) }),
+        }
+    }
+
+    fn bytes(r: &ControllerRecord) -> Vec<u8> {
+        let mut w = Writer::new();
+        r.write(&mut w);
+        w.into_bytes()
+    }
+
+    #[test]
+    fn serialised_state_round_trips_with_every_field_changed() {
+        let changed = changed();
+        let default = ControllerRecord::of(&ControllerFmu::default());
+        assert_eq!(changed.same_fields(&default), Vec::<&str>::new());
+        assert_eq!(changed.inputs.same_fields(&default.inputs), Vec::<&str>::new());
+        assert_ne!(ReferenceKind::CycleBlend, ReferenceKind::default());
+        let model = changed.clone().into_model().unwrap();
+        let mut w = Writer::new();
+        model.serialize(&mut w);
+        let bytes = w.into_bytes();
+        assert_eq!(bytes, self::bytes(&changed));
+        let mut r = Reader::new(&bytes);
+        let back = ControllerFmu::deserialize(&mut r).unwrap();
+        r.finish().unwrap();
+        assert_eq!(ControllerRecord::of(&back), changed);
+        for cut in 0..bytes.len() {
+            assert!(ControllerFmu::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
+        }
+    }
+
+    #[test]
+    fn serialised_state_refuses_what_the_model_cannot_be() {
+        let refused = |r: ControllerRecord| ControllerFmu::deserialize(&mut Reader::new(&bytes(&r))).unwrap_err();
+        let c = changed();
+        assert_eq!(refused(ControllerRecord { inputs: InputRecord { phase: 4, ..c.inputs.clone() }, ..c.clone() }), SerialError::Invalid("phase 4".into()));
+        let mut nan = c.clone();
+        nan.inputs.qd[1] = f64::NAN;
+        assert_eq!(refused(nan), SerialError::Invalid("non-finite input value".into()));
+        assert_eq!(refused(ControllerRecord { law: 3, ..c.clone() }), SerialError::Invalid("law 3".into()));
+        let pd = ControllerRecord { law: LAW_PD, ..c.clone() };
+        assert_eq!(refused(pd), SerialError::Invalid("an H-infinity phase without the hybrid law".into()));
+        let no_resources = ControllerRecord { resource_dir: String::new(), ..c.clone() };
+        assert!(matches!(refused(no_resources), SerialError::Invalid(m) if m.contains("needs the FMU's resources")));
+        let mut b = bytes(&c);
+        // the reference code follows 8 reals, the flag, 4 arrays, g0, the inputs, law and C
+        let at = 8 * 8 + 1 + 4 * 52 + 8 + 2 * 52 + 2 * 4 + 4 + 8;
+        assert_eq!(b[at..at + 4], ReferenceKind::CycleBlend.code().to_le_bytes());
+        b[at..at + 4].copy_from_slice(&0i32.to_le_bytes());
+        assert_eq!(ControllerFmu::deserialize(&mut Reader::new(&b)).unwrap_err(), SerialError::Invalid("reference".into()));
+    }
+}

@@ -1,0 +1,201 @@
+use super::*;
+use fmi::vars::VarType;
+
+#[test]
+fn table_is_consistent_and_names_are_the_papers() {
+    let t = table();
+    for (i, (_, v)) in slots().iter().enumerate() {
+        assert_eq!(v.vr as usize, i);
+    }
+    for n in 1..=6 {
+        for prefix in ["q", "qd", "tau", "d", "m", "l", "c", "I", "q0", "qd0"] {
+            assert!(t.by_name(&format!("{prefix}[{n}]")).is_some(), "{prefix}[{n}] missing");
+        }
+    }
+    for name in ["phase", "step", "fallen", "E", "fri", "grf_t", "grf_n", "hip_y", "com_z", "K0", "KM", "phi", "g0", "mu", "tol"] {
+        assert!(t.by_name(name).is_some(), "{name} missing");
+    }
+    assert_eq!(t.by_name("phase").unwrap().ty, VarType::Integer);
+    assert_eq!(t.by_name("fallen").unwrap().ty, VarType::Boolean);
+}
+
+struct Quiet(Vec<String>);
+impl Log for Quiet {
+    fn log(&mut self, _category: &str, message: &str) {
+        self.0.push(message.to_string());
+    }
+}
+
+fn started(m: &mut PlantFmu) -> Quiet {
+    let mut log = Quiet(Vec::new());
+    m.exit_initialization(&mut log).unwrap();
+    log
+}
+
+fn trajectory(m: &mut PlantFmu, t0: f64, n: usize) -> Vec<f64> {
+    let mut log = Quiet(Vec::new());
+    let mut out = Vec::new();
+    for k in 0..n {
+        let t = t0 + k as f64 * 1e-3;
+        assert_eq!(m.do_step(t, 1e-3, &mut log).unwrap(), StepOutcome::Completed);
+        out.extend((0..12).map(|i| m.get_real(table().vr(&if i < 6 { format!("q[{}]", i + 1) } else { format!("qd[{}]", i - 5) }))));
+    }
+    out
+}
+
+#[test]
+fn serialised_state_continues_bit_identically() {
+    let mut a = PlantFmu::default();
+    started(&mut a);
+    trajectory(&mut a, 0.0, 80);
+    let mut w = Writer::new();
+    a.serialize(&mut w);
+    let bytes = w.into_bytes();
+    let mut r = Reader::new(&bytes);
+    let mut b = PlantFmu::deserialize(&mut r).unwrap();
+    r.finish().unwrap();
+    assert_eq!(trajectory(&mut a, 0.08, 80), trajectory(&mut b, 0.08, 80));
+    for cut in [0, 1, bytes.len() / 2, bytes.len() - 1] {
+        assert!(PlantFmu::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
+    }
+}
+
+/// A state in which every serialised field differs from the default's (and the sim's fields
+/// from those of the started default).
+fn changed_record() -> PlantRecord {
+    let plus = |a: [f64; 6], dx: f64| a.map(|x| x + dx);
+    let p = default_params();
+    let (q0, qd0) = split(&WALKING_GAIT_X0);
+    let sim = SimRecord {
+        t: 0.75,
+        q: plus(q0, 0.01),
+        qd: plus(qd0, 0.02),
+        foot: FootContact::Flat,
+        knee: Knee::Locked,
+        step: 3,
+        toe_y: 1.25,
+        last_event_time: 0.5,
+        failure: Some(Failure::Slip),
+        step_size: 2.5e-4,
+    };
+    let collision = CollisionRecord { t: 0.25, q: plus(q0, -0.01), qd: plus(qd0, -0.02), step_length: 0.4 };
+    PlantRecord {
+        m: plus(p.m, 0.1),
+        l: plus(p.l, 0.01),
+        c: plus(p.c, 0.01),
+        inertia: plus(p.inertia, 0.1),
+        k0: p.k0 + 1.0,
+        km: p.km + 1.0,
+        phi: p.phi + 0.01,
+        g0: 9.7,
+        mu: p.mu + 0.1,
+        fall_height: p.fall_height + 0.1,
+        tol: 1e-8,
+        q0: plus(q0, 0.03),
+        qd0: plus(qd0, 0.04),
+        tau: [1.0; 6],
+        d: [-1.0; 6],
+        sim: Some(sim),
+        collision,
+    }
+}
+
+#[test]
+fn serialised_state_round_trips_with_every_field_changed() {
+    let changed = changed_record();
+    let default = PlantRecord::of(&PlantFmu::default());
+    assert_eq!(changed.same_fields(&default), Vec::<&str>::new());
+    let mut started_default = PlantFmu::default();
+    started(&mut started_default);
+    let started_sim = PlantRecord::of(&started_default).sim.unwrap();
+    assert_eq!(changed.sim.as_ref().unwrap().same_fields(&started_sim), Vec::<&str>::new());
+    assert_eq!(changed.collision.same_fields(&default.collision), Vec::<&str>::new());
+    let mut w = Writer::new();
+    changed.clone().into_model().serialize(&mut w);
+    let bytes = w.into_bytes();
+    let mut r = Reader::new(&bytes);
+    let back = PlantFmu::deserialize(&mut r).unwrap();
+    r.finish().unwrap();
+    assert_eq!(PlantRecord::of(&back), changed);
+    for cut in 0..bytes.len() {
+        assert!(PlantFmu::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
+    }
+}
+
+#[test]
+fn serialised_state_refuses_bad_codes_and_non_finite_values() {
+    let bytes = |r: &PlantRecord| {
+        let mut w = Writer::new();
+        r.write(&mut w);
+        w.into_bytes()
+    };
+    let good = bytes(&changed_record());
+    // the sim's foot code follows 4 arrays, 7 reals, 4 arrays, the flag, t, q and qd
+    let foot = 4 * 52 + 7 * 8 + 4 * 52 + 1 + 8 + 2 * 52;
+    assert_eq!(good[foot], FootContact::Flat.code());
+    let mut bad = good.clone();
+    bad[foot] = 9;
+    assert_eq!(PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(), SerialError::Invalid("foot contact code".into()));
+    let mut bad = good.clone();
+    bad[foot + 1] = 9;
+    assert_eq!(PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(), SerialError::Invalid("knee code".into()));
+    let failure = foot + 2 + 4 + 16;
+    let mut bad = good.clone();
+    bad[failure..failure + 4].copy_from_slice(&99i32.to_le_bytes());
+    assert_eq!(PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(), SerialError::Invalid("failure code 99".into()));
+    let mut nan = changed_record();
+    nan.sim.as_mut().unwrap().q[2] = f64::NAN;
+    assert_eq!(PlantFmu::deserialize(&mut Reader::new(&bytes(&nan))).unwrap_err(), SerialError::Invalid("non-finite state value".into()));
+}
+
+#[test]
+fn non_physical_parameters_are_refused_naming_the_variable() {
+    for (name, value) in [("m[2]", -1.0), ("l[4]", 0.0), ("I[3]", -0.1), ("mu", -1.0), ("tol", 0.0), ("q0[1]", 3.3)] {
+        let mut m = PlantFmu::default();
+        m.set_real(table().vr(name), value);
+        let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
+        assert!(err.message.contains(name), "{name}: {}", err.message);
+    }
+}
+
+#[test]
+fn zero_torques_fall_is_a_terminal_outcome() {
+    let mut m = PlantFmu::default();
+    started(&mut m);
+    let mut log = Quiet(Vec::new());
+    let mut t = 0.0;
+    let outcome = loop {
+        match m.do_step(t, 1e-2, &mut log).unwrap() {
+            StepOutcome::Completed => t += 1e-2,
+            o => break o,
+        }
+        assert!(t < 10.0, "the unactuated robot did not fall");
+    };
+    let StepOutcome::Terminated { time, reason } = outcome else { unreachable!() };
+    assert!(time >= t && time < t + 1e-2, "{time} outside the step starting at {t}");
+    assert!(!reason.is_empty());
+    assert!(m.get_boolean(table().vr("fallen")));
+    assert_ne!(m.get_integer(table().vr("failure")), 0);
+}
+
+#[test]
+fn getters_and_setters_round_trip() {
+    let mut m = PlantFmu::default();
+    let vr = table().vr("K0");
+    m.set_real(vr, -35.0);
+    assert_eq!(m.get_real(vr), -35.0);
+    // a whole call reads what the values one by one give, before and after the start
+    let vrs: Vec<u32> = ["K0", "tau[2]", "q[1]", "qdc[2]", "E", "grf_n", "t_event", "q0[3]"].iter().map(|n| table().vr(n)).collect();
+    for started_yet in [false, true] {
+        if started_yet {
+            m.set_reals(&[table().vr("K0"), table().vr("tau[2]")], &[-35.0, 1.5]);
+            started(&mut m);
+        }
+        let one_by_one: Vec<f64> = vrs.iter().map(|&vr| m.get_real(vr)).collect();
+        let mut at_once = vec![0.0; vrs.len()];
+        m.get_reals(&vrs, &mut at_once);
+        assert_eq!(at_once, one_by_one);
+        assert_eq!(at_once[1], if started_yet { 1.5 } else { 0.0 });
+        assert_eq!(at_once[2] != 0.0 && at_once[5] != 0.0, started_yet, "{at_once:?}");
+    }
+}

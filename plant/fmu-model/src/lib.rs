@@ -1,6 +1,6 @@
 //! The biped plant as an FMI 2.0 co-simulation model.
 //!
-//! [`SLOTS`] is the single source of truth of the FMU's variables: the value
+//! [`slots`] is the single source of truth of the FMU's variables: the value
 //! reference of a variable is its index in that table, and the same entries
 //! give `modelDescription.xml`, the documentation page and the dispatch of
 //! `get_real`/`set_real` below. The physics is the `plant` crate's; this file

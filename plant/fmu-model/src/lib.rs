@@ -203,13 +203,13 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     // The default initial state: the walking gait's fixed point just after a ground collision,
     // so that the plant with the default controller FMU walks.
     let (q0, qd0) = split(&WALKING_GAIT_X0);
-    for i in 0..6 {
+    for (i, &start) in q0.iter().enumerate() {
         let n = i + 1;
-        t.push(Slot::Q0(i), Variable::real_parameter(format!("q0[{n}]"), q0[i], Some("rad"), format!("Initial value of q[{n}]")));
+        t.push(Slot::Q0(i), Variable::real_parameter(format!("q0[{n}]"), start, Some("rad"), format!("Initial value of q[{n}]")));
     }
-    for i in 0..6 {
+    for (i, &start) in qd0.iter().enumerate() {
         let n = i + 1;
-        t.push(Slot::Qd0(i), Variable::real_parameter(format!("qd0[{n}]"), qd0[i], Some("rad/s"), format!("Initial value of qd[{n}]")));
+        t.push(Slot::Qd0(i), Variable::real_parameter(format!("qd0[{n}]"), start, Some("rad/s"), format!("Initial value of qd[{n}]")));
     }
     t.push(Slot::Tol, Variable::real_parameter("tol", DEFAULT_TOL, Some("1"), "Integrator tolerance (relative and absolute, Dormand-Prince 5(4))").with_min(0.0));
     t.into_entries()

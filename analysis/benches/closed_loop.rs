@@ -6,15 +6,17 @@
 //! Run: `cargo xtask fmu && cargo bench -p biped --bench closed_loop`.
 //! Real-time factor = 10 s / the reported time.
 
-use criterion::{criterion_group, criterion_main, Criterion};
 use analysis::walking::walking_options;
-use plant::WALKING_GAIT_X0;
 use cosim::{CoSim, StepStatus};
+use criterion::{criterion_group, criterion_main, Criterion};
+use plant::WALKING_GAIT_X0;
 use std::path::PathBuf;
 use std::time::Duration;
 
 fn fmu(id: &str) -> PathBuf {
-    let dir = std::env::var_os("BIPED_FMU_DIR").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"));
+    let dir = std::env::var_os("BIPED_FMU_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"));
     dir.join(format!("{id}.fmu"))
 }
 

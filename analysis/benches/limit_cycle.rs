@@ -1,12 +1,12 @@
 //! The in-process limit-cycle search at 3 degrees (damped Newton on the reduced section, from the
 //! notes' fixed point, including the eigenvalues and their h/2 accuracy check). Target <= 0.5 s.
 
-use criterion::{criterion_group, criterion_main, Criterion};
 use analysis::gait::{find_gait_3deg, MAP_TOL};
-use plant::{Params, WALKING_GAIT_X0};
-use controller::ControllerParams;
 use analysis::inprocess::InProcessMap;
 use analysis::poincare::ReturnMap;
+use controller::ControllerParams;
+use criterion::{criterion_group, criterion_main, Criterion};
+use plant::{Params, WALKING_GAIT_X0};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {

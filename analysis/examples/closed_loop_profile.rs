@@ -11,15 +11,18 @@
 //! time (a rough figure; the benchmark is `benches/closed_loop.rs`).
 
 use analysis::walking::walking_options;
-use plant::WALKING_GAIT_X0;
 use cosim::{CoSim, StepStatus};
+use plant::WALKING_GAIT_X0;
 use std::path::PathBuf;
 
 fn main() {
     let seconds: f64 = std::env::args().nth(1).map_or(2.0, |s| s.parse().expect("simulated time in s"));
-    let dir = std::env::var_os("BIPED_FMU_DIR").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"));
+    let dir = std::env::var_os("BIPED_FMU_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"));
     let opts = walking_options();
-    let mut sim = CoSim::new(&dir.join("biped_plant.fmu"), Some(&dir.join("biped_controller.fmu")), opts).expect("load the FMUs (run `cargo xtask fmu`)");
+    let mut sim = CoSim::new(&dir.join("biped_plant.fmu"), Some(&dir.join("biped_controller.fmu")), opts)
+        .expect("load the FMUs (run `cargo xtask fmu`)");
     sim.initialize(Some(WALKING_GAIT_X0.as_slice())).expect("initialise");
     let n = (seconds / 1e-3).round() as u64;
     let start = std::time::Instant::now();

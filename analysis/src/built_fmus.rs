@@ -23,7 +23,9 @@ pub fn fmu_dir() -> Option<&'static Path> {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         match Command::new(&cargo).args(["xtask", "fmu"]).current_dir(workspace_root()).status() {
             Err(e) => {
-                eprintln!("SKIPPED: cannot run `{cargo} xtask fmu` ({e}); set BIPED_FMU_DIR to a directory with the FMUs");
+                eprintln!(
+                    "SKIPPED: cannot run `{cargo} xtask fmu` ({e}); set BIPED_FMU_DIR to a directory with the FMUs"
+                );
                 None
             }
             Ok(s) => {

@@ -70,7 +70,13 @@ impl ReturnMap for CoSimMap {
                         xn[i] = c.plant_real(&format!("qc[{}]", i + 1))?;
                         xn[i + 6] = c.plant_real(&format!("qdc[{}]", i + 1))?;
                     }
-                    return Ok(Crossing { x: xn, period: tc, step_length: c.plant_real("step_length")?, t_foot_rotation, t_knee_strike });
+                    return Ok(Crossing {
+                        x: xn,
+                        period: tc,
+                        step_length: c.plant_real("step_length")?,
+                        t_foot_rotation,
+                        t_knee_strike,
+                    });
                 }
             }
             if c.time() > self.max_time {

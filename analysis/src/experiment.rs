@@ -25,15 +25,16 @@ use controller::{ControllerParams, WalkingController};
 use plant::Params;
 use serde::Serialize;
 
-use cosim::Recording;
 use crate::hybrid_loop::{run_zoh, Hybrid, LoopRun, PdOnly, ZohLaw};
+use cosim::Recording;
 
 /// Section 4.2's initial state, "the legs close to the normal to the ground surface and the feet
 /// parallel to it", zero rates: `q1 = pi`, `q2 = -1.3` (the printed `+1.3` is a sign typo, see
 /// the notes), `q3 = -0.6`, and the printed `q4 = -3.68`, `q6 = 1.84` taken exactly as what they
 /// round: `q4 = -2 (pi - 1.3)` (legs symmetric about the normal) and `q6 = pi - 1.3` (swing foot
 /// flat). As printed, the swing heel would start 0.68 mm below the ground.
-pub const ZERO_VELOCITY_X0: [f64; 12] = [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+pub const ZERO_VELOCITY_X0: [f64; 12] =
+    [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
 
 /// A post-collision state within this (max-norm, rad and rad/s) of the fixed point is on the cycle.
 pub const ON_CYCLE_TOL: f64 = 1e-2;
@@ -104,7 +105,10 @@ impl Setup {
         let cycle = LimitCycleSamples::from_json(cycle).map_err(|e| e.to_string())?;
         let plant = plant::Params::walking_preset();
         if (cycle.slope - plant.phi).abs() > 1e-12 {
-            return Err(format!("the limit-cycle samples are for slope {} rad, the plant's is {}", cycle.slope, plant.phi));
+            return Err(format!(
+                "the limit-cycle samples are for slope {} rad, the plant's is {}",
+                cycle.slope, plant.phi
+            ));
         }
         Ok(Setup {
             plant,
@@ -125,7 +129,8 @@ impl Setup {
 
     fn law(&self, hybrid: bool) -> Box<dyn ZohLaw> {
         if hybrid {
-            let law = HybridController::new(self.controller.clone(), self.hybrid, self.gains.clone(), self.cycle.clone());
+            let law =
+                HybridController::new(self.controller.clone(), self.hybrid, self.gains.clone(), self.cycle.clone());
             Box::new(Hybrid { law, state: SupervisorState::default() })
         } else {
             Box::new(PdOnly { law: WalkingController::new(self.controller.clone()), cycle: self.cycle.clone() })
@@ -133,9 +138,26 @@ impl Setup {
     }
 
     /// One run from `x0` with disturbance `d`.
-    pub fn run(&self, hybrid: bool, x0: &[f64; 12], d: &dyn Fn(f64) -> [f64; 6], record: bool) -> Result<(Outcome, LoopRun), String> {
+    pub fn run(
+        &self,
+        hybrid: bool,
+        x0: &[f64; 12],
+        d: &dyn Fn(f64) -> [f64; 6],
+        record: bool,
+    ) -> Result<(Outcome, LoopRun), String> {
         let mut law = self.law(hybrid);
-        let run = run_zoh(&self.plant, law.as_mut(), x0, self.n_steps, f64::INFINITY, self.dt, self.tol, d, record, self.hybrid.c)?;
+        let run = run_zoh(
+            &self.plant,
+            law.as_mut(),
+            x0,
+            self.n_steps,
+            f64::INFINITY,
+            self.dt,
+            self.tol,
+            d,
+            record,
+            self.hybrid.c,
+        )?;
         Ok((Outcome::of(&run, &self.fixed_point(), self.n_steps), run))
     }
 }
@@ -170,7 +192,8 @@ pub struct Outcome {
 
 impl Outcome {
     fn of(run: &LoopRun, x_star: &[f64; 12], n_steps: usize) -> Outcome {
-        let step_errors: Vec<f64> = run.records.iter().map(|r| (0..12).map(|i| (r.x[i] - x_star[i]).abs()).fold(0.0, f64::max)).collect();
+        let step_errors: Vec<f64> =
+            run.records.iter().map(|r| (0..12).map(|i| (r.x[i] - x_star[i]).abs()).fold(0.0, f64::max)).collect();
         let steps = run.records.len();
         let fallen = run.failure.is_some();
         let on = |e: &f64| *e < ON_CYCLE_TOL;
@@ -264,7 +287,8 @@ pub fn basin(s: &Setup, amplitudes: &[f64], directions: &[[f64; 12]]) -> Result<
 
 /// A recording of a run for [`crate::plot::write_plots`].
 pub fn recording(run: &LoopRun) -> Recording {
-    let mut names: Vec<String> = (1..=6).map(|i| format!("q[{i}]")).chain((1..=6).map(|i| format!("qd[{i}]"))).collect();
+    let mut names: Vec<String> =
+        (1..=6).map(|i| format!("q[{i}]")).chain((1..=6).map(|i| format!("qd[{i}]"))).collect();
     names.extend(["step", "phase", "mode", "distance"].map(String::from));
     let mut rec = Recording::new(names);
     for s in &run.samples {

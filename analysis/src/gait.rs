@@ -9,15 +9,16 @@ use plant::{AdvanceToEvent, Biped, EventKind, Params, WALKING_GAIT_X0};
 use serde::Serialize;
 
 /// The notes' fixed point of the reference gait (`K0 = -35`, `KM = 50`, torso 1.75 rad).
-pub const NOTES_FIXED_POINT: [f64; 12] = [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
+pub const NOTES_FIXED_POINT: [f64; 12] =
+    [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
 
 /// The paper's printed limit-cycle state at 3 degrees (section 4).
-pub const PAPER_FIXED_POINT: [f64; 12] = [std::f64::consts::PI, -1.30, -0.55, -3.89, 0.0, 1.52, 0.0, -1.22, 2.09, 0.34, 0.34, -1.33];
+pub const PAPER_FIXED_POINT: [f64; 12] =
+    [std::f64::consts::PI, -1.30, -0.55, -3.89, 0.0, 1.52, 0.0, -1.22, 2.09, 0.34, 0.34, -1.33];
 
 /// Integrator tolerance of the limit-cycle searches (the map's numerical noise must stay well
 /// below the Newton tolerance and the finite-difference step).
 pub const MAP_TOL: f64 = 1e-11;
-
 
 /// Newton options used for the gait searches.
 pub fn gait_newton() -> NewtonOptions {
@@ -25,7 +26,12 @@ pub fn gait_newton() -> NewtonOptions {
 }
 
 /// The in-process limit cycle at 3 degrees from `x0`.
-pub fn find_gait(plant: &Params, ctrl: &ControllerParams, x0: [f64; 12], opts: &NewtonOptions) -> Result<LimitCycle, String> {
+pub fn find_gait(
+    plant: &Params,
+    ctrl: &ControllerParams,
+    x0: [f64; 12],
+    opts: &NewtonOptions,
+) -> Result<LimitCycle, String> {
     let mut map = InProcessMap::new(plant.clone(), ctrl.clone(), MAP_TOL);
     find_limit_cycle(&mut map, x0, opts)
 }
@@ -166,7 +172,11 @@ impl GaitParams {
     pub const PAPER: GaitParams = GaitParams { k0: -10.0, km: 30.0, torso: 80.0 * std::f64::consts::PI / 180.0 };
 
     pub fn lerp(a: &GaitParams, b: &GaitParams, s: f64) -> GaitParams {
-        GaitParams { k0: a.k0 + s * (b.k0 - a.k0), km: a.km + s * (b.km - a.km), torso: a.torso + s * (b.torso - a.torso) }
+        GaitParams {
+            k0: a.k0 + s * (b.k0 - a.k0),
+            km: a.km + s * (b.km - a.km),
+            torso: a.torso + s * (b.torso - a.torso),
+        }
     }
 
     pub fn plant(&self) -> Params {
@@ -208,7 +218,9 @@ pub struct Continuation {
 impl Continuation {
     /// The last stable point (max |eig| < 1) with a positive swing clearance.
     pub fn last_stable(&self) -> Option<&ContinuationPoint> {
-        self.points.iter().rev().find(|p| p.max_abs_eigenvalue < 1.0 && p.geometry.failure.is_none() && p.geometry.min_swing_clearance > 0.0)
+        self.points.iter().rev().find(|p| {
+            p.max_abs_eigenvalue < 1.0 && p.geometry.failure.is_none() && p.geometry.min_swing_clearance > 0.0
+        })
     }
 }
 
@@ -310,8 +322,10 @@ pub struct SlopeResult {
 pub fn slope_walk(phi_deg: f64, compensation: bool, n_steps: usize) -> SlopeResult {
     let phi = phi_deg.to_radians();
     let plant = Params { phi, ..Params::walking_preset() };
-    let ctrl = ControllerParams { phi: if compensation { phi } else { 3f64.to_radians() }, ..ControllerParams::default() };
-    let w: Result<WalkSummary, String> = simulate_inprocess(&plant, &ctrl, &WALKING_GAIT_X0, n_steps, crate::inprocess::WALK_TOL);
+    let ctrl =
+        ControllerParams { phi: if compensation { phi } else { 3f64.to_radians() }, ..ControllerParams::default() };
+    let w: Result<WalkSummary, String> =
+        simulate_inprocess(&plant, &ctrl, &WALKING_GAIT_X0, n_steps, crate::inprocess::WALK_TOL);
     match w {
         Ok(w) => {
             let n = w.records.len();
@@ -330,7 +344,15 @@ pub fn slope_walk(phi_deg: f64, compensation: bool, n_steps: usize) -> SlopeResu
                 last_step_change: change,
             }
         }
-        Err(e) => SlopeResult { phi_deg, compensation, steps: 0, failure: Some(e), last_period: None, last_step_length: None, last_step_change: None },
+        Err(e) => SlopeResult {
+            phi_deg,
+            compensation,
+            steps: 0,
+            failure: Some(e),
+            last_period: None,
+            last_step_length: None,
+            last_step_change: None,
+        },
     }
 }
 
@@ -364,8 +386,16 @@ pub fn zoh_study(dts: &[f64]) -> Result<(Crossing, Vec<ZohResult>), String> {
         let mut m = ZohMap { plant: Params::walking_preset(), ctrl: ControllerParams::default(), tol: MAP_TOL, dt };
         let z = m.map(&WALKING_GAIT_X0)?;
         let d_state = (0..12).map(|i| (z.x[i] - c.x[i]).abs()).fold(0.0, f64::max);
-        let (fpd, me, fe) = match find_limit_cycle(&mut m, WALKING_GAIT_X0, &NewtonOptions { accuracy_check: false, fd_step: 1e-6, tol: 1e-9, ..Default::default() }) {
-            Ok(lc) => (Some((0..12).map(|i| (lc.fixed_point[i] - WALKING_GAIT_X0[i]).abs()).fold(0.0, f64::max)), Some(lc.max_abs_eigenvalue), None),
+        let (fpd, me, fe) = match find_limit_cycle(
+            &mut m,
+            WALKING_GAIT_X0,
+            &NewtonOptions { accuracy_check: false, fd_step: 1e-6, tol: 1e-9, ..Default::default() },
+        ) {
+            Ok(lc) => (
+                Some((0..12).map(|i| (lc.fixed_point[i] - WALKING_GAIT_X0[i]).abs()).fold(0.0, f64::max)),
+                Some(lc.max_abs_eigenvalue),
+                None,
+            ),
             Err(e) => (None, None, Some(e)),
         };
         out.push(ZohResult {

@@ -109,7 +109,15 @@ pub fn run_zoh(
     c: f64,
 ) -> Result<LoopRun, String> {
     let mut b = new_biped(plant, x0, tol)?;
-    let mut run = LoopRun { records: Vec::new(), failure: None, t_end: 0.0, samples: Vec::new(), hinf_time: 0.0, hinf_starts: Vec::new(), left_basin_at: None };
+    let mut run = LoopRun {
+        records: Vec::new(),
+        failure: None,
+        t_end: 0.0,
+        samples: Vec::new(),
+        hinf_time: 0.0,
+        hinf_starts: Vec::new(),
+        left_basin_at: None,
+    };
     let mut ev = StepEvents::start(&b);
     let mut step = 0i32;
     let mut k = 0u64;
@@ -130,7 +138,17 @@ pub fn run_zoh(
             run.left_basin_at = Some(t);
         }
         if record {
-            run.samples.push(LoopSample { t, q, qd, tau: ctl.tau, d: disturbance(t), mode: ctl.mode, distance: ctl.distance, phase, step });
+            run.samples.push(LoopSample {
+                t,
+                q,
+                qd,
+                tau: ctl.tau,
+                d: disturbance(t),
+                mode: ctl.mode,
+                distance: ctl.distance,
+                phase,
+                step,
+            });
         }
         k += 1;
         let t_next = k as f64 * dt;
@@ -167,7 +185,13 @@ pub fn run_zoh(
 /// One step of the limit cycle sampled every `dt` from its fixed point `x0` with the continuous
 /// in-process loop of the PD + gravity-compensation law, and the state just before its knee
 /// strike (located by the integrator's event search).
-pub fn cycle_samples(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12], dt: f64, tol: f64) -> Result<LimitCycleSamples, String> {
+pub fn cycle_samples(
+    plant: &Params,
+    ctrl: &ControllerParams,
+    x0: &[f64; 12],
+    dt: f64,
+    tol: f64,
+) -> Result<LimitCycleSamples, String> {
     let law = WalkingController::new(ctrl.clone());
     // First pass: the step's events.
     let mut b = new_biped(plant, x0, tol)?;
@@ -181,7 +205,13 @@ pub fn cycle_samples(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12], dt
     let mut b = new_biped(plant, x0, tol)?;
     let sample = |b: &Biped| {
         let tau = law.torques(&b.state.q, &b.state.qd, b.phase());
-        CycleSample { t: b.state.t, q: b.state.q, qd: b.state.qd, qdd: b.accelerations(&tau, &[0.0; 6]), phase: b.phase() }
+        CycleSample {
+            t: b.state.t,
+            q: b.state.q,
+            qd: b.state.qd,
+            qdd: b.accelerations(&tau, &[0.0; 6]),
+            phase: b.phase(),
+        }
     };
     let mut samples = Vec::new();
     let advance_to = |b: &mut Biped, t_end: f64| -> Result<(), String> {
@@ -189,7 +219,9 @@ pub fn cycle_samples(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12], dt
             let phase = b.phase();
             let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
             match b.advance_to_event(t_end, &mut input) {
-                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => return Err("collision before the end of the samples".into()),
+                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
+                    return Err("collision before the end of the samples".into())
+                }
                 Ok(AdvanceToEvent::Event(_) | AdvanceToEvent::Reached) => {}
                 Ok(AdvanceToEvent::Stuck { t, reason }) => return Err(StepError::Stuck { t, reason }.to_string()),
                 Err(f) => return Err(f.describe().into()),

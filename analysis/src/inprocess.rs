@@ -130,7 +130,13 @@ pub(crate) fn step_continuous(b: &mut Biped, law: &Law) -> Result<StepRecord, St
 /// Advances the zero-order-hold loop (communication step `dt`, grid `t_k = k dt`) until a
 /// communication step that contains a ground collision has been started; returns the collision's
 /// record (the state right after it). `hold` carries the torque held over the current step.
-fn step_zoh(b: &mut Biped, law: &Law, dt: f64, k: &mut u64, hold: &mut Option<(f64, [f64; 6])>) -> Result<StepRecord, StepError> {
+fn step_zoh(
+    b: &mut Biped,
+    law: &Law,
+    dt: f64,
+    k: &mut u64,
+    hold: &mut Option<(f64, [f64; 6])>,
+) -> Result<StepRecord, StepError> {
     let mut ev = StepEvents::start(b);
     let t_max = b.state.t + MAX_STEP_TIME;
     loop {
@@ -163,7 +169,8 @@ fn step_zoh(b: &mut Biped, law: &Law, dt: f64, k: &mut u64, hold: &mut Option<(f
 
 pub(crate) fn new_biped(plant: &Params, x: &[f64; 12], tol: f64) -> Result<Biped, StepError> {
     let (q, qd) = split(x);
-    let mut b = Biped::new(plant.clone(), q, qd, tol).map_err(|e| StepError::Invalid(format!("initial state rejected: {}: {}", e.name, e.message)))?;
+    let mut b = Biped::new(plant.clone(), q, qd, tol)
+        .map_err(|e| StepError::Invalid(format!("initial state rejected: {}: {}", e.name, e.message)))?;
     b.drain_events();
     Ok(b)
 }
@@ -184,7 +191,13 @@ impl InProcessMap {
 }
 
 fn crossing(r: StepRecord) -> Crossing {
-    Crossing { x: r.x, period: r.period, step_length: r.step_length, t_foot_rotation: r.t_foot_rotation, t_knee_strike: r.t_knee_strike }
+    Crossing {
+        x: r.x,
+        period: r.period,
+        step_length: r.step_length,
+        t_foot_rotation: r.t_foot_rotation,
+        t_knee_strike: r.t_knee_strike,
+    }
 }
 
 impl ReturnMap for InProcessMap {
@@ -221,7 +234,13 @@ impl ReturnMap for ZohMap {
     }
 }
 
-fn walk(plant: &Params, x0: &[f64; 12], tol: f64, n_steps: usize, mut step: impl FnMut(&mut Biped) -> Result<StepRecord, StepError>) -> Result<WalkSummary, String> {
+fn walk(
+    plant: &Params,
+    x0: &[f64; 12],
+    tol: f64,
+    n_steps: usize,
+    mut step: impl FnMut(&mut Biped) -> Result<StepRecord, StepError>,
+) -> Result<WalkSummary, String> {
     let mut b = new_biped(plant, x0, tol)?;
     let mut records = Vec::with_capacity(n_steps);
     let mut failure = None;
@@ -239,7 +258,13 @@ fn walk(plant: &Params, x0: &[f64; 12], tol: f64, n_steps: usize, mut step: impl
 }
 
 /// Walks up to `n_steps` steps with the continuous in-process loop from `x0`.
-pub fn simulate_inprocess(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12], n_steps: usize, tol: f64) -> Result<WalkSummary, String> {
+pub fn simulate_inprocess(
+    plant: &Params,
+    ctrl: &ControllerParams,
+    x0: &[f64; 12],
+    n_steps: usize,
+    tol: f64,
+) -> Result<WalkSummary, String> {
     let law = Law::new(ctrl.clone());
     walk(plant, x0, tol, n_steps, |b| step_continuous(b, &law))
 }
@@ -247,7 +272,14 @@ pub fn simulate_inprocess(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12
 /// Walks up to `n_steps` steps with the zero-order-hold loop (communication step `dt`) from `x0`.
 /// The grid `t_k = k dt` runs on through the collisions (as in a co-simulation): the torque held
 /// across a collision was computed before it.
-pub fn simulate_zoh(plant: &Params, ctrl: &ControllerParams, x0: &[f64; 12], n_steps: usize, tol: f64, dt: f64) -> Result<WalkSummary, String> {
+pub fn simulate_zoh(
+    plant: &Params,
+    ctrl: &ControllerParams,
+    x0: &[f64; 12],
+    n_steps: usize,
+    tol: f64,
+    dt: f64,
+) -> Result<WalkSummary, String> {
     let law = Law::new(ctrl.clone());
     let mut k = 0;
     let mut hold = None;

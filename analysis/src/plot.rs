@@ -76,7 +76,9 @@ fn joints(path: &Path, rec: &Recording) -> Result<(), String> {
     root.fill(&WHITE).map_err(err(path))?;
     let areas = root.split_evenly((2, 1));
     let (t0, t1) = (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0).max(1e-9));
-    for (k, (series, title, unit)) in [(&q, "joint positions q[i]", "rad"), (&qd, "joint velocities qd[i]", "rad/s")].into_iter().enumerate() {
+    for (k, (series, title, unit)) in
+        [(&q, "joint positions q[i]", "rad"), (&qd, "joint velocities qd[i]", "rad/s")].into_iter().enumerate()
+    {
         let refs: Vec<&[f64]> = series.iter().map(|v| v.as_slice()).collect();
         let (lo, hi) = range(&refs);
         let mut chart = ChartBuilder::on(&areas[k])
@@ -91,13 +93,20 @@ fn joints(path: &Path, rec: &Recording) -> Result<(), String> {
             let c = Palette99::pick(i).to_rgba();
             let name = if k == 0 { format!("q[{}]", i + 1) } else { format!("qd[{}]", i + 1) };
             for (m, r) in pieces(rec).into_iter().enumerate() {
-                let a = chart.draw_series(LineSeries::new(r.map(|j| (t[j], v[j])), c.stroke_width(1))).map_err(err(path))?;
+                let a = chart
+                    .draw_series(LineSeries::new(r.map(|j| (t[j], v[j])), c.stroke_width(1)))
+                    .map_err(err(path))?;
                 if m == 0 {
                     a.label(name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
                 }
             }
         }
-        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err(path))?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err(path))?;
     }
     root.present().map_err(err(path))
 }
@@ -118,7 +127,12 @@ fn phase_planes(path: &Path, rec: &Recording) -> Result<(), String> {
             .y_label_area_size(45)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err(path))?;
-        chart.configure_mesh().x_desc(format!("q[{i}] (rad)")).y_desc(format!("qd[{i}] (rad/s)")).draw().map_err(err(path))?;
+        chart
+            .configure_mesh()
+            .x_desc(format!("q[{i}] (rad)"))
+            .y_desc(format!("qd[{i}] (rad/s)"))
+            .draw()
+            .map_err(err(path))?;
         for r in pieces(rec) {
             chart.draw_series(LineSeries::new(r.map(|j| (q[j], qd[j])), BLUE.stroke_width(1))).map_err(err(path))?;
         }
@@ -144,11 +158,14 @@ pub fn last_step_rows(rec: &Recording) -> Option<(usize, usize)> {
 
 fn stick(path: &Path, rec: &Recording, params: &Params) -> Result<(), String> {
     let (a, b) = last_step_rows(rec).ok_or_else(|| "plot: empty recording".to_string())?;
-    let qi: Vec<usize> = (1..=6).map(|i| rec.column_index(&format!("q[{i}]")).ok_or(format!("plot: no q[{i}]"))).collect::<Result<_, _>>()?;
+    let qi: Vec<usize> = (1..=6)
+        .map(|i| rec.column_index(&format!("q[{i}]")).ok_or(format!("plot: no q[{i}]")))
+        .collect::<Result<_, _>>()?;
     let toe = rec.column_index("toe_y");
     let ti = rec.column_index("time").ok_or("plot: no time")?;
     let n_poses = 8usize;
-    let picks: Vec<usize> = (0..n_poses).map(|k| a + ((b - a) as f64 * k as f64 / (n_poses - 1) as f64).round() as usize).collect();
+    let picks: Vec<usize> =
+        (0..n_poses).map(|k| a + ((b - a) as f64 * k as f64 / (n_poses - 1) as f64).round() as usize).collect();
     let chain = [
         (BodyPoint::StanceToe, BodyPoint::StanceHeel),
         (BodyPoint::StanceHeel, BodyPoint::Hip),

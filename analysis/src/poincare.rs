@@ -160,7 +160,16 @@ pub struct NewtonOptions {
 
 impl Default for NewtonOptions {
     fn default() -> Self {
-        NewtonOptions { fd_step: 1e-6, tol: 1e-10, max_iter: 30, damping: 1.0, max_step: 0.2, max_halvings: 12, accuracy_check: true, verbose: false }
+        NewtonOptions {
+            fd_step: 1e-6,
+            tol: 1e-10,
+            max_iter: 30,
+            damping: 1.0,
+            max_step: 0.2,
+            max_halvings: 12,
+            accuracy_check: true,
+            verbose: false,
+        }
     }
 }
 
@@ -276,7 +285,10 @@ pub fn find_limit_cycle(map: &mut dyn ReturnMap, x0: [f64; 12], opts: &NewtonOpt
             lam *= 0.5;
         }
         if opts.verbose {
-            eprintln!("newton it {it}: step factor {lam:.3e}, |dx| {n:.3e}, residual {res:.3e}, period {:.6}", cross.period);
+            eprintln!(
+                "newton it {it}: step factor {lam:.3e}, |dx| {n:.3e}, residual {res:.3e}, period {:.6}",
+                cross.period
+            );
         }
         if !accepted {
             return Err(format!("Newton line search failed at iteration {it} (residual {res:.3e}): {last_err}"));
@@ -327,7 +339,13 @@ mod tests {
             let mut y = xs + self.a * d;
             y[1] += 0.3 * d[0] * d[0];
             let yr: [f64; NR] = y.into();
-            Ok(Crossing { x: self.sec.rebuild(&yr).map_err(StepError::Invalid)?, period: 1.0, step_length: 0.4, t_foot_rotation: Some(0.2), t_knee_strike: Some(0.9) })
+            Ok(Crossing {
+                x: self.sec.rebuild(&yr).map_err(StepError::Invalid)?,
+                period: 1.0,
+                step_length: 0.4,
+                t_foot_rotation: Some(0.2),
+                t_knee_strike: Some(0.9),
+            })
         }
     }
 
@@ -352,7 +370,8 @@ mod tests {
         }
         let a = t * d * t.try_inverse().unwrap();
         let xs = [3.138164, -1.436360, 0.106832, -3.669784, -0.955289, 0.998408, 0.127856, -0.707675];
-        let mut ev: Vec<(f64, f64)> = vec![(0.9, 0.0), (0.6, 0.3), (0.6, -0.3), (-0.5, 0.0), (0.2, 0.0), (0.1, 0.0), (-0.05, 0.0), (0.0, 0.0)];
+        let mut ev: Vec<(f64, f64)> =
+            vec![(0.9, 0.0), (0.6, 0.3), (0.6, -0.3), (-0.5, 0.0), (0.2, 0.0), (0.1, 0.0), (-0.05, 0.0), (0.0, 0.0)];
         ev.sort_by(|a, b| b.0.hypot(b.1).partial_cmp(&a.0.hypot(a.1)).unwrap());
         (Toy { sec: Section::from_params(&Params::default()), xs, a }, ev)
     }
@@ -360,7 +379,9 @@ mod tests {
     #[test]
     fn section_rebuild_puts_the_swing_toe_on_the_ground() {
         let sec = Section::from_params(&Params::default());
-        let x = [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
+        let x = [
+            3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675,
+        ];
         let y = sec.project(&x).unwrap();
         assert!(sec.swing_toe_height(&y).abs() < 1e-14);
         assert!((y[5] - x[5]).abs() < 1e-5, "q6 {} vs {}", y[5], x[5]);

@@ -95,8 +95,10 @@ pub fn simulate(cosim: &mut CoSim, stop: f64, mut rec: Option<&mut Recording>) -
     let t_end = cosim.time();
     let hip_y_end = cosim.plant_real("hip_y")?;
     let dur = t_end - t_start;
-    let period_mean = (step_times.len() >= 2).then(|| (step_times[step_times.len() - 1] - step_times[0]) / (step_times.len() - 1) as f64);
-    let step_length_mean = (!step_lengths.is_empty()).then(|| step_lengths.iter().sum::<f64>() / step_lengths.len() as f64);
+    let period_mean = (step_times.len() >= 2)
+        .then(|| (step_times[step_times.len() - 1] - step_times[0]) / (step_times.len() - 1) as f64);
+    let step_length_mean =
+        (!step_lengths.is_empty()).then(|| step_lengths.iter().sum::<f64>() / step_lengths.len() as f64);
     let mean_speed_steps = step_times.last().map(|&t| step_lengths.iter().sum::<f64>() / (t - t_start));
     Ok(Summary {
         steps: cosim.plant_integer("step")?,

@@ -50,7 +50,9 @@ fn controller() -> Option<PathBuf> {
 }
 
 fn states(c: &CoSim) -> Vec<f64> {
-    (1..=6).flat_map(|i| [c.plant_real(&format!("q[{i}]")).unwrap(), c.plant_real(&format!("qd[{i}]")).unwrap()]).collect()
+    (1..=6)
+        .flat_map(|i| [c.plant_real(&format!("q[{i}]")).unwrap(), c.plant_real(&format!("qd[{i}]")).unwrap()])
+        .collect()
 }
 
 #[test]
@@ -114,7 +116,11 @@ fn plant_alone_terminates_with_the_located_time() {
     // Stepping on after the end repeats the termination instead of failing.
     assert!(matches!(s.step().unwrap(), StepStatus::Terminated { .. }));
     assert!(s.plant_real("nonexistent").unwrap_err().to_string().contains("nonexistent"));
-    assert!(CoSim::new(&p, None, CoSimOptions { plant_start: vec![("nope".into(), 1.0)], ..biped_options() }).err().unwrap().to_string().contains("nope"));
+    assert!(CoSim::new(&p, None, CoSimOptions { plant_start: vec![("nope".into(), 1.0)], ..biped_options() })
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("nope"));
 }
 
 #[test]
@@ -159,11 +165,17 @@ fn hybrid_law_through_the_fmus_matches_the_in_process_loop() {
     sim.initialize(Some(x0.as_slice())).unwrap();
     let s = analysis::experiment::Setup::builtin().unwrap();
     let mut law = analysis::hybrid_loop::Hybrid {
-        law: controller::hybrid::HybridController::new(s.controller.clone(), s.hybrid, s.gains.clone(), s.cycle.clone()),
+        law: controller::hybrid::HybridController::new(
+            s.controller.clone(),
+            s.hybrid,
+            s.gains.clone(),
+            s.cycle.clone(),
+        ),
         state: Default::default(),
     };
     let none = |_t: f64| [0.0; 6];
-    let run = analysis::hybrid_loop::run_zoh(&s.plant, &mut law, &x0, 100, 0.5, 1e-3, s.tol, &none, true, s.hybrid.c).unwrap();
+    let run = analysis::hybrid_loop::run_zoh(&s.plant, &mut law, &x0, 100, 0.5, 1e-3, s.tol, &none, true, s.hybrid.c)
+        .unwrap();
     let mut worst: f64 = 0.0;
     let mut modes = 0;
     for smp in &run.samples {
@@ -201,12 +213,18 @@ fn eight_instances_on_two_threads_match_serial_runs_bit_for_bit() {
         sim.initialize(Some(start(i).as_slice())).unwrap();
         sim
     };
-    let sample = |sim: &CoSim| -> Vec<u64> { (1..=6).map(|j| sim.plant_real(&format!("q[{j}]")).unwrap().to_bits()).collect() };
+    let sample =
+        |sim: &CoSim| -> Vec<u64> { (1..=6).map(|j| sim.plant_real(&format!("q[{j}]")).unwrap().to_bits()).collect() };
     // Serial: one instance at a time.
     let serial: Vec<Vec<Vec<u64>>> = (0..N)
         .map(|i| {
             let mut sim = make(i);
-            (0..STEPS).map(|_| { assert_eq!(sim.step().unwrap(), StepStatus::Ok); sample(&sim) }).collect()
+            (0..STEPS)
+                .map(|_| {
+                    assert_eq!(sim.step().unwrap(), StepStatus::Ok);
+                    sample(&sim)
+                })
+                .collect()
         })
         .collect();
     // Two threads, four instances each, stepped in turn.
@@ -326,14 +344,22 @@ fn random_call_sequences_never_crash() {
         let reals: Vec<u32> = md.variables.iter().filter(|v| v.ty == VarType::Real).map(|v| v.vr).collect();
         let ints: Vec<u32> = md.variables.iter().filter(|v| v.ty == VarType::Integer).map(|v| v.vr).collect();
         let mut rng = Rng(seed);
-        let new = |rng: &mut Rng| Instance::new(lib.clone(), "fuzz", &md.guid, Some(&x.resource_uri()), rng.below(2) == 0).unwrap();
+        let new = |rng: &mut Rng| {
+            Instance::new(lib.clone(), "fuzz", &md.guid, Some(&x.resource_uri()), rng.below(2) == 0).unwrap()
+        };
         let mut inst = new(&mut rng);
         let mut states: Vec<FmuState> = Vec::new();
         let mut t = 0.0;
         let (mut ok, mut refused) = (0u64, 0u64);
         let mut count = |st: Status| if st.is_ok() { ok += 1 } else { refused += 1 };
         for _ in 0..50_000 {
-            let vr = |rng: &mut Rng, vs: &[u32]| if rng.below(10) == 0 { 1_000_000 + rng.below(5) as u32 } else { vs[rng.below(vs.len() as u64) as usize] };
+            let vr = |rng: &mut Rng, vs: &[u32]| {
+                if rng.below(10) == 0 {
+                    1_000_000 + rng.below(5) as u32
+                } else {
+                    vs[rng.below(vs.len() as u64) as usize]
+                }
+            };
             match rng.below(20) {
                 0 => count(inst.setup_experiment(None, 0.0, if rng.below(2) == 0 { Some(rng.real()) } else { None })),
                 1 => count(inst.enter_initialization_mode()),
@@ -421,4 +447,3 @@ fn random_call_sequences_never_crash() {
         eprintln!("{}: 50000 calls, {ok} succeeded, {refused} refused", fmu.display());
     }
 }
-

@@ -2,17 +2,21 @@
 //! 1 ms). These assert what this model does (docs/results.md, section "Hybrid controller"), which
 //! differs from the paper in places; each difference is explained there.
 
-use controller::hybrid::ReferenceKind;
-use analysis::experiment::{basin, basin_directions, disturbance, zero_velocity, Eq28, Setup, BASIN_AMPLITUDES, EQ28_AMPLITUDE};
+use analysis::experiment::{
+    basin, basin_directions, disturbance, zero_velocity, Eq28, Setup, BASIN_AMPLITUDES, EQ28_AMPLITUDE,
+};
 use analysis::gait::MAP_TOL;
+use analysis::hybrid_loop::cycle_samples;
+use controller::hybrid::ReferenceKind;
 use controller::ControllerParams;
 use plant::Params;
-use analysis::hybrid_loop::cycle_samples;
 
 #[test]
 fn committed_cycle_samples_are_those_of_the_gait() {
     let s = Setup::builtin().unwrap();
-    let fresh = cycle_samples(&Params::walking_preset(), &ControllerParams::default(), &plant::WALKING_GAIT_X0, 0.005, MAP_TOL).unwrap();
+    let fresh =
+        cycle_samples(&Params::walking_preset(), &ControllerParams::default(), &plant::WALKING_GAIT_X0, 0.005, MAP_TOL)
+            .unwrap();
     let c = &s.cycle;
     assert_eq!(c.samples.len(), fresh.samples.len());
     assert!((c.knee_strike.t - fresh.knee_strike.t).abs() < 1e-9);

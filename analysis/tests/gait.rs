@@ -30,7 +30,8 @@ fn limit_cycle_at_3deg_converges_and_is_stable() {
 
 #[test]
 fn closed_loop_walks_50_steps_at_3deg() {
-    let w = simulate_inprocess(&Params::walking_preset(), &ControllerParams::default(), &WALKING_GAIT_X0, 50, WALK_TOL).unwrap();
+    let w = simulate_inprocess(&Params::walking_preset(), &ControllerParams::default(), &WALKING_GAIT_X0, 50, WALK_TOL)
+        .unwrap();
     assert_eq!(w.steps, 50, "failure {:?}", w.failure);
     assert!(w.failure.is_none());
     let last = w.records.last().unwrap();
@@ -43,7 +44,9 @@ fn zoh_loop_converges_to_the_continuous_loop() {
     let mut cont = InProcessMap::new(Params::walking_preset(), ControllerParams::default(), MAP_TOL);
     let c = cont.map(&WALKING_GAIT_X0).unwrap();
     let err = |dt: f64| {
-        let z = ZohMap { plant: Params::walking_preset(), ctrl: ControllerParams::default(), tol: MAP_TOL, dt }.map(&WALKING_GAIT_X0).unwrap();
+        let z = ZohMap { plant: Params::walking_preset(), ctrl: ControllerParams::default(), tol: MAP_TOL, dt }
+            .map(&WALKING_GAIT_X0)
+            .unwrap();
         ((z.t_knee_strike.unwrap() - c.t_knee_strike.unwrap()).abs(), (z.period - c.period).abs())
     };
     let (k1, p1) = err(1e-3);
@@ -52,7 +55,8 @@ fn zoh_loop_converges_to_the_continuous_loop() {
     // first order: a 10x smaller step gives about 10x smaller event-time errors
     assert!(k1 / k01 > 5.0 && p1 / p01 > 5.0, "ratios {} {}", k1 / k01, p1 / p01);
     // and the ZOH loop walks too
-    let w = simulate_zoh(&Params::walking_preset(), &ControllerParams::default(), &WALKING_GAIT_X0, 10, WALK_TOL, 1e-4).unwrap();
+    let w = simulate_zoh(&Params::walking_preset(), &ControllerParams::default(), &WALKING_GAIT_X0, 10, WALK_TOL, 1e-4)
+        .unwrap();
     assert_eq!(w.steps, 10, "{:?}", w.failure);
 }
 
@@ -77,7 +81,10 @@ fn report_gait_3deg() {
     let pp = GaitParams::PAPER;
     let mut pm = InProcessMap::new(pp.plant(), pp.controller(), MAP_TOL);
     println!("one step from it (paper's K0, KM, torso 80 deg): {:?}", pm.map(&xp));
-    println!("newton at the paper's values from it: {:?}", find_gait(&pp.plant(), &pp.controller(), xp, &gait_newton()).map(|l| (l.max_abs_eigenvalue, l.period)));
+    println!(
+        "newton at the paper's values from it: {:?}",
+        find_gait(&pp.plant(), &pp.controller(), xp, &gait_newton()).map(|l| (l.max_abs_eigenvalue, l.period))
+    );
 }
 
 #[test]
@@ -88,7 +95,10 @@ fn report_geometry_and_fd() {
     for h in [1e-7, 3e-7, 1e-6, 3e-6, 1e-5, 3e-5] {
         let mut map = InProcessMap::new(Params::walking_preset(), ControllerParams::default(), MAP_TOL);
         let lc = find_limit_cycle(&mut map, WALKING_GAIT_X0, &NewtonOptions { fd_step: h, ..gait_newton() }).unwrap();
-        println!("fd {h:e}: max|eig| {:.6} acc {:.2e} res {:.2e}", lc.max_abs_eigenvalue, lc.eigenvalue_accuracy, lc.residual);
+        println!(
+            "fd {h:e}: max|eig| {:.6} acc {:.2e} res {:.2e}",
+            lc.max_abs_eigenvalue, lc.eigenvalue_accuracy, lc.residual
+        );
     }
 }
 
@@ -103,7 +113,13 @@ fn report_continuation() {
     for (name, to) in legs {
         let t0 = Instant::now();
         let c = continuation(GaitParams::NOTES, to, WALKING_GAIT_X0, 0.05, 1e-3);
-        println!("== leg {name}: {} points in {:?}; stopped: {:?}; stability lost at {:?}", c.points.len(), t0.elapsed(), c.stopped, c.stability_lost_at);
+        println!(
+            "== leg {name}: {} points in {:?}; stopped: {:?}; stability lost at {:?}",
+            c.points.len(),
+            t0.elapsed(),
+            c.stopped,
+            c.stability_lost_at
+        );
         for p in &c.points {
             println!(
                 "  s {:.4} K0 {:.3} KM {:.3} torso {:.3} deg: T {:.4} L {:.4} tk {:?} max|eig| {:.4} clear(knee) {:.4} clear(min) {:.4} th6c {:.3} q1 [{:.3},{:.3}] fail {:?}",
@@ -112,7 +128,10 @@ fn report_continuation() {
             );
         }
         if let Some(l) = c.last_stable() {
-            println!("  last stable: s {:.4} {:?} torso {:.3} deg max|eig| {:.4}", l.s, l.params, l.torso_deg, l.max_abs_eigenvalue);
+            println!(
+                "  last stable: s {:.4} {:?} torso {:.3} deg max|eig| {:.4}",
+                l.s, l.params, l.torso_deg, l.max_abs_eigenvalue
+            );
         }
     }
 }
@@ -126,7 +145,10 @@ fn report_slopes() {
         phis.sort_by(|a, b| a.partial_cmp(b).unwrap());
         for d in phis {
             let r = slope_walk(d, comp, 50);
-            println!("comp {comp} phi {d:3} deg: steps {:2} last T {:?} L {:?} change {:?} fail {:?}", r.steps, r.last_period, r.last_step_length, r.last_step_change, r.failure);
+            println!(
+                "comp {comp} phi {d:3} deg: steps {:2} last T {:?} L {:?} change {:?} fail {:?}",
+                r.steps, r.last_period, r.last_step_length, r.last_step_change, r.failure
+            );
         }
     }
 }

@@ -18,7 +18,10 @@ fn committed_gains_parse_and_verify_on_the_fine_grid() {
         let d = &g.design;
         assert!(d.verification_grid.iter().all(|&n| n >= 3 * d.grid[0]), "fine grid {:?}", d.verification_grid);
         let v = verify_hinf_design(&model, d).unwrap();
-        println!("{}: gamma {} (min {}), re-verified worst margin {:.3e} ({}), recorded {:.3e}", d.phase, d.gamma, d.gamma_min, v.worst_margin, v.worst, d.verified_worst_eigenvalue);
+        println!(
+            "{}: gamma {} (min {}), re-verified worst margin {:.3e} ({}), recorded {:.3e}",
+            d.phase, d.gamma, d.gamma_min, v.worst_margin, v.worst, d.verified_worst_eigenvalue
+        );
         assert!(v.worst_margin >= -1e-6, "{}: {v:?}", d.phase);
         assert!((v.worst_margin - d.verified_worst_eigenvalue).abs() <= 1e-9 * (1.0 + v.worst_margin.abs()));
         assert!(d.gamma_min <= d.gamma && d.gamma_min >= 1.0 - 1e-6);

@@ -1,6 +1,8 @@
 //! The `biped` command line.
 
-use crate::commands::{experiment::ExperimentArgs, limit_cycle::LimitCycleArgs, simulate::SimulateArgs, synth::SynthArgs};
+use crate::commands::{
+    experiment::ExperimentArgs, limit_cycle::LimitCycleArgs, simulate::SimulateArgs, synth::SynthArgs,
+};
 use analysis::walking::{walking_options, DEFAULT_STEP};
 use clap::{Args, Parser, Subcommand};
 use cosim::{CoSim, CoSimOptions, Side};

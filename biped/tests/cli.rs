@@ -41,7 +41,11 @@ fn biped(args: &[&str], cwd: Option<&Path>) -> (bool, String, String) {
         c.current_dir(d);
     }
     let o = c.output().expect("run biped");
-    (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 fn simulate_json(extra: &[&str]) -> Value {
@@ -107,12 +111,33 @@ fn csv_has_a_header_and_one_row_per_communication_point() {
     let d = tmp("csv");
     let csv = d.join("run.csv");
     let cpath = c.as_ref().map_or("none".to_string(), |c| c.to_str().unwrap().to_string());
-    let v = simulate_json(&["--stop", "0.5", "--plant", p.to_str().unwrap(), "--controller", &cpath, "--out", csv.to_str().unwrap()]);
+    let v = simulate_json(&[
+        "--stop",
+        "0.5",
+        "--plant",
+        p.to_str().unwrap(),
+        "--controller",
+        &cpath,
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(header[0], "time");
-    for n in ["q[1]", "qd[6]", "phase", "step", "fallen", "failure", "hip_y", "t_collision", "step_length", "qc[3]", "qdc[6]"] {
+    for n in [
+        "q[1]",
+        "qd[6]",
+        "phase",
+        "step",
+        "fallen",
+        "failure",
+        "hip_y",
+        "t_collision",
+        "step_length",
+        "qc[3]",
+        "qdc[6]",
+    ] {
         assert!(header.contains(&n), "{n} not in {header:?}");
     }
     if c.is_some() {
@@ -141,7 +166,20 @@ fn plots_are_written() {
     let d = tmp("plot");
     let cpath = c.as_ref().map_or("none".to_string(), |c| c.to_str().unwrap().to_string());
     let stop = if c.is_some() { "2.5" } else { "1" };
-    let (ok, _, err) = biped(&["simulate", "--stop", stop, "--plant", p.to_str().unwrap(), "--controller", &cpath, "--plot", d.to_str().unwrap()], None);
+    let (ok, _, err) = biped(
+        &[
+            "simulate",
+            "--stop",
+            stop,
+            "--plant",
+            p.to_str().unwrap(),
+            "--controller",
+            &cpath,
+            "--plot",
+            d.to_str().unwrap(),
+        ],
+        None,
+    );
     assert!(ok, "{err}");
     for f in ["joints.svg", "phase_planes.svg", "stick.svg"] {
         let s = std::fs::read_to_string(d.join(f)).unwrap();
@@ -169,7 +207,10 @@ fn missing_default_controller_is_a_clear_error() {
 #[test]
 fn limit_cycle_through_the_fmus_is_stable() {
     let (Some(p), Some(c)) = (plant(), controller()) else { return };
-    let (ok, out, err) = biped(&["limit-cycle", "--slope", "3", "--json", "--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()], None);
+    let (ok, out, err) = biped(
+        &["limit-cycle", "--slope", "3", "--json", "--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()],
+        None,
+    );
     assert!(ok, "{err}");
     let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"));
     let x = numbers(&v["fixed_point"]);

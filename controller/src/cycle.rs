@@ -72,7 +72,8 @@ impl LimitCycleSamples {
     /// Parse and check (version, at least two samples before the knee strike, times increasing
     /// inside `[0, period)`, finite values).
     pub fn from_json(text: &str) -> Result<LimitCycleSamples, CycleError> {
-        let c: LimitCycleSamples = serde_json::from_str(text).map_err(|e| CycleError(format!("limit-cycle file: {e}")))?;
+        let c: LimitCycleSamples =
+            serde_json::from_str(text).map_err(|e| CycleError(format!("limit-cycle file: {e}")))?;
         c.validate()?;
         Ok(c)
     }
@@ -137,7 +138,13 @@ impl LimitCycleSamples {
         let ks = &self.knee_strike;
         if tau >= ks.t {
             let dt = tau - ks.t;
-            return CycleSample { t: tau, q: std::array::from_fn(|k| ks.q[k] + ks.qd[k] * dt), qd: ks.qd, qdd: [0.0; 6], phase: ks.phase };
+            return CycleSample {
+                t: tau,
+                q: std::array::from_fn(|k| ks.q[k] + ks.qd[k] * dt),
+                qd: ks.qd,
+                qdd: [0.0; 6],
+                phase: ks.phase,
+            };
         }
         let before = &self.samples[..self.samples.partition_point(|s| s.t < ks.t)];
         if tau <= before[0].t {
@@ -148,7 +155,12 @@ impl LimitCycleSamples {
         let b = if j < before.len() { &before[j] } else { ks };
         let h = b.t - a.t;
         let s = (tau - a.t) / h;
-        let (h00, h10, h01, h11) = (2.0 * s.powi(3) - 3.0 * s * s + 1.0, s.powi(3) - 2.0 * s * s + s, -2.0 * s.powi(3) + 3.0 * s * s, s.powi(3) - s * s);
+        let (h00, h10, h01, h11) = (
+            2.0 * s.powi(3) - 3.0 * s * s + 1.0,
+            s.powi(3) - 2.0 * s * s + s,
+            -2.0 * s.powi(3) + 3.0 * s * s,
+            s.powi(3) - s * s,
+        );
         let herm = |p0: f64, m0: f64, p1: f64, m1: f64| h00 * p0 + h10 * h * m0 + h01 * p1 + h11 * h * m1;
         CycleSample {
             t: tau,
@@ -212,7 +224,8 @@ pub(crate) mod tests {
 
     /// A synthetic cycle: q moves linearly, knee strike at 0.9 s of a 1 s step.
     pub fn synthetic() -> LimitCycleSamples {
-        let sample = |t: f64| CycleSample { t, q: [t; 6], qd: [1.0; 6], qdd: [0.0; 6], phase: if t < 0.9 { 2 } else { 3 } };
+        let sample =
+            |t: f64| CycleSample { t, q: [t; 6], qd: [1.0; 6], qdd: [0.0; 6], phase: if t < 0.9 { 2 } else { 3 } };
         LimitCycleSamples {
             version: CYCLE_VERSION,
             generator: "test".into(),
@@ -265,7 +278,13 @@ pub(crate) mod tests {
         let f = |t: f64| {
             let th: f64 = t.sin() + 0.1 * t * t - 1.3 * t;
             let (thd, thdd) = (t.cos() + 0.2 * t - 1.3, -t.sin() + 0.2);
-            CycleSample { t, q: [th - 0.5, 0.5, t, t, t, t], qd: [thd, 0.0, 1.0, 1.0, 1.0, 1.0], qdd: [thdd, 0.0, 0.0, 0.0, 0.0, 0.0], phase: 2 }
+            CycleSample {
+                t,
+                q: [th - 0.5, 0.5, t, t, t, t],
+                qd: [thd, 0.0, 1.0, 1.0, 1.0, 1.0],
+                qdd: [thdd, 0.0, 0.0, 0.0, 0.0, 0.0],
+                phase: 2,
+            }
         };
         c.samples = (0..100).map(|k| f(k as f64 * 0.01)).collect();
         c.knee_strike = f(0.9);

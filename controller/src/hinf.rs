@@ -19,8 +19,8 @@
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 
-pub use crate::lpv::{Mat10, Mat5, Vec10, Vec5};
 use crate::lpv::{rho_from_error, Phase};
+pub use crate::lpv::{Mat10, Mat5, Vec10, Vec5};
 
 /// File name of the gains in the controller FMU's `resources/`.
 pub const GAINS_FILE: &str = "hinf_gains.json";
@@ -120,7 +120,11 @@ impl HinfGain {
     /// Check and parse a design.
     pub fn new(design: HinfDesign) -> Result<HinfGain, GainsError> {
         if design.x.len() != N_BASIS {
-            return Err(GainsError(format!("{} design: {} X matrices, expected {N_BASIS}", design.phase, design.x.len())));
+            return Err(GainsError(format!(
+                "{} design: {} X matrices, expected {N_BASIS}",
+                design.phase,
+                design.x.len()
+            )));
         }
         let mut x = [Mat10::zeros(); N_BASIS];
         for (k, xk) in design.x.iter().enumerate() {
@@ -142,7 +146,10 @@ impl HinfGain {
         // is even in each rho_i, so these are the extreme values of every cos).
         for rho in gain.box_probe_points() {
             if gain.x_at(&rho).cholesky().is_none() {
-                return Err(GainsError(format!("{} design: X(rho) is not positive definite at rho = {rho:?}", gain.design.phase)));
+                return Err(GainsError(format!(
+                    "{} design: X(rho) is not positive definite at rho = {rho:?}",
+                    gain.design.phase
+                )));
             }
         }
         Ok(gain)
@@ -222,7 +229,10 @@ impl HinfSchedule {
     pub fn from_json(text: &str) -> Result<HinfSchedule, GainsError> {
         let g: HinfGains = serde_json::from_str(text).map_err(|e| GainsError(format!("gains file: {e}")))?;
         if g.version != GAINS_VERSION {
-            return Err(GainsError(format!("gains file version {} (this controller reads {GAINS_VERSION})", g.version)));
+            return Err(GainsError(format!(
+                "gains file version {} (this controller reads {GAINS_VERSION})",
+                g.version
+            )));
         }
         Ok(HinfSchedule { flat: HinfGain::new(g.flat)?, toe: HinfGain::new(g.toe)? })
     }
@@ -243,7 +253,10 @@ pub(crate) mod tests {
 
     /// Both phases with `X(rho) = x0_scale I + 0.1 sum_k cos(rho_k) I`.
     pub fn schedule(x0_scale: f64) -> HinfSchedule {
-        HinfSchedule { flat: HinfGain::new(design(x0_scale)).unwrap(), toe: HinfGain::new(HinfDesign { phase: "toe".into(), ..design(x0_scale) }).unwrap() }
+        HinfSchedule {
+            flat: HinfGain::new(design(x0_scale)).unwrap(),
+            toe: HinfGain::new(HinfDesign { phase: "toe".into(), ..design(x0_scale) }).unwrap(),
+        }
     }
 
     fn design(x0_scale: f64) -> HinfDesign {

@@ -233,7 +233,12 @@ impl PartialEq for HybridController {
 
 impl HybridController {
     /// The controller for `params` (its model copy on the slope `params.phi`).
-    pub fn new(params: ControllerParams, settings: HybridParams, gains: Arc<HinfSchedule>, cycle: Arc<LimitCycleSamples>) -> Self {
+    pub fn new(
+        params: ControllerParams,
+        settings: HybridParams,
+        gains: Arc<HinfSchedule>,
+        cycle: Arc<LimitCycleSamples>,
+    ) -> Self {
         let mut mp = params.model.clone();
         mp.phi = params.phi;
         HybridController { model: Model::new(&mp), walking: WalkingController::new(params), settings, gains, cycle }
@@ -256,7 +261,19 @@ impl HybridController {
         let ks = &c.knee_strike;
         let kind = self.settings.reference;
         // The error `(e, e')` at the departure, taken to zero at the knee strike.
-        let to_zero = |t0: f64, duration: f64, e0: &[f64; 6], ed0: &[f64; 6]| QuinticTrajectory::new(t0, t0 + duration, e0, ed0, &[0.0; 6], &[0.0; 6], &[0.0; 6], &[0.0; 6], AfterEnd::Hold);
+        let to_zero = |t0: f64, duration: f64, e0: &[f64; 6], ed0: &[f64; 6]| {
+            QuinticTrajectory::new(
+                t0,
+                t0 + duration,
+                e0,
+                ed0,
+                &[0.0; 6],
+                &[0.0; 6],
+                &[0.0; 6],
+                &[0.0; 6],
+                AfterEnd::Hold,
+            )
+        };
         let (poly, tau0) = if kind == ReferenceKind::Phase {
             let (tau0, c0, r) = phase_point(c, q, qd);
             let r = r.signum() * r.abs().max(MIN_PHASE_RATE_RATIO);
@@ -269,7 +286,17 @@ impl HybridController {
             let duration = self.remaining(q).max(self.settings.min_duration);
             let si = &c.samples[i];
             let poly = if kind == ReferenceKind::Quintic {
-                QuinticTrajectory::new(t, t + duration, q, qd, &si.qdd, &ks.q, &ks.qd, &ks.qdd, AfterEnd::ContinueVelocity)
+                QuinticTrajectory::new(
+                    t,
+                    t + duration,
+                    q,
+                    qd,
+                    &si.qdd,
+                    &ks.q,
+                    &ks.qd,
+                    &ks.qdd,
+                    AfterEnd::ContinueVelocity,
+                )
             } else {
                 let e0: [f64; 6] = std::array::from_fn(|k| q[k] - si.q[k]);
                 let ed0: [f64; 6] = std::array::from_fn(|k| qd[k] - si.qd[k]);
@@ -281,7 +308,15 @@ impl HybridController {
     }
 
     /// The next supervisor state and the output for the inputs at `t` (see the module docs).
-    pub fn update(&self, s: &SupervisorState, t: f64, q: &[f64; 6], qd: &[f64; 6], phase: i32, step: i32) -> (SupervisorState, HybridOutput) {
+    pub fn update(
+        &self,
+        s: &SupervisorState,
+        t: f64,
+        q: &[f64; 6],
+        qd: &[f64; 6],
+        phase: i32,
+        step: i32,
+    ) -> (SupervisorState, HybridOutput) {
         let (nearest, distance) = self.cycle.nearest(q);
         let left = distance > self.settings.c;
         let new_step = s.step != Some(step);
@@ -309,10 +344,18 @@ impl HybridController {
                 }
             }
         }
-        let pd = |rho_clamped| HybridOutput { tau: self.walking.torques(q, qd, phase), mode: modes::PD_GRAVITY, distance, nearest, rho_clamped };
+        let pd = |rho_clamped| HybridOutput {
+            tau: self.walking.torques(q, qd, phase),
+            mode: modes::PD_GRAVITY,
+            distance,
+            nearest,
+            rho_clamped,
+        };
         let out = match (&next.mode, Phase::from_plant(phase)) {
             (Mode::Hinf(plan), Some(ph)) => match self.hinf_torques(plan, ph, t, q, qd) {
-                Some((tau, rho_clamped)) => HybridOutput { tau, mode: modes::H_INFINITY, distance, nearest, rho_clamped },
+                Some((tau, rho_clamped)) => {
+                    HybridOutput { tau, mode: modes::H_INFINITY, distance, nearest, rho_clamped }
+                }
                 None => pd(true),
             },
             _ => pd(false),
@@ -322,7 +365,14 @@ impl HybridController {
 
     /// The H-infinity torques tracking `reference` at `t` (`None` if the gain cannot be
     /// evaluated, which a design accepted by [`crate::hinf::HinfGain::new`] excludes).
-    pub fn hinf_torques(&self, plan: &Plan, phase: Phase, t: f64, q: &[f64; 6], qd: &[f64; 6]) -> Option<([f64; 6], bool)> {
+    pub fn hinf_torques(
+        &self,
+        plan: &Plan,
+        phase: Phase,
+        t: f64,
+        q: &[f64; 6],
+        qd: &[f64; 6],
+    ) -> Option<([f64; 6], bool)> {
         let r = plan.eval(t, q, qd, &self.cycle);
         let x = error_state(q, qd, &r.q, &r.qd);
         let (u, clamped) = self.gains.for_phase(phase).input(&x)?;
@@ -339,7 +389,12 @@ mod tests {
     use plant::hybrid::{mode_accel, FootContact, Knee};
 
     fn controller() -> HybridController {
-        HybridController::new(ControllerParams::default(), HybridParams::default(), Arc::new(schedule(0.05)), Arc::new(synthetic()))
+        HybridController::new(
+            ControllerParams::default(),
+            HybridParams::default(),
+            Arc::new(schedule(0.05)),
+            Arc::new(synthetic()),
+        )
     }
 
     #[test]
@@ -449,7 +504,9 @@ mod tests {
             let p = r.eval(0.05, &q, &qd, &h.cycle);
             let x = error_state(&q, &qd, &p.q, &p.qd);
             let (u, _) = h.gains.for_phase(phase).input(&x).unwrap();
-            let want = (crate::lpv::a_matrix(&model, phase, &q, &qd) * x + crate::lpv::b_matrix() * u).fixed_rows::<5>(0).into_owned();
+            let want = (crate::lpv::a_matrix(&model, phase, &q, &qd) * x + crate::lpv::b_matrix() * u)
+                .fixed_rows::<5>(0)
+                .into_owned();
             let got = active(&acc.qdd) - active(&p.qdd);
             assert!((want - got).amax() < 1e-8, "{phase:?}: {want} vs {got}");
         }

@@ -258,7 +258,15 @@ fn to_tau(tau_a: &Vec5) -> [f64; 6] {
 /// `(q, qd)`. `qd_d`, `qdd_d` are full 6-vectors of the reference (entry 0 ignored); `u` is the
 /// H-infinity input (5). Returns the plant's 6-vector with `tau[0] = 0`. The spring is included
 /// (see the module doc): apply the result to the plant as is.
-pub fn computed_torque(model: &Model, phase: Phase, q: &[f64; 6], qd: &[f64; 6], qd_d: &[f64; 6], qdd_d: &[f64; 6], u: &Vec5) -> [f64; 6] {
+pub fn computed_torque(
+    model: &Model,
+    phase: Phase,
+    q: &[f64; 6],
+    qd: &[f64; 6],
+    qd_d: &[f64; 6],
+    qdd_d: &[f64; 6],
+    u: &Vec5,
+) -> [f64; 6] {
     let dy = ActiveDynamics::new(model, phase, q, qd);
     let tau_a = dy.m * (active(qdd_d) + u) + dy.c * active(qd_d) + dy.h;
     to_tau(&tau_a)
@@ -266,7 +274,15 @@ pub fn computed_torque(model: &Model, phase: Phase, q: &[f64; 6], qd: &[f64; 6],
 
 /// Inverse of [`computed_torque`]: `u = M^-1 (tau_a - M qdd_d - C qd_d - h)` (eq. 24's `u`;
 /// `tau[0]` is ignored).
-pub fn u_from_tau(model: &Model, phase: Phase, q: &[f64; 6], qd: &[f64; 6], qd_d: &[f64; 6], qdd_d: &[f64; 6], tau: &[f64; 6]) -> Vec5 {
+pub fn u_from_tau(
+    model: &Model,
+    phase: Phase,
+    q: &[f64; 6],
+    qd: &[f64; 6],
+    qd_d: &[f64; 6],
+    qdd_d: &[f64; 6],
+    tau: &[f64; 6],
+) -> Vec5 {
     let dy = ActiveDynamics::new(model, phase, q, qd);
     let r = active(tau) - dy.m * active(qdd_d) - dy.c * active(qd_d) - dy.h;
     match dy.m.cholesky() {
@@ -426,7 +442,10 @@ mod tests {
         assert_eq!(a_matrix(&model, Phase::Flat, &q, &qd), a_matrix(&model, Phase::Flat, &q2, &qd2));
         let u = r.vec5(1.0);
         let (qdd, qdd_d) = (r.vec6(1.0), r.vec6(1.0));
-        assert_eq!(computed_torque(&model, Phase::Flat, &q, &qd, &qdd, &qdd_d, &u), computed_torque(&model, Phase::Flat, &q2, &qd2, &qdd, &qdd_d, &u));
+        assert_eq!(
+            computed_torque(&model, Phase::Flat, &q, &qd, &qdd, &qdd_d, &u),
+            computed_torque(&model, Phase::Flat, &q2, &qd2, &qdd, &qdd_d, &u)
+        );
         // ... while the toe phase does depend on them
         assert_ne!(a_matrix(&model, Phase::Toe, &q, &qd), a_matrix(&model, Phase::Toe, &q2, &qd2));
     }
@@ -541,7 +560,8 @@ mod tests {
                 let x = error_state(&q, &qd, &q_d, &qd_d);
                 let w = w_from_disturbance(&model, phase, &q, &qd, &d);
                 let pred = a_matrix(&model, phase, &q, &qd) * x + b_matrix() * (u + w);
-                let xdot = Vec10::from_fn(|i, _| if i < 5 { acc.qdd[i + 1] - qdd_d[i + 1] } else { qd[i - 4] - qd_d[i - 4] });
+                let xdot =
+                    Vec10::from_fn(|i, _| if i < 5 { acc.qdd[i + 1] - qdd_d[i + 1] } else { qd[i - 4] - qd_d[i - 4] });
                 assert!(max_abs(&(xdot - pred)) < 1e-10);
             }
         }
@@ -619,14 +639,27 @@ mod tests {
         for phase in [Phase::Flat, Phase::Toe] {
             let a0 = a_matrix(&model, phase, &FP_Q, &FP_QD).norm();
             println!("{phase:?}: ||A|| at the fixed point = {a0:.4}");
-            for (name, idx, range, vel) in
-                [("q2~", 1, 0.3, false), ("q3~", 2, 0.4, false), ("q4~", 3, 0.8, false), ("q5~", 4, 0.8, false), ("q6~", 5, 0.8, false), ("q2~'", 1, 1.5, true), ("q3~'", 2, 2.0, true), ("q4~'", 3, 3.0, true), ("q5~'", 4, 3.0, true), ("q6~'", 5, 3.0, true)]
-            {
+            for (name, idx, range, vel) in [
+                ("q2~", 1, 0.3, false),
+                ("q3~", 2, 0.4, false),
+                ("q4~", 3, 0.8, false),
+                ("q5~", 4, 0.8, false),
+                ("q6~", 5, 0.8, false),
+                ("q2~'", 1, 1.5, true),
+                ("q3~'", 2, 2.0, true),
+                ("q4~'", 3, 3.0, true),
+                ("q5~'", 4, 3.0, true),
+                ("q6~'", 5, 3.0, true),
+            ] {
                 let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
                 for k in -10..=10 {
                     let (mut q, mut qd) = (FP_Q, FP_QD);
                     let e = range * k as f64 / 10.0;
-                    if vel { qd[idx] += e } else { q[idx] += e }
+                    if vel {
+                        qd[idx] += e
+                    } else {
+                        q[idx] += e
+                    }
                     let n = a_matrix(&model, phase, &q, &qd).norm();
                     assert!(n.is_finite());
                     lo = lo.min(n);
@@ -653,9 +686,15 @@ mod tests {
         // With the foot flat, M_aa and C_aa depend on the differences of the absolute angles
         // th2..th6 only, which q2 shifts together: A(rho) does not depend on rho[0] = q2~.
         for r0 in [-0.3, -0.1, 0.2, 0.3] {
-            let e = (a_of_rho(&model, Phase::Flat, &[r0, 0.2, -0.5], &q_d, &qd_d) - a_of_rho(&model, Phase::Flat, &[0.0, 0.2, -0.5], &q_d, &qd_d)).abs().max();
+            let e = (a_of_rho(&model, Phase::Flat, &[r0, 0.2, -0.5], &q_d, &qd_d)
+                - a_of_rho(&model, Phase::Flat, &[0.0, 0.2, -0.5], &q_d, &qd_d))
+            .abs()
+            .max();
             assert!(e < 1e-12, "{e}");
-            let e = (a_of_rho(&model, Phase::Toe, &[r0, 0.2, -0.5], &q_d, &qd_d) - a_of_rho(&model, Phase::Toe, &[0.0, 0.2, -0.5], &q_d, &qd_d)).abs().max();
+            let e = (a_of_rho(&model, Phase::Toe, &[r0, 0.2, -0.5], &q_d, &qd_d)
+                - a_of_rho(&model, Phase::Toe, &[0.0, 0.2, -0.5], &q_d, &qd_d))
+            .abs()
+            .max();
             assert!(e > 1e-4, "toe: A depends on q2~");
         }
         assert_eq!(RHO_BOX, [[-0.3, 0.3], [-0.4, 0.4], [-0.8, 0.8]]);

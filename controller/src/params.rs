@@ -136,7 +136,8 @@ mod tests {
             assert_eq!(p.validate().unwrap_err().name, name);
         }
         // a stale model.phi is ignored
-        let p = ControllerParams { model: Params { phi: 2.0, ..Params::walking_preset() }, ..ControllerParams::default() };
+        let p =
+            ControllerParams { model: Params { phi: 2.0, ..Params::walking_preset() }, ..ControllerParams::default() };
         p.validate().unwrap();
     }
 }

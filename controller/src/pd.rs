@@ -74,7 +74,15 @@ mod tests {
         assert_eq!([tau[0], tau[1], tau[3], tau[4]], [0.0; 4]);
 
         // other gains and set points, at rest
-        let p = ControllerParams { kp4: 10.0, kd4: 1.0, kp6: 2.0, kd6: 3.0, torso_setpoint: 1.5, theta6_setpoint: 0.1, ..ControllerParams::default() };
+        let p = ControllerParams {
+            kp4: 10.0,
+            kd4: 1.0,
+            kp6: 2.0,
+            kd6: 3.0,
+            torso_setpoint: 1.5,
+            theta6_setpoint: 0.1,
+            ..ControllerParams::default()
+        };
         let q = [std::f64::consts::PI, -1.3, -0.5, -3.7, 0.0, 1.9]; // th3 = pi - 1.8, th6 = pi - 3.1
         let tau = pd_torques(&p, &q, &[0.0; 6]);
         let pi = std::f64::consts::PI;

@@ -169,7 +169,13 @@ impl<const N: usize> QuinticTrajectory<N> {
     ) -> Result<Self, ReferenceError> {
         let mut joints = [Quintic::new(0.0, 1.0, Boundary::default(), Boundary::default(), after)?; N];
         for i in 0..N {
-            joints[i] = Quintic::new(t0, t1, Boundary::new(q0[i], qd0[i], qdd0[i]), Boundary::new(q1[i], qd1[i], qdd1[i]), after)?;
+            joints[i] = Quintic::new(
+                t0,
+                t1,
+                Boundary::new(q0[i], qd0[i], qdd0[i]),
+                Boundary::new(q1[i], qd1[i], qdd1[i]),
+                after,
+            )?;
         }
         Ok(QuinticTrajectory { joints })
     }
@@ -217,13 +223,25 @@ mod tests {
         for _ in 0..500 {
             let p = random_quintic(&mut st, AfterEnd::ContinueVelocity);
             let (q, qd, qdd) = p.eval(p.t0);
-            assert!((q - p.start.q).abs() < 1e-12 && (qd - p.start.qd).abs() < 1e-12 && (qdd - p.start.qdd).abs() < 1e-12, "start {p:?}");
+            assert!(
+                (q - p.start.q).abs() < 1e-12 && (qd - p.start.qd).abs() < 1e-12 && (qdd - p.start.qdd).abs() < 1e-12,
+                "start {p:?}"
+            );
             let (q, qd, qdd) = p.eval(p.t1);
-            assert!((q - p.end.q).abs() < 1e-12 && (qd - p.end.qd).abs() < 1e-12 && (qdd - p.end.qdd).abs() < 1e-12, "end {p:?}");
+            assert!(
+                (q - p.end.q).abs() < 1e-12 && (qd - p.end.qd).abs() < 1e-12 && (qdd - p.end.qdd).abs() < 1e-12,
+                "end {p:?}"
+            );
             // both representations agree where they meet (s = 1/2)
             let (qa, qda, qdda) = horner(&p.a, 0.5);
             let (qb, qdb, qddb) = horner(&p.b, 0.5);
-            assert!((qa - qb).abs() < 1e-12 && (qda + qdb).abs() < 1e-12 && (qdda - qddb).abs() < 1e-11, "s = 1/2: {} {} {}", qa - qb, qda + qdb, qdda - qddb);
+            assert!(
+                (qa - qb).abs() < 1e-12 && (qda + qdb).abs() < 1e-12 && (qdda - qddb).abs() < 1e-11,
+                "s = 1/2: {} {} {}",
+                qa - qb,
+                qda + qdb,
+                qdda - qddb
+            );
         }
     }
 
@@ -251,7 +269,8 @@ mod tests {
 
     #[test]
     fn rest_to_rest_is_the_symmetric_minimum_jerk_profile() {
-        let p = Quintic::new(2.0, 4.0, Boundary::new(1.0, 0.0, 0.0), Boundary::new(3.0, 0.0, 0.0), AfterEnd::Hold).unwrap();
+        let p =
+            Quintic::new(2.0, 4.0, Boundary::new(1.0, 0.0, 0.0), Boundary::new(3.0, 0.0, 0.0), AfterEnd::Hold).unwrap();
         assert_eq!(p.a, [1.0, 0.0, 0.0, 20.0, -30.0, 12.0]);
         assert_eq!(p.b, [3.0, 0.0, 0.0, -20.0, 30.0, -12.0]);
         let (q, qd, qdd) = p.eval(3.0);
@@ -275,7 +294,9 @@ mod tests {
         let b0 = Boundary::new(0.2, -0.5, 1.0);
         let b1 = Boundary::new(-0.4, 0.9, -2.0);
         let c = Quintic::new(0.0, 0.5, b0, b1, AfterEnd::ContinueVelocity).unwrap();
-        let close = |a: (f64, f64, f64), b: (f64, f64, f64)| (a.0 - b.0).abs() < 1e-15 && (a.1 - b.1).abs() < 1e-15 && (a.2 - b.2).abs() < 1e-15;
+        let close = |a: (f64, f64, f64), b: (f64, f64, f64)| {
+            (a.0 - b.0).abs() < 1e-15 && (a.1 - b.1).abs() < 1e-15 && (a.2 - b.2).abs() < 1e-15
+        };
         assert!(close(c.eval(0.7), (-0.4 + 0.9 * 0.2, 0.9, 0.0)), "{:?}", c.eval(0.7));
         assert!(close(c.eval(-0.1), (0.2 + 0.5 * 0.1, -0.5, 0.0)), "{:?}", c.eval(-0.1));
         // position and velocity continuous at t1

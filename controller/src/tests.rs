@@ -6,7 +6,8 @@ use plant::hybrid::{mode_accel, Advance, AdvanceToEvent, Biped, FootContact, Kne
 use plant::params::Params;
 use std::f64::consts::PI;
 
-const FIXED_POINT: [f64; 12] = [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
+const FIXED_POINT: [f64; 12] =
+    [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
 
 fn split(x: &[f64; 12]) -> ([f64; 6], [f64; 6]) {
     (std::array::from_fn(|i| x[i]), std::array::from_fn(|i| x[6 + i]))
@@ -98,7 +99,16 @@ fn compensation_equals_gravity_on_the_design_slope() {
 
 /// Accelerations of the plant on `slope` under `tau` in the given mode.
 #[allow(clippy::too_many_arguments)]
-fn accel(p: &ControllerParams, slope: f64, foot: FootContact, knee: Knee, q: &[f64; 6], qd: &[f64; 6], tau: &[f64; 6], d: &[f64; 6]) -> plant::dynamics::Accel {
+fn accel(
+    p: &ControllerParams,
+    slope: f64,
+    foot: FootContact,
+    knee: Knee,
+    q: &[f64; 6],
+    qd: &[f64; 6],
+    tau: &[f64; 6],
+    d: &[f64; 6],
+) -> plant::dynamics::Accel {
     let a = mode_accel(&plant_on(p, slope), foot, knee, q, qd, tau, d);
     assert!(a.ok);
     a
@@ -117,7 +127,12 @@ fn phase1_closed_loop_on_phi_equals_uncompensated_loop_on_phi0() {
         assert!(max_diff(&without.qdd, &design.qdd) > 1e-2, "the slope change must matter");
         // the ground moment is not compensated: it differs by g1(phi) - g1(phi0)
         let g1 = gravity_comp::gravity_difference(&p, &Q_FLAT)[0];
-        assert!((with.lambda_foot - design.lambda_foot - g1).abs() < 1e-9, "{} {} {g1}", with.lambda_foot, design.lambda_foot);
+        assert!(
+            (with.lambda_foot - design.lambda_foot - g1).abs() < 1e-9,
+            "{} {} {g1}",
+            with.lambda_foot,
+            design.lambda_foot
+        );
         assert!(g1.abs() > 0.1);
     }
 }
@@ -177,7 +192,9 @@ fn walk(c: &WalkingController, plant_slope: f64, t_end: f64) -> (u32, Option<pla
             match b.advance_to_event(t, &mut |_, q, qd| (c.torques(q, qd, phase), [0.0; 6])) {
                 Ok(AdvanceToEvent::Event(_)) => continue,
                 Ok(AdvanceToEvent::Reached) => break,
-                Ok(AdvanceToEvent::Stuck { t, reason }) => panic!("the integration is stuck at t = {t} s: {}", reason.describe()),
+                Ok(AdvanceToEvent::Stuck { t, reason }) => {
+                    panic!("the integration is stuck at t = {t} s: {}", reason.describe())
+                }
                 Err(f) => return (b.state.step, Some(f), b.state.t),
             }
         }
@@ -219,7 +236,11 @@ fn other_slopes_report() {
         let mut line = format!("slope {deg:>4} deg:");
         let mut runs = Vec::new();
         for gc in [true, false] {
-            let c = WalkingController::new(ControllerParams { phi, gravity_compensation: gc, ..ControllerParams::default() });
+            let c = WalkingController::new(ControllerParams {
+                phi,
+                gravity_compensation: gc,
+                ..ControllerParams::default()
+            });
             let (steps, failure, t) = walk(&c, phi, 11.5);
             line += &format!("  gc {}: {steps} steps, {:?} at {t:.3} s;", if gc { "on " } else { "off" }, failure);
             runs.push((steps, failure, t));

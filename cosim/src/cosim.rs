@@ -148,7 +148,9 @@ impl CoSim {
             Some(p) => Some(Member::load(p, "controller", &opts.controller_start, opts.verbose)?),
             None => {
                 if let Some((n, _)) = opts.controller_start.first() {
-                    return Err(CosimError::Usage(format!("a controller start value ({n}) was given but there is no controller FMU")));
+                    return Err(CosimError::Usage(format!(
+                        "a controller start value ({n}) was given but there is no controller FMU"
+                    )));
                 }
                 None
             }
@@ -157,7 +159,10 @@ impl CoSim {
         let mut controller = controller;
         let mut connections = Vec::new();
         let (to_controller, to_plant) = match &controller {
-            Some(c) => (Links::build(&plant, c, Side::Plant, &mut connections)?, Links::build(c, &plant, Side::Controller, &mut connections)?),
+            Some(c) => (
+                Links::build(&plant, c, Side::Plant, &mut connections)?,
+                Links::build(c, &plant, Side::Controller, &mut connections)?,
+            ),
             None => (Links::default(), Links::default()),
         };
         // The plant's connected Real outputs and the discrete ones that tell
@@ -183,7 +188,22 @@ impl CoSim {
         let initial_state_vrs: Option<Vec<u32>> =
             opts.initial_state.iter().map(|n| plant.var(n, VarType::Real).ok()).collect();
         Ok(CoSim {
-            initial_state_vrs, plant, controller, to_controller, to_plant, connections, opts, initialized: false, k: 0, terminated: None, exchanged: false, t0_offset: 0.0, event_seen: vec![0.0; event_idx.len()], event_idx, discrete_dirty: true })
+            initial_state_vrs,
+            plant,
+            controller,
+            to_controller,
+            to_plant,
+            connections,
+            opts,
+            initialized: false,
+            k: 0,
+            terminated: None,
+            exchanged: false,
+            t0_offset: 0.0,
+            event_seen: vec![0.0; event_idx.len()],
+            event_idx,
+            discrete_dirty: true,
+        })
     }
 
     /// Reads these plant Real outputs after every step too (they are read on
@@ -377,11 +397,16 @@ impl CoSim {
         match st {
             Status::OK | Status::Warning => Ok(None),
             Status::Discard => {
-                let term = u.inst.get_mut().terminated().map_err(|s| u.err("fmi2GetBooleanStatus(fmi2Terminated)", s))?;
+                let term =
+                    u.inst.get_mut().terminated().map_err(|s| u.err("fmi2GetBooleanStatus(fmi2Terminated)", s))?;
                 if !term {
                     return Err(u.err(&format!("fmi2DoStep({t}, {h}) (not terminated)"), st));
                 }
-                let time = u.inst.get_mut().last_successful_time().map_err(|s| u.err("fmi2GetRealStatus(fmi2LastSuccessfulTime)", s))?;
+                let time = u
+                    .inst
+                    .get_mut()
+                    .last_successful_time()
+                    .map_err(|s| u.err("fmi2GetRealStatus(fmi2LastSuccessfulTime)", s))?;
                 let msg = u.last_message(Status::Discard);
                 let who = u.name.clone();
                 if !controller {

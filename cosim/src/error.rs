@@ -112,7 +112,9 @@ impl fmt::Display for CosimError {
             }
             CosimError::NotSettable { fmu, name, causality: None } => write!(f, "{fmu} variable {name} is a String"),
             CosimError::BadValue { fmu, name, value } => write!(f, "{fmu}: {name} is an Integer, {value} is not one"),
-            CosimError::Call { fmu, call, status, messages } => write!(f, "{fmu}: {call} returned {status:?}: {messages}"),
+            CosimError::Call { fmu, call, status, messages } => {
+                write!(f, "{fmu}: {call} returned {status:?}: {messages}")
+            }
             CosimError::NoController { name } => write!(f, "no controller FMU (asked for {name})"),
             CosimError::NoInitialState { names } => {
                 write!(f, "the plant FMU has no Real parameters {} for the initial state", names.join(", "))

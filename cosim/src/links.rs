@@ -93,4 +93,3 @@ impl Links {
         Ok(())
     }
 }
-

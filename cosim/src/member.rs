@@ -73,7 +73,8 @@ impl Member {
         let lib = fmu.load().map_err(|e| load_err(e.to_string()))?;
         let label = name.to_string();
         let sink = move |m: &LogMessage| {
-            let show = verbose || matches!(m.status, Status::Warning | Status::Error | Status::Fatal | Status::Invalid(_));
+            let show =
+                verbose || matches!(m.status, Status::Warning | Status::Error | Status::Fatal | Status::Invalid(_));
             if show {
                 eprintln!("[{label}] {:?} {}: {}", m.status, m.category, m.message);
             }
@@ -134,7 +135,11 @@ impl Member {
         for (n, x) in start {
             let v = u.md.variable(n).ok_or_else(|| CosimError::NoVariable { fmu: name.into(), name: n.clone() })?;
             if matches!(v.causality, Causality::Output | Causality::Independent | Causality::CalculatedParameter) {
-                return Err(CosimError::NotSettable { fmu: name.into(), name: n.clone(), causality: Some(v.causality) });
+                return Err(CosimError::NotSettable {
+                    fmu: name.into(),
+                    name: n.clone(),
+                    causality: Some(v.causality),
+                });
             }
             if v.ty == VarType::String {
                 return Err(CosimError::NotSettable { fmu: name.into(), name: n.clone(), causality: None });
@@ -148,7 +153,12 @@ impl Member {
     #[cold]
     pub(crate) fn err(&self, what: &str, st: Status) -> CosimError {
         let msgs = self.inst.borrow().take_messages();
-        CosimError::Call { fmu: self.name.clone(), call: what.to_string(), status: st, messages: messages_text(&msgs, Status::Warning) }
+        CosimError::Call {
+            fmu: self.name.clone(),
+            call: what.to_string(),
+            status: st,
+            messages: messages_text(&msgs, Status::Warning),
+        }
     }
 
     /// `Ok` for OK and Warning, else the error of the call `what`.
@@ -173,7 +183,9 @@ impl Member {
                 i.set_integer(&[vr], &[x as i32])
             }
             VarType::Boolean => i.set_boolean(&[vr], &[x != 0.0]),
-            VarType::String => return Err(CosimError::NotSettable { fmu: self.name.clone(), name: name.into(), causality: None }),
+            VarType::String => {
+                return Err(CosimError::NotSettable { fmu: self.name.clone(), name: name.into(), causality: None })
+            }
         };
         drop(i);
         self.check(&format!("setting {name} = {x}"), st)
@@ -248,9 +260,17 @@ impl Member {
 
     /// The value reference of variable `name`, which must be of type `ty`.
     pub(crate) fn var(&self, name: &str, ty: VarType) -> Result<u32> {
-        let v = self.md.variable(name).ok_or_else(|| CosimError::NoVariable { fmu: self.name.clone(), name: name.into() })?;
+        let v = self
+            .md
+            .variable(name)
+            .ok_or_else(|| CosimError::NoVariable { fmu: self.name.clone(), name: name.into() })?;
         if v.ty != ty {
-            return Err(CosimError::WrongType { fmu: self.name.clone(), name: name.into(), actual: v.ty, expected: ty });
+            return Err(CosimError::WrongType {
+                fmu: self.name.clone(),
+                name: name.into(),
+                actual: v.ty,
+                expected: ty,
+            });
         }
         Ok(v.vr)
     }

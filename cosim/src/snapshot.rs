@@ -62,7 +62,9 @@ impl CoSim {
     /// Restores a [`Snapshot`] of this CoSim (`fmi2SetFMUstate` of both).
     pub fn restore(&mut self, s: &Snapshot) -> Result<()> {
         if s.plant.0.is_null() || s.controller.is_some() != self.controller.is_some() {
-            return Err(CosimError::SnapshotMismatch("restore: the snapshot does not belong to this co-simulation (or was freed)"));
+            return Err(CosimError::SnapshotMismatch(
+                "restore: the snapshot does not belong to this co-simulation (or was freed)",
+            ));
         }
         let st = self.plant.inst.get_mut().set_state(&s.plant);
         self.plant.check("fmi2SetFMUstate", st)?;
@@ -83,9 +85,16 @@ impl CoSim {
     /// The FMU states of a snapshot as bytes (`fmi2SerializeFMUstate` of both), to be restored
     /// later, in this or another [`CoSim`] of the same FMUs, with [`CoSim::restore_serialized`].
     pub fn serialize_snapshot(&mut self, s: &Snapshot) -> Result<SerializedSnapshot> {
-        let plant = self.plant.inst.get_mut().serialize_state(&s.plant).map_err(|st| self.plant.err("fmi2SerializeFMUstate", st))?;
+        let plant = self
+            .plant
+            .inst
+            .get_mut()
+            .serialize_state(&s.plant)
+            .map_err(|st| self.plant.err("fmi2SerializeFMUstate", st))?;
         let controller = match (self.controller.as_mut(), s.controller.as_ref()) {
-            (Some(c), Some(cs)) => Some(c.inst.get_mut().serialize_state(cs).map_err(|st| c.err("fmi2SerializeFMUstate", st))?),
+            (Some(c), Some(cs)) => {
+                Some(c.inst.get_mut().serialize_state(cs).map_err(|st| c.err("fmi2SerializeFMUstate", st))?)
+            }
             _ => None,
         };
         Ok(SerializedSnapshot { plant, controller, k: s.k, t0_offset: s.t0_offset, terminated: s.terminated.clone() })
@@ -94,9 +103,17 @@ impl CoSim {
     /// Restores serialised states (`fmi2DeSerializeFMUstate`, then `fmi2SetFMUstate`).
     pub fn restore_serialized(&mut self, b: &SerializedSnapshot) -> Result<()> {
         if b.controller.is_some() != self.controller.is_some() {
-            return Err(CosimError::SnapshotMismatch("restore: the serialised snapshot does not match this co-simulation's FMUs"));
+            return Err(CosimError::SnapshotMismatch(
+                "restore: the serialised snapshot does not match this co-simulation's FMUs",
+            ));
         }
-        let mut s = Snapshot { plant: FmuState::default(), controller: None, k: b.k, t0_offset: b.t0_offset, terminated: b.terminated.clone() };
+        let mut s = Snapshot {
+            plant: FmuState::default(),
+            controller: None,
+            k: b.k,
+            t0_offset: b.t0_offset,
+            terminated: b.terminated.clone(),
+        };
         let st = self.plant.inst.get_mut().deserialize_state(&b.plant, &mut s.plant);
         self.plant.check("fmi2DeSerializeFMUstate", st)?;
         if let (Some(c), Some(bytes)) = (self.controller.as_mut(), b.controller.as_ref()) {
@@ -120,4 +137,3 @@ impl CoSim {
         Ok(())
     }
 }
-

@@ -44,8 +44,18 @@ fn open(id: &str) -> Option<Run> {
     let mut start = FmuState::default();
     assert_eq!(inst.get_state(&mut start), Status::OK);
     use fmi::vars::{Causality, VarType};
-    let inputs = md.variables.iter().filter(|v| v.causality == Causality::Input && v.ty == VarType::Real).map(|v| v.vr).collect();
-    let outputs = md.variables.iter().filter(|v| v.causality == Causality::Output && v.ty == VarType::Real).map(|v| v.vr).collect();
+    let inputs = md
+        .variables
+        .iter()
+        .filter(|v| v.causality == Causality::Input && v.ty == VarType::Real)
+        .map(|v| v.vr)
+        .collect();
+    let outputs = md
+        .variables
+        .iter()
+        .filter(|v| v.causality == Causality::Output && v.ty == VarType::Real)
+        .map(|v| v.vr)
+        .collect();
     Some(Run { _fmu: fmu, inst, start, inputs, outputs })
 }
 

@@ -18,7 +18,6 @@
 //! passing convention are those of `int` either way.
 
 #![warn(missing_docs)]
-
 #![allow(non_camel_case_types, non_upper_case_globals, non_snake_case)]
 
 use libc::{c_char, c_double, c_int, c_uint, c_void, size_t};
@@ -100,7 +99,8 @@ pub type fmi2CallbackAllocateMemory = Option<unsafe extern "C" fn(nobj: size_t, 
 /// `free`-like callback (unused).
 pub type fmi2CallbackFreeMemory = Option<unsafe extern "C" fn(obj: *mut c_void)>;
 /// Completion callback of an asynchronous step (unused: steps are synchronous).
-pub type fmi2StepFinished = Option<unsafe extern "C" fn(componentEnvironment: fmi2ComponentEnvironment, status: fmi2Status)>;
+pub type fmi2StepFinished =
+    Option<unsafe extern "C" fn(componentEnvironment: fmi2ComponentEnvironment, status: fmi2Status)>;
 
 /// Callbacks the master hands to `fmi2Instantiate`; the instance keeps a copy.
 #[repr(C)]

@@ -86,7 +86,11 @@ pub fn documentation_html<M: CoSimModel>() -> String {
          <code>fmi2Discard</code>, <code>fmi2GetBooleanStatus(fmi2Terminated)</code> is true and \
          <code>fmi2GetRealStatus(fmi2LastSuccessfulTime)</code> gives the time of the event.</p>\n",
     );
-    let _ = writeln!(o, "<h2>Variables</h2>\n<table>\n<tr>{}</tr>", COLUMNS.iter().map(|c| format!("<th>{c}</th>")).collect::<String>());
+    let _ = writeln!(
+        o,
+        "<h2>Variables</h2>\n<table>\n<tr>{}</tr>",
+        COLUMNS.iter().map(|c| format!("<th>{c}</th>")).collect::<String>()
+    );
     for v in M::variables().iter() {
         let cells: String = row(v).iter().map(|c| format!("<td>{}</td>", html(c))).collect();
         let _ = writeln!(o, "<tr>{cells}</tr>");

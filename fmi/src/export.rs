@@ -23,7 +23,7 @@
 #![warn(missing_docs)]
 
 use crate::abi::*;
-use crate::instance::{InstantiateArgs, Instance};
+use crate::instance::{Instance, InstantiateArgs};
 use crate::logging::{Logger, Sink};
 use crate::model::CoSimModel;
 use std::any::TypeId;
@@ -58,7 +58,11 @@ pub fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
 ///
 /// # Safety
 /// `c` is any pointer; it is only dereferenced if it is a live instance of `M`.
-pub unsafe fn with_instance<M: CoSimModel>(c: fmi2Component, function: &'static str, f: impl FnOnce(&mut Instance<M>) -> fmi2Status) -> fmi2Status {
+pub unsafe fn with_instance<M: CoSimModel>(
+    c: fmi2Component,
+    function: &'static str,
+    f: impl FnOnce(&mut Instance<M>) -> fmi2Status,
+) -> fmi2Status {
     if c.is_null() || !is_live::<M>(c) {
         return fmi2Error;
     }
@@ -102,7 +106,8 @@ pub unsafe fn in_slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
     if n == 0 {
         return Some(&[]);
     }
-    if p.is_null() || !p.is_aligned() || n.checked_mul(std::mem::size_of::<T>()).is_none_or(|b| b > isize::MAX as usize) {
+    if p.is_null() || !p.is_aligned() || n.checked_mul(std::mem::size_of::<T>()).is_none_or(|b| b > isize::MAX as usize)
+    {
         return None;
     }
     // SAFETY: checked above; validity is the caller's promise.
@@ -117,7 +122,8 @@ pub unsafe fn out_slice<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
     if n == 0 {
         return Some(&mut []);
     }
-    if p.is_null() || !p.is_aligned() || n.checked_mul(std::mem::size_of::<T>()).is_none_or(|b| b > isize::MAX as usize) {
+    if p.is_null() || !p.is_aligned() || n.checked_mul(std::mem::size_of::<T>()).is_none_or(|b| b > isize::MAX as usize)
+    {
         return None;
     }
     // SAFETY: checked above; validity is the caller's promise.
@@ -174,7 +180,8 @@ pub unsafe fn instantiate<M: CoSimModel>(
     let r = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: the caller's promise about the strings.
         let name = unsafe { str_arg(instance_name) };
-        let mut logger = Logger::new(Sink::from_callbacks(&cb), name.unwrap_or("?"), M::LOG_CATEGORIES, logging_on != 0);
+        let mut logger =
+            Logger::new(Sink::from_callbacks(&cb), name.unwrap_or("?"), M::LOG_CATEGORIES, logging_on != 0);
         let Some(name) = name else {
             logger.status(fmi2Error, "fmi2Instantiate: instanceName is NULL or not UTF-8");
             return None;
@@ -186,7 +193,13 @@ pub unsafe fn instantiate<M: CoSimModel>(
         };
         // SAFETY: the caller's promise about the strings.
         let resources = unsafe { str_arg(resource_location) };
-        let args = InstantiateArgs { instance_name: name, fmu_type, guid, resource_location: resources, logging_on: logging_on != 0 };
+        let args = InstantiateArgs {
+            instance_name: name,
+            fmu_type,
+            guid,
+            resource_location: resources,
+            logging_on: logging_on != 0,
+        };
         Instance::<M>::new(args, logger)
     }));
     match r {
@@ -198,7 +211,9 @@ pub unsafe fn instantiate<M: CoSimModel>(
         Ok(None) => std::ptr::null_mut(),
         Err(p) => {
             let msg = format!("fmi2Instantiate: panic inside the FMU: {}", panic_message(&*p));
-            let _ = catch_unwind(AssertUnwindSafe(|| Logger::new(Sink::from_callbacks(&cb), "?", &[], false).status(fmi2Fatal, &msg)));
+            let _ = catch_unwind(AssertUnwindSafe(|| {
+                Logger::new(Sink::from_callbacks(&cb), "?", &[], false).status(fmi2Fatal, &msg)
+            }));
             std::ptr::null_mut()
         }
     }
@@ -235,7 +250,12 @@ pub unsafe fn free_instance<M: CoSimModel>(c: fmi2Component) {
 ///
 /// # Safety
 /// `categories` NULL or `n` readable strings.
-pub unsafe fn set_debug_logging<M: CoSimModel>(c: fmi2Component, logging_on: fmi2Boolean, n: usize, categories: *const fmi2String) -> fmi2Status {
+pub unsafe fn set_debug_logging<M: CoSimModel>(
+    c: fmi2Component,
+    logging_on: fmi2Boolean,
+    n: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
     with_instance::<M>(c, "fmi2SetDebugLogging", |inst| {
         let f = "fmi2SetDebugLogging";
         let Some(cats) = (unsafe { in_slice(categories, n) }) else { return null_array(inst, f, "categories") };
@@ -263,7 +283,11 @@ pub unsafe fn setup_experiment<M: CoSimModel>(
     stop_time: fmi2Real,
 ) -> fmi2Status {
     with_instance::<M>(c, "fmi2SetupExperiment", |inst| {
-        inst.setup_experiment((tolerance_defined != 0).then_some(tolerance), start_time, (stop_time_defined != 0).then_some(stop_time))
+        inst.setup_experiment(
+            (tolerance_defined != 0).then_some(tolerance),
+            start_time,
+            (stop_time_defined != 0).then_some(stop_time),
+        )
     })
 }
 
@@ -426,7 +450,11 @@ pub unsafe fn free_fmu_state<M: CoSimModel>(c: fmi2Component, state: *mut fmi2FM
 ///
 /// # Safety
 /// `size` NULL or writable.
-pub unsafe fn serialized_fmu_state_size<M: CoSimModel>(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+pub unsafe fn serialized_fmu_state_size<M: CoSimModel>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
     with_instance::<M>(c, "fmi2SerializedFMUstateSize", |inst| match unsafe { size.as_mut() } {
         Some(s) => inst.serialized_fmu_state_size(state, s),
         None => inst.fail("fmi2SerializedFMUstateSize", "size is NULL"),
@@ -437,7 +465,12 @@ pub unsafe fn serialized_fmu_state_size<M: CoSimModel>(c: fmi2Component, state: 
 ///
 /// # Safety
 /// `bytes` NULL or `size` writable bytes.
-pub unsafe fn serialize_fmu_state<M: CoSimModel>(c: fmi2Component, state: fmi2FMUstate, bytes: *mut fmi2Byte, size: usize) -> fmi2Status {
+pub unsafe fn serialize_fmu_state<M: CoSimModel>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    bytes: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
     with_instance::<M>(c, "fmi2SerializeFMUstate", |inst| match unsafe { out_slice(bytes as *mut u8, size) } {
         Some(out) => inst.serialize_fmu_state(state, out),
         None => null_array(inst, "fmi2SerializeFMUstate", "serializedState"),
@@ -448,10 +481,17 @@ pub unsafe fn serialize_fmu_state<M: CoSimModel>(c: fmi2Component, state: fmi2FM
 ///
 /// # Safety
 /// `bytes` NULL or `size` readable bytes; `state` NULL or writable.
-pub unsafe fn deserialize_fmu_state<M: CoSimModel>(c: fmi2Component, bytes: *const fmi2Byte, size: usize, state: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe fn deserialize_fmu_state<M: CoSimModel>(
+    c: fmi2Component,
+    bytes: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
     with_instance::<M>(c, "fmi2DeSerializeFMUstate", |inst| {
         let f = "fmi2DeSerializeFMUstate";
-        let Some(b) = (unsafe { in_slice(bytes as *const u8, size) }) else { return null_array(inst, f, "serializedState") };
+        let Some(b) = (unsafe { in_slice(bytes as *const u8, size) }) else {
+            return null_array(inst, f, "serializedState");
+        };
         match unsafe { state.as_mut() } {
             Some(s) => inst.deserialize_fmu_state(b, s),
             None => inst.fail(f, "FMUstate is NULL"),
@@ -463,7 +503,11 @@ pub unsafe fn deserialize_fmu_state<M: CoSimModel>(c: fmi2Component, bytes: *con
 ///
 /// # Safety
 /// `c` is any pointer; the arrays are not read.
-pub unsafe fn get_directional_derivative<M: CoSimModel>(c: fmi2Component, n_unknown: usize, n_known: usize) -> fmi2Status {
+pub unsafe fn get_directional_derivative<M: CoSimModel>(
+    c: fmi2Component,
+    n_unknown: usize,
+    n_known: usize,
+) -> fmi2Status {
     with_instance::<M>(c, "fmi2GetDirectionalDerivative", |inst| inst.get_directional_derivative(n_unknown, n_known))
 }
 
@@ -487,7 +531,12 @@ pub unsafe fn get_real_output_derivatives<M: CoSimModel>(c: fmi2Component, nvr: 
 ///
 /// # Safety
 /// `c` is any pointer.
-pub unsafe fn do_step<M: CoSimModel>(c: fmi2Component, t: fmi2Real, h: fmi2Real, no_set_prior: fmi2Boolean) -> fmi2Status {
+pub unsafe fn do_step<M: CoSimModel>(
+    c: fmi2Component,
+    t: fmi2Real,
+    h: fmi2Real,
+    no_set_prior: fmi2Boolean,
+) -> fmi2Status {
     with_instance::<M>(c, "fmi2DoStep", |inst| inst.do_step(t, h, no_set_prior != 0))
 }
 

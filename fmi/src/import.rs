@@ -120,25 +120,42 @@ pub mod types {
     pub type GetTypesPlatform = unsafe extern "C" fn() -> fmi2String;
     pub type GetVersion = unsafe extern "C" fn() -> fmi2String;
     pub type SetDebugLogging = unsafe extern "C" fn(fmi2Component, fmi2Boolean, usize, *const fmi2String) -> fmi2Status;
-    pub type Instantiate =
-        unsafe extern "C" fn(fmi2String, fmi2Type, fmi2String, fmi2String, *const fmi2CallbackFunctions, fmi2Boolean, fmi2Boolean) -> fmi2Component;
+    pub type Instantiate = unsafe extern "C" fn(
+        fmi2String,
+        fmi2Type,
+        fmi2String,
+        fmi2String,
+        *const fmi2CallbackFunctions,
+        fmi2Boolean,
+        fmi2Boolean,
+    ) -> fmi2Component;
     pub type FreeInstance = unsafe extern "C" fn(fmi2Component);
-    pub type SetupExperiment = unsafe extern "C" fn(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real) -> fmi2Status;
+    pub type SetupExperiment =
+        unsafe extern "C" fn(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real) -> fmi2Status;
     pub type Component = unsafe extern "C" fn(fmi2Component) -> fmi2Status;
-    pub type GetReal = unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Real) -> fmi2Status;
-    pub type GetInteger = unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Integer) -> fmi2Status;
-    pub type GetBoolean = unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Boolean) -> fmi2Status;
-    pub type GetString = unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2String) -> fmi2Status;
-    pub type SetReal = unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Real) -> fmi2Status;
-    pub type SetInteger = unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Integer) -> fmi2Status;
-    pub type SetBoolean = unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Boolean) -> fmi2Status;
-    pub type SetString = unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2String) -> fmi2Status;
+    pub type GetReal =
+        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Real) -> fmi2Status;
+    pub type GetInteger =
+        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Integer) -> fmi2Status;
+    pub type GetBoolean =
+        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Boolean) -> fmi2Status;
+    pub type GetString =
+        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2String) -> fmi2Status;
+    pub type SetReal =
+        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Real) -> fmi2Status;
+    pub type SetInteger =
+        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Integer) -> fmi2Status;
+    pub type SetBoolean =
+        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Boolean) -> fmi2Status;
+    pub type SetString =
+        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2String) -> fmi2Status;
     pub type GetFMUstate = unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status;
     pub type SetFMUstate = unsafe extern "C" fn(fmi2Component, fmi2FMUstate) -> fmi2Status;
     pub type FreeFMUstate = unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status;
     pub type SerializedFMUstateSize = unsafe extern "C" fn(fmi2Component, fmi2FMUstate, *mut usize) -> fmi2Status;
     pub type SerializeFMUstate = unsafe extern "C" fn(fmi2Component, fmi2FMUstate, *mut fmi2Byte, usize) -> fmi2Status;
-    pub type DeSerializeFMUstate = unsafe extern "C" fn(fmi2Component, *const fmi2Byte, usize, *mut fmi2FMUstate) -> fmi2Status;
+    pub type DeSerializeFMUstate =
+        unsafe extern "C" fn(fmi2Component, *const fmi2Byte, usize, *mut fmi2FMUstate) -> fmi2Status;
     pub type GetDirectionalDerivative = unsafe extern "C" fn(
         fmi2Component,
         *const fmi2ValueReference,
@@ -148,10 +165,20 @@ pub mod types {
         *const fmi2Real,
         *mut fmi2Real,
     ) -> fmi2Status;
-    pub type SetRealInputDerivatives =
-        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Integer, *const fmi2Real) -> fmi2Status;
-    pub type GetRealOutputDerivatives =
-        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Integer, *mut fmi2Real) -> fmi2Status;
+    pub type SetRealInputDerivatives = unsafe extern "C" fn(
+        fmi2Component,
+        *const fmi2ValueReference,
+        usize,
+        *const fmi2Integer,
+        *const fmi2Real,
+    ) -> fmi2Status;
+    pub type GetRealOutputDerivatives = unsafe extern "C" fn(
+        fmi2Component,
+        *const fmi2ValueReference,
+        usize,
+        *const fmi2Integer,
+        *mut fmi2Real,
+    ) -> fmi2Status;
     pub type DoStep = unsafe extern "C" fn(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) -> fmi2Status;
     pub type GetStatus = unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Status) -> fmi2Status;
     pub type GetRealStatus = unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Real) -> fmi2Status;
@@ -268,7 +295,8 @@ impl Library {
     /// reporting them as lost after `dlclose` (and can name the FMU's functions in its reports).
     pub fn open(path: &Path) -> Result<Arc<Library>, ImportError> {
         use std::os::unix::ffi::OsStrExt;
-        let c = CString::new(path.as_os_str().as_bytes()).map_err(|_| ImportError::Load(format!("{}: NUL in path", path.display())))?;
+        let c = CString::new(path.as_os_str().as_bytes())
+            .map_err(|_| ImportError::Load(format!("{}: NUL in path", path.display())))?;
         let mut flags = libc::RTLD_NOW | libc::RTLD_LOCAL;
         if std::env::var_os(NODELETE_ENV).is_some() {
             flags |= libc::RTLD_NODELETE;
@@ -360,7 +388,12 @@ unsafe extern "C" fn logger_callback(
         let target = unsafe { &*(env as *const LogTarget) };
         let fmt = cstr_lossy(format);
         let message = if fmt == "%s" { cstr_lossy(arg) } else { fmt };
-        let m = LogMessage { instance: cstr_lossy(instance), status: status.into(), category: cstr_lossy(category), message };
+        let m = LogMessage {
+            instance: cstr_lossy(instance),
+            status: status.into(),
+            category: cstr_lossy(category),
+            message,
+        };
         if let Some(s) = target.sink.lock().unwrap_or_else(|p| p.into_inner()).as_mut() {
             s(&m);
         }
@@ -369,7 +402,14 @@ unsafe extern "C" fn logger_callback(
 }
 
 fn variadic_logger() -> fmi2CallbackLogger {
-    type Fixed = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, *const libc::c_char);
+    type Fixed = unsafe extern "C" fn(
+        fmi2ComponentEnvironment,
+        fmi2String,
+        fmi2Status,
+        fmi2String,
+        fmi2String,
+        *const libc::c_char,
+    );
     type Variadic = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
     #[cfg(not(all(target_os = "linux", any(target_arch = "x86_64", target_arch = "aarch64"))))]
     compile_error!("the import logger relies on the linux64 variadic calling convention");
@@ -405,7 +445,13 @@ fn cstring(s: &str) -> CString {
 
 impl Instance {
     /// `fmi2Instantiate(fmi2CoSimulation)`; messages are kept (see [`Instance::messages`]).
-    pub fn new(lib: Arc<Library>, name: &str, guid: &str, resource_uri: Option<&str>, logging_on: bool) -> Result<Instance, ImportError> {
+    pub fn new(
+        lib: Arc<Library>,
+        name: &str,
+        guid: &str,
+        resource_uri: Option<&str>,
+        logging_on: bool,
+    ) -> Result<Instance, ImportError> {
         Self::with_type(lib, name, fmi2CoSimulation, guid, resource_uri, logging_on, None)
     }
 
@@ -489,7 +535,14 @@ impl Instance {
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Status {
         // SAFETY: live component.
         unsafe {
-            (self.lib.f.setup_experiment)(self.c, tolerance.is_some() as fmi2Boolean, tolerance.unwrap_or(0.0), start, stop.is_some() as fmi2Boolean, stop.unwrap_or(0.0))
+            (self.lib.f.setup_experiment)(
+                self.c,
+                tolerance.is_some() as fmi2Boolean,
+                tolerance.unwrap_or(0.0),
+                start,
+                stop.is_some() as fmi2Boolean,
+                stop.unwrap_or(0.0),
+            )
         }
         .into()
     }
@@ -803,7 +856,8 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
     let mut seen_root = false;
     let invalid = ImportError::Xml;
     loop {
-        let ev = reader.read_event().map_err(|e| ImportError::Xml(format!("at byte {}: {e}", reader.buffer_position())))?;
+        let ev =
+            reader.read_event().map_err(|e| ImportError::Xml(format!("at byte {}: {e}", reader.buffer_position())))?;
         let (e, empty) = match &ev {
             Event::Start(e) => (e.clone(), false),
             Event::Empty(e) => (e.clone(), true),
@@ -834,7 +888,9 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
                 md.generation_tool = get(&attrs, "generationTool").unwrap_or_default().to_string();
             }
             "CoSimulation" => {
-                let id = get(&attrs, "modelIdentifier").ok_or_else(|| invalid("CoSimulation without modelIdentifier".into()))?.to_string();
+                let id = get(&attrs, "modelIdentifier")
+                    .ok_or_else(|| invalid("CoSimulation without modelIdentifier".into()))?
+                    .to_string();
                 let flags = attrs.into_iter().filter(|(k, _)| k != "modelIdentifier").collect();
                 md.co_simulation = Some(CoSimulation { model_identifier: id, flags });
             }
@@ -842,14 +898,20 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
             "Category" => md.log_categories.push(get(&attrs, "name").unwrap_or_default().to_string()),
             "DefaultExperiment" => md.default_experiment = attrs,
             "ScalarVariable" => {
-                let vname = get(&attrs, "name").ok_or_else(|| invalid("ScalarVariable without name".into()))?.to_string();
+                let vname =
+                    get(&attrs, "name").ok_or_else(|| invalid("ScalarVariable without name".into()))?.to_string();
                 let vr = get(&attrs, "valueReference")
                     .and_then(|s| s.parse::<u32>().ok())
                     .ok_or_else(|| invalid(format!("{vname}: missing or invalid valueReference")))?;
                 let v = ScalarVariable {
-                    causality: parse_causality(get(&attrs, "causality").unwrap_or("local")).map_err(|m| invalid(format!("{vname}: {m}")))?,
-                    variability: parse_variability(get(&attrs, "variability").unwrap_or("continuous")).map_err(|m| invalid(format!("{vname}: {m}")))?,
-                    initial: get(&attrs, "initial").map(parse_initial).transpose().map_err(|m| invalid(format!("{vname}: {m}")))?,
+                    causality: parse_causality(get(&attrs, "causality").unwrap_or("local"))
+                        .map_err(|m| invalid(format!("{vname}: {m}")))?,
+                    variability: parse_variability(get(&attrs, "variability").unwrap_or("continuous"))
+                        .map_err(|m| invalid(format!("{vname}: {m}")))?,
+                    initial: get(&attrs, "initial")
+                        .map(parse_initial)
+                        .transpose()
+                        .map_err(|m| invalid(format!("{vname}: {m}")))?,
                     description: get(&attrs, "description").unwrap_or_default().to_string(),
                     name: vname,
                     vr,
@@ -880,7 +942,9 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
             }
             "Outputs" | "InitialUnknowns" | "Derivatives" if !empty => section = name.clone(),
             "Unknown" => {
-                let i = get(&attrs, "index").and_then(|s| s.parse::<usize>().ok()).ok_or_else(|| invalid("Unknown without a valid index".into()))?;
+                let i = get(&attrs, "index")
+                    .and_then(|s| s.parse::<usize>().ok())
+                    .ok_or_else(|| invalid("Unknown without a valid index".into()))?;
                 match section.as_str() {
                     "Outputs" => md.outputs.push(i),
                     "InitialUnknowns" => md.initial_unknowns.push(i),
@@ -945,8 +1009,13 @@ impl ExtractedFmu {
     /// Unpacks `fmu` into `dir` and reads its model description.
     pub fn open(fmu: &Path, dir: &Path) -> Result<ExtractedFmu, ImportError> {
         unpack(fmu, dir)?;
-        let xml = std::fs::read_to_string(dir.join("modelDescription.xml")).map_err(|e| ImportError::Archive(format!("modelDescription.xml: {e}")))?;
-        Ok(ExtractedFmu { dir: dir.to_path_buf(), model_description: parse_model_description(&xml)?, remove_on_drop: false })
+        let xml = std::fs::read_to_string(dir.join("modelDescription.xml"))
+            .map_err(|e| ImportError::Archive(format!("modelDescription.xml: {e}")))?;
+        Ok(ExtractedFmu {
+            dir: dir.to_path_buf(),
+            model_description: parse_model_description(&xml)?,
+            remove_on_drop: false,
+        })
     }
 
     /// Unpacks `fmu` into a fresh temporary directory, removed on drop.
@@ -954,7 +1023,11 @@ impl ExtractedFmu {
         use std::sync::atomic::{AtomicU64, Ordering};
         static N: AtomicU64 = AtomicU64::new(0);
         let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
-        let dir = std::env::temp_dir().join(format!("fmu-{}-{}-{nanos}", std::process::id(), N.fetch_add(1, Ordering::Relaxed)));
+        let dir = std::env::temp_dir().join(format!(
+            "fmu-{}-{}-{nanos}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        ));
         std::fs::create_dir_all(&dir).map_err(|e| ImportError::Archive(format!("{}: {e}", dir.display())))?;
         let mut f = Self::open(fmu, &dir).inspect_err(|_| {
             let _ = std::fs::remove_dir_all(&dir);
@@ -965,7 +1038,10 @@ impl ExtractedFmu {
 
     /// `binaries/linux64/<modelIdentifier>.so`.
     pub fn library_path(&self) -> Result<PathBuf, ImportError> {
-        let id = self.model_description.model_identifier().ok_or_else(|| ImportError::Xml("no CoSimulation element".into()))?;
+        let id = self
+            .model_description
+            .model_identifier()
+            .ok_or_else(|| ImportError::Xml("no CoSimulation element".into()))?;
         Ok(self.dir.join("binaries").join("linux64").join(format!("{id}.so")))
     }
 

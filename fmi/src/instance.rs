@@ -80,7 +80,9 @@ impl State {
     /// Inverse of [`State::code`].
     pub fn from_code(c: u8) -> Option<State> {
         use State::*;
-        [Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, Fatal].into_iter().find(|s| s.code() == c)
+        [Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, Fatal]
+            .into_iter()
+            .find(|s| s.code() == c)
     }
 }
 
@@ -112,7 +114,8 @@ pub mod masks {
     use super::Mask;
     use super::State::*;
     /// `fmi2SetDebugLogging`.
-    pub const SET_DEBUG_LOGGING: Mask = Mask::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error]);
+    pub const SET_DEBUG_LOGGING: Mask =
+        Mask::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error]);
     /// `fmi2FreeInstance`, `fmi2Reset`, `fmi2Get/Set/FreeFMUstate`, (de)serialisation.
     pub const ANY_BUT_FATAL: Mask = SET_DEBUG_LOGGING;
     /// `fmi2SetupExperiment`, `fmi2EnterInitializationMode`.
@@ -157,7 +160,15 @@ pub struct Core {
 
 impl Default for Core {
     fn default() -> Self {
-        Core { state: State::Instantiated, time: 0.0, start_time: 0.0, stop_time: None, tolerance: None, terminated: false, last_successful_time: 0.0 }
+        Core {
+            state: State::Instantiated,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            tolerance: None,
+            terminated: false,
+            last_successful_time: 0.0,
+        }
     }
 }
 
@@ -310,17 +321,36 @@ impl<M: CoSimModel> Instance<M> {
             return None;
         }
         if args.fmu_type != fmi2CoSimulation {
-            let what = if args.fmu_type == fmi2ModelExchange { "fmi2ModelExchange".to_string() } else { format!("fmuType {}", args.fmu_type) };
-            logger.status(fmi2Error, &format!("{f}: {} supports only fmi2CoSimulation, not {what}", info.model_identifier));
+            let what = if args.fmu_type == fmi2ModelExchange {
+                "fmi2ModelExchange".to_string()
+            } else {
+                format!("fmuType {}", args.fmu_type)
+            };
+            logger.status(
+                fmi2Error,
+                &format!("{f}: {} supports only fmi2CoSimulation, not {what}", info.model_identifier),
+            );
             return None;
         }
         if args.guid != info.guid {
-            logger.status(fmi2Error, &format!("{f}: GUID \"{}\" does not match this FMU's \"{}\" (modelDescription.xml from another build?)", args.guid, info.guid));
+            logger.status(
+                fmi2Error,
+                &format!(
+                    "{f}: GUID \"{}\" does not match this FMU's \"{}\" (modelDescription.xml from another build?)",
+                    args.guid, info.guid
+                ),
+            );
             return None;
         }
         let resources = args.resource_location.and_then(resource_path);
         if info.needs_resources && resources.is_none() {
-            logger.status(fmi2Error, &format!("{f}: {} needs its resources folder but fmuResourceLocation is {:?}", info.model_identifier, args.resource_location));
+            logger.status(
+                fmi2Error,
+                &format!(
+                    "{f}: {} needs its resources folder but fmuResourceLocation is {:?}",
+                    info.model_identifier, args.resource_location
+                ),
+            );
             return None;
         }
         let model = match M::instantiate(resources.as_deref()) {
@@ -331,7 +361,14 @@ impl<M: CoSimModel> Instance<M> {
             }
         };
         logger.trace(&format!("{f}: {} instantiated (GUID {})", info.model_identifier, info.guid));
-        Some(Instance { model, core: Core::default(), logger, strings: Vec::new(), snapshots: HashSet::new(), resources })
+        Some(Instance {
+            model,
+            core: Core::default(),
+            logger,
+            strings: Vec::new(),
+            snapshots: HashSet::new(),
+            resources,
+        })
     }
 
     /// The model (read only).
@@ -374,7 +411,10 @@ impl<M: CoSimModel> Instance<M> {
     /// Marks the instance fatal after a panic (or other corruption) in `function`.
     pub fn fatal(&mut self, function: &str, message: &str) -> fmi2Status {
         self.core.state = State::Fatal;
-        self.logger.status(fmi2Fatal, &format!("{function}: {message}; the instance is unusable, only fmi2FreeInstance is allowed"));
+        self.logger.status(
+            fmi2Fatal,
+            &format!("{function}: {message}; the instance is unusable, only fmi2FreeInstance is allowed"),
+        );
         fmi2Fatal
     }
 
@@ -506,7 +546,13 @@ impl<M: CoSimModel> Instance<M> {
     /// Checks the state and the lengths of a get call and that every value reference is of a
     /// variable of type `ty` (`Err` logged: why the first that is not is refused).
     #[inline]
-    fn check_get(&mut self, function: &str, vrs: &[fmi2ValueReference], n_values: usize, ty: VarType) -> Result<(), fmi2Status> {
+    fn check_get(
+        &mut self,
+        function: &str,
+        vrs: &[fmi2ValueReference],
+        n_values: usize,
+        ty: VarType,
+    ) -> Result<(), fmi2Status> {
         self.check_state(function, masks::GET)?;
         if n_values != vrs.len() {
             return Err(self.fail(function, "value array and value-reference array differ in length"));
@@ -523,12 +569,22 @@ impl<M: CoSimModel> Instance<M> {
     fn bad_variable(&mut self, function: &str, vr: fmi2ValueReference, ty: VarType) -> fmi2Status {
         match M::variables().by_vr(vr) {
             None => self.fail(function, &format!("unknown value reference {vr}")),
-            Some(v) => self.fail(function, &format!("value reference {vr} ({}) is of type {}, not {}", v.name, v.ty.name(), ty.name())),
+            Some(v) => self.fail(
+                function,
+                &format!("value reference {vr} ({}) is of type {}, not {}", v.name, v.ty.name(), ty.name()),
+            ),
         }
     }
 
     /// The common getter: the whole call is checked, then the model reads the values.
-    fn get_values<T>(&mut self, function: &str, ty: VarType, vrs: &[fmi2ValueReference], values: &mut [T], read: impl FnOnce(&M, &[u32], &mut [T])) -> fmi2Status {
+    fn get_values<T>(
+        &mut self,
+        function: &str,
+        ty: VarType,
+        vrs: &[fmi2ValueReference],
+        values: &mut [T],
+        read: impl FnOnce(&M, &[u32], &mut [T]),
+    ) -> fmi2Status {
         if let Err(s) = self.check_get(function, vrs, values.len(), ty) {
             return s;
         }
@@ -543,12 +599,16 @@ impl<M: CoSimModel> Instance<M> {
 
     /// `fmi2GetInteger`.
     pub fn get_integer(&mut self, vrs: &[fmi2ValueReference], values: &mut [i32]) -> fmi2Status {
-        self.get_values("fmi2GetInteger", VarType::Integer, vrs, values, |m, vrs, out| fill(vrs, out, |vr| m.get_integer(vr)))
+        self.get_values("fmi2GetInteger", VarType::Integer, vrs, values, |m, vrs, out| {
+            fill(vrs, out, |vr| m.get_integer(vr))
+        })
     }
 
     /// `fmi2GetBoolean`.
     pub fn get_boolean(&mut self, vrs: &[fmi2ValueReference], values: &mut [bool]) -> fmi2Status {
-        self.get_values("fmi2GetBoolean", VarType::Boolean, vrs, values, |m, vrs, out| fill(vrs, out, |vr| m.get_boolean(vr)))
+        self.get_values("fmi2GetBoolean", VarType::Boolean, vrs, values, |m, vrs, out| {
+            fill(vrs, out, |vr| m.get_boolean(vr))
+        })
     }
 
     /// `fmi2GetString`: the returned C strings stay valid until the next
@@ -563,7 +623,12 @@ impl<M: CoSimModel> Instance<M> {
     /// checked (the state, the value reference's type and settability in one table look-up, a
     /// Real's finiteness, then the model's [`CoSimModel::check_value`]) before the model writes
     /// them all, so a refused call changes nothing and no undo is needed.
-    fn set_values<'v, T: Scalar<'v>>(&mut self, function: &str, vrs: &[fmi2ValueReference], values: &[T]) -> fmi2Status {
+    fn set_values<'v, T: Scalar<'v>>(
+        &mut self,
+        function: &str,
+        vrs: &[fmi2ValueReference],
+        values: &[T],
+    ) -> fmi2Status {
         if let Err(s) = self.check_state(function, masks::SET) {
             return s;
         }
@@ -599,7 +664,10 @@ impl<M: CoSimModel> Instance<M> {
         let step_mode = self.core.state == State::StepComplete;
         if !Access::of(var).allows(Access::write(ty, step_mode)) {
             let when = if step_mode { "after initialisation" } else { "in this state" };
-            let what = format!("value reference {vr} ({}, causality {:?}, variability {:?}) cannot be set {when}", var.name, var.causality, var.variability);
+            let what = format!(
+                "value reference {vr} ({}, causality {:?}, variability {:?}) cannot be set {when}",
+                var.name, var.causality, var.variability
+            );
             return self.fail(function, &what);
         }
         // what is left of the predicate: a Real that is not finite
@@ -614,7 +682,10 @@ impl<M: CoSimModel> Instance<M> {
     #[cold]
     fn refused(&mut self, function: &str, vr: fmi2ValueReference, e: ModelError) -> fmi2Status {
         let name = M::variables().by_vr(vr).map_or("?", |v| v.name.as_str());
-        self.report(function, &ModelError { severity: e.severity, message: format!("value reference {vr} ({name}): {}", e.message) })
+        self.report(
+            function,
+            &ModelError { severity: e.severity, message: format!("value reference {vr} ({name}): {}", e.message) },
+        )
     }
 
     /// `fmi2SetReal`: NaN and infinities are refused.
@@ -650,7 +721,10 @@ impl<M: CoSimModel> Instance<M> {
             return self.fail(f, &format!("communicationStepSize = {h} must be finite and > 0"));
         }
         if !same_time(t, self.core.time) {
-            return self.fail(f, &format!("currentCommunicationPoint = {t:?} differs from the FMU's time {:?}", self.core.time));
+            return self.fail(
+                f,
+                &format!("currentCommunicationPoint = {t:?} differs from the FMU's time {:?}", self.core.time),
+            );
         }
         if let Some(stop) = self.core.stop_time {
             if t + h > stop && !same_time(t + h, stop) {
@@ -667,7 +741,10 @@ impl<M: CoSimModel> Instance<M> {
             Ok(StepOutcome::Terminated { time, reason }) => {
                 if !(time.is_finite() && time >= t && time <= t + h) {
                     self.core.state = State::Error;
-                    return self.fail(f, &format!("the model terminated at t = {time:?}, outside the step [{t:?}, {:?}]", t + h));
+                    return self.fail(
+                        f,
+                        &format!("the model terminated at t = {time:?}, outside the step [{t:?}, {:?}]", t + h),
+                    );
                 }
                 self.core.time = time;
                 self.core.last_successful_time = time;
@@ -713,8 +790,14 @@ impl<M: CoSimModel> Instance<M> {
     }
 
     fn unsupported_status(&mut self, function: &str, kind: fmi2StatusKind) -> fmi2Status {
-        let name = ["fmi2DoStepStatus", "fmi2PendingStatus", "fmi2LastSuccessfulTime", "fmi2Terminated"].get(kind as usize).copied().unwrap_or("?");
-        self.logger.status(fmi2Discard, &format!("{function}: status {name} is not provided by {function} (steps are synchronous)"));
+        let name = ["fmi2DoStepStatus", "fmi2PendingStatus", "fmi2LastSuccessfulTime", "fmi2Terminated"]
+            .get(kind as usize)
+            .copied()
+            .unwrap_or("?");
+        self.logger.status(
+            fmi2Discard,
+            &format!("{function}: status {name} is not provided by {function} (steps are synchronous)"),
+        );
         fmi2Discard
     }
 
@@ -886,7 +969,10 @@ impl<M: CoSimModel> Instance<M> {
             Err(s) => return s,
         };
         if out.len() < bytes.len() {
-            return self.fail(f, &format!("buffer of {} bytes is too small for the {} bytes of the state", out.len(), bytes.len()));
+            return self.fail(
+                f,
+                &format!("buffer of {} bytes is too small for the {} bytes of the state", out.len(), bytes.len()),
+            );
         }
         out[..bytes.len()].copy_from_slice(&bytes);
         fmi2OK

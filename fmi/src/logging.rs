@@ -117,7 +117,12 @@ pub(crate) fn c_string(s: &str) -> CString {
 impl Logger {
     /// A logger for `instance_name` with the standard categories followed by
     /// `model_categories`, all enabled or disabled according to `logging_on`.
-    pub fn new(sink: Sink, instance_name: &str, model_categories: &[(&'static str, &'static str)], logging_on: bool) -> Self {
+    pub fn new(
+        sink: Sink,
+        instance_name: &str,
+        model_categories: &[(&'static str, &'static str)],
+        logging_on: bool,
+    ) -> Self {
         let categories = all_categories(model_categories)
             .into_iter()
             .map(|(name, description)| Category { name, description, enabled: logging_on && name != LOG_CALLS })
@@ -179,7 +184,9 @@ impl Logger {
                 let msg = c_string(message);
                 // SAFETY: the master promised a valid logger; the format is a
                 // literal "%s" with exactly one C-string argument.
-                unsafe { logger(*env, self.instance_name.as_ptr(), status, cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr()) };
+                unsafe {
+                    logger(*env, self.instance_name.as_ptr(), status, cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr())
+                };
             }
         }
     }

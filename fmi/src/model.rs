@@ -154,7 +154,12 @@ pub trait CoSimModel: Clone + Send + 'static {
     fn set_string(&mut self, _vr: u32, _value: &str) {}
 
     /// `fmi2SetupExperiment`.
-    fn setup_experiment(&mut self, _tolerance: Option<f64>, _start_time: f64, _stop_time: Option<f64>) -> ModelResult<()> {
+    fn setup_experiment(
+        &mut self,
+        _tolerance: Option<f64>,
+        _start_time: f64,
+        _stop_time: Option<f64>,
+    ) -> ModelResult<()> {
         Ok(())
     }
 

@@ -109,7 +109,17 @@ impl From<&Core> for CoreRecord {
 
 impl From<CoreRecord> for Core {
     fn from(r: CoreRecord) -> Self {
-        let CoreRecord { state, time, start_time, stop_time_defined, stop_time, tolerance_defined, tolerance, terminated, last_successful_time } = r;
+        let CoreRecord {
+            state,
+            time,
+            start_time,
+            stop_time_defined,
+            stop_time,
+            tolerance_defined,
+            tolerance,
+            terminated,
+            last_successful_time,
+        } = r;
         Core {
             state,
             time,
@@ -150,13 +160,16 @@ fn truncated(e: SerialError) -> String {
 pub fn decode<M: CoSimModel>(bytes: &[u8]) -> Result<Snapshot<M>, String> {
     let info = M::info();
     let mut r = Reader::new(bytes);
-    let magic = r.raw(MAGIC.len()).map_err(|_| format!("{} bytes are too short to be a serialized FMU state", bytes.len()))?;
+    let magic =
+        r.raw(MAGIC.len()).map_err(|_| format!("{} bytes are too short to be a serialized FMU state", bytes.len()))?;
     if magic != MAGIC {
         return Err("these bytes are not a serialized FMU state of this FMI layer (bad magic)".into());
     }
     let version = r.u32().map_err(truncated)?;
     if version != LAYER_VERSION {
-        return Err(format!("serialized FMU state has layer format version {version}; this FMU reads version {LAYER_VERSION}"));
+        return Err(format!(
+            "serialized FMU state has layer format version {version}; this FMU reads version {LAYER_VERSION}"
+        ));
     }
     let id = r.str().map_err(truncated)?;
     let guid = r.str().map_err(truncated)?;
@@ -182,10 +195,14 @@ pub fn decode<M: CoSimModel>(bytes: &[u8]) -> Result<Snapshot<M>, String> {
         ));
     }
     if state_version != M::STATE_VERSION {
-        return Err(format!("serialized FMU state has model state version {state_version}; this FMU reads version {}", M::STATE_VERSION));
+        return Err(format!(
+            "serialized FMU state has model state version {state_version}; this FMU reads version {}",
+            M::STATE_VERSION
+        ));
     }
     let mut p = Reader::new(payload);
-    let core = CoreRecord::read(&mut p).map(Core::from).map_err(|e| format!("serialized FMU state: layer fields: {e}"))?;
+    let core =
+        CoreRecord::read(&mut p).map(Core::from).map_err(|e| format!("serialized FMU state: layer fields: {e}"))?;
     let model = M::deserialize(&mut p).map_err(|e| format!("serialized FMU state: model payload: {e}"))?;
     p.finish().map_err(|e| format!("serialized FMU state: model payload: {e}"))?;
     Ok(Snapshot { model, core })
@@ -254,10 +271,16 @@ mod tests {
         };
         let c = changed();
         assert_eq!(bytes(&c, &|b| b[0] = 99), Err(SerialError::Invalid("state code 99".into())));
-        assert_eq!(bytes(&c, &|b| b[0] = State::Fatal.code()), Err(SerialError::Invalid("a state saved in Fatal cannot be restored".into())));
+        assert_eq!(
+            bytes(&c, &|b| b[0] = State::Fatal.code()),
+            Err(SerialError::Invalid("a state saved in Fatal cannot be restored".into()))
+        );
         let undefined_nan = Core { stop_time: None, ..c.clone() };
         let nan = f64::NAN.to_bits().to_le_bytes();
-        assert_eq!(bytes(&undefined_nan, &|b| b[18..26].copy_from_slice(&nan)), Err(SerialError::Invalid("non-finite time".into())));
+        assert_eq!(
+            bytes(&undefined_nan, &|b| b[18..26].copy_from_slice(&nan)),
+            Err(SerialError::Invalid("non-finite time".into()))
+        );
         assert_eq!(bytes(&c, &|b| b[17] = 2), Err(SerialError::Invalid("boolean byte 2".into())));
     }
 }

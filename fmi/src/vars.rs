@@ -104,7 +104,12 @@ impl Variable {
     }
 
     /// A Real parameter (`causality="parameter" variability="fixed" initial="exact"`).
-    pub fn real_parameter(name: impl Into<String>, start: f64, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+    pub fn real_parameter(
+        name: impl Into<String>,
+        start: f64,
+        unit: Option<&'static str>,
+        description: impl Into<String>,
+    ) -> Self {
         Variable {
             causality: Causality::Parameter,
             variability: Variability::Fixed,
@@ -149,7 +154,12 @@ impl Variable {
     }
 
     /// A continuous Real input (inputs carry a start value and no `initial`).
-    pub fn real_input(name: impl Into<String>, start: f64, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+    pub fn real_input(
+        name: impl Into<String>,
+        start: f64,
+        unit: Option<&'static str>,
+        description: impl Into<String>,
+    ) -> Self {
         Variable {
             causality: Causality::Input,
             variability: Variability::Continuous,
@@ -181,7 +191,11 @@ impl Variable {
     }
 
     /// A discrete Real output (piecewise constant, e.g. an event time).
-    pub fn real_discrete_output(name: impl Into<String>, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+    pub fn real_discrete_output(
+        name: impl Into<String>,
+        unit: Option<&'static str>,
+        description: impl Into<String>,
+    ) -> Self {
         Variable { variability: Variability::Discrete, ..Self::real_output(name, unit, description) }
     }
 
@@ -500,7 +514,9 @@ mod tests {
     use super::*;
 
     fn table(vrs: &[u32]) -> VariableTable {
-        VariableTable::new(vrs.iter().map(|&vr| Variable::real_output(format!("y{vr}"), None, "an output").with_vr(vr)).collect())
+        VariableTable::new(
+            vrs.iter().map(|&vr| Variable::real_output(format!("y{vr}"), None, "an output").with_vr(vr)).collect(),
+        )
     }
 
     #[test]
@@ -522,7 +538,8 @@ mod tests {
     #[test]
     fn a_builder_numbers_the_variables_by_position() {
         let mut b = TableBuilder::new();
-        b.push('u', Variable::real_input("u", 0.0, None, "an input")).push('y', Variable::real_output("y", None, "an output").with_vr(7));
+        b.push('u', Variable::real_input("u", 0.0, None, "an input"))
+            .push('y', Variable::real_output("y", None, "an output").with_vr(7));
         b.push('n', Variable::integer_output("n", "a count"));
         let entries = b.into_entries();
         let got: Vec<(char, &str, u32)> = entries.iter().map(|(s, v)| (*s, v.name.as_str(), v.vr)).collect();
@@ -538,7 +555,9 @@ mod tests {
             Variable::real_output("y", None, "an output").with_vr(3),
         ]);
         let (real, int) = (VarType::Real, VarType::Integer);
-        for (vr, read, before, step) in [(0, real, true, true), (1, real, true, false), (2, int, true, true), (3, real, false, false)] {
+        for (vr, read, before, step) in
+            [(0, real, true, true), (1, real, true, false), (2, int, true, true), (3, real, false, false)]
+        {
             let a = t.access(vr);
             assert!(a.allows(Access::read(read)) && !a.allows(Access::read(VarType::Boolean)), "{vr}");
             assert_eq!(a.allows(Access::write(read, false)), before, "{vr}");

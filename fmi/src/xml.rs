@@ -100,7 +100,8 @@ pub fn initial_allowed(v: &Variable) -> bool {
 
 /// 1-based indices of the outputs and of the initial unknowns.
 pub fn structure_indices(vars: &[Variable]) -> (Vec<usize>, Vec<usize>) {
-    let outputs = vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, _)| i + 1).collect();
+    let outputs =
+        vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, _)| i + 1).collect();
     let initial = vars
         .iter()
         .enumerate()

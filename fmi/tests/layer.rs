@@ -8,7 +8,7 @@
 mod oscillator;
 
 use fmi::abi::*;
-use fmi::instance::{InstantiateArgs, Instance, State};
+use fmi::instance::{Instance, InstantiateArgs, State};
 use fmi::logging::{Logger, Sink};
 use fmi::model::CoSimModel;
 use oscillator::{Oscillator, VR};
@@ -21,7 +21,13 @@ fn instance() -> (Instance<Oscillator>, Log) {
     let l = log.clone();
     let sink = Sink::Rust(Box::new(move |s, c, m| l.lock().unwrap().push((s, c.to_string(), m.to_string()))));
     let logger = Logger::new(sink, "osc", Oscillator::LOG_CATEGORIES, false);
-    let args = InstantiateArgs { instance_name: "osc", fmu_type: fmi2CoSimulation, guid: Oscillator::info().guid, resource_location: None, logging_on: false };
+    let args = InstantiateArgs {
+        instance_name: "osc",
+        fmu_type: fmi2CoSimulation,
+        guid: Oscillator::info().guid,
+        resource_location: None,
+        logging_on: false,
+    };
     (Instance::new(args, logger).expect("instantiate"), log)
 }
 
@@ -34,11 +40,14 @@ fn ready() -> (Instance<Oscillator>, Log) {
 
 #[test]
 fn instantiate_checks_guid_and_type() {
-    for (ty, guid, expect) in [(fmi2CoSimulation, "{wrong}", "GUID"), (fmi2ModelExchange, Oscillator::info().guid, "fmi2ModelExchange")] {
+    for (ty, guid, expect) in
+        [(fmi2CoSimulation, "{wrong}", "GUID"), (fmi2ModelExchange, Oscillator::info().guid, "fmi2ModelExchange")]
+    {
         let log: Log = Arc::default();
         let l = log.clone();
         let sink = Sink::Rust(Box::new(move |s, c, m| l.lock().unwrap().push((s, c.to_string(), m.to_string()))));
-        let args = InstantiateArgs { instance_name: "osc", fmu_type: ty, guid, resource_location: None, logging_on: false };
+        let args =
+            InstantiateArgs { instance_name: "osc", fmu_type: ty, guid, resource_location: None, logging_on: false };
         assert!(Instance::<Oscillator>::new(args, Logger::new(sink, "osc", &[], false)).is_none());
         let got = log.lock().unwrap();
         assert!(got[0].0 == fmi2Error && got[0].2.contains(expect), "{got:?}");
@@ -240,7 +249,8 @@ mod serialization {
         assert_eq!(d.model, s.model);
         assert_eq!(d.core, s.core);
         let mut c = s.clone();
-        c.core = Core { stop_time: Some(4.0), tolerance: Some(1e-3), terminated: true, state: State::StepFailed, ..c.core };
+        c.core =
+            Core { stop_time: Some(4.0), tolerance: Some(1e-3), terminated: true, state: State::StepFailed, ..c.core };
         assert_eq!(decode::<Oscillator>(&encode(&c)).unwrap().core, c.core);
     }
 
@@ -291,26 +301,66 @@ mod serialization {
         let b = encode(&sample());
         let p = payload(&b);
         let info = Oscillator::info();
-        assert_eq!(forge(info.model_identifier, info.guid, LAYER_VERSION, Oscillator::STATE_VERSION, &p), b, "forge reproduces encode");
-        let e = decode::<Oscillator>(&forge("biped_plant", info.guid, LAYER_VERSION, Oscillator::STATE_VERSION, &p)).unwrap_err();
+        assert_eq!(
+            forge(info.model_identifier, info.guid, LAYER_VERSION, Oscillator::STATE_VERSION, &p),
+            b,
+            "forge reproduces encode"
+        );
+        let e = decode::<Oscillator>(&forge("biped_plant", info.guid, LAYER_VERSION, Oscillator::STATE_VERSION, &p))
+            .unwrap_err();
         assert!(e.contains("another FMU (biped_plant"), "{e}");
-        let e = decode::<Oscillator>(&forge(info.model_identifier, "{other}", LAYER_VERSION, Oscillator::STATE_VERSION, &p)).unwrap_err();
+        let e = decode::<Oscillator>(&forge(
+            info.model_identifier,
+            "{other}",
+            LAYER_VERSION,
+            Oscillator::STATE_VERSION,
+            &p,
+        ))
+        .unwrap_err();
         assert!(e.contains("another FMU") && e.contains("{other}"), "{e}");
-        let e = decode::<Oscillator>(&forge(info.model_identifier, info.guid, LAYER_VERSION, Oscillator::STATE_VERSION + 1, &p)).unwrap_err();
+        let e = decode::<Oscillator>(&forge(
+            info.model_identifier,
+            info.guid,
+            LAYER_VERSION,
+            Oscillator::STATE_VERSION + 1,
+            &p,
+        ))
+        .unwrap_err();
         assert!(e.contains("model state version 4"), "{e}");
-        let e = decode::<Oscillator>(&forge(info.model_identifier, info.guid, LAYER_VERSION + 1, Oscillator::STATE_VERSION, &p)).unwrap_err();
+        let e = decode::<Oscillator>(&forge(
+            info.model_identifier,
+            info.guid,
+            LAYER_VERSION + 1,
+            Oscillator::STATE_VERSION,
+            &p,
+        ))
+        .unwrap_err();
         assert!(e.contains("layer format version 2"), "{e}");
         let e = decode::<Oscillator>(b"hello world, not a state").unwrap_err();
         assert!(e.contains("bad magic"), "{e}");
         // A valid header around a payload the model refuses (trailing byte).
         let mut q = p.clone();
         q.push(1);
-        let e = decode::<Oscillator>(&forge(info.model_identifier, info.guid, LAYER_VERSION, Oscillator::STATE_VERSION, &q)).unwrap_err();
+        let e = decode::<Oscillator>(&forge(
+            info.model_identifier,
+            info.guid,
+            LAYER_VERSION,
+            Oscillator::STATE_VERSION,
+            &q,
+        ))
+        .unwrap_err();
         assert!(e.contains("model payload"), "{e}");
         // A valid header around an invalid state code.
         let mut q = p.clone();
         q[0] = 42;
-        let e = decode::<Oscillator>(&forge(info.model_identifier, info.guid, LAYER_VERSION, Oscillator::STATE_VERSION, &q)).unwrap_err();
+        let e = decode::<Oscillator>(&forge(
+            info.model_identifier,
+            info.guid,
+            LAYER_VERSION,
+            Oscillator::STATE_VERSION,
+            &q,
+        ))
+        .unwrap_err();
         assert!(e.contains("state code 42"), "{e}");
     }
 
@@ -385,7 +435,10 @@ mod xml {
         let table = Oscillator::variables().as_slice();
         assert_eq!(md.variables.len(), table.len());
         for (v, t) in md.variables.iter().zip(table) {
-            assert_eq!((v.name.as_str(), v.vr, v.ty, v.causality, v.variability), (t.name.as_str(), t.vr, t.ty, t.causality, t.variability));
+            assert_eq!(
+                (v.name.as_str(), v.vr, v.ty, v.causality, v.variability),
+                (t.name.as_str(), t.vr, t.ty, t.causality, t.variability)
+            );
             assert_eq!(v.description, t.description, "escaping round-trips");
             if t.causality == Causality::Input {
                 assert_eq!(v.initial, None, "{}: inputs have no initial", v.name);
@@ -395,7 +448,8 @@ mod xml {
             }
         }
         // 1-based indices into ModelVariables, every output, in order.
-        let outputs: Vec<usize> = table.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, _)| i + 1).collect();
+        let outputs: Vec<usize> =
+            table.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, _)| i + 1).collect();
         assert_eq!(md.outputs, outputs);
         for &i in &md.outputs {
             assert_eq!(md.variables[i - 1].causality, Causality::Output);

@@ -19,7 +19,9 @@ fn benches(c: &mut Criterion) {
     c.bench_function("mass_matrix", |b| b.iter(|| m.mass_matrix(black_box(&q))));
     c.bench_function("coriolis_matrix", |b| b.iter(|| m.coriolis_matrix(black_box(&q), black_box(&qd))));
     c.bench_function("gravity_vector", |b| b.iter(|| m.gravity_vector(black_box(&q))));
-    c.bench_function("rhs_toe_free", |b| b.iter(|| m.accel(black_box(&q), black_box(&qd), &tau, &d, Constraints::NONE).qdd));
+    c.bench_function("rhs_toe_free", |b| {
+        b.iter(|| m.accel(black_box(&q), black_box(&qd), &tau, &d, Constraints::NONE).qdd)
+    });
     c.bench_function("rhs_flat_locked", |b| {
         b.iter(|| m.accel(black_box(&q), black_box(&qd), &tau, &d, Constraints { foot: true, knee: true }).qdd)
     });
@@ -46,7 +48,12 @@ fn benches(c: &mut Criterion) {
             let mut s = gait();
             loop {
                 match s.advance_to_event(3.0, &mut pd) {
-                    Ok(AdvanceToEvent::Event(EventKind::GroundCollision) | AdvanceToEvent::Reached | AdvanceToEvent::Stuck { .. }) | Err(_) => break,
+                    Ok(
+                        AdvanceToEvent::Event(EventKind::GroundCollision)
+                        | AdvanceToEvent::Reached
+                        | AdvanceToEvent::Stuck { .. },
+                    )
+                    | Err(_) => break,
                     _ => {}
                 }
             }

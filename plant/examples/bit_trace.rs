@@ -29,8 +29,17 @@ fn bits(out: &mut String, b: &Biped) {
     for v in s.q.iter().chain(s.qd.iter()) {
         write!(out, " {:016x}", v.to_bits()).unwrap();
     }
-    writeln!(out, " {:?} {:?} step {} toe {:016x} last {:016x} {:?}", s.foot, s.knee, s.step, s.toe_y.to_bits(), s.last_event_time.to_bits(), s.failure)
-        .unwrap();
+    writeln!(
+        out,
+        " {:?} {:?} step {} toe {:016x} last {:016x} {:?}",
+        s.foot,
+        s.knee,
+        s.step,
+        s.toe_y.to_bits(),
+        s.last_event_time.to_bits(),
+        s.failure
+    )
+    .unwrap();
 }
 
 fn events(out: &mut String, b: &mut Biped) {
@@ -123,7 +132,8 @@ fn main() {
     // 6. heel contact under a computed torque through the disturbance channel
     let p = Params::default();
     let m = plant::dynamics::Model::new(&p);
-    let mut b = Biped::new(p.clone(), [PI - 0.02, -1.5, 0.1, -2.7, -0.3, 1.5], [0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 1e-9).unwrap();
+    let mut b =
+        Biped::new(p.clone(), [PI - 0.02, -1.5, 0.1, -2.7, -0.3, 1.5], [0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 1e-9).unwrap();
     let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| {
         let a = [0.5, 0.0, 0.0, 0.0, 0.0, 0.0];
         let mm = m.mass_matrix(q);

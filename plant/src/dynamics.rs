@@ -353,7 +353,12 @@ impl Ltl6 {
     /// definite.
     #[inline(always)]
     fn factor(&mut self) -> bool {
-        self.eliminate::<5>() && self.eliminate::<4>() && self.eliminate::<3>() && self.eliminate::<2>() && self.eliminate::<1>() && self.eliminate::<0>()
+        self.eliminate::<5>()
+            && self.eliminate::<4>()
+            && self.eliminate::<3>()
+            && self.eliminate::<2>()
+            && self.eliminate::<1>()
+            && self.eliminate::<0>()
     }
 
     /// Eliminates segment `K` (its descendants done): `L_KK`, the row `L_Ki` over its ancestors

@@ -12,7 +12,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::dynamics::{tree_solve6, mask_held, Model};
+use crate::dynamics::{mask_held, tree_solve6, Model};
 use crate::kinematics::{abs_angles, coeffs, com_coeffs, point_pos, point_vel, rel_angles, st_mul, BodyPoint, Trig};
 use std::f64::consts::PI;
 
@@ -42,7 +42,8 @@ pub fn project_velocity(model: &Model, q: &[f64; 6], qd: &[f64; 6], held: &[bool
     for i in 0..6 {
         imp[i] = crate::dynamics::dot6(&m[i], &qdp) - p[i];
     }
-    let dthd = abs_angles(&[qdp[0] - qd[0], qdp[1] - qd[1], qdp[2] - qd[2], qdp[3] - qd[3], qdp[4] - qd[4], qdp[5] - qd[5]]);
+    let dthd =
+        abs_angles(&[qdp[0] - qd[0], qdp[1] - qd[1], qdp[2] - qd[2], qdp[3] - qd[3], qdp[4] - qd[4], qdp[5] - qd[5]]);
     let mut g = [0.0; 2];
     for j in 0..6 {
         g[0] -= model.b[j] * dthd[j] * t.s[j];

@@ -78,7 +78,16 @@ pub struct DenseStep<const N: usize> {
 
 impl<const N: usize> Default for DenseStep<N> {
     fn default() -> Self {
-        DenseStep { t0: 0.0, h: 0.0, y0: [0.0; N], y1: [0.0; N], f0: [0.0; N], f1: [0.0; N], method: Method::DormandPrince5, r4: [0.0; N] }
+        DenseStep {
+            t0: 0.0,
+            h: 0.0,
+            y0: [0.0; N],
+            y1: [0.0; N],
+            f0: [0.0; N],
+            f1: [0.0; N],
+            method: Method::DormandPrince5,
+            r4: [0.0; N],
+        }
     }
 }
 
@@ -120,7 +129,14 @@ impl<const N: usize> DenseStep<N> {
 
 /// Raw DP5 step from `(t, y)` with first stage `k1 = f(t, y)` into `out` (`y1`, `f(t+h, y1)`,
 /// dense output); returns the error vector.
-pub fn dp_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f64; N], h: f64, out: &mut DenseStep<N>) -> [f64; N] {
+pub fn dp_step<const N: usize>(
+    f: &mut Rhs<'_, N>,
+    t: f64,
+    y: &[f64; N],
+    k1: &[f64; N],
+    h: f64,
+    out: &mut DenseStep<N>,
+) -> [f64; N] {
     let mut k2 = [0.0; N];
     let mut k3 = [0.0; N];
     let mut k4 = [0.0; N];
@@ -167,7 +183,14 @@ pub fn dp_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f
 /// error estimate is `h (k4 - k5) / 6`. Four new right-hand sides. Writes `y1`, `k5` and the
 /// dense output (the cubic Hermite interpolant of the step's ends) into `out`; returns the error
 /// vector.
-pub fn rk4_step<const N: usize>(f: &mut Rhs<'_, N>, t: f64, y: &[f64; N], k1: &[f64; N], h: f64, out: &mut DenseStep<N>) -> [f64; N] {
+pub fn rk4_step<const N: usize>(
+    f: &mut Rhs<'_, N>,
+    t: f64,
+    y: &[f64; N],
+    k1: &[f64; N],
+    h: f64,
+    out: &mut DenseStep<N>,
+) -> [f64; N] {
     let mut k2 = [0.0; N];
     let mut k3 = [0.0; N];
     let mut k4 = [0.0; N];
@@ -256,7 +279,11 @@ impl Dopri5 {
         let d2 = (d2 / N as f64).sqrt() / h0;
         let h1 = if d1.max(d2) <= 1e-15 { (h0 * 1e-3).max(1e-6) } else { (0.01 / d1.max(d2)).powf(0.2) };
         let h = (100.0 * h0).min(h1).min(self.h_max);
-        if h.is_finite() && h > 0.0 { h } else { 1e-6 }
+        if h.is_finite() && h > 0.0 {
+            h
+        } else {
+            1e-6
+        }
     }
 
     /// Takes one accepted step from `(t, y)` (with `k1 = f(t, y)`) into `out`, trying `h_try`
@@ -289,7 +316,8 @@ impl Dopri5 {
             let hs = if clamped { h_limit } else { h };
             let e = dp_step(f, t, y, k1, hs, out);
             let err = self.err_norm(y, &out.y1, &e);
-            let finite = err.is_finite() && out.y1.iter().all(|v| v.is_finite()) && out.f1.iter().all(|v| v.is_finite());
+            let finite =
+                err.is_finite() && out.y1.iter().all(|v| v.is_finite()) && out.f1.iter().all(|v| v.is_finite());
             if finite && err <= 1.0 {
                 let fac = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
                 let fac = if rejected { fac.min(1.0) } else { fac };
@@ -327,7 +355,8 @@ pub fn find_root(g: &mut dyn FnMut(f64) -> f64, a: f64, b: f64, ga: f64, gb: f64
             break;
         }
         let width = b - a;
-        let mut t = if ga.is_finite() && gb.is_finite() && ga != gb { b - gb * (b - a) / (gb - ga) } else { 0.5 * (a + b) };
+        let mut t =
+            if ga.is_finite() && gb.is_finite() && ga != gb { b - gb * (b - a) / (gb - ga) } else { 0.5 * (a + b) };
         // keep away from the ends; bisection safeguard
         let margin = 0.25 * xtol;
         if !(t > a + margin && t < b - margin) {

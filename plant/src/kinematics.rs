@@ -441,7 +441,14 @@ mod tests {
     fn standing_pose_geometry() {
         let p = Params::default();
         // flat foot, vertical stance leg and torso
-        let q = [std::f64::consts::PI, -std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::PI, 0.0, std::f64::consts::FRAC_PI_2];
+        let q = [
+            std::f64::consts::PI,
+            -std::f64::consts::FRAC_PI_2,
+            0.0,
+            -std::f64::consts::PI,
+            0.0,
+            std::f64::consts::FRAC_PI_2,
+        ];
         let hip = position(&p, &q, BodyPoint::Hip);
         assert!((hip[0] + 0.1).abs() < 1e-12 && (hip[1] - 0.8).abs() < 1e-12);
         let heel = position(&p, &q, BodyPoint::SwingHeel);

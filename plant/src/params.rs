@@ -97,13 +97,19 @@ impl Params {
         if (self.l[1] - leg).abs() > 1e-9 * self.l[1] {
             return Err(ParamError::new(
                 "l[2]",
-                &format!("stance leg length {} must equal thigh + shank l[4] + l[5] = {} (legs swap at each step)", self.l[1], leg),
+                &format!(
+                    "stance leg length {} must equal thigh + shank l[4] + l[5] = {} (legs swap at each step)",
+                    self.l[1], leg
+                ),
             ));
         }
         if (self.l[0] - self.l[5]).abs() > 1e-9 * self.l[0] {
             return Err(ParamError::new(
                 "l[6]",
-                &format!("swing foot length {} must equal the stance foot length l[1] = {} (feet swap at each step)", self.l[5], self.l[0]),
+                &format!(
+                    "swing foot length {} must equal the stance foot length l[1] = {} (feet swap at each step)",
+                    self.l[5], self.l[0]
+                ),
             ));
         }
         check("K0", self.k0, |_| true, "must be finite")?;
@@ -111,7 +117,12 @@ impl Params {
         check("phi", self.phi, |v| v.abs() < std::f64::consts::FRAC_PI_4, "slope must be finite and |phi| < pi/4 rad")?;
         check("g0", self.g0, |v| v > 0.0, "must be finite and > 0 m/s^2")?;
         check("mu", self.mu, |v| v >= 0.0, "friction coefficient must be finite and >= 0")?;
-        check("fall_height", self.fall_height, |v| v >= 0.0 && v < self.l[1] + self.l[0], "must be finite, >= 0 and below the leg length")?;
+        check(
+            "fall_height",
+            self.fall_height,
+            |v| v >= 0.0 && v < self.l[1] + self.l[0],
+            "must be finite, >= 0 and below the leg length",
+        )?;
         Ok(())
     }
 }

@@ -266,7 +266,12 @@ fn energy_conserved_in_each_continuous_mode() {
     let q0 = [PI, -1.45, 0.1, -3.3, -0.4, 1.7];
     let qd0 = [0.0, -0.8, 0.5, 0.6, -0.3, 0.2];
     let mut zero = |_t: f64, _q: &[f64; 6], _qd: &[f64; 6]| ([0.0; 6], [0.0; 6]);
-    for (foot, knee) in [(FootContact::Flat, Knee::Free), (FootContact::Toe, Knee::Free), (FootContact::Toe, Knee::Locked), (FootContact::Flat, Knee::Locked)] {
+    for (foot, knee) in [
+        (FootContact::Flat, Knee::Free),
+        (FootContact::Toe, Knee::Free),
+        (FootContact::Toe, Knee::Locked),
+        (FootContact::Flat, Knee::Locked),
+    ] {
         let mut q = q0;
         let mut qd = qd0;
         if foot == FootContact::Toe {
@@ -337,7 +342,10 @@ fn fri_agrees_with_moment_balance() {
             let g = m.grav;
             let (mut lam3, mut f3) = (0.0, [0.0; 2]);
             for k in 0..6 {
-                let a = [(cp[k][0] - 2.0 * c0[k][0] + cm[k][0]) / (h * h), (cp[k][1] - 2.0 * c0[k][1] + cm[k][1]) / (h * h)];
+                let a = [
+                    (cp[k][0] - 2.0 * c0[k][0] + cm[k][0]) / (h * h),
+                    (cp[k][1] - 2.0 * c0[k][1] + cm[k][1]) / (h * h),
+                ];
                 let al = (tp[k] - 2.0 * t0[k] + tm[k]) / (h * h);
                 lam3 += p.m[k] * (c0[k][0] * (a[1] - g[1]) - c0[k][1] * (a[0] - g[0])) + p.inertia[k] * al;
                 f3[0] += p.m[k] * (a[0] - g[0]);

@@ -26,7 +26,8 @@ fn pd_with(th3_d: f64, th6_d: f64) -> impl FnMut(f64, &[f64; 6], &[f64; 6]) -> (
     }
 }
 
-const FIXED_POINT: [f64; 12] = [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
+const FIXED_POINT: [f64; 12] =
+    [3.138164, -1.436360, 0.106832, -3.669784, 0.0, 1.376437, 0.0, -0.955289, 0.998408, 0.127856, 0.0, -0.707675];
 
 fn split(x: &[f64; 12]) -> ([f64; 6], [f64; 6]) {
     let mut q = [0.0; 6];
@@ -117,7 +118,12 @@ fn reference_gait_one_step_report() {
     println!("state after the collision vs the notes' fixed point:");
     let x: Vec<f64> = b.state.q.iter().chain(b.state.qd.iter()).copied().collect();
     for i in 0..12 {
-        println!("  x[{i:2}] = {:+.6}   fixed point {:+.6}   diff {:+.2e}", x[i], FIXED_POINT[i], x[i] - FIXED_POINT[i]);
+        println!(
+            "  x[{i:2}] = {:+.6}   fixed point {:+.6}   diff {:+.2e}",
+            x[i],
+            FIXED_POINT[i],
+            x[i] - FIXED_POINT[i]
+        );
     }
     assert!(fail.is_none());
     assert_eq!(b.state.step, 1);
@@ -126,7 +132,8 @@ fn reference_gait_one_step_report() {
     for _ in 0..4 {
         loop {
             match b.advance_to_event(t_prev + 5.0, &mut pd) {
-                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) | Ok(AdvanceToEvent::Reached | AdvanceToEvent::Stuck { .. }) => break,
+                Ok(AdvanceToEvent::Event(EventKind::GroundCollision))
+                | Ok(AdvanceToEvent::Reached | AdvanceToEvent::Stuck { .. }) => break,
                 Ok(AdvanceToEvent::Event(_)) => {}
                 Err(f) => panic!("failed {f:?}"),
             }
@@ -141,7 +148,11 @@ fn reference_gait_one_step_report() {
 
 /// Computed-torque input through the disturbance channel (`d`, which also acts on q1): the
 /// closed loop is exactly `qdd = a` in the given mode.
-fn computed(p: &Params, a: [f64; 6], cons: Constraints) -> impl FnMut(f64, &[f64; 6], &[f64; 6]) -> ([f64; 6], [f64; 6]) {
+fn computed(
+    p: &Params,
+    a: [f64; 6],
+    cons: Constraints,
+) -> impl FnMut(f64, &[f64; 6], &[f64; 6]) -> ([f64; 6], [f64; 6]) {
     let m = Model::new(p);
     let p = p.clone();
     move |_t, q, qd| {
@@ -433,7 +444,10 @@ fn degenerate_calls_of_advance_do_nothing() {
     // non-finite t_end
     for t_end in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         assert_eq!(b.advance(t_end, &mut pd), Ok(Advance::Stuck { t: 0.1, reason: StuckReason::NonFiniteEndTime }));
-        assert_eq!(b.advance_to_event(t_end, &mut pd), Ok(AdvanceToEvent::Stuck { t: 0.1, reason: StuckReason::NonFiniteEndTime }));
+        assert_eq!(
+            b.advance_to_event(t_end, &mut pd),
+            Ok(AdvanceToEvent::Stuck { t: 0.1, reason: StuckReason::NonFiniteEndTime })
+        );
         assert_eq!(b.state, st);
     }
     // parameters changed to invalid values
@@ -464,7 +478,9 @@ fn communication_steps_do_not_change_the_solution() {
         assert_eq!(b.advance(t, &mut pd), Ok(Advance::Reached));
         assert_eq!(b.state.t, t); // ends exactly at t_end
     }
-    let d = (0..6).map(|i| (a.state.q[i] - b.state.q[i]).abs().max((a.state.qd[i] - b.state.qd[i]).abs())).fold(0.0, f64::max);
+    let d = (0..6)
+        .map(|i| (a.state.q[i] - b.state.q[i]).abs().max((a.state.qd[i] - b.state.qd[i]).abs()))
+        .fold(0.0, f64::max);
     println!("1 call vs 600 calls: max state difference {d:.2e}");
     assert!(d < 1e-7, "{d}");
     assert_eq!(a.state.t, 0.6);
@@ -485,7 +501,10 @@ fn world_positions_are_continuous_across_the_collision() {
                     c.hip_position()
                 };
                 let hip_a = b.hip_position();
-                assert!((hip_a[0] - hip_b[0]).abs() < 1e-8 && (hip_a[1] - hip_b[1]).abs() < 1e-8, "{hip_a:?} {hip_b:?}");
+                assert!(
+                    (hip_a[0] - hip_b[0]).abs() < 1e-8 && (hip_a[1] - hip_b[1]).abs() < 1e-8,
+                    "{hip_a:?} {hip_b:?}"
+                );
                 let com_b = {
                     let mut c = before.clone();
                     assert_eq!(c.advance(b.state.t - 1e-9, &mut pd), Ok(Advance::Reached));
@@ -562,7 +581,8 @@ fn collision_energy_balance_with_consistent_leg_parameters() {
     // collision only by the impact's kinetic loss and the jump of the stance-ankle spring potential
     let mut p = Params::walking_preset();
     p.c[1] = (p.m[3] * p.c[3] + p.m[4] * (p.l[3] + p.c[4])) / (p.m[3] + p.m[4]);
-    p.inertia[1] = p.inertia[3] + p.m[3] * (p.c[3] - p.c[1]).powi(2) + p.inertia[4] + p.m[4] * (p.l[3] + p.c[4] - p.c[1]).powi(2);
+    p.inertia[1] =
+        p.inertia[3] + p.m[3] * (p.c[3] - p.c[1]).powi(2) + p.inertia[4] + p.m[4] * (p.l[3] + p.c[4] - p.c[1]).powi(2);
     let (q0, qd0) = split(&FIXED_POINT);
     let mut b = Biped::new(p.clone(), q0, qd0, 1e-10).unwrap();
     let mut pd = pd_with(1.75, 0.0);
@@ -617,7 +637,11 @@ fn event_times_converge_with_the_tolerance() {
     for tol in [1e-8, 1e-9, 1e-10, 1e-11] {
         let (tk, tc, q, _) = run(tol);
         let dq = (0..6).map(|i| (q[i] - q_ref[i]).abs()).fold(0.0, f64::max);
-        println!("tol {tol:.0e}: knee strike {tk:.12} ({:+.1e}), collision {tc:.12} ({:+.1e}), |dq| {dq:.1e}", tk - tk_ref, tc - tc_ref);
+        println!(
+            "tol {tol:.0e}: knee strike {tk:.12} ({:+.1e}), collision {tc:.12} ({:+.1e}), |dq| {dq:.1e}",
+            tk - tk_ref,
+            tc - tc_ref
+        );
         if tol <= 1e-10 {
             assert!((tk - tk_ref).abs() < 1e-10 && (tc - tc_ref).abs() < 1e-10);
         }
@@ -694,7 +718,10 @@ fn knee_strike_with_flat_foot_is_consistent() {
             let mut pre = before.clone();
             assert_eq!(pre.advance(te - 1e-12, &mut input), Ok(Advance::Reached));
             let flat_before = pre.state.foot == FootContact::Flat;
-            println!("q4 {q4}, tau5 {tau5}: knee strike at {te:.6}, foot {:?} -> {:?}, qd1 {:.3e}", pre.state.foot, b.state.foot, b.state.qd[0]);
+            println!(
+                "q4 {q4}, tau5 {tau5}: knee strike at {te:.6}, foot {:?} -> {:?}, qd1 {:.3e}",
+                pre.state.foot, b.state.foot, b.state.qd[0]
+            );
             for e in b.drain_events() {
                 println!("   {}", e.message);
             }
@@ -795,7 +822,11 @@ fn held_inputs_over_1ms_steps_converge_with_the_tolerance() {
     for tol in [1e-8, 1e-9, 1e-10] {
         let (tk, tc, q) = run(tol);
         let dq = (0..6).map(|i| (q[i] - q_ref[i]).abs()).fold(0.0, f64::max);
-        println!("tol {tol:.0e}: knee strike {:+.1e}, collision {:+.1e}, |dq| at 1.3 s {dq:.1e}", tk - tk_ref, tc - tc_ref);
+        println!(
+            "tol {tol:.0e}: knee strike {:+.1e}, collision {:+.1e}, |dq| at 1.3 s {dq:.1e}",
+            tk - tk_ref,
+            tc - tc_ref
+        );
         assert!((tk - tk_ref).abs() < 1e2 * tol && (tc - tc_ref).abs() < 1e2 * tol);
         assert!(dq < 1e3 * tol, "{dq}");
     }

@@ -58,7 +58,7 @@ fn knee_strike_conserves_free_momenta_and_dissipates() {
             let t1 = m.kinetic_energy(&q, &r.qd);
             assert!(t1 <= t0 + 1e-12 * t0, "{t1} > {t0}");
             assert!(t1 < t0); // a real impact loses energy
-            // eq. 4 form for the single constraint J = e5 (toe phase)
+                              // eq. 4 form for the single constraint J = e5 (toe phase)
             if !flat {
                 let n = SMatrix::<f64, 6, 6>::from_fn(|i, j| mm[i][j]);
                 let minv = n.try_inverse().unwrap();
@@ -256,14 +256,20 @@ fn relabelling_keeps_every_body_point_in_place() {
             assert!((a[0] - b[0]).abs() < tol && (a[1] - b[1]).abs() < tol, "{new_bp:?} vs {old_bp:?}: {a:?} {b:?}");
             let (va, vb) = (vel_new(new_bp), vel_old(old_bp));
             let s = 1.0 + vb[0].abs().max(vb[1].abs());
-            assert!((va[0] - vb[0]).abs() < tol * s && (va[1] - vb[1]).abs() < tol * s, "vel {new_bp:?} vs {old_bp:?}: {va:?} {vb:?}");
+            assert!(
+                (va[0] - vb[0]).abs() < tol * s && (va[1] - vb[1]).abs() < tol * s,
+                "vel {new_bp:?} vs {old_bp:?}: {va:?} {vb:?}"
+            );
         }
         // new swing knee: the point on the old stance leg at l4 from the hip
         let hip = world_old(Hip);
         let ank = world_old(StanceHeel);
         let k = world_new(SwingKnee);
         let s = p.l[3] / p.l[1];
-        assert!((k[0] - (hip[0] + s * (ank[0] - hip[0]))).abs() < tol && (k[1] - (hip[1] + s * (ank[1] - hip[1]))).abs() < tol);
+        assert!(
+            (k[0] - (hip[0] + s * (ank[0] - hip[0]))).abs() < tol
+                && (k[1] - (hip[1] + s * (ank[1] - hip[1]))).abs() < tol
+        );
         // new stance knee position: old swing knee lies on the new stance leg; new stance leg COM
         // = old swing leg COM; total COM and its velocity unchanged
         let (mut cn, mut co, mut vn, mut vo) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2]);

@@ -32,7 +32,10 @@ use controller::lpv::{a_of_rho, b_matrix, Phase, RHO_BOX, RHO_RATE};
 use nalgebra::{DMatrix, SMatrix};
 use plant::dynamics::Model;
 
-use crate::hinf_lpv::{build_problem, solve_problem, tensor_grid, verify_design, BasisFn, Formulation, LpvPlant, LpvProblem, Margins, Objective, Verification};
+use crate::hinf_lpv::{
+    build_problem, solve_problem, tensor_grid, verify_design, BasisFn, Formulation, LpvPlant, LpvProblem, Margins,
+    Objective, Verification,
+};
 use crate::solve::SolveOptions;
 
 /// The paper's best gamma (section 4.1).
@@ -149,7 +152,10 @@ pub fn sym_power(m: &DMatrix<f64>, p: f64, what: &str) -> Result<DMatrix<f64>, S
     let mut d = e.eigenvalues.clone();
     for l in d.iter_mut() {
         if *l < -tol || (p < 0.0 && *l <= tol) {
-            return Err(format!("{what} is not positive {}definite (eigenvalue {l:e})", if p < 0.0 { "" } else { "semi" }));
+            return Err(format!(
+                "{what} is not positive {}definite (eigenvalue {l:e})",
+                if p < 0.0 { "" } else { "semi" }
+            ));
         }
         *l = l.max(0.0).powf(p);
     }
@@ -211,14 +217,17 @@ impl<'m> BipedPlant<'m> {
 
     /// Run `f` with the [`LpvPlant`] and the paper's basis.
     fn with_lpv<T>(&self, f: impl FnOnce(&LpvPlant, &[BasisFn]) -> T) -> T {
-        let a = |r: &[f64]| to_dmatrix(&a_of_rho(self.model, self.phase, &rho3(r), &self.reference_q, &self.reference_qd));
+        let a =
+            |r: &[f64]| to_dmatrix(&a_of_rho(self.model, self.phase, &rho3(r), &self.reference_q, &self.reference_qd));
         let b1 = |_: &[f64]| self.b1.clone();
         let b2 = |_: &[f64]| self.b2n.clone();
         let c1 = |_: &[f64]| self.c1.clone();
         let c2 = |_: &[f64]| self.c2.clone();
         let plant = LpvPlant { a: &a, b1: &b1, b2: &b2, c1: &c1, c2: Some(&c2), nx: NX };
-        let fs: Vec<ScalarFn> = (0..N_BASIS).map(|k| Box::new(move |r: &[f64]| basis(&rho3(r))[k]) as ScalarFn).collect();
-        let gs: Vec<GradFn> = (0..N_BASIS).map(|k| Box::new(move |r: &[f64]| basis_gradient(&rho3(r))[k].to_vec()) as GradFn).collect();
+        let fs: Vec<ScalarFn> =
+            (0..N_BASIS).map(|k| Box::new(move |r: &[f64]| basis(&rho3(r))[k]) as ScalarFn).collect();
+        let gs: Vec<GradFn> =
+            (0..N_BASIS).map(|k| Box::new(move |r: &[f64]| basis_gradient(&rho3(r))[k].to_vec()) as GradFn).collect();
         let bfs: Vec<BasisFn> = fs.iter().zip(&gs).map(|(f, g)| BasisFn { f: f.as_ref(), grad: g.as_ref() }).collect();
         f(&plant, &bfs)
     }
@@ -308,7 +317,8 @@ fn solve_step(
     written: &mut Vec<PathBuf>,
 ) -> Result<(crate::hinf_lpv::LpvDesign, StepStats), String> {
     let t0 = Instant::now();
-    let lp = build_problem(plant, basis, grid, &cfg.rho_rate, cfg.formulation, objective, margins).map_err(|e| e.to_string())?;
+    let lp = build_problem(plant, basis, grid, &cfg.rho_rate, cfg.formulation, objective, margins)
+        .map_err(|e| e.to_string())?;
     let build_seconds = t0.elapsed().as_secs_f64();
     if let Some((prefix, tag)) = export {
         let path = sdpa_path(prefix, tag);
@@ -336,7 +346,11 @@ fn solve_step(
 
 /// Both steps of the module docs for one phase, then the verification. With `export_sdpa`,
 /// each SDP is also written as `<stem>.<phase>.<gamma_min|design>.dat-s` next to it.
-pub fn synthesize_phase(model: &Model, cfg: &BipedSynthConfig, export_sdpa: Option<&Path>) -> Result<PhaseResult, String> {
+pub fn synthesize_phase(
+    model: &Model,
+    cfg: &BipedSynthConfig,
+    export_sdpa: Option<&Path>,
+) -> Result<PhaseResult, String> {
     if !(cfg.eps.is_finite() && cfg.eps >= 0.0) {
         return Err(format!("eps must be finite and >= 0, not {}", cfg.eps));
     }
@@ -357,7 +371,16 @@ pub fn synthesize_phase(model: &Model, cfg: &BipedSynthConfig, export_sdpa: Opti
     bp.with_lpv(|plant, bfs| -> Result<PhaseResult, String> {
         let tag1 = format!("{name}.gamma_min");
         let export1 = export_sdpa.map(|p| (p, tag1.as_str()));
-        let (d1, min_gamma) = solve_step(plant, bfs, &grid, cfg, Objective::MinGamma, Margins::uniform(cfg.eps), export1, &mut sdpa_files)?;
+        let (d1, min_gamma) = solve_step(
+            plant,
+            bfs,
+            &grid,
+            cfg,
+            Objective::MinGamma,
+            Margins::uniform(cfg.eps),
+            export1,
+            &mut sdpa_files,
+        )?;
         let gamma = cfg.gamma.unwrap_or_else(|| default_design_gamma(d1.gamma));
         let mut margin = cfg.design_margin;
         let mut attempts = 0;
@@ -368,8 +391,10 @@ pub fn synthesize_phase(model: &Model, cfg: &BipedSynthConfig, export_sdpa: Opti
             let export2 = export_sdpa.map(|p| (p, tag2.as_str()));
             let mut files = Vec::new();
             let margins = Margins { lmi: margin, x: cfg.eps };
-            let (d2, fixed_gamma) = solve_step(plant, bfs, &grid, cfg, Objective::FixedGamma(gamma), margins, export2, &mut files)?;
-            let verification = verify_design(plant, bfs, &d2.xs, gamma, &vgrid, &cfg.rho_rate).map_err(|e| e.to_string())?;
+            let (d2, fixed_gamma) =
+                solve_step(plant, bfs, &grid, cfg, Objective::FixedGamma(gamma), margins, export2, &mut files)?;
+            let verification =
+                verify_design(plant, bfs, &d2.xs, gamma, &vgrid, &cfg.rho_rate).map_err(|e| e.to_string())?;
             if verification.worst_margin >= 0.0 || attempts > cfg.max_margin_doublings {
                 sdpa_files.extend(files);
                 let design = HinfDesign {
@@ -429,5 +454,6 @@ pub fn verify_hinf_design(model: &Model, design: &HinfDesign) -> Result<Verifica
     let xs = design.x.iter().map(|x| from_row_major(x, NX, NX, "X_k")).collect::<Result<Vec<_>, _>>()?;
     let bp = BipedPlant::new(model, phase, design.reference_q, design.reference_qd, &q, &r_inv_sqrt, &c2)?;
     let grid = grid_of(&design.rho_box, design.verification_grid)?;
-    bp.with_lpv(|plant, bfs| verify_design(plant, bfs, &xs, design.gamma, &grid, &design.rho_rate)).map_err(|e| e.to_string())
+    bp.with_lpv(|plant, bfs| verify_design(plant, bfs, &xs, design.gamma, &grid, &design.rho_rate))
+        .map_err(|e| e.to_string())
 }

@@ -24,7 +24,11 @@ static COUNTER: AtomicUsize = AtomicUsize::new(0);
 /// error (1 primal, 2 dual infeasible, 4 iteration limit, ...).
 pub fn solve_csdp(problem: &Problem, opts: &SolveOptions) -> Result<Solution, SolveError> {
     let t0 = Instant::now();
-    let dir = std::env::temp_dir().join(format!("synth-csdp-{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
+    let dir = std::env::temp_dir().join(format!(
+        "synth-csdp-{}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
     std::fs::create_dir_all(&dir).map_err(|e| SolveError::Setup(format!("{}: {e}", dir.display())))?;
     let result = run(problem, opts, &dir, t0);
     let _ = std::fs::remove_dir_all(&dir);
@@ -60,7 +64,12 @@ fn run(problem: &Problem, opts: &SolveOptions, dir: &std::path::Path, t0: Instan
         Some(1) => return Err(SolveError::NotSolved { status: SolverStatus::PrimalInfeasible, iterations }),
         Some(2) => return Err(SolveError::NotSolved { status: SolverStatus::DualInfeasible, iterations }),
         Some(4) => return Err(SolveError::NotSolved { status: SolverStatus::MaxIterations, iterations }),
-        code => return Err(SolveError::Setup(format!("csdp failed with exit code {code:?}: {}", log.lines().last().unwrap_or("")))),
+        code => {
+            return Err(SolveError::Setup(format!(
+                "csdp failed with exit code {code:?}: {}",
+                log.lines().last().unwrap_or("")
+            )))
+        }
     };
     let text = std::fs::read_to_string(&output).map_err(|e| SolveError::Setup(format!("{}: {e}", output.display())))?;
     let x = text
@@ -71,7 +80,11 @@ fn run(problem: &Problem, opts: &SolveOptions, dir: &std::path::Path, t0: Instan
         .map(|v| v.parse::<f64>().map_err(|e| SolveError::Setup(format!("csdp solution: {v:?}: {e}"))))
         .collect::<Result<Vec<f64>, _>>()?;
     if x.len() != problem.n_vars() {
-        return Err(SolveError::Setup(format!("csdp solution has {} values for {} variables", x.len(), problem.n_vars())));
+        return Err(SolveError::Setup(format!(
+            "csdp solution has {} values for {} variables",
+            x.len(),
+            problem.n_vars()
+        )));
     }
     let objective: f64 = x.iter().zip(problem.objective()).map(|(a, b)| a * b).sum();
     let dual = log
@@ -104,11 +117,17 @@ mod tests {
         let mut p = Problem::new();
         let x = p.add_sym(3);
         p.add_objective_trace(&x, 1.0);
-        let e = x.expr().lmul(&a.transpose()).add(&x.expr().rmul(&a)).add(&AffineMat::constant(DMatrix::identity(3, 3)));
+        let e =
+            x.expr().lmul(&a.transpose()).add(&x.expr().rmul(&a)).add(&AffineMat::constant(DMatrix::identity(3, 3)));
         p.add_nsd("lyap", e, 0.0);
         let c = crate::solve::solve(&p, &SolveOptions::default()).unwrap();
         let s = solve_csdp(&p, &SolveOptions::default()).unwrap();
-        assert!((c.objective - s.objective).abs() < 1e-6 * (1.0 + c.objective.abs()), "{} vs {}", c.objective, s.objective);
+        assert!(
+            (c.objective - s.objective).abs() < 1e-6 * (1.0 + c.objective.abs()),
+            "{} vs {}",
+            c.objective,
+            s.objective
+        );
         assert!((c.sym_value(&x) - s.sym_value(&x)).abs().max() < 1e-5);
     }
 }

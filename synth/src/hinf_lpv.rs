@@ -82,14 +82,10 @@ pub fn tensor_grid(ranges: &[(f64, f64)], n: &[usize]) -> Vec<Vec<f64>> {
         } else {
             (0..k).map(|j| lo + (hi - lo) * j as f64 / (k - 1) as f64).collect()
         };
-        pts = pts
-            .into_iter()
-            .flat_map(|p| axis.iter().map(move |&a| [p.clone(), vec![a]].concat()))
-            .collect();
+        pts = pts.into_iter().flat_map(|p| axis.iter().map(move |&a| [p.clone(), vec![a]].concat())).collect();
     }
     pts
 }
-
 
 /// Which LMIs represent the conditions (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -198,7 +194,8 @@ pub fn distinct_basis_points(basis: &[BasisFn], grid: &[Vec<f64>]) -> Vec<usize>
     let mut out = Vec::new();
     for (ip, rho) in grid.iter().enumerate() {
         let f: Vec<f64> = basis.iter().map(|b| (b.f)(rho)).collect();
-        let dup = seen.iter().any(|s| s.iter().zip(&f).all(|(a, b)| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()))));
+        let dup =
+            seen.iter().any(|s| s.iter().zip(&f).all(|(a, b)| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()))));
         if !dup {
             seen.push(f);
             out.push(ip);
@@ -274,7 +271,11 @@ fn check_inputs(plant: &LpvPlant, basis: &[BasisFn], grid: &[Vec<f64>], rate_bou
         return Err(SetupError("empty basis or grid".into()));
     }
     if let Some(r) = grid.iter().find(|r| r.len() != rate_bounds.len()) {
-        return Err(SetupError(format!("grid point {r:?} has {} parameters, rate bounds {}", r.len(), rate_bounds.len())));
+        return Err(SetupError(format!(
+            "grid point {r:?} has {} parameters, rate bounds {}",
+            r.len(),
+            rate_bounds.len()
+        )));
     }
     if rate_bounds.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
         return Err(SetupError(format!("rate bounds must be finite and >= 0: {rate_bounds:?}")));
@@ -375,8 +376,9 @@ pub fn hinf_lpv_problem(
     rate_bounds: &[f64],
     eps: f64,
 ) -> (Problem, Vec<SymVar>, Var) {
-    let lp = build_problem(plant, basis, grid, rate_bounds, Formulation::Naive, Objective::MinGamma, Margins::uniform(eps))
-        .unwrap_or_else(|e| panic!("hinf_lpv_problem: {e}"));
+    let lp =
+        build_problem(plant, basis, grid, rate_bounds, Formulation::Naive, Objective::MinGamma, Margins::uniform(eps))
+            .unwrap_or_else(|e| panic!("hinf_lpv_problem: {e}"));
     (lp.problem, lp.xs, lp.objective_var)
 }
 
@@ -454,7 +456,8 @@ pub fn synthesize(
     margins: Margins,
     opts: &SolveOptions,
 ) -> Result<LpvDesign, SynthError> {
-    let lp = build_problem(plant, basis, grid, rate_bounds, formulation, objective, margins).map_err(SynthError::Setup)?;
+    let lp =
+        build_problem(plant, basis, grid, rate_bounds, formulation, objective, margins).map_err(SynthError::Setup)?;
     solve_problem(&lp, opts).map_err(SynthError::Solve)
 }
 
@@ -470,7 +473,16 @@ pub fn synthesize_lpv(
     eps: f64,
     opts: &SolveOptions,
 ) -> Result<LpvDesign, SolveError> {
-    match synthesize(plant, basis, grid, rate_bounds, Formulation::Naive, Objective::MinGamma, Margins::uniform(eps), opts) {
+    match synthesize(
+        plant,
+        basis,
+        grid,
+        rate_bounds,
+        Formulation::Naive,
+        Objective::MinGamma,
+        Margins::uniform(eps),
+        opts,
+    ) {
         Ok(d) => Ok(d),
         Err(SynthError::Solve(e)) => Err(e),
         Err(SynthError::Setup(e)) => panic!("synthesize_lpv: {e}"),
@@ -507,7 +519,8 @@ pub fn verify_design(
         return Err(SetupError(format!("{} X matrices for {} basis functions, or wrong size", xs.len(), basis.len())));
     }
     let xk: Vec<AffineMat> = xs.iter().map(|x| AffineMat::constant(x.clone())).collect();
-    let mut out = Verification { worst_margin: f64::INFINITY, worst: String::new(), n_checked: 0, n_points: grid.len() };
+    let mut out =
+        Verification { worst_margin: f64::INFINITY, worst: String::new(), n_checked: 0, n_points: grid.len() };
     let note = |m: f64, what: &dyn Fn() -> String, out: &mut Verification| {
         // A non-finite design must not pass.
         let m = if m.is_nan() { f64::NEG_INFINITY } else { m };
@@ -536,7 +549,13 @@ pub fn verify_design(
 ///
 /// # Panics
 /// On inconsistent inputs.
-pub fn verify_on_grid(plant: &LpvPlant, basis: &[BasisFn], design: &LpvDesign, grid: &[Vec<f64>], rate_bounds: &[f64]) -> f64 {
+pub fn verify_on_grid(
+    plant: &LpvPlant,
+    basis: &[BasisFn],
+    design: &LpvDesign,
+    grid: &[Vec<f64>],
+    rate_bounds: &[f64],
+) -> f64 {
     verify_design(plant, basis, &design.xs, design.gamma, grid, rate_bounds)
         .unwrap_or_else(|e| panic!("verify_on_grid: {e}"))
         .worst_margin

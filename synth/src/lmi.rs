@@ -115,10 +115,7 @@ impl AffineMat {
 
     /// Apply `f` to the constant and to every coefficient.
     pub fn map(&self, f: impl Fn(&DMatrix<f64>) -> DMatrix<f64>) -> Self {
-        Self {
-            constant: f(&self.constant),
-            terms: self.terms.iter().map(|(k, m)| (*k, f(m))).collect(),
-        }
+        Self { constant: f(&self.constant), terms: self.terms.iter().map(|(k, m)| (*k, f(m))).collect() }
     }
 
     /// `self + other`.
@@ -130,10 +127,7 @@ impl AffineMat {
         let mut out = self.clone();
         out.constant += &other.constant;
         for (k, m) in &other.terms {
-            out.terms
-                .entry(*k)
-                .and_modify(|t| *t += m)
-                .or_insert_with(|| m.clone());
+            out.terms.entry(*k).and_modify(|t| *t += m).or_insert_with(|| m.clone());
         }
         out
     }
@@ -316,10 +310,8 @@ impl Problem {
     fn push(&mut self, name: &str, expr: AffineMat, sense: Sense, eps: f64) {
         assert!(expr.nrows() == expr.ncols(), "LMI {name}: not square");
         assert!(eps >= 0.0, "LMI {name}: negative margin");
-        let scale = std::iter::once(&expr.constant)
-            .chain(expr.terms.values())
-            .map(|m| m.abs().max())
-            .fold(1.0, f64::max);
+        let scale =
+            std::iter::once(&expr.constant).chain(expr.terms.values()).map(|m| m.abs().max()).fold(1.0, f64::max);
         assert!(expr.asymmetry() <= 1e-9 * scale, "LMI {name}: not symmetric ({})", expr.asymmetry());
         if let Some((&k, _)) = expr.terms.last_key_value() {
             assert!(k < self.n_vars, "LMI {name}: unknown variable {k}");

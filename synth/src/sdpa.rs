@@ -106,22 +106,32 @@ impl SdpaProblem {
 pub fn read_sdpa(text: &str) -> Result<SdpaProblem, String> {
     let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('"') && !l.starts_with('*'));
     let mut next = |what: &str| lines.next().ok_or_else(|| format!("SDPA: missing {what}"));
-    let num = |s: &str| s.trim_matches(|c: char| "{}(),".contains(c)).parse::<f64>().map_err(|e| format!("SDPA: {s:?}: {e}"));
+    let num =
+        |s: &str| s.trim_matches(|c: char| "{}(),".contains(c)).parse::<f64>().map_err(|e| format!("SDPA: {s:?}: {e}"));
     let m = num(next("m")?.split_whitespace().next().unwrap_or(""))? as usize;
     let nb = num(next("number of blocks")?.split_whitespace().next().unwrap_or(""))? as usize;
     let block_sizes = next("block sizes")?
         .split(|c: char| c.is_whitespace() || c == ',')
         .filter(|s| !s.trim_matches(|c: char| "{}()".contains(c)).is_empty())
-        .map(|s| num(s).and_then(|v| if v >= 1.0 { Ok(v as usize) } else { Err(format!("SDPA: block size {v} not supported")) }))
+        .map(|s| {
+            num(s).and_then(
+                |v| if v >= 1.0 { Ok(v as usize) } else { Err(format!("SDPA: block size {v} not supported")) },
+            )
+        })
         .collect::<Result<Vec<usize>, String>>()?;
     if block_sizes.len() != nb {
         return Err(format!("SDPA: {} block sizes for {nb} blocks", block_sizes.len()));
     }
-    let c = next("c")?.split(|c: char| c.is_whitespace() || c == ',').filter(|s| !s.is_empty()).map(num).collect::<Result<Vec<f64>, String>>()?;
+    let c = next("c")?
+        .split(|c: char| c.is_whitespace() || c == ',')
+        .filter(|s| !s.is_empty())
+        .map(num)
+        .collect::<Result<Vec<f64>, String>>()?;
     if c.len() != m {
         return Err(format!("SDPA: c has {} entries, m = {m}", c.len()));
     }
-    let mut f: Vec<Vec<DMatrix<f64>>> = (0..=m).map(|_| block_sizes.iter().map(|&n| DMatrix::zeros(n, n)).collect()).collect();
+    let mut f: Vec<Vec<DMatrix<f64>>> =
+        (0..=m).map(|_| block_sizes.iter().map(|&n| DMatrix::zeros(n, n)).collect()).collect();
     for l in lines {
         let t: Vec<&str> = l.split_whitespace().collect();
         if t.len() != 5 {
@@ -154,7 +164,8 @@ mod tests {
         e = e.add(&AffineMat::var_times(x, DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 0.0])));
         e = e.add(&AffineMat::var_times(t, DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.0, 1.0])));
         p.add_psd("pos", e, 0.5);
-        let g = AffineMat::constant(DMatrix::from_element(1, 1, -2.0)).add(&AffineMat::var_times(x, DMatrix::from_element(1, 1, 1.0)));
+        let g = AffineMat::constant(DMatrix::from_element(1, 1, -2.0))
+            .add(&AffineMat::var_times(x, DMatrix::from_element(1, 1, 1.0)));
         p.add_nsd("bound", g, 0.1);
         p
     }

@@ -149,8 +149,7 @@ pub fn solve(problem: &Problem, opts: &SolveOptions) -> Result<Solution, SolveEr
         .map_err(|e| SolveError::Setup(e.to_string()))?;
     solver.solve();
     let s = &solver.solution;
-    let ok = s.status == SolverStatus::Solved
-        || (opts.accept_almost_solved && s.status == SolverStatus::AlmostSolved);
+    let ok = s.status == SolverStatus::Solved || (opts.accept_almost_solved && s.status == SolverStatus::AlmostSolved);
     if !ok {
         return Err(SolveError::NotSolved { status: s.status, iterations: s.iterations });
     }

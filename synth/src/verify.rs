@@ -29,10 +29,11 @@ pub fn margin(lmi: &Lmi, x: &[f64]) -> f64 {
 /// The smallest [`margin`] over all constraints of `problem` and the index of that
 /// constraint (`(f64::INFINITY, None)` for a problem without constraints).
 pub fn worst_margin(problem: &Problem, x: &[f64]) -> (f64, Option<usize>) {
-    problem
-        .lmis
-        .iter()
-        .enumerate()
-        .map(|(i, l)| (margin(l, x), Some(i)))
-        .fold((f64::INFINITY, None), |a, b| if b.0 < a.0 { b } else { a })
+    problem.lmis.iter().enumerate().map(|(i, l)| (margin(l, x), Some(i))).fold((f64::INFINITY, None), |a, b| {
+        if b.0 < a.0 {
+            b
+        } else {
+            a
+        }
+    })
 }

@@ -3,7 +3,9 @@
 //! Riccati reference.
 
 use nalgebra::DMatrix;
-use synth::hinf_lpv::{distinct_basis_points, synthesize, tensor_grid, verify_design, BasisFn, Formulation, LpvPlant, Margins, Objective};
+use synth::hinf_lpv::{
+    distinct_basis_points, synthesize, tensor_grid, verify_design, BasisFn, Formulation, LpvPlant, Margins, Objective,
+};
 use synth::hinf_lti::{closed_loop, hinf_norm, riccati_bisection, LtiPlant};
 use synth::solve::SolveOptions;
 
@@ -43,18 +45,33 @@ fn cross_term_lti_matches_riccati() {
     let basis = [BasisFn { f: &one, grad: &zero_grad }];
     let grid = vec![vec![0.0]];
     // Reference: the cross-term ARE (D12 = [0; I], D12^T C = C2) is the C2 = 0 ARE for A - B2 C2.
-    let reference = riccati_bisection(&LtiPlant::new(a_lti() - b2_lti() * c2_lti(), b1_lti(), b2_lti(), c1_lti()), 1e-10).unwrap();
+    let reference =
+        riccati_bisection(&LtiPlant::new(a_lti() - b2_lti() * c2_lti(), b1_lti(), b2_lti(), c1_lti()), 1e-10).unwrap();
     let no_cross = riccati_bisection(&LtiPlant::new(a_lti(), b1_lti(), b2_lti(), c1_lti()), 1e-10).unwrap();
     assert!((reference.gamma - no_cross.gamma).abs() > 1e-3, "the test should exercise C2");
     let opts = SolveOptions::default();
     for f in [Formulation::Naive, Formulation::Structured] {
-        let d = synthesize(&plant, &basis, &grid, &[0.0], f, Objective::MinGamma, Margins::uniform(1e-9), &opts).unwrap();
-        println!("{f:?}: LMI gamma {:.8}, Riccati (cross term) {:.8}, Riccati (C2 = 0) {:.8}", d.gamma, reference.gamma, no_cross.gamma);
+        let d =
+            synthesize(&plant, &basis, &grid, &[0.0], f, Objective::MinGamma, Margins::uniform(1e-9), &opts).unwrap();
+        println!(
+            "{f:?}: LMI gamma {:.8}, Riccati (cross term) {:.8}, Riccati (C2 = 0) {:.8}",
+            d.gamma, reference.gamma, no_cross.gamma
+        );
         assert!(((d.gamma - reference.gamma) / reference.gamma).abs() < 1e-5, "{f:?}");
     }
     // A backed-off design: its gain meets gamma on the original plant, z2 = C2 x + u.
     let gamma = 1.2 * reference.gamma;
-    let d = synthesize(&plant, &basis, &grid, &[0.0], Formulation::Structured, Objective::FixedGamma(gamma), Margins::uniform(1e-9), &opts).unwrap();
+    let d = synthesize(
+        &plant,
+        &basis,
+        &grid,
+        &[0.0],
+        Formulation::Structured,
+        Objective::FixedGamma(gamma),
+        Margins::uniform(1e-9),
+        &opts,
+    )
+    .unwrap();
     let k = b2_lti().transpose() * d.xs[0].clone().try_inverse().unwrap() + c2_lti();
     let (acl, bcl, _) = closed_loop(&LtiPlant::new(a_lti(), b1_lti(), b2_lti(), c1_lti()), &k);
     let mut ccl = DMatrix::zeros(3, 3);
@@ -66,7 +83,11 @@ fn cross_term_lti_matches_riccati() {
 }
 
 fn a_lpv(r: &[f64]) -> DMatrix<f64> {
-    DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 2.0 * r[0].cos(), -0.1, 0.3 * r[1].cos(), 0.0, 0.2, -0.5 - 0.4 * r[1].sin()])
+    DMatrix::from_row_slice(
+        3,
+        3,
+        &[0.0, 1.0, 0.0, 2.0 * r[0].cos(), -0.1, 0.3 * r[1].cos(), 0.0, 0.2, -0.5 - 0.4 * r[1].sin()],
+    )
 }
 fn f1(r: &[f64]) -> f64 {
     r[0].cos()
@@ -96,7 +117,8 @@ fn structured_and_naive_agree_on_an_lpv_problem() {
     let opts = SolveOptions { tol: 1e-8, accept_almost_solved: true, ..SolveOptions::default() };
     let m = Margins::uniform(1e-9);
     let naive = synthesize(&plant, &basis, &grid, &rates, Formulation::Naive, Objective::MinGamma, m, &opts).unwrap();
-    let structured = synthesize(&plant, &basis, &grid, &rates, Formulation::Structured, Objective::MinGamma, m, &opts).unwrap();
+    let structured =
+        synthesize(&plant, &basis, &grid, &rates, Formulation::Structured, Objective::MinGamma, m, &opts).unwrap();
     println!(
         "min gamma: naive {:.8} ({} LMIs), structured {:.8} ({} LMIs)",
         naive.gamma, naive.n_lmis, structured.gamma, structured.n_lmis
@@ -131,11 +153,24 @@ fn bad_inputs_are_errors() {
     let basis = [BasisFn { f: &one, grad: &zero_grad }];
     let opts = SolveOptions::default();
     let m = Margins::uniform(0.0);
-    let e = synthesize(&plant, &basis, &[vec![0.0, 1.0]], &[1.0], Formulation::Structured, Objective::MinGamma, m, &opts).unwrap_err();
+    let e =
+        synthesize(&plant, &basis, &[vec![0.0, 1.0]], &[1.0], Formulation::Structured, Objective::MinGamma, m, &opts)
+            .unwrap_err();
     assert!(e.to_string().contains("parameters"), "{e}");
-    let e = synthesize(&plant, &basis, &[vec![0.0]], &[1.0], Formulation::Structured, Objective::FixedGamma(-1.0), m, &opts).unwrap_err();
+    let e = synthesize(
+        &plant,
+        &basis,
+        &[vec![0.0]],
+        &[1.0],
+        Formulation::Structured,
+        Objective::FixedGamma(-1.0),
+        m,
+        &opts,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("gamma"), "{e}");
     let wrong = LpvPlant { nx: 4, ..plant };
-    let e = synthesize(&wrong, &basis, &[vec![0.0]], &[1.0], Formulation::Naive, Objective::MinGamma, m, &opts).unwrap_err();
+    let e = synthesize(&wrong, &basis, &[vec![0.0]], &[1.0], Formulation::Naive, Objective::MinGamma, m, &opts)
+        .unwrap_err();
     assert!(e.to_string().contains("shapes"), "{e}");
 }

@@ -26,12 +26,16 @@ fn plant_3() -> LtiPlant {
 fn plant_4() -> LtiPlant {
     // Two inputs, lightly damped unstable mode.
     LtiPlant::new(
-        DMatrix::from_row_slice(4, 4, &[
-            0.0, 1.0, 0.0, 0.0, //
-            2.0, -0.1, 1.0, 0.0, //
-            0.0, 0.0, 0.0, 1.0, //
-            1.0, 0.0, -3.0, -0.2,
-        ]),
+        DMatrix::from_row_slice(
+            4,
+            4,
+            &[
+                0.0, 1.0, 0.0, 0.0, //
+                2.0, -0.1, 1.0, 0.0, //
+                0.0, 0.0, 0.0, 1.0, //
+                1.0, 0.0, -3.0, -0.2,
+            ],
+        ),
         DMatrix::from_row_slice(4, 2, &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.5, 1.0]),
         DMatrix::from_row_slice(4, 2, &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]),
         DMatrix::from_row_slice(2, 4, &[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]),

@@ -54,7 +54,10 @@ fn infeasible_for_unstable_a() {
     prob.add_psd("P>0", p.expr(), 1e-3);
     match solve(&prob, &SolveOptions::default()) {
         Err(SolveError::NotSolved { status, .. }) => {
-            assert!(matches!(status, SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible), "{status:?}")
+            assert!(
+                matches!(status, SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible),
+                "{status:?}"
+            )
         }
         other => panic!("expected infeasibility, got {other:?}"),
     }
@@ -68,8 +71,13 @@ fn min_trace_equals_lyapunov_solution() {
     let sol = solve(&prob, &SolveOptions::default()).expect("solved");
     let pv = sol.sym_value(&p);
     let err = (&pv - &p0).abs().max() / p0.abs().max();
-    println!("trace LMI {} vs Lyapunov {}; max rel entry error {err:.2e}; {} iterations, {:.2e} s",
-        sol.objective, p0.trace(), sol.iterations, sol.solve_time);
+    println!(
+        "trace LMI {} vs Lyapunov {}; max rel entry error {err:.2e}; {} iterations, {:.2e} s",
+        sol.objective,
+        p0.trace(),
+        sol.iterations,
+        sol.solve_time
+    );
     assert!(p0[(0, 1)].abs() > 0.1 && p0[(1, 2)].abs() > 0.1, "test needs off-diagonal entries: {p0}");
     assert!((sol.objective - p0.trace()).abs() < 1e-6 * p0.trace());
     assert!(err < 1e-5, "P = {pv}, P0 = {p0}");

@@ -23,7 +23,8 @@ fn biped_sized_problem() {
         for i in 0..5 {
             a[(i, 5 + i)] = 1.0;
             for j in 0..5 {
-                a[(5 + i, j)] = 0.3 * ((i + 2 * j) % 3) as f64 * (1.0 + 0.5 * r[(i + j) % 3].cos()) - if i == j { 0.5 } else { 0.0 };
+                a[(5 + i, j)] = 0.3 * ((i + 2 * j) % 3) as f64 * (1.0 + 0.5 * r[(i + j) % 3].cos())
+                    - if i == j { 0.5 } else { 0.0 };
             }
         }
         a

@@ -13,7 +13,8 @@ pub const HEADER: &str = "include/fmi2_biped.h";
 /// The header text, generated in memory.
 pub fn generate(root: &Path) -> Result<String, String> {
     let fmi: PathBuf = root.join("fmi");
-    let config = cbindgen::Config::from_file(fmi.join("cbindgen.toml")).map_err(|e| format!("fmi/cbindgen.toml: {e}"))?;
+    let config =
+        cbindgen::Config::from_file(fmi.join("cbindgen.toml")).map_err(|e| format!("fmi/cbindgen.toml: {e}"))?;
     let bindings = cbindgen::Builder::new()
         .with_config(config)
         .with_src(fmi.join("src/abi.rs"))

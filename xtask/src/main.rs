@@ -92,7 +92,11 @@ fn target_dir() -> PathBuf {
 fn c_args<M: CoSimModel>() -> String {
     let info = M::info();
     let vars = M::variables();
-    let mut a = vec![format!("guid={}", info.guid), format!("h={:?}", info.default_experiment.step_size), "steps=10".to_string()];
+    let mut a = vec![
+        format!("guid={}", info.guid),
+        format!("h={:?}", info.default_experiment.step_size),
+        "steps=10".to_string(),
+    ];
     for v in vars.iter().filter(|v| v.causality == Causality::Parameter && v.ty == VarType::Real) {
         if let Some(Start::Real(x)) = v.start {
             a.push(format!("set={}:{x:?}", v.vr));
@@ -104,7 +108,10 @@ fn c_args<M: CoSimModel>() -> String {
     for v in chosen {
         a.push(format!("out={}:{}", v.name, v.vr));
     }
-    if let Some(v) = vars.iter().find(|v| v.causality == Causality::Parameter && v.ty == VarType::Real && v.variability == Variability::Fixed) {
+    if let Some(v) = vars
+        .iter()
+        .find(|v| v.causality == Causality::Parameter && v.ty == VarType::Real && v.variability == Variability::Fixed)
+    {
         a.push(format!("fixed={}", v.vr));
     }
     let bad = vars.iter().map(|v| v.vr).max().unwrap_or(0) + 1000;
@@ -120,7 +127,8 @@ fn pack(spec: &FmuSpec, so: &Path, out: &Path) -> Result<(), String> {
     let lib = std::fs::read(so).map_err(|e| format!("{}: {e}", so.display()))?;
     let file = std::fs::File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut z = zip::ZipWriter::new(file);
-    let opts = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
+    let opts =
+        SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
     let e = |e: zip::result::ZipError| format!("{}: {e}", out.display());
     let io = |e: std::io::Error| format!("{}: {e}", out.display());
     z.start_file("modelDescription.xml", opts).map_err(e)?;
@@ -139,9 +147,15 @@ fn pack(spec: &FmuSpec, so: &Path, out: &Path) -> Result<(), String> {
     Ok(())
 }
 
-fn add_tree(z: &mut zip::ZipWriter<std::fs::File>, dir: &Path, prefix: &str, opts: zip::write::SimpleFileOptions) -> Result<(), String> {
+fn add_tree(
+    z: &mut zip::ZipWriter<std::fs::File>,
+    dir: &Path,
+    prefix: &str,
+    opts: zip::write::SimpleFileOptions,
+) -> Result<(), String> {
     z.add_directory(format!("{prefix}/"), opts).map_err(|e| e.to_string())?;
-    let mut entries: Vec<_> = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?.filter_map(Result::ok).collect();
+    let mut entries: Vec<_> =
+        std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?.filter_map(Result::ok).collect();
     entries.sort_by_key(|e| e.file_name());
     for entry in entries {
         let p = entry.path();
@@ -161,7 +175,13 @@ fn cmd_fmu(args: &[String]) -> Result<(), String> {
     let named: Vec<&String> = args.iter().filter(|a| !a.starts_with("--")).collect();
     let specs: Vec<&FmuSpec> = FMUS
         .iter()
-        .filter(|s| if named.is_empty() { all || !s.test_only } else { named.iter().any(|n| *n == (s.id)() || *n == s.package) })
+        .filter(|s| {
+            if named.is_empty() {
+                all || !s.test_only
+            } else {
+                named.iter().any(|n| *n == (s.id)() || *n == s.package)
+            }
+        })
         .collect();
     if specs.is_empty() {
         let known: Vec<&str> = FMUS.iter().map(|s| (s.id)()).collect();
@@ -172,7 +192,10 @@ fn cmd_fmu(args: &[String]) -> Result<(), String> {
     for s in &specs {
         build.args(["-p", s.package]);
     }
-    eprintln!("xtask: cargo build --release {}", specs.iter().map(|s| format!("-p {}", s.package)).collect::<Vec<_>>().join(" "));
+    eprintln!(
+        "xtask: cargo build --release {}",
+        specs.iter().map(|s| format!("-p {}", s.package)).collect::<Vec<_>>().join(" ")
+    );
     let st = build.status().map_err(|e| format!("cannot run cargo: {e}"))?;
     if !st.success() {
         return Err(format!("cargo build failed ({st})"));
@@ -206,11 +229,17 @@ const SSP_NAME: &str = "biped_walk";
 fn write_ssp(parts: &[(&str, &FmuSpec, &PathBuf)], out: &Path) -> Result<(), String> {
     let comps: Vec<ssp::Component> = parts
         .iter()
-        .map(|(name, s, _)| ssp::Component { name, source: format!("resources/{}.fmu", (s.id)()), info: (s.info)(), vars: (s.vars)() })
+        .map(|(name, s, _)| ssp::Component {
+            name,
+            source: format!("resources/{}.fmu", (s.id)()),
+            info: (s.info)(),
+            vars: (s.vars)(),
+        })
         .collect();
     let step = comps[0].info.default_experiment.step_size;
     let text = ssp::ssd(SSP_NAME, &comps, step)?;
-    let files: Vec<(String, &Path)> = comps.iter().zip(parts).map(|(c, (_, _, p))| (c.source.clone(), p.as_path())).collect();
+    let files: Vec<(String, &Path)> =
+        comps.iter().zip(parts).map(|(c, (_, _, p))| (c.source.clone(), p.as_path())).collect();
     ssp::pack(out, &text, &files)
 }
 

@@ -70,9 +70,19 @@ pub fn connections(components: &[Component]) -> Result<Vec<Connection>, String> 
     for a in components {
         for v in a.vars.iter().filter(|v| v.causality == Causality::Output && is_port(v)) {
             for b in components.iter().filter(|b| b.name != a.name) {
-                let Some(d) = b.vars.iter().find(|d| d.name == v.name && d.causality == Causality::Input) else { continue };
+                let Some(d) = b.vars.iter().find(|d| d.name == v.name && d.causality == Causality::Input) else {
+                    continue;
+                };
                 if d.ty != v.ty {
-                    return Err(format!("{}.{} is {} but {}.{} is {}", a.name, v.name, v.ty.name(), b.name, d.name, d.ty.name()));
+                    return Err(format!(
+                        "{}.{} is {} but {}.{} is {}",
+                        a.name,
+                        v.name,
+                        v.ty.name(),
+                        b.name,
+                        d.name,
+                        d.ty.name()
+                    ));
                 }
                 out.push(Connection {
                     start_element: a.name.into(),
@@ -90,9 +100,19 @@ pub fn connections(components: &[Component]) -> Result<Vec<Connection>, String> 
             if out.iter().any(|k| k.end_element == b.name && k.end_connector == d.name) {
                 continue;
             }
-            let shared = components.iter().filter(|c| c.vars.iter().any(|v| v.name == d.name && v.causality == Causality::Input)).count() > 1;
+            let shared = components
+                .iter()
+                .filter(|c| c.vars.iter().any(|v| v.name == d.name && v.causality == Causality::Input))
+                .count()
+                > 1;
             let name = if shared { format!("{}.{}", b.name, d.name) } else { d.name.clone() };
-            external.push(Connection { start_element: String::new(), start_connector: name, end_element: b.name.into(), end_connector: d.name.clone(), ty: d.ty });
+            external.push(Connection {
+                start_element: String::new(),
+                start_connector: name,
+                end_element: b.name.into(),
+                end_connector: d.name.clone(),
+                ty: d.ty,
+            });
         }
     }
     out.extend(external);
@@ -103,7 +123,12 @@ pub fn connections(components: &[Component]) -> Result<Vec<Connection>, String> 
 fn type_xml<'a>(c: &'a Component, v: &Variable, used: &mut Vec<&'a UnitDef>) -> Result<String, String> {
     Ok(match v.unit {
         Some(u) if v.ty == VarType::Real => {
-            let def = c.info.units.iter().find(|d| d.name == u).ok_or_else(|| format!("{}.{}: unit {u} not defined", c.name, v.name))?;
+            let def = c
+                .info
+                .units
+                .iter()
+                .find(|d| d.name == u)
+                .ok_or_else(|| format!("{}.{}: unit {u} not defined", c.name, v.name))?;
             if !used.iter().any(|d| d.name == u) {
                 used.push(def);
             }
@@ -139,7 +164,11 @@ pub fn ssd(name: &str, components: &[Component], step: f64) -> Result<String, St
         s,
         "  <ssd:System name=\"{n}\" description=\"{d}\">",
         n = escape(name),
-        d = escape(&format!("{} connected by name; Gauss-Seidel at a fixed step in the order {}", order.join(" and "), order.join(", ")))
+        d = escape(&format!(
+            "{} connected by name; Gauss-Seidel at a fixed step in the order {}",
+            order.join(" and "),
+            order.join(", ")
+        ))
     );
     let mut used_units: Vec<&UnitDef> = Vec::new();
     let external: Vec<&Connection> = conns.iter().filter(|k| k.start_element.is_empty()).collect();
@@ -171,13 +200,22 @@ pub fn ssd(name: &str, components: &[Component], step: f64) -> Result<String, St
         for v in c.vars.iter().filter(|v| is_port(v)) {
             let kind = if v.causality == Causality::Input { "input" } else { "output" };
             let ty = type_xml(c, v, &mut used_units)?;
-            let _ = writeln!(s, "          <ssd:Connector name=\"{}\" kind=\"{kind}\" description=\"{}\">{ty}</ssd:Connector>", escape(&v.name), escape(&v.description));
+            let _ = writeln!(
+                s,
+                "          <ssd:Connector name=\"{}\" kind=\"{kind}\" description=\"{}\">{ty}</ssd:Connector>",
+                escape(&v.name),
+                escape(&v.description)
+            );
         }
         s.push_str("        </ssd:Connectors>\n      </ssd:Component>\n");
     }
     s.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
     for k in &conns {
-        let start = if k.start_element.is_empty() { String::new() } else { format!("startElement=\"{}\" ", escape(&k.start_element)) };
+        let start = if k.start_element.is_empty() {
+            String::new()
+        } else {
+            format!("startElement=\"{}\" ", escape(&k.start_element))
+        };
         let _ = writeln!(
             s,
             "      <ssd:Connection {start}startConnector=\"{}\" endElement=\"{}\" endConnector=\"{}\"/>",
@@ -202,7 +240,12 @@ pub fn ssd(name: &str, components: &[Component], step: f64) -> Result<String, St
         s.push_str("  </ssd:Units>\n");
     }
     let de = &components.first().ok_or("no component")?.info.default_experiment;
-    let _ = writeln!(s, "  <ssd:DefaultExperiment startTime=\"{}\" stopTime=\"{}\"/>", real(de.start_time)?, real(de.stop_time)?);
+    let _ = writeln!(
+        s,
+        "  <ssd:DefaultExperiment startTime=\"{}\" stopTime=\"{}\"/>",
+        real(de.start_time)?,
+        real(de.stop_time)?
+    );
     s.push_str("</ssd:SystemStructureDescription>\n");
     Ok(s)
 }
@@ -212,7 +255,8 @@ pub fn pack(out: &Path, ssd: &str, files: &[(String, &Path)]) -> Result<(), Stri
     use zip::write::SimpleFileOptions;
     let file = std::fs::File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut z = zip::ZipWriter::new(file);
-    let opts = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
+    let opts =
+        SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
     let e = |e: zip::result::ZipError| format!("{}: {e}", out.display());
     let io = |e: std::io::Error| format!("{}: {e}", out.display());
     z.start_file("SystemStructure.ssd", opts).map_err(e)?;
@@ -266,19 +310,31 @@ mod tests {
             Component { name: "b", source: "resources/b.fmu".into(), info: info("b"), vars: &b },
         ];
         let c = connections(&comps).unwrap();
-        let names: Vec<_> = c.iter().map(|k| format!("{}.{}->{}.{}", k.start_element, k.start_connector, k.end_element, k.end_connector)).collect();
+        let names: Vec<_> = c
+            .iter()
+            .map(|k| format!("{}.{}->{}.{}", k.start_element, k.start_connector, k.end_element, k.end_connector))
+            .collect();
         assert_eq!(names, ["a.x->b.x", "a.n->b.n", "b.u->a.u"]);
         // an input nothing feeds comes from the system
-        let b2 = vec![Variable::real_input("x", 0.0, Some("rad"), "x").with_vr(10), Variable::real_input("w", 0.0, None, "w").with_vr(13)];
+        let b2 = vec![
+            Variable::real_input("x", 0.0, Some("rad"), "x").with_vr(10),
+            Variable::real_input("w", 0.0, None, "w").with_vr(13),
+        ];
         let comps2 = [
             Component { name: "a", source: "resources/a.fmu".into(), info: info("a"), vars: &a },
             Component { name: "b", source: "resources/b.fmu".into(), info: info("b"), vars: &b2 },
         ];
         let c2 = connections(&comps2).unwrap();
-        let names2: Vec<_> = c2.iter().map(|k| format!("{}.{}->{}.{}", k.start_element, k.start_connector, k.end_element, k.end_connector)).collect();
+        let names2: Vec<_> = c2
+            .iter()
+            .map(|k| format!("{}.{}->{}.{}", k.start_element, k.start_connector, k.end_element, k.end_connector))
+            .collect();
         assert_eq!(names2, ["a.x->b.x", ".u->a.u", ".w->b.w"]);
         let text2 = ssd("s", &comps2, 1e-3).unwrap();
-        assert!(text2.contains("<ssd:Connection startConnector=\"w\" endElement=\"b\" endConnector=\"w\"/>"), "{text2}");
+        assert!(
+            text2.contains("<ssd:Connection startConnector=\"w\" endElement=\"b\" endConnector=\"w\"/>"),
+            "{text2}"
+        );
         assert!(text2.contains("    <ssd:Connectors>\n      <ssd:Connector name=\"u\" kind=\"input\""), "{text2}");
         let text = ssd("s", &comps, 1e-3).unwrap();
         assert!(text.contains("<ssd:Connector name=\"unused\" kind=\"output\""));

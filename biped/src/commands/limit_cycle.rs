@@ -43,7 +43,9 @@ pub fn run(a: &LimitCycleArgs) -> Result<(), String> {
     }
     let phi = a.slope.to_radians();
     if a.samples.is_some() && !(a.fmu.set.is_empty() && a.fmu.set_controller.is_empty()) {
-        return Err("--samples uses the project's in-process model and law: it cannot follow --set or --set-controller".into());
+        return Err(
+            "--samples uses the project's in-process model and law: it cannot follow --set or --set-controller".into(),
+        );
     }
     if !(a.sample_interval.is_finite() && a.sample_interval > 0.0) {
         return Err(format!("--sample-interval must be > 0, not {}", a.sample_interval));
@@ -69,11 +71,18 @@ pub fn run(a: &LimitCycleArgs) -> Result<(), String> {
         }
         println!("{v}");
     } else {
-        println!("limit cycle on a {}° slope ({} Newton iterations, residual {:.3e}, {wall:.1} s)", a.slope, lc.iterations, lc.residual);
+        println!(
+            "limit cycle on a {}° slope ({} Newton iterations, residual {:.3e}, {wall:.1} s)",
+            a.slope, lc.iterations, lc.residual
+        );
         println!("fixed point: {:?}", lc.fixed_point);
         println!("period {:.6} s, step length {:.6} m", lc.period, lc.step_length);
         println!("foot rotation at {:?} s, knee strike at {:?} s", lc.t_foot_rotation, lc.t_knee_strike);
-        println!("max |eigenvalue| {:.6} ({})", lc.max_abs_eigenvalue, if lc.max_abs_eigenvalue < 1.0 { "stable" } else { "unstable" });
+        println!(
+            "max |eigenvalue| {:.6} ({})",
+            lc.max_abs_eigenvalue,
+            if lc.max_abs_eigenvalue < 1.0 { "stable" } else { "unstable" }
+        );
         for (re, im) in &lc.eigenvalues {
             println!("  {re:+.6} {im:+.6}i");
         }
@@ -87,4 +96,3 @@ fn write_cycle_samples(path: &std::path::Path, phi: f64, x0: &[f64; 12], dt: f64
     let text = serde_json::to_string_pretty(&samples).map_err(|e| e.to_string())?;
     std::fs::write(path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))
 }
-

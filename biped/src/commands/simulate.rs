@@ -65,7 +65,10 @@ pub fn run(a: &SimulateArgs) -> Result<(), String> {
             println!("mean step length: {l:.6} m");
         }
         println!("mean speed (hip): {:.6} m/s", summary.mean_speed);
-        println!("{} communication steps in {:.3} s wall: {:.0}x real time", summary.communication_steps, summary.wall_time_s, summary.real_time_factor);
+        println!(
+            "{} communication steps in {:.3} s wall: {:.0}x real time",
+            summary.communication_steps, summary.wall_time_s, summary.real_time_factor
+        );
         if let Some(p) = &a.out {
             println!("wrote {}", p.display());
         }
@@ -75,4 +78,3 @@ pub fn run(a: &SimulateArgs) -> Result<(), String> {
     }
     Ok(())
 }
-

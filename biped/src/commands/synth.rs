@@ -232,7 +232,15 @@ pub fn run(a: &SynthArgs) -> Result<(), String> {
         std::fs::write(&a.out, &text).map_err(|e| format!("{}: {e}", a.out))?;
         written = Some(a.out.clone());
     }
-    let fold = |f: &dyn Fn(&PhaseResult) -> f64, max: bool| results.iter().map(f).fold(if max { f64::NEG_INFINITY } else { f64::INFINITY }, |x, y| if max { x.max(y) } else { x.min(y) });
+    let fold = |f: &dyn Fn(&PhaseResult) -> f64, max: bool| {
+        results.iter().map(f).fold(if max { f64::NEG_INFINITY } else { f64::INFINITY }, |x, y| {
+            if max {
+                x.max(y)
+            } else {
+                x.min(y)
+            }
+        })
+    };
     let solve_seconds: f64 = results.iter().map(|r| r.min_gamma.solve_seconds + r.fixed_gamma.solve_seconds).sum();
     if a.json {
         let v = json!({
@@ -253,7 +261,10 @@ pub fn run(a: &SynthArgs) -> Result<(), String> {
         println!("{v}");
     } else {
         println!("reference state: gait at t = {t_ref:.6} s (plant phase {ref_phase}), q = {q:?}, qd = {qd:?}");
-        println!("total solve {solve_seconds:.2} s, wall {:.2} s; paper's gamma {PAPER_GAMMA}", clock.elapsed().as_secs_f64());
+        println!(
+            "total solve {solve_seconds:.2} s, wall {:.2} s; paper's gamma {PAPER_GAMMA}",
+            clock.elapsed().as_secs_f64()
+        );
         match written {
             Some(p) => println!("wrote {p}"),
             None => println!("gains file not written (needs --phase both and --out not none)"),

@@ -102,11 +102,27 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     let mut t = TableBuilder::new();
     for i in 0..6 {
         let n = i + 1;
-        t.push(Slot::Q(i), Variable::real_input(format!("q[{n}]"), 0.0, Some("rad"), format!("Plant coordinate q{n} (connect to the plant's output q[{n}])")));
+        t.push(
+            Slot::Q(i),
+            Variable::real_input(
+                format!("q[{n}]"),
+                0.0,
+                Some("rad"),
+                format!("Plant coordinate q{n} (connect to the plant's output q[{n}])"),
+            ),
+        );
     }
     for i in 0..6 {
         let n = i + 1;
-        t.push(Slot::Qd(i), Variable::real_input(format!("qd[{n}]"), 0.0, Some("rad/s"), format!("Rate of q[{n}] (connect to the plant's output qd[{n}])")));
+        t.push(
+            Slot::Qd(i),
+            Variable::real_input(
+                format!("qd[{n}]"),
+                0.0,
+                Some("rad/s"),
+                format!("Rate of q[{n}] (connect to the plant's output qd[{n}])"),
+            ),
+        );
     }
     t.push(
         Slot::Phase,
@@ -127,22 +143,52 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         Slot::Mode,
         Variable::integer_output("mode", "Law acting now: 1 PD (eq 15) + gravity compensation (eq 18); 2 nonlinear H-infinity tracking (law 2, chosen by the supervisor)"),
     );
-    t.push(Slot::ThetaTorso, Variable::real_output("theta_torso", Some("rad"), "Absolute torso angle q1+q2+q3 from +Y (the paper's theta4), wrapped to (-pi, pi]"));
+    t.push(
+        Slot::ThetaTorso,
+        Variable::real_output(
+            "theta_torso",
+            Some("rad"),
+            "Absolute torso angle q1+q2+q3 from +Y (the paper's theta4), wrapped to (-pi, pi]",
+        ),
+    );
     t.push(
         Slot::ThetaSwingFoot,
         Variable::real_output("theta_swing_foot", Some("rad"), "Absolute swing-foot angle q1+q2+q4+q5+q6 (heel to toe) from +Y, wrapped to (-pi, pi]; 0 is parallel to the ground"),
     );
-    t.push(Slot::ETorso, Variable::real_output("e_torso", Some("rad"), "Torso set-point error theta4d - theta_torso, wrapped to (-pi, pi]"));
+    t.push(
+        Slot::ETorso,
+        Variable::real_output(
+            "e_torso",
+            Some("rad"),
+            "Torso set-point error theta4d - theta_torso, wrapped to (-pi, pi]",
+        ),
+    );
     for i in 0..6 {
         let n = i + 1;
         let toe = if i == 0 { "; always 0 (unactuated toe)" } else { "" };
         let desc = format!("Gravity-compensation part of tau[{n}]: g(q; phi) - g(q; phi0) on the compensated joints (eq 18), 0 when phi = phi0 or gravity_compensation is false{toe}");
         t.push(Slot::TauGc(i), Variable::real_output(format!("tau_gc[{n}]"), Some("N.m"), desc));
     }
-    t.push(Slot::Kp4, Variable::real_parameter("Kp4", p.kp4, Some("N.m/rad"), "Torso PD proportional gain (eq 15; paper 150)").with_min(0.0));
-    t.push(Slot::Kd4, Variable::real_parameter("Kd4", p.kd4, Some(GAIN_D_UNIT), "Torso PD derivative gain (eq 15; paper 100)").with_min(0.0));
-    t.push(Slot::Kp6, Variable::real_parameter("Kp6", p.kp6, Some("N.m/rad"), "Swing-foot PD proportional gain (eq 15; paper 80)").with_min(0.0));
-    t.push(Slot::Kd6, Variable::real_parameter("Kd6", p.kd6, Some(GAIN_D_UNIT), "Swing-foot PD derivative gain (eq 15; paper 10)").with_min(0.0));
+    t.push(
+        Slot::Kp4,
+        Variable::real_parameter("Kp4", p.kp4, Some("N.m/rad"), "Torso PD proportional gain (eq 15; paper 150)")
+            .with_min(0.0),
+    );
+    t.push(
+        Slot::Kd4,
+        Variable::real_parameter("Kd4", p.kd4, Some(GAIN_D_UNIT), "Torso PD derivative gain (eq 15; paper 100)")
+            .with_min(0.0),
+    );
+    t.push(
+        Slot::Kp6,
+        Variable::real_parameter("Kp6", p.kp6, Some("N.m/rad"), "Swing-foot PD proportional gain (eq 15; paper 80)")
+            .with_min(0.0),
+    );
+    t.push(
+        Slot::Kd6,
+        Variable::real_parameter("Kd6", p.kd6, Some(GAIN_D_UNIT), "Swing-foot PD derivative gain (eq 15; paper 10)")
+            .with_min(0.0),
+    );
     t.push(
         Slot::Theta4d,
         Variable::real_parameter(
@@ -152,11 +198,27 @@ fn build_slots() -> Vec<(Slot, Variable)> {
             "Torso set point: absolute torso angle q1+q2+q3 (1.75 rad walks with the reference gait; the paper's 80 deg = 1.3963 rad does not)",
         ),
     );
-    t.push(Slot::Theta6d, Variable::real_parameter("theta6d", p.theta6_setpoint, Some("rad"), "Swing-foot set point: absolute swing-foot angle (0 = parallel to the ground)"));
-    t.push(Slot::Phi, Variable::real_parameter("phi", p.phi, Some("rad"), "Actual ground slope (set it equal to the plant's phi)"));
+    t.push(
+        Slot::Theta6d,
+        Variable::real_parameter(
+            "theta6d",
+            p.theta6_setpoint,
+            Some("rad"),
+            "Swing-foot set point: absolute swing-foot angle (0 = parallel to the ground)",
+        ),
+    );
+    t.push(
+        Slot::Phi,
+        Variable::real_parameter("phi", p.phi, Some("rad"), "Actual ground slope (set it equal to the plant's phi)"),
+    );
     t.push(
         Slot::Phi0,
-        Variable::real_parameter("phi0", p.phi0, Some("rad"), "Slope the gait was designed for; the gravity compensation makes the robot feel this slope (eq 16-18)"),
+        Variable::real_parameter(
+            "phi0",
+            p.phi0,
+            Some("rad"),
+            "Slope the gait was designed for; the gravity compensation makes the robot feel this slope (eq 16-18)",
+        ),
     );
     t.push(
         Slot::GravityCompensation,
@@ -169,10 +231,28 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     let m = &p.model;
     let copy = "the controller's model copy, used by the gravity compensation; may differ from the plant's";
     for (i, body) in BODY.iter().enumerate() {
-        t.push(Slot::Mass(i), Variable::real_parameter(format!("m[{}]", i + 1), m.m[i], Some("kg"), format!("Mass of the {body} ({copy})")).with_min(0.0));
+        t.push(
+            Slot::Mass(i),
+            Variable::real_parameter(
+                format!("m[{}]", i + 1),
+                m.m[i],
+                Some("kg"),
+                format!("Mass of the {body} ({copy})"),
+            )
+            .with_min(0.0),
+        );
     }
     for (i, body) in BODY.iter().enumerate() {
-        t.push(Slot::Length(i), Variable::real_parameter(format!("l[{}]", i + 1), m.l[i], Some("m"), format!("Length of the {body} ({copy})")).with_min(0.0));
+        t.push(
+            Slot::Length(i),
+            Variable::real_parameter(
+                format!("l[{}]", i + 1),
+                m.l[i],
+                Some("m"),
+                format!("Length of the {body} ({copy})"),
+            )
+            .with_min(0.0),
+        );
     }
     for (i, (body, from)) in BODY.iter().zip(COM_FROM).enumerate() {
         let desc = format!("Centre of mass of the {body}, {from} ({copy})");
@@ -180,9 +260,16 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     }
     for (i, body) in BODY.iter().enumerate() {
         let desc = format!("Moment of inertia of the {body} about its centre of mass ({copy})");
-        t.push(Slot::Inertia(i), Variable::real_parameter(format!("I[{}]", i + 1), m.inertia[i], Some("kg.m2"), desc).with_min(0.0));
+        t.push(
+            Slot::Inertia(i),
+            Variable::real_parameter(format!("I[{}]", i + 1), m.inertia[i], Some("kg.m2"), desc).with_min(0.0),
+        );
     }
-    t.push(Slot::G0, Variable::real_parameter("g0", m.g0, Some("m/s2"), format!("Gravitational acceleration ({copy})")).with_min(0.0));
+    t.push(
+        Slot::G0,
+        Variable::real_parameter("g0", m.g0, Some("m/s2"), format!("Gravitational acceleration ({copy})"))
+            .with_min(0.0),
+    );
     let h = HybridParams::default();
     t.push(
         Slot::Law,
@@ -194,7 +281,13 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     );
     t.push(
         Slot::BasinC,
-        Variable::real_parameter("C", h.c, Some("rad"), "Basin size of eq 27 (law 2): H-infinity when the distance to the limit cycle exceeds C (paper 0.15)").with_min(0.0),
+        Variable::real_parameter(
+            "C",
+            h.c,
+            Some("rad"),
+            "Basin size of eq 27 (law 2): H-infinity when the distance to the limit cycle exceeds C (paper 0.15)",
+        )
+        .with_min(0.0),
     );
     t.push(
         Slot::Reference,
@@ -204,8 +297,18 @@ fn build_slots() -> Vec<(Slot, Variable)> {
             "H-infinity reference (law 2): 1 a quintic per joint from the departure state to the cycle's knee-strike state; 2 the cycle from its nearest sample plus a quintic taking the departure error to zero at the knee strike; 3 as 2, indexed by the stance leg's absolute angle q1+q2 instead of time",
         ),
     );
-    t.push(Slot::Distance, Variable::real_output("distance", Some("rad"), "Eq 27: distance of q to the nearest limit-cycle sample (law 2; 0 with law 1)"));
-    t.push(Slot::HinfPhases, Variable::integer_output("hinf_phases", "Number of H-infinity phases started since the initialisation (law 2)"));
+    t.push(
+        Slot::Distance,
+        Variable::real_output(
+            "distance",
+            Some("rad"),
+            "Eq 27: distance of q to the nearest limit-cycle sample (law 2; 0 with law 1)",
+        ),
+    );
+    t.push(
+        Slot::HinfPhases,
+        Variable::integer_output("hinf_phases", "Number of H-infinity phases started since the initialisation (law 2)"),
+    );
     t.into_entries()
 }
 
@@ -221,9 +324,15 @@ fn slot(vr: u32) -> Slot {
 /// Refuses an Integer value out of its variable's range.
 fn check_integer(s: Slot, x: i32) -> ModelResult<()> {
     match s {
-        Slot::Law if x != LAW_PD && x != LAW_HYBRID => Err(ModelError::error(format!("law must be 1 (PD + gravity compensation) or 2 (hybrid), got {x}"))),
-        Slot::Reference if ReferenceKind::from_code(x).is_none() => Err(ModelError::error(format!("reference must be 1 (quintic), 2 (cycle blend) or 3 (phase-indexed cycle blend), got {x}"))),
-        Slot::Phase if !(1..=3).contains(&x) => Err(ModelError::error(format!("phase must be 1, 2 or 3 (the plant's phase output), got {x}"))),
+        Slot::Law if x != LAW_PD && x != LAW_HYBRID => {
+            Err(ModelError::error(format!("law must be 1 (PD + gravity compensation) or 2 (hybrid), got {x}")))
+        }
+        Slot::Reference if ReferenceKind::from_code(x).is_none() => Err(ModelError::error(format!(
+            "reference must be 1 (quintic), 2 (cycle blend) or 3 (phase-indexed cycle blend), got {x}"
+        ))),
+        Slot::Phase if !(1..=3).contains(&x) => {
+            Err(ModelError::error(format!("phase must be 1, 2 or 3 (the plant's phase output), got {x}")))
+        }
         _ => Ok(()),
     }
 }
@@ -248,8 +357,10 @@ fn load_resources(dir: &Path) -> Result<Arc<Resources>, String> {
         return Ok(r.clone());
     }
     let read = |f: &str| std::fs::read_to_string(dir.join(f)).map_err(|e| format!("{}: {e}", dir.join(f).display()));
-    let gains = HinfSchedule::from_json(&read(GAINS_FILE)?).map_err(|e| format!("{}: {e}", dir.join(GAINS_FILE).display()))?;
-    let cycle = LimitCycleSamples::from_json(&read(CYCLE_FILE)?).map_err(|e| format!("{}: {e}", dir.join(CYCLE_FILE).display()))?;
+    let gains =
+        HinfSchedule::from_json(&read(GAINS_FILE)?).map_err(|e| format!("{}: {e}", dir.join(GAINS_FILE).display()))?;
+    let cycle = LimitCycleSamples::from_json(&read(CYCLE_FILE)?)
+        .map_err(|e| format!("{}: {e}", dir.join(CYCLE_FILE).display()))?;
     let r = Arc::new(Resources { gains: Arc::new(gains), cycle: Arc::new(cycle) });
     cache.lock().map_err(|_| "resource cache poisoned".to_string())?.insert(dir.to_path_buf(), r.clone());
     Ok(r)
@@ -321,7 +432,10 @@ impl ControllerFmu {
 
     fn hybrid_out(&self) -> Option<&HybridOutput> {
         let h = self.hybrid.as_ref()?;
-        Some(self.hybrid_output.get_or_init(|| h.update(&self.supervisor, self.t, &self.q, &self.qd, self.phase, self.step).1))
+        Some(
+            self.hybrid_output
+                .get_or_init(|| h.update(&self.supervisor, self.t, &self.q, &self.qd, self.phase, self.step).1),
+        )
     }
 
     fn tau(&self, i: usize) -> f64 {
@@ -370,11 +484,19 @@ impl ControllerFmu {
     fn build_hybrid(&mut self) -> ModelResult<()> {
         self.hybrid = None;
         if self.law == LAW_HYBRID {
-            let r = self.resources.as_ref().map_err(|e| ModelError::error(format!("law = 2 (hybrid) needs the FMU's resources: {e}")))?;
+            let r = self
+                .resources
+                .as_ref()
+                .map_err(|e| ModelError::error(format!("law = 2 (hybrid) needs the FMU's resources: {e}")))?;
             if self.settings.reference == ReferenceKind::Phase && !r.cycle.phase_monotone() {
                 return Err(ModelError::error(format!("reference = 3 (phase-indexed) needs a limit cycle whose stance-leg angle q1+q2 is monotone before the knee strike; {CYCLE_FILE}'s is not")));
             }
-            self.hybrid = Some(HybridController::new(self.controller.params.clone(), self.settings, r.gains.clone(), r.cycle.clone()));
+            self.hybrid = Some(HybridController::new(
+                self.controller.params.clone(),
+                self.settings,
+                r.gains.clone(),
+                r.cycle.clone(),
+            ));
         }
         Ok(())
     }
@@ -478,7 +600,9 @@ impl CoSimModel for ControllerFmu {
         self.invalidate();
         match slot(vr) {
             Slot::Law => self.law = value,
-            Slot::Reference => self.settings.reference = ReferenceKind::from_code(value).unwrap_or(self.settings.reference),
+            Slot::Reference => {
+                self.settings.reference = ReferenceKind::from_code(value).unwrap_or(self.settings.reference)
+            }
             Slot::Phase => self.phase = value,
             Slot::Step => self.step = value,
             _ => {}
@@ -523,14 +647,22 @@ impl CoSimModel for ControllerFmu {
         }
         self.build_hybrid()?;
         if self.law == LAW_HYBRID {
-            log.log("logEvents", &format!("hybrid law: C = {} rad, reference {:?}", self.settings.c, self.settings.reference));
+            log.log(
+                "logEvents",
+                &format!("hybrid law: C = {} rad, reference {:?}", self.settings.c, self.settings.reference),
+            );
         }
         self.supervisor = SupervisorState::default();
         self.invalidate();
         Ok(())
     }
 
-    fn setup_experiment(&mut self, _tolerance: Option<f64>, start_time: f64, _stop_time: Option<f64>) -> ModelResult<()> {
+    fn setup_experiment(
+        &mut self,
+        _tolerance: Option<f64>,
+        start_time: f64,
+        _stop_time: Option<f64>,
+    ) -> ModelResult<()> {
         self.t = start_time;
         self.invalidate();
         Ok(())
@@ -540,7 +672,10 @@ impl CoSimModel for ControllerFmu {
         if let Some(hc) = &self.hybrid {
             let (next, out) = hc.update(&self.supervisor, t, &self.q, &self.qd, self.phase, self.step);
             if next.switches > self.supervisor.switches {
-                log.log("logEvents", &format!("t = {t} s: distance {:.4} rad > C: H-infinity until the knee strike", out.distance));
+                log.log(
+                    "logEvents",
+                    &format!("t = {t} s: distance {:.4} rad > C: H-infinity until the knee strike", out.distance),
+                );
             }
             self.supervisor = next;
         }
@@ -551,7 +686,11 @@ impl CoSimModel for ControllerFmu {
 
     fn reset(&mut self) -> ModelResult<()> {
         // Back to the start values; the resources stay (they came with the instantiation).
-        *self = ControllerFmu { resource_dir: self.resource_dir.take(), resources: self.resources.clone(), ..ControllerFmu::default() };
+        *self = ControllerFmu {
+            resource_dir: self.resource_dir.take(),
+            resources: self.resources.clone(),
+            ..ControllerFmu::default()
+        };
         Ok(())
     }
 

@@ -92,8 +92,34 @@ impl Codec<ReferenceKind> for ReferenceCode {
 
 impl ControllerRecord {
     pub(crate) fn of(fmu: &ControllerFmu) -> Self {
-        let ControllerFmu { controller, q, qd, phase, step, parts: _, law, settings, resource_dir, resources: _, hybrid: _, supervisor, t, hybrid_output: _ } = fmu;
-        let ControllerParams { kp4, kd4, kp6, kd6, torso_setpoint, theta6_setpoint, phi, phi0, gravity_compensation, model } = controller.params.clone();
+        let ControllerFmu {
+            controller,
+            q,
+            qd,
+            phase,
+            step,
+            parts: _,
+            law,
+            settings,
+            resource_dir,
+            resources: _,
+            hybrid: _,
+            supervisor,
+            t,
+            hybrid_output: _,
+        } = fmu;
+        let ControllerParams {
+            kp4,
+            kd4,
+            kp6,
+            kd6,
+            torso_setpoint,
+            theta6_setpoint,
+            phi,
+            phi0,
+            gravity_compensation,
+            model,
+        } = controller.params.clone();
         // The model copy's phi is `phi`; its other fields are not parameters of the FMU.
         let Params { m, l, c, inertia, g0, .. } = model;
         let SupervisorState { mode, step: last_step, pending, switches } = *supervisor;
@@ -162,7 +188,8 @@ impl ControllerRecord {
         } = self;
         let mut fmu = ControllerFmu { q, qd, phase, step, law, t, ..ControllerFmu::default() };
         let p = &mut fmu.controller.params;
-        (p.kp4, p.kd4, p.kp6, p.kd6, p.torso_setpoint, p.theta6_setpoint, p.phi, p.phi0) = (kp4, kd4, kp6, kd6, torso_setpoint, theta6_setpoint, phi, phi0);
+        (p.kp4, p.kd4, p.kp6, p.kd6, p.torso_setpoint, p.theta6_setpoint, p.phi, p.phi0) =
+            (kp4, kd4, kp6, kd6, torso_setpoint, theta6_setpoint, phi, phi0);
         p.gravity_compensation = gravity_compensation;
         (p.model.m, p.model.l, p.model.c, p.model.inertia, p.model.g0, p.model.phi) = (m, l, c, inertia, g0, phi);
         fmu.settings.c = basin_c;
@@ -171,13 +198,21 @@ impl ControllerRecord {
             fmu.resources = load_resources(Path::new(&resource_dir));
             fmu.resource_dir = Some(PathBuf::from(resource_dir));
         }
-        fmu.supervisor = SupervisorState { step: has_last_step.then_some(last_step), pending, switches, ..SupervisorState::default() };
+        fmu.supervisor = SupervisorState {
+            step: has_last_step.then_some(last_step),
+            pending,
+            switches,
+            ..SupervisorState::default()
+        };
         if law != LAW_PD && law != LAW_HYBRID {
             return Err(SerialError::Invalid(format!("law {law}")));
         }
         fmu.build_hybrid().map_err(|e| SerialError::Invalid(e.message))?;
         if let Some(PlanRecord { t0, from_q, from_qd }) = hinf {
-            let h = fmu.hybrid.as_ref().ok_or_else(|| SerialError::Invalid("an H-infinity phase without the hybrid law".into()))?;
+            let h = fmu
+                .hybrid
+                .as_ref()
+                .ok_or_else(|| SerialError::Invalid("an H-infinity phase without the hybrid law".into()))?;
             fmu.supervisor.mode = Mode::Hinf(h.plan(t0, &from_q, &from_qd));
         }
         Ok(fmu)
@@ -194,7 +229,8 @@ mod tests {
         let p = ControllerParams::default();
         let resources = Path::new(env!("CARGO_MANIFEST_DIR")).join("../resources");
         let x = plant::params::WALKING_GAIT_X0;
-        let (q, qd): ([f64; 6], [f64; 6]) = (std::array::from_fn(|i| x[i] + 0.01), std::array::from_fn(|i| x[6 + i] - 0.01));
+        let (q, qd): ([f64; 6], [f64; 6]) =
+            (std::array::from_fn(|i| x[i] + 0.01), std::array::from_fn(|i| x[6 + i] - 0.01));
         ControllerRecord {
             kp4: p.kp4 + 1.0,
             kd4: p.kd4 + 1.0,
@@ -255,7 +291,10 @@ mod tests {
     fn serialised_state_refuses_what_the_model_cannot_be() {
         let refused = |r: ControllerRecord| ControllerFmu::deserialize(&mut Reader::new(&bytes(&r))).unwrap_err();
         let c = changed();
-        assert_eq!(refused(ControllerRecord { inputs: InputRecord { phase: 4, ..c.inputs.clone() }, ..c.clone() }), SerialError::Invalid("phase 4".into()));
+        assert_eq!(
+            refused(ControllerRecord { inputs: InputRecord { phase: 4, ..c.inputs.clone() }, ..c.clone() }),
+            SerialError::Invalid("phase 4".into())
+        );
         let mut nan = c.clone();
         nan.inputs.qd[1] = f64::NAN;
         assert_eq!(refused(nan), SerialError::Invalid("non-finite input value".into()));
@@ -269,6 +308,9 @@ mod tests {
         let at = 8 * 8 + 1 + 4 * 52 + 8 + 2 * 52 + 2 * 4 + 4 + 8;
         assert_eq!(b[at..at + 4], ReferenceKind::CycleBlend.code().to_le_bytes());
         b[at..at + 4].copy_from_slice(&0i32.to_le_bytes());
-        assert_eq!(ControllerFmu::deserialize(&mut Reader::new(&b)).unwrap_err(), SerialError::Invalid("reference".into()));
+        assert_eq!(
+            ControllerFmu::deserialize(&mut Reader::new(&b)).unwrap_err(),
+            SerialError::Invalid("reference".into())
+        );
     }
 }

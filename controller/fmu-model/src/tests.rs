@@ -110,7 +110,11 @@ fn gravity_compensation_through_the_variables() {
     m.set_integer(vr("phase"), 2);
     m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
     let gc = taus(&m, "tau_gc");
-    let p = ControllerParams { phi: 0.0, model: plant::params::Params { phi: 0.0, ..plant::params::Params::walking_preset() }, ..ControllerParams::default() };
+    let p = ControllerParams {
+        phi: 0.0,
+        model: plant::params::Params { phi: 0.0, ..plant::params::Params::walking_preset() },
+        ..ControllerParams::default()
+    };
     assert_eq!(gc, controller::gravity_compensation(&p, &Q, 2));
     assert!(gc[1].abs() > 1.0 && gc[0] == 0.0 && m.get_real(vr("tau[1]")) == 0.0);
     let tau = taus(&m, "tau");
@@ -135,7 +139,23 @@ fn gravity_compensation_through_the_variables() {
 #[test]
 fn getters_and_setters_round_trip_and_refuse() {
     let mut m = ControllerFmu::default();
-    for (n, v) in [("Kp4", 1.0), ("Kd4", 2.0), ("Kp6", 3.0), ("Kd6", 4.0), ("theta4d", 1.5), ("theta6d", 0.1), ("phi", 0.01), ("phi0", 0.02), ("m[2]", 9.0), ("l[3]", 0.7), ("c[4]", 0.1), ("I[5]", 0.5), ("g0", 9.8), ("q[4]", -3.0), ("qd[6]", 0.3)] {
+    for (n, v) in [
+        ("Kp4", 1.0),
+        ("Kd4", 2.0),
+        ("Kp6", 3.0),
+        ("Kd6", 4.0),
+        ("theta4d", 1.5),
+        ("theta6d", 0.1),
+        ("phi", 0.01),
+        ("phi0", 0.02),
+        ("m[2]", 9.0),
+        ("l[3]", 0.7),
+        ("c[4]", 0.1),
+        ("I[5]", 0.5),
+        ("g0", 9.8),
+        ("q[4]", -3.0),
+        ("qd[6]", 0.3),
+    ] {
         m.set_real(vr(n), v);
         assert_eq!(m.get_real(vr(n)), v, "{n}");
     }
@@ -157,7 +177,17 @@ fn getters_and_setters_round_trip_and_refuse() {
 
 #[test]
 fn invalid_parameters_are_refused_naming_the_variable() {
-    for (name, value) in [("Kp4", -1.0), ("Kd6", -0.1), ("phi", 1.0), ("phi0", -0.8), ("m[3]", 0.0), ("l[2]", 0.5), ("c[5]", 1.0), ("I[6]", 0.0), ("g0", -9.81)] {
+    for (name, value) in [
+        ("Kp4", -1.0),
+        ("Kd6", -0.1),
+        ("phi", 1.0),
+        ("phi0", -0.8),
+        ("m[3]", 0.0),
+        ("l[2]", 0.5),
+        ("c[5]", 1.0),
+        ("I[6]", 0.0),
+        ("g0", -9.81),
+    ] {
         let mut m = ControllerFmu::default();
         m.set_real(vr(name), value);
         let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
@@ -286,19 +316,29 @@ fn hybrid_law_is_pd_on_the_cycle_and_h_infinity_away_from_it() {
 #[test]
 fn the_instance_refuses_whole_calls() {
     use fmi::abi::*;
-    use fmi::instance::{InstantiateArgs, Instance};
+    use fmi::instance::{Instance, InstantiateArgs};
     use fmi::logging::{Logger, Sink};
     use std::sync::{Arc, Mutex};
     let log: Arc<Mutex<Vec<String>>> = Arc::default();
     let l = log.clone();
     let sink = Sink::Rust(Box::new(move |_, _, m| l.lock().unwrap().push(m.to_string())));
-    let args = InstantiateArgs { instance_name: "c", fmu_type: fmi2CoSimulation, guid: ControllerFmu::info().guid, resource_location: None, logging_on: false };
+    let args = InstantiateArgs {
+        instance_name: "c",
+        fmu_type: fmi2CoSimulation,
+        guid: ControllerFmu::info().guid,
+        resource_location: None,
+        logging_on: false,
+    };
     let mut i = Instance::<ControllerFmu>::new(args, Logger::new(sink, "c", &[], false)).unwrap();
     let last = || log.lock().unwrap().last().cloned().unwrap_or_default();
     assert_eq!(i.set_real(&[vr("q[1]"), vr("tau[2]")], &[1.0, 1.0]), fmi2Error);
     assert!(last().contains("tau[2], causality Output"), "{}", last());
     assert_eq!(i.set_integer(&[vr("step"), vr("phase")], &[5, 0]), fmi2Error);
-    assert!(last().contains(&format!("value reference {} (phase): phase must be 1, 2 or 3", vr("phase"))), "{}", last());
+    assert!(
+        last().contains(&format!("value reference {} (phase): phase must be 1, 2 or 3", vr("phase"))),
+        "{}",
+        last()
+    );
     assert_eq!(i.set_integer(&[vr("mode")], &[2]), fmi2Error);
     assert_eq!((i.model().get_real(vr("q[1]")), i.model().get_integer(vr("step"))), (0.0, 0), "nothing written");
     assert_eq!(i.set_real(&[vr("q[1]"), vr("qd[1]")], &[1.0, 2.0]), fmi2OK);

@@ -79,7 +79,10 @@ fn table() -> &'static VariableTable {
             Variable::real_output("x", Some("m"), "Position").with_vr(VR::X),
             Variable::real_output("v", Some("m/s"), "Velocity, der(x)").with_vr(VR::V),
             Variable::real_parameter("k", 1.0, Some("N/m"), "Spring stiffness").with_min(0.0).with_vr(VR::K),
-            Variable::real_parameter("c", 0.1, Some("N.s/m"), "Damping <coefficient> & \"friction\"").with_min(0.0).tunable().with_vr(VR::C),
+            Variable::real_parameter("c", 0.1, Some("N.s/m"), "Damping <coefficient> & \"friction\"")
+                .with_min(0.0)
+                .tunable()
+                .with_vr(VR::C),
             Variable::real_parameter("m", 1.0, Some("kg"), "Mass").with_min(0.0).with_vr(VR::M),
             Variable::real_parameter("x0", 1.0, Some("m"), "Initial position").with_vr(VR::X0),
             Variable::real_input("F", 0.0, Some("N"), "External force").with_vr(VR::F),
@@ -87,9 +90,17 @@ fn table() -> &'static VariableTable {
             Variable::integer_output("steps", "Completed communication steps").with_vr(VR::STEPS),
             Variable::boolean_output("moving", "True while |v| > 1e-6").with_vr(VR::MOVING),
             Variable::string_parameter("label", "osc", "A free text label").with_vr(VR::LABEL),
-            Variable::real_parameter("t_terminate", 1e9, Some("s"), "The model ends the simulation at this time (terminal event)").with_vr(VR::T_TERMINATE),
-            Variable::boolean_parameter("panic_on_step", false, "Test hook: fmi2DoStep panics").with_vr(VR::PANIC_ON_STEP),
-            Variable::boolean_parameter("fail_on_step", false, "Test hook: fmi2DoStep fails with fmi2Error").with_vr(VR::FAIL_ON_STEP),
+            Variable::real_parameter(
+                "t_terminate",
+                1e9,
+                Some("s"),
+                "The model ends the simulation at this time (terminal event)",
+            )
+            .with_vr(VR::T_TERMINATE),
+            Variable::boolean_parameter("panic_on_step", false, "Test hook: fmi2DoStep panics")
+                .with_vr(VR::PANIC_ON_STEP),
+            Variable::boolean_parameter("fail_on_step", false, "Test hook: fmi2DoStep fails with fmi2Error")
+                .with_vr(VR::FAIL_ON_STEP),
             Variable::real_output("E", Some("J"), "Kinetic plus spring energy").with_vr(VR::ENERGY),
         ])
     })
@@ -108,7 +119,12 @@ impl CoSimModel for Oscillator {
             version: "0.1.0",
             author: "biped co-simulation kit contributors",
             units,
-            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, tolerance: 1e-6, step_size: 1e-3 },
+            default_experiment: DefaultExperiment {
+                start_time: 0.0,
+                stop_time: 10.0,
+                tolerance: 1e-6,
+                step_size: 1e-3,
+            },
             needs_resources: false,
         }
     }
@@ -117,7 +133,8 @@ impl CoSimModel for Oscillator {
         table()
     }
 
-    const LOG_CATEGORIES: &'static [(&'static str, &'static str)] = &[("logPhysics", "Sub-step details of the integrator")];
+    const LOG_CATEGORIES: &'static [(&'static str, &'static str)] =
+        &[("logPhysics", "Sub-step details of the integrator")];
 
     fn instantiate(_resources: Option<&Path>) -> ModelResult<Self> {
         Ok(Oscillator::default())
@@ -201,7 +218,12 @@ impl CoSimModel for Oscillator {
         }
     }
 
-    fn setup_experiment(&mut self, _tolerance: Option<f64>, start_time: f64, _stop_time: Option<f64>) -> ModelResult<()> {
+    fn setup_experiment(
+        &mut self,
+        _tolerance: Option<f64>,
+        start_time: f64,
+        _stop_time: Option<f64>,
+    ) -> ModelResult<()> {
         self.time = start_time;
         Ok(())
     }
@@ -237,7 +259,10 @@ impl CoSimModel for Oscillator {
         self.time = stop_at;
         if stop_at < end {
             log.log("logEvents", &format!("terminal event at t = {stop_at}"));
-            return Ok(StepOutcome::Terminated { time: stop_at, reason: format!("t_terminate = {} reached", self.t_terminate) });
+            return Ok(StepOutcome::Terminated {
+                time: stop_at,
+                reason: format!("t_terminate = {} reached", self.t_terminate),
+            });
         }
         self.steps += 1;
         Ok(StepOutcome::Completed)

@@ -100,9 +100,13 @@ fn simulation_matches_the_model_run_in_process() {
 
 #[test]
 fn instantiate_refusals() {
-    let e = Instance::new(lib(), "osc", "{00000000-0000-0000-0000-000000000000}", None, false).err().expect("wrong GUID accepted");
+    let e = Instance::new(lib(), "osc", "{00000000-0000-0000-0000-000000000000}", None, false)
+        .err()
+        .expect("wrong GUID accepted");
     assert!(e.to_string().contains("GUID"), "{e}");
-    let e = Instance::with_type(lib(), "osc", fmi2ModelExchange, guid(), None, false, None).err().expect("ModelExchange accepted");
+    let e = Instance::with_type(lib(), "osc", fmi2ModelExchange, guid(), None, false, None)
+        .err()
+        .expect("ModelExchange accepted");
     assert!(e.to_string().contains("fmi2CoSimulation"), "{e}");
     let e = Instance::with_type(lib(), "osc", 7, guid(), None, false, None).err().expect("fmuType 7 accepted");
     assert!(e.to_string().contains("fmuType 7"), "{e}");
@@ -110,10 +114,18 @@ fn instantiate_refusals() {
     let name = c"osc";
     let g = std::ffi::CString::new(guid()).unwrap();
     // NULL callbacks: NULL, no crash.
-    let c = unsafe { (l.f.instantiate)(name.as_ptr(), fmi2CoSimulation, g.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 1) };
+    let c = unsafe {
+        (l.f.instantiate)(name.as_ptr(), fmi2CoSimulation, g.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 1)
+    };
     assert!(c.is_null());
     // NULL logger: works, logs nothing.
-    let cb = fmi2CallbackFunctions { logger: None, allocateMemory: None, freeMemory: None, stepFinished: None, componentEnvironment: std::ptr::null_mut() };
+    let cb = fmi2CallbackFunctions {
+        logger: None,
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: std::ptr::null_mut(),
+    };
     let c = unsafe { (l.f.instantiate)(name.as_ptr(), fmi2CoSimulation, g.as_ptr(), std::ptr::null(), &cb, 0, 1) };
     assert!(!c.is_null());
     assert_eq!(unsafe { (l.f.do_step)(c, 0.0, 1.0, 0) }, fmi2Error, "a refused call without a logger");
@@ -207,11 +219,18 @@ fn calls() -> Vec<(&'static str, Call, &'static [St])> {
         ("fmi2GetBooleanStatus", |i| i.terminated().map_or_else(|s| s, |_| Status::OK), STATUS),
         ("fmi2SetFMUstate", |i| i.set_state(&FmuState::default()), ALL),
         ("fmi2FreeFMUstate", |i| i.free_state(&mut FmuState::default()), ALL),
-        ("fmi2SerializedFMUstateSize", |i| i.serialize_state(&FmuState::default()).map_or_else(|s| s, |_| Status::OK), ALL),
+        (
+            "fmi2SerializedFMUstateSize",
+            |i| i.serialize_state(&FmuState::default()).map_or_else(|s| s, |_| Status::OK),
+            ALL,
+        ),
         ("fmi2DeSerializeFMUstate", |i| i.deserialize_state(b"junk", &mut FmuState::default()), ALL),
         (
             "fmi2SerializeFMUstate",
-            |i| unsafe { (i.raw().0.serialize_fmu_state)(i.raw().1, std::ptr::null_mut(), [0i8; 4].as_mut_ptr(), 4) }.into(),
+            |i| {
+                unsafe { (i.raw().0.serialize_fmu_state)(i.raw().1, std::ptr::null_mut(), [0i8; 4].as_mut_ptr(), 4) }
+                    .into()
+            },
             ALL,
         ),
         (
@@ -232,20 +251,52 @@ fn calls() -> Vec<(&'static str, Call, &'static [St])> {
         ),
         (
             "fmi2GetDirectionalDerivative",
-            |i| unsafe {
-                (i.raw().0.get_directional_derivative)(i.raw().1, std::ptr::null(), 0, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut())
-            }
-            .into(),
+            |i| {
+                unsafe {
+                    (i.raw().0.get_directional_derivative)(
+                        i.raw().1,
+                        std::ptr::null(),
+                        0,
+                        std::ptr::null(),
+                        0,
+                        std::ptr::null(),
+                        std::ptr::null_mut(),
+                    )
+                }
+                .into()
+            },
             GET,
         ),
         (
             "fmi2GetRealOutputDerivatives",
-            |i| unsafe { (i.raw().0.get_real_output_derivatives)(i.raw().1, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()) }.into(),
+            |i| {
+                unsafe {
+                    (i.raw().0.get_real_output_derivatives)(
+                        i.raw().1,
+                        std::ptr::null(),
+                        0,
+                        std::ptr::null(),
+                        std::ptr::null_mut(),
+                    )
+                }
+                .into()
+            },
             &[StepComplete, StepFailed, Terminated, Error],
         ),
         (
             "fmi2SetRealInputDerivatives",
-            |i| unsafe { (i.raw().0.set_real_input_derivatives)(i.raw().1, std::ptr::null(), 0, std::ptr::null(), std::ptr::null()) }.into(),
+            |i| {
+                unsafe {
+                    (i.raw().0.set_real_input_derivatives)(
+                        i.raw().1,
+                        std::ptr::null(),
+                        0,
+                        std::ptr::null(),
+                        std::ptr::null(),
+                    )
+                }
+                .into()
+            },
             SET,
         ),
     ]
@@ -266,7 +317,11 @@ fn every_function_in_a_wrong_state_returns_error_and_says_why() {
             let st = call(&mut i);
             if allowed.contains(&s) {
                 // Allowed in this state (a parameter may still be refused as a variable).
-                assert!(!last_error(&i).contains("not allowed in state"), "{name} in {s:?} gave {st:?}: {:?}", i.messages());
+                assert!(
+                    !last_error(&i).contains("not allowed in state"),
+                    "{name} in {s:?} gave {st:?}: {:?}",
+                    i.messages()
+                );
             } else {
                 assert_eq!(st, Status::Error, "{name} in {s:?} was accepted");
                 let msg = last_error(&i);
@@ -335,7 +390,11 @@ fn booleans_strings_and_logging_switches() {
     let (f, c) = i.raw();
     assert_eq!(unsafe { (f.get_string)(c, [VR::LABEL].as_ptr(), 1, p.as_mut_ptr()) }, fmi2OK);
     let _ = i.get_real(&[VR::K]);
-    assert_eq!(unsafe { std::ffi::CStr::from_ptr(p[0]) }.to_str().unwrap(), "héllo <&>", "pointer valid until the next fmi2GetString");
+    assert_eq!(
+        unsafe { std::ffi::CStr::from_ptr(p[0]) }.to_str().unwrap(),
+        "héllo <&>",
+        "pointer valid until the next fmi2GetString"
+    );
     assert_eq!(i.set_debug_logging(true, &["logEvents", "nonsense"]), Status::Error);
     assert!(last_error(&i).contains("nonsense"));
     assert_eq!(i.set_debug_logging(true, &["logEvents"]), Status::OK);
@@ -387,10 +446,28 @@ fn do_step_argument_checks() {
     assert_eq!(unsafe { (f.get_integer_status)(c, fmi2Terminated, &mut n) }, fmi2Discard);
     assert_eq!(unsafe { (f.get_real_status)(c, 17, &mut 0.0) }, fmi2Error);
     // Nothing asked for: nothing to do. Any derivative: not supported.
-    assert_eq!(unsafe { (f.get_directional_derivative)(c, std::ptr::null(), 0, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()) }, fmi2OK);
+    assert_eq!(
+        unsafe {
+            (f.get_directional_derivative)(
+                c,
+                std::ptr::null(),
+                0,
+                std::ptr::null(),
+                0,
+                std::ptr::null(),
+                std::ptr::null_mut(),
+            )
+        },
+        fmi2OK
+    );
     let (unknown, known, dv) = ([VR::X], [VR::F], [1.0]);
     let mut out = [0.0];
-    assert_eq!(unsafe { (f.get_directional_derivative)(c, unknown.as_ptr(), 1, known.as_ptr(), 1, dv.as_ptr(), out.as_mut_ptr()) }, fmi2Error);
+    assert_eq!(
+        unsafe {
+            (f.get_directional_derivative)(c, unknown.as_ptr(), 1, known.as_ptr(), 1, dv.as_ptr(), out.as_mut_ptr())
+        },
+        fmi2Error
+    );
     assert!(last_error(&i).contains("not supported"), "{}", last_error(&i));
 }
 
@@ -410,7 +487,11 @@ fn terminal_event_discards_and_reports_time() {
         t += 0.001;
     }
     assert_eq!(last, Status::Discard);
-    assert!(i.messages().iter().any(|m| m.status == Status::Discard && m.message.contains("t_terminate")), "{:?}", i.messages());
+    assert!(
+        i.messages().iter().any(|m| m.status == Status::Discard && m.message.contains("t_terminate")),
+        "{:?}",
+        i.messages()
+    );
     assert!(i.terminated().unwrap());
     assert!((i.last_successful_time().unwrap() - 0.0105).abs() < 1e-15);
     assert!(i.get_real(&[VR::X]).is_ok(), "outputs readable after Discard");
@@ -539,7 +620,10 @@ fn a_panic_becomes_fatal_and_the_instance_stays_freeable() {
     assert_eq!(i.exit_initialization_mode(), Status::OK);
     assert_eq!(i.do_step(0.0, 0.01, false), Status::Fatal);
     let fatal: Vec<LogMessage> = i.messages().into_iter().filter(|m| m.status == Status::Fatal).collect();
-    assert!(fatal.iter().any(|m| m.message.contains("panic_on_step is set") && m.message.contains("fmi2DoStep")), "{fatal:?}");
+    assert!(
+        fatal.iter().any(|m| m.message.contains("panic_on_step is set") && m.message.contains("fmi2DoStep")),
+        "{fatal:?}"
+    );
     assert_eq!(i.get_real_into(&[VR::X], &mut [0.0]), Status::Error);
     assert_eq!(i.reset(), Status::Error);
     assert_eq!(i.set_state(&s), Status::Error);
@@ -552,7 +636,11 @@ fn model_error_moves_to_error_and_reset_recovers() {
     assert!(i.messages().is_empty());
     assert_eq!(i.get_real_into(&[VR::X], &mut [0.0]), Status::OK, "values readable in Error");
     assert_eq!(i.reset(), Status::OK);
-    assert_eq!(i.get_boolean(&[VR::FAIL_ON_STEP]).map_err(|_| ()), Err(()), "GetBoolean is not allowed in Instantiated");
+    assert_eq!(
+        i.get_boolean(&[VR::FAIL_ON_STEP]).map_err(|_| ()),
+        Err(()),
+        "GetBoolean is not allowed in Instantiated"
+    );
     assert_eq!(i.enter_initialization_mode(), Status::OK);
     assert_eq!(i.get_boolean(&[VR::FAIL_ON_STEP]).unwrap(), vec![false], "reset restored start values");
     assert_eq!(i.exit_initialization_mode(), Status::OK);

@@ -11,8 +11,8 @@ use fmi::serial::{Codec, Field, Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, TableBuilder, Variable, VariableTable};
 use plant::contact::GroundReaction;
 use plant::hybrid::{Advance, AdvanceToEvent, Biped, EventKind, Failure, FootContact, HybridState, Knee, DEFAULT_TOL};
-use std::cell::OnceCell;
 use plant::params::{Params, WALKING_GAIT_X0};
+use std::cell::OnceCell;
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -64,14 +64,8 @@ pub enum Slot {
     Tol,
 }
 
-const BODY: [&str; 6] = [
-    "stance foot",
-    "stance leg (thigh and shank, knee locked)",
-    "torso",
-    "swing thigh",
-    "swing shank",
-    "swing foot",
-];
+const BODY: [&str; 6] =
+    ["stance foot", "stance leg (thigh and shank, knee locked)", "torso", "swing thigh", "swing shank", "swing foot"];
 
 const COM_FROM: [&str; 6] = [
     "from the stance toe (foot midpoint)",
@@ -120,7 +114,15 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     }
     for i in 0..6 {
         let n = i + 1;
-        t.push(Slot::D(i), Variable::real_input(format!("d[{n}]"), 0.0, Some("N.m"), format!("Disturbance torque on q[{n}] (eq 22, 28); unlike tau[1], d[1] acts")));
+        t.push(
+            Slot::D(i),
+            Variable::real_input(
+                format!("d[{n}]"),
+                0.0,
+                Some("N.m"),
+                format!("Disturbance torque on q[{n}] (eq 22, 28); unlike tau[1], d[1] acts"),
+            ),
+        );
     }
     for (i, coord) in COORD.iter().enumerate() {
         let n = i + 1;
@@ -130,31 +132,89 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         let n = i + 1;
         t.push(Slot::Qd(i), Variable::real_output(format!("qd[{n}]"), Some("rad/s"), format!("Rate of q[{n}]")));
     }
-    t.push(Slot::Phase, Variable::integer_output("phase", "Swing sub-phase: 1 stance foot flat, 2 rotation about the stance toe, 3 swing knee locked"));
+    t.push(
+        Slot::Phase,
+        Variable::integer_output(
+            "phase",
+            "Swing sub-phase: 1 stance foot flat, 2 rotation about the stance toe, 3 swing knee locked",
+        ),
+    );
     t.push(Slot::Step, Variable::integer_output("step", "Ground collisions (steps) so far"));
-    t.push(Slot::Fallen, Variable::boolean_output("fallen", "True once the run ended in a failure (see failure); the FMU then reports fmi2Terminated"));
+    t.push(
+        Slot::Fallen,
+        Variable::boolean_output(
+            "fallen",
+            "True once the run ended in a failure (see failure); the FMU then reports fmi2Terminated",
+        ),
+    );
     t.push(
         Slot::Failure,
         Variable::integer_output("failure", "0 none, 1 fall, 2 swing-foot scuff, 3 stance-foot lift-off, 4 slip, 5 rotation about the heel, 6 heel-first contact, 7 infeasible impact"),
     );
-    t.push(Slot::Energy, Variable::real_output("E", Some("J"), "Total energy: kinetic + gravitational (slope frame, z = 0 at the ground) + ankle-spring potential"));
-    t.push(Slot::Fri, Variable::real_output("fri", Some("m"), "Foot Rotation Indicator along the slope from the stance toe (<= 0 under the foot, > 0 ahead of the toe)"));
-    t.push(Slot::GrfT, Variable::real_output("grf_t", Some("N"), "Ground reaction force on the stance foot, tangential (+Y, downhill)"));
-    t.push(Slot::GrfN, Variable::real_output("grf_n", Some("N"), "Ground reaction force on the stance foot, normal (+Z)"));
-    t.push(Slot::GrMoment, Variable::real_output("grm", Some("N.m"), "Ground reaction moment about the stance toe (zero while the foot rotates about the toe)"));
+    t.push(
+        Slot::Energy,
+        Variable::real_output(
+            "E",
+            Some("J"),
+            "Total energy: kinetic + gravitational (slope frame, z = 0 at the ground) + ankle-spring potential",
+        ),
+    );
+    t.push(
+        Slot::Fri,
+        Variable::real_output(
+            "fri",
+            Some("m"),
+            "Foot Rotation Indicator along the slope from the stance toe (<= 0 under the foot, > 0 ahead of the toe)",
+        ),
+    );
+    t.push(
+        Slot::GrfT,
+        Variable::real_output(
+            "grf_t",
+            Some("N"),
+            "Ground reaction force on the stance foot, tangential (+Y, downhill)",
+        ),
+    );
+    t.push(
+        Slot::GrfN,
+        Variable::real_output("grf_n", Some("N"), "Ground reaction force on the stance foot, normal (+Z)"),
+    );
+    t.push(
+        Slot::GrMoment,
+        Variable::real_output(
+            "grm",
+            Some("N.m"),
+            "Ground reaction moment about the stance toe (zero while the foot rotates about the toe)",
+        ),
+    );
     t.push(Slot::HipY, Variable::real_output("hip_y", Some("m"), "Hip position along the slope (world slope frame)"));
     t.push(Slot::HipZ, Variable::real_output("hip_z", Some("m"), "Hip height above the ground"));
     t.push(Slot::ComY, Variable::real_output("com_y", Some("m"), "Centre of mass along the slope (world slope frame)"));
     t.push(Slot::ComZ, Variable::real_output("com_z", Some("m"), "Centre of mass height above the ground"));
     t.push(
         Slot::ToeY,
-        Variable::real_discrete_output("toe_y", Some("m"), "Stance toe position along the slope (world slope frame); jumps by the step length at each collision"),
+        Variable::real_discrete_output(
+            "toe_y",
+            Some("m"),
+            "Stance toe position along the slope (world slope frame); jumps by the step length at each collision",
+        ),
     );
     t.push(
         Slot::LastEvent,
-        Variable::real_discrete_output("t_event", Some("s"), "Time of the last event (foot rotation, heel contact, knee strike, ground collision)"),
+        Variable::real_discrete_output(
+            "t_event",
+            Some("s"),
+            "Time of the last event (foot rotation, heel contact, knee strike, ground collision)",
+        ),
     );
-    t.push(Slot::CollisionTime, Variable::real_discrete_output("t_collision", Some("s"), "Time of the last ground collision (the start time before the first)"));
+    t.push(
+        Slot::CollisionTime,
+        Variable::real_discrete_output(
+            "t_collision",
+            Some("s"),
+            "Time of the last ground collision (the start time before the first)",
+        ),
+    );
     t.push(
         Slot::StepLength,
         Variable::real_discrete_output(
@@ -175,11 +235,19 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     }
     for (i, body) in BODY.iter().enumerate() {
         let n = i + 1;
-        t.push(Slot::Mass(i), Variable::real_parameter(format!("m[{n}]"), p.m[i], Some("kg"), format!("Mass of the {body} (Table 1)")).with_min(0.0));
+        t.push(
+            Slot::Mass(i),
+            Variable::real_parameter(format!("m[{n}]"), p.m[i], Some("kg"), format!("Mass of the {body} (Table 1)"))
+                .with_min(0.0),
+        );
     }
     for (i, body) in BODY.iter().enumerate() {
         let n = i + 1;
-        t.push(Slot::Length(i), Variable::real_parameter(format!("l[{n}]"), p.l[i], Some("m"), format!("Length of the {body} (Table 1)")).with_min(0.0));
+        t.push(
+            Slot::Length(i),
+            Variable::real_parameter(format!("l[{n}]"), p.l[i], Some("m"), format!("Length of the {body} (Table 1)"))
+                .with_min(0.0),
+        );
     }
     for (i, (body, from)) in BODY.iter().zip(COM_FROM).enumerate() {
         let n = i + 1;
@@ -189,29 +257,68 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     for (i, body) in BODY.iter().enumerate() {
         let n = i + 1;
         let desc = format!("Moment of inertia of the {body} about its centre of mass (Table 1)");
-        t.push(Slot::Inertia(i), Variable::real_parameter(format!("I[{n}]"), p.inertia[i], Some("kg.m2"), desc).with_min(0.0));
+        t.push(
+            Slot::Inertia(i),
+            Variable::real_parameter(format!("I[{n}]"), p.inertia[i], Some("kg.m2"), desc).with_min(0.0),
+        );
     }
     t.push(
         Slot::K0,
         Variable::real_parameter("K0", p.k0, Some("N.m"), "Ankle spring preload (eq 2: tau_M = K0 - KM*q2 on the stance ankle); default: the walking preset, paper -10"),
     );
-    t.push(Slot::KM, Variable::real_parameter("KM", p.km, Some("N.m/rad"), "Ankle spring stiffness (eq 2); default: the walking preset, paper 30"));
+    t.push(
+        Slot::KM,
+        Variable::real_parameter(
+            "KM",
+            p.km,
+            Some("N.m/rad"),
+            "Ankle spring stiffness (eq 2); default: the walking preset, paper 30",
+        ),
+    );
     t.push(Slot::Phi, Variable::real_parameter("phi", p.phi, Some("rad"), "Ground slope (downhill along +Y)"));
     t.push(Slot::G0, Variable::real_parameter("g0", p.g0, Some("m/s2"), "Gravitational acceleration").with_min(0.0));
-    t.push(Slot::Mu, Variable::real_parameter("mu", p.mu, Some("1"), "Coulomb friction coefficient between stance foot and ground").with_min(0.0));
-    t.push(Slot::FallHeight, Variable::real_parameter("fall_height", p.fall_height, Some("m"), "The robot has fallen when the hip comes below this height").with_min(0.0));
+    t.push(
+        Slot::Mu,
+        Variable::real_parameter("mu", p.mu, Some("1"), "Coulomb friction coefficient between stance foot and ground")
+            .with_min(0.0),
+    );
+    t.push(
+        Slot::FallHeight,
+        Variable::real_parameter(
+            "fall_height",
+            p.fall_height,
+            Some("m"),
+            "The robot has fallen when the hip comes below this height",
+        )
+        .with_min(0.0),
+    );
     // The default initial state: the walking gait's fixed point just after a ground collision,
     // so that the plant with the default controller FMU walks.
     let (q0, qd0) = split(&WALKING_GAIT_X0);
     for (i, &start) in q0.iter().enumerate() {
         let n = i + 1;
-        t.push(Slot::Q0(i), Variable::real_parameter(format!("q0[{n}]"), start, Some("rad"), format!("Initial value of q[{n}]")));
+        t.push(
+            Slot::Q0(i),
+            Variable::real_parameter(format!("q0[{n}]"), start, Some("rad"), format!("Initial value of q[{n}]")),
+        );
     }
     for (i, &start) in qd0.iter().enumerate() {
         let n = i + 1;
-        t.push(Slot::Qd0(i), Variable::real_parameter(format!("qd0[{n}]"), start, Some("rad/s"), format!("Initial value of qd[{n}]")));
+        t.push(
+            Slot::Qd0(i),
+            Variable::real_parameter(format!("qd0[{n}]"), start, Some("rad/s"), format!("Initial value of qd[{n}]")),
+        );
     }
-    t.push(Slot::Tol, Variable::real_parameter("tol", DEFAULT_TOL, Some("1"), "Integrator tolerance (relative and absolute, Dormand-Prince 5(4))").with_min(0.0));
+    t.push(
+        Slot::Tol,
+        Variable::real_parameter(
+            "tol",
+            DEFAULT_TOL,
+            Some("1"),
+            "Integrator tolerance (relative and absolute, Dormand-Prince 5(4))",
+        )
+        .with_min(0.0),
+    );
     t.into_entries()
 }
 
@@ -445,10 +552,17 @@ impl CoSimModel for PlantFmu {
     }
 
     fn exit_initialization(&mut self, log: &mut dyn Log) -> ModelResult<()> {
-        let mut sim = Biped::new(self.params.clone(), self.q0, self.qd0, self.tol).map_err(|e| ModelError::error(e.to_string()))?;
+        let mut sim = Biped::new(self.params.clone(), self.q0, self.qd0, self.tol)
+            .map_err(|e| ModelError::error(e.to_string()))?;
         log.log(
             "logEvents",
-            &format!("initial state q0 = {:?}: phase {} ({:?} foot, {:?} knee)", self.q0, sim.phase(), sim.state.foot, sim.state.knee),
+            &format!(
+                "initial state q0 = {:?}: phase {} ({:?} foot, {:?} knee)",
+                self.q0,
+                sim.phase(),
+                sim.state.foot,
+                sim.state.knee
+            ),
         );
         log_events(&mut sim, log);
         self.collision = CollisionRecord { t: sim.state.t, ..CollisionRecord::initial(sim.state.q, sim.state.qd) };
@@ -486,7 +600,10 @@ impl CoSimModel for PlantFmu {
                 t
             ))),
             Ok(Advance::Reached) => Ok(StepOutcome::Completed),
-            Err(f) => Ok(StepOutcome::Terminated { time: sim.state.t, reason: format!("{} at t = {:.12} s", f.describe(), sim.state.t) }),
+            Err(f) => Ok(StepOutcome::Terminated {
+                time: sim.state.t,
+                reason: format!("{} at t = {:.12} s", f.describe(), sim.state.t),
+            }),
         }
     }
 
@@ -554,11 +671,30 @@ impl PlantRecord {
         let PlantFmu { params, q0, qd0, tol, tau, d, sim, collision, derived: _ } = m;
         let Params { m, l, c, inertia, k0, km, phi, g0, mu, fall_height } = params.clone();
         let (q0, qd0, tol, tau, d) = (*q0, *qd0, *tol, *tau, *d);
-        PlantRecord { m, l, c, inertia, k0, km, phi, g0, mu, fall_height, tol, q0, qd0, tau, d, sim: sim.as_ref().map(SimRecord::of), collision: collision.clone() }
+        PlantRecord {
+            m,
+            l,
+            c,
+            inertia,
+            k0,
+            km,
+            phi,
+            g0,
+            mu,
+            fall_height,
+            tol,
+            q0,
+            qd0,
+            tau,
+            d,
+            sim: sim.as_ref().map(SimRecord::of),
+            collision: collision.clone(),
+        }
     }
 
     fn into_model(self) -> PlantFmu {
-        let PlantRecord { m, l, c, inertia, k0, km, phi, g0, mu, fall_height, tol, q0, qd0, tau, d, sim, collision } = self;
+        let PlantRecord { m, l, c, inertia, k0, km, phi, g0, mu, fall_height, tol, q0, qd0, tau, d, sim, collision } =
+            self;
         let params = Params { m, l, c, inertia, k0, km, phi, g0, mu, fall_height };
         let sim = sim.map(|s| s.restore(params.clone(), tol));
         PlantFmu { params, q0, qd0, tol, tau, d, sim, collision, derived: OnceCell::new() }
@@ -573,7 +709,12 @@ impl SimRecord {
 
     fn restore(self, params: Params, tol: f64) -> Biped {
         let SimRecord { t, q, qd, foot, knee, step, toe_y, last_event_time, failure, step_size } = self;
-        Biped::restore(params, tol, HybridState { t, q, qd, foot, knee, step, toe_y, last_event_time, failure }, step_size)
+        Biped::restore(
+            params,
+            tol,
+            HybridState { t, q, qd, foot, knee, step, toe_y, last_event_time, failure },
+            step_size,
+        )
     }
 
     /// The state the integrator continues from is finite.

@@ -12,7 +12,9 @@ fn table_is_consistent_and_names_are_the_papers() {
             assert!(t.by_name(&format!("{prefix}[{n}]")).is_some(), "{prefix}[{n}] missing");
         }
     }
-    for name in ["phase", "step", "fallen", "E", "fri", "grf_t", "grf_n", "hip_y", "com_z", "K0", "KM", "phi", "g0", "mu", "tol"] {
+    for name in [
+        "phase", "step", "fallen", "E", "fri", "grf_t", "grf_n", "hip_y", "com_z", "K0", "KM", "phi", "g0", "mu", "tol",
+    ] {
         assert!(t.by_name(name).is_some(), "{name} missing");
     }
     assert_eq!(t.by_name("phase").unwrap().ty, VarType::Integer);
@@ -38,7 +40,11 @@ fn trajectory(m: &mut PlantFmu, t0: f64, n: usize) -> Vec<f64> {
     for k in 0..n {
         let t = t0 + k as f64 * 1e-3;
         assert_eq!(m.do_step(t, 1e-3, &mut log).unwrap(), StepOutcome::Completed);
-        out.extend((0..12).map(|i| m.get_real(table().vr(&if i < 6 { format!("q[{}]", i + 1) } else { format!("qd[{}]", i - 5) }))));
+        out.extend(
+            (0..12).map(|i| {
+                m.get_real(table().vr(&if i < 6 { format!("q[{}]", i + 1) } else { format!("qd[{}]", i - 5) }))
+            }),
+        );
     }
     out
 }
@@ -135,17 +141,26 @@ fn serialised_state_refuses_bad_codes_and_non_finite_values() {
     assert_eq!(good[foot], FootContact::Flat.code());
     let mut bad = good.clone();
     bad[foot] = 9;
-    assert_eq!(PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(), SerialError::Invalid("foot contact code".into()));
+    assert_eq!(
+        PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(),
+        SerialError::Invalid("foot contact code".into())
+    );
     let mut bad = good.clone();
     bad[foot + 1] = 9;
     assert_eq!(PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(), SerialError::Invalid("knee code".into()));
     let failure = foot + 2 + 4 + 16;
     let mut bad = good.clone();
     bad[failure..failure + 4].copy_from_slice(&99i32.to_le_bytes());
-    assert_eq!(PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(), SerialError::Invalid("failure code 99".into()));
+    assert_eq!(
+        PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(),
+        SerialError::Invalid("failure code 99".into())
+    );
     let mut nan = changed_record();
     nan.sim.as_mut().unwrap().q[2] = f64::NAN;
-    assert_eq!(PlantFmu::deserialize(&mut Reader::new(&bytes(&nan))).unwrap_err(), SerialError::Invalid("non-finite state value".into()));
+    assert_eq!(
+        PlantFmu::deserialize(&mut Reader::new(&bytes(&nan))).unwrap_err(),
+        SerialError::Invalid("non-finite state value".into())
+    );
 }
 
 #[test]
@@ -185,7 +200,8 @@ fn getters_and_setters_round_trip() {
     m.set_real(vr, -35.0);
     assert_eq!(m.get_real(vr), -35.0);
     // a whole call reads what the values one by one give, before and after the start
-    let vrs: Vec<u32> = ["K0", "tau[2]", "q[1]", "qdc[2]", "E", "grf_n", "t_event", "q0[3]"].iter().map(|n| table().vr(n)).collect();
+    let vrs: Vec<u32> =
+        ["K0", "tau[2]", "q[1]", "qdc[2]", "E", "grf_n", "t_event", "q0[3]"].iter().map(|n| table().vr(n)).collect();
     for started_yet in [false, true] {
         if started_yet {
             m.set_reals(&[table().vr("K0"), table().vr("tau[2]")], &[-35.0, 1.5]);

@@ -6,7 +6,10 @@ use crate::dynamics::Model;
 use crate::integrate::{dp_step, find_root, DenseStep, Dopri5, Method, StepError};
 
 use super::guards::{zero_bands, Guard, GuardState, GUARDS, GUARD_COUNT};
-use super::ode::{derivative_from_accel, join, mode_constraints, split, state_derivative, state_derivative_recorded, Input, StateVector};
+use super::ode::{
+    derivative_from_accel, join, mode_constraints, split, state_derivative, state_derivative_recorded, Input,
+    StateVector,
+};
 use super::{Biped, EventKind, Failure};
 
 /// How [`Biped::advance`] ended, when it did not end in a failure.
@@ -68,7 +71,9 @@ impl StuckReason {
             StuckReason::NonFiniteEndTime => "the end time is not finite",
             StuckReason::NonFiniteState => "the state is not finite",
             StuckReason::InvalidParams => "the parameters are not valid",
-            StuckReason::NonFiniteDynamics => "the accelerations are not finite (non-finite inputs or singular dynamics)",
+            StuckReason::NonFiniteDynamics => {
+                "the accelerations are not finite (non-finite inputs or singular dynamics)"
+            }
             StuckReason::StepTooSmall => "the integrator's step size underflowed (non-finite dynamics on the way)",
             StuckReason::NoProgress => "events keep occurring at the same time",
         }
@@ -137,7 +142,12 @@ impl Biped {
     /// The loop of [`Biped::advance`] and [`Biped::advance_to_event`] (`stop_at_event`): integrate
     /// a continuous mode step by step, sample the guards on each step's dense output, locate the
     /// first crossing, apply its event, and continue in the new mode.
-    fn integrate_to(&mut self, t_end: f64, input: &mut Input<'_>, stop_at_event: bool) -> Result<AdvanceToEvent, Failure> {
+    fn integrate_to(
+        &mut self,
+        t_end: f64,
+        input: &mut Input<'_>,
+        stop_at_event: bool,
+    ) -> Result<AdvanceToEvent, Failure> {
         if let Some(f) = self.state.failure {
             return Err(f);
         }
@@ -177,7 +187,8 @@ impl Biped {
                 return Ok(self.stuck(StuckReason::NonFiniteDynamics)); // keep the state
             }
             if !(self.h > 0.0 && self.h.is_finite()) {
-                let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| state_derivative(model, cons, input, tt, yy, dy);
+                let mut f =
+                    |tt: f64, yy: &StateVector, dy: &mut StateVector| state_derivative(model, cons, input, tt, yy, dy);
                 self.h = dp.initial_step(&mut f, t, &y, &k1);
             }
             // guard states at the segment start
@@ -185,7 +196,11 @@ impl Biped {
             for &g in GUARDS.iter() {
                 if self.guard_active(g) {
                     let v = g0[g as usize];
-                    gs[g as usize] = if v > bands[g as usize] { GuardState::Armed(t, v) } else { GuardState::Pending(t, v.min(0.0)) };
+                    gs[g as usize] = if v > bands[g as usize] {
+                        GuardState::Armed(t, v)
+                    } else {
+                        GuardState::Pending(t, v.min(0.0))
+                    };
                 }
             }
             loop {
@@ -193,7 +208,9 @@ impl Biped {
                 // the FSAL stage at the step's end, kept for the guards there and for the restart
                 let h_next = {
                     let stage = &mut self.stage;
-                    let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| state_derivative_recorded(model, cons, input, tt, yy, dy, stage);
+                    let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| {
+                        state_derivative_recorded(model, cons, input, tt, yy, dy, stage)
+                    };
                     match dp.step(&mut f, t, &y, &k1, self.h, t_end - t, &mut st) {
                         Ok(h_next) => h_next,
                         Err(StepError::StepTooSmall) => {
@@ -262,7 +279,9 @@ impl Biped {
                     }
                     if fired.is_some() && st.method == Method::Rk4 {
                         let stage = &mut self.stage;
-                        let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| state_derivative_recorded(model, cons, input, tt, yy, dy, stage);
+                        let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| {
+                            state_derivative_recorded(model, cons, input, tt, yy, dy, stage)
+                        };
                         let mut redo = DenseStep::default();
                         dp_step(&mut f, st.t0, &st.y0, &k1, st.h, &mut redo);
                         if redo.y1.iter().chain(redo.f1.iter()).all(|v| v.is_finite()) {
@@ -276,10 +295,16 @@ impl Biped {
                 if let Some((te, g)) = fired {
                     // exact event state: a final short step from the step start to the event time
                     let ye = if te > st.t0 {
-                        let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| state_derivative(model, cons, input, tt, yy, dy);
+                        let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| {
+                            state_derivative(model, cons, input, tt, yy, dy)
+                        };
                         let mut short = DenseStep::default();
                         dp_step(&mut f, st.t0, &st.y0, &k1, te - st.t0, &mut short);
-                        if short.y1.iter().all(|v| v.is_finite()) { short.y1 } else { st.eval(te) }
+                        if short.y1.iter().all(|v| v.is_finite()) {
+                            short.y1
+                        } else {
+                            st.eval(te)
+                        }
                     } else {
                         st.y0
                     };

@@ -30,12 +30,22 @@ impl Biped {
 
     /// Handles guards that are already violated at a mode entry (immediate events). Returns the
     /// guard values at the settled state.
-    pub(super) fn settle(&mut self, model: &Model, input: &mut Input<'_>) -> Result<([f64; GUARD_COUNT], Accel), Failure> {
+    pub(super) fn settle(
+        &mut self,
+        model: &Model,
+        input: &mut Input<'_>,
+    ) -> Result<([f64; GUARD_COUNT], Accel), Failure> {
         // a heel on the ground (toe phase, q1 = pi, not lifting) that the free dynamics would push
         // into the ground is an active heel contact
         if self.state.foot == FootContact::Toe && (self.state.q[0] - PI).abs() <= FLAT_EPS && self.state.qd[0] >= 0.0 {
             let (tau, d) = self.inputs_now(input);
-            let held = model.accel(&self.state.q, &self.state.qd, &tau, &d, Constraints { foot: true, knee: self.state.knee == Knee::Locked });
+            let held = model.accel(
+                &self.state.q,
+                &self.state.qd,
+                &tau,
+                &d,
+                Constraints { foot: true, knee: self.state.knee == Knee::Locked },
+            );
             // clearly pressed (the holding moment is below the zero band); inside the band the
             // pending heel-contact guard decides from the motion
             if self.state.qd[0] > 0.0 || held.lambda_foot < -zero_band(model, Guard::FootRotation) {
@@ -92,7 +102,10 @@ impl Biped {
                 self.state.foot = FootContact::Toe;
                 self.zeno_hold = false;
                 self.note_foot_event();
-                self.log(EventKind::FootRotation, "FRI passed the toe: stance foot starts rotating about the toe".into());
+                self.log(
+                    EventKind::FootRotation,
+                    "FRI passed the toe: stance foot starts rotating about the toe".into(),
+                );
                 Ok(())
             }
             Guard::HeelContact => self.heel_contact(model, input),
@@ -104,11 +117,17 @@ impl Biped {
                 }
                 let toe = kinematics::position(&p, &self.state.q, BodyPoint::SwingToe);
                 if toe[0] <= 0.0 {
-                    return self.fail(Failure::Scuff, format!("swing {which} touched the ground behind the stance toe (y = {:.4} m)", toe[0]));
+                    return self.fail(
+                        Failure::Scuff,
+                        format!("swing {which} touched the ground behind the stance toe (y = {:.4} m)", toe[0]),
+                    );
                 }
                 let th6 = abs_angles(&self.state.q)[5];
                 if impact::wrap_pi(th6) > 0.0 {
-                    return self.fail(Failure::HeelFirstContact, format!("swing foot angle theta6 = {:.4} rad > 0", impact::wrap_pi(th6)));
+                    return self.fail(
+                        Failure::HeelFirstContact,
+                        format!("swing foot angle theta6 = {:.4} rad > 0", impact::wrap_pi(th6)),
+                    );
                 }
                 self.ground_collision(model, input)
             }
@@ -138,7 +157,13 @@ impl Biped {
         self.state.qd[0] = 0.0;
         self.note_foot_event();
         let (tau, d) = self.inputs_now(input);
-        let a = model.accel(&self.state.q, &self.state.qd, &tau, &d, Constraints { foot: true, knee: self.state.knee == Knee::Locked });
+        let a = model.accel(
+            &self.state.q,
+            &self.state.qd,
+            &tau,
+            &d,
+            Constraints { foot: true, knee: self.state.knee == Knee::Locked },
+        );
         let f = reaction_force(model, &a);
         let lam = a.lambda_foot;
         let eps = zero_band(model, Guard::FootRotation);
@@ -158,7 +183,10 @@ impl Biped {
         }
         if lam > eps && !self.zeno_hold {
             self.state.foot = FootContact::Toe;
-            self.log(EventKind::HeelContact, format!("{msg}; FRI ahead of the toe: stays in toe rotation with qd1 = 0"));
+            self.log(
+                EventKind::HeelContact,
+                format!("{msg}; FRI ahead of the toe: stays in toe rotation with qd1 = 0"),
+            );
         } else {
             self.state.foot = FootContact::Flat;
             let z = if self.zeno_hold { " (Zeno guard: held flat)" } else { "" };
@@ -217,11 +245,17 @@ impl Biped {
             return self.fail(Failure::ImpactInfeasible, format!("negative normal impulse {:.4e} N s", col.impulse[1]));
         }
         if col.old_toe_vz < -1e-9 {
-            return self.fail(Failure::ImpactInfeasible, format!("old stance toe pushed into the ground (vz = {:.3e} m/s)", col.old_toe_vz));
+            return self.fail(
+                Failure::ImpactInfeasible,
+                format!("old stance toe pushed into the ground (vz = {:.3e} m/s)", col.old_toe_vz),
+            );
         }
         let heel_z = kinematics::position(p, &q, BodyPoint::StanceHeel)[1];
         if heel_z < 1e-9 && col.old_heel_vz < -1e-9 {
-            return self.fail(Failure::ImpactInfeasible, format!("old stance heel pushed into the ground (vz = {:.3e} m/s)", col.old_heel_vz));
+            return self.fail(
+                Failure::ImpactInfeasible,
+                format!("old stance heel pushed into the ground (vz = {:.3e} m/s)", col.old_heel_vz),
+            );
         }
         let toe = kinematics::position(p, &q, BodyPoint::SwingToe);
         let e_before = model.energy(&q, &qd);

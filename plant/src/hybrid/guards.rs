@@ -119,7 +119,13 @@ impl Biped {
     }
 
     /// All guard values at `(t, y)` in the current mode (safe side > 0).
-    pub(super) fn guard_values(&self, model: &Model, input: &mut Input<'_>, t: f64, y: &StateVector) -> [f64; GUARD_COUNT] {
+    pub(super) fn guard_values(
+        &self,
+        model: &Model,
+        input: &mut Input<'_>,
+        t: f64,
+        y: &StateVector,
+    ) -> [f64; GUARD_COUNT] {
         self.guard_values_and_accel(model, input, t, y).0
     }
 
@@ -130,7 +136,13 @@ impl Biped {
 
     /// Guard values and accelerations at `(t, y)` in the current mode (from the kept stage if it
     /// was evaluated at `y` in this mode: the same values, cheaper).
-    pub(super) fn guard_values_and_accel(&self, model: &Model, input: &mut Input<'_>, t: f64, y: &StateVector) -> ([f64; GUARD_COUNT], Accel) {
+    pub(super) fn guard_values_and_accel(
+        &self,
+        model: &Model,
+        input: &mut Input<'_>,
+        t: f64,
+        y: &StateVector,
+    ) -> ([f64; GUARD_COUNT], Accel) {
         let s = &self.state;
         let (q, qd) = split(y);
         let (tau, d) = input(t, &q, &qd);

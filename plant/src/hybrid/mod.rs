@@ -19,15 +19,15 @@ use std::borrow::Cow;
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-use crate::contact::{self, reaction_force};
 pub use crate::contact::GroundReaction;
+use crate::contact::{self, reaction_force};
 use crate::dynamics::{Constraints, Model};
 use crate::kinematics::{self, coeffs, point_pos, BodyPoint, Trig};
 use crate::params::{ParamError, Params};
 
 pub use advance::{Advance, AdvanceToEvent, StuckReason};
-pub use ode::{integrate_mode, mode_accel, Input};
 use ode::Stage;
+pub use ode::{integrate_mode, mode_accel, Input};
 pub use state::{Event, EventKind, Failure, FootContact, HybridState, Knee};
 
 /// The simulated biped: parameters, integrator tolerance, hybrid state, and what the integration
@@ -87,13 +87,22 @@ impl Biped {
         }
         let mut q0 = q0;
         if !(q0[0] > 0.0 && q0[0] <= PI + FLAT_EPS) {
-            return Err(ParamError::new("q0[1]", &format!("stance foot angle must be in (0, pi]: q0[1] > pi puts the heel below the ground (got {})", q0[0])));
+            return Err(ParamError::new(
+                "q0[1]",
+                &format!(
+                    "stance foot angle must be in (0, pi]: q0[1] > pi puts the heel below the ground (got {})",
+                    q0[0]
+                ),
+            ));
         }
         if (q0[0] - PI).abs() <= FLAT_EPS {
             q0[0] = PI;
         }
         if q0[4] > 0.0 {
-            return Err(ParamError::new("q0[5]", &format!("knee angle must be <= 0 (the knee flexes backwards only; got {})", q0[4])));
+            return Err(ParamError::new(
+                "q0[5]",
+                &format!("knee angle must be <= 0 (the knee flexes backwards only; got {})", q0[4]),
+            ));
         }
         let t = Trig::from_q(&q0);
         for (bp, name) in [

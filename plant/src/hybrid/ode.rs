@@ -38,13 +38,28 @@ pub(super) fn mode_constraints(foot: FootContact, knee: Knee) -> Constraints {
 }
 
 /// Constrained accelerations of a continuous mode.
-pub fn mode_accel(model: &Model, foot: FootContact, knee: Knee, q: &[f64; 6], qd: &[f64; 6], tau: &[f64; 6], d: &[f64; 6]) -> Accel {
+pub fn mode_accel(
+    model: &Model,
+    foot: FootContact,
+    knee: Knee,
+    q: &[f64; 6],
+    qd: &[f64; 6],
+    tau: &[f64; 6],
+    d: &[f64; 6],
+) -> Accel {
     model.accel(q, qd, tau, d, mode_constraints(foot, knee))
 }
 
 /// The right-hand side `dy = f(t, y)` of a continuous mode.
 #[inline]
-pub(super) fn state_derivative(model: &Model, cons: Constraints, input: &mut Input<'_>, t: f64, y: &StateVector, dy: &mut StateVector) {
+pub(super) fn state_derivative(
+    model: &Model,
+    cons: Constraints,
+    input: &mut Input<'_>,
+    t: f64,
+    y: &StateVector,
+    dy: &mut StateVector,
+) {
     let (q, qd) = split(y);
     let (tau, d) = input(t, &q, &qd);
     let a = model.accel(&q, &qd, &tau, &d, cons);

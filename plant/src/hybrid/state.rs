@@ -111,7 +111,9 @@ impl Failure {
             Failure::Slip => "slip: tangential ground force exceeded mu times the normal force",
             Failure::HeelRotation => "heel rotation: the FRI passed behind the stance heel",
             Failure::HeelFirstContact => "heel-first ground contact of the swing foot (not modelled)",
-            Failure::ImpactInfeasible => "infeasible impact: negative normal impulse or the rear foot pulled into the ground",
+            Failure::ImpactInfeasible => {
+                "infeasible impact: negative normal impulse or the rear foot pulled into the ground"
+            }
         }
     }
 }

@@ -15,13 +15,13 @@
 //! the test does not depend on the order of `scripts/test.sh`; `BIPED_FMU_DIR` points it to FMUs
 //! built elsewhere instead. Without cargo it is skipped with a message.
 
+use analysis::walking::biped_options;
+use cosim::{CoSim, StepStatus};
 use fmi_rs::fmi2::import::Fmi2Import;
 use fmi_rs::fmi2::instance::{CoSimulation, Common, InstanceCS};
 use fmi_rs::fmi2::schema::{Causality, ScalarVariableElement};
 use fmi_rs::fmi2::Fmi2Error;
 use fmi_rs::traits::FmiImport;
-use analysis::walking::biped_options;
-use cosim::{CoSim, StepStatus};
 use std::path::Path;
 
 const H: f64 = 1e-3;
@@ -52,12 +52,17 @@ struct Loaded {
 
 impl Loaded {
     fn open(path: &Path) -> Loaded {
-        let import: Fmi2Import = fmi_rs::import::from_path(path).unwrap_or_else(|e| panic!("fmi crate cannot import {}: {e}", path.display()));
+        let import: Fmi2Import = fmi_rs::import::from_path(path)
+            .unwrap_or_else(|e| panic!("fmi crate cannot import {}: {e}", path.display()));
         Loaded { import }
     }
 
     fn vr(&self, name: &str) -> u32 {
-        self.import.model_description().model_variable_by_name(name).unwrap_or_else(|e| panic!("{name}: {e}")).value_reference
+        self.import
+            .model_description()
+            .model_variable_by_name(name)
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
+            .value_reference
     }
 
     /// (name, value reference, type) of every variable of this causality.
@@ -107,7 +112,8 @@ fn the_model_descriptions_parse_with_the_crates_strict_schema() {
         assert_eq!(md.guid, ours.model_description.guid, "{id}: GUID");
         assert_eq!(md.co_simulation.as_ref().expect("CoSimulation element").model_identifier, id);
         let names: Vec<(String, u32)> = md.get_model_variables().map(|v| (v.name.clone(), v.value_reference)).collect();
-        let our_names: Vec<(String, u32)> = ours.model_description.variables.iter().map(|v| (v.name.clone(), v.vr)).collect();
+        let our_names: Vec<(String, u32)> =
+            ours.model_description.variables.iter().map(|v| (v.name.clone(), v.vr)).collect();
         assert_eq!(names, our_names, "{id}: the same variables, in the same order, with the same value references");
     }
 }
@@ -141,7 +147,10 @@ fn plant_alone_falls_at_the_same_time_bit_for_bit() {
             Err(e) => panic!("fmi2DoStep at step {k}: {e}"),
         }
     }
-    assert!(i.terminated().expect("fmi2GetBooleanStatus(fmi2Terminated)"), "a discarded step of the plant means it terminated");
+    assert!(
+        i.terminated().expect("fmi2GetBooleanStatus(fmi2Terminated)"),
+        "a discarded step of the plant means it terminated"
+    );
     let t = i.last_successful_time().expect("fmi2GetRealStatus(fmi2LastSuccessfulTime)");
     assert_eq!(theirs.len(), ours.len(), "the same number of completed steps");
     assert!(theirs == ours, "q[1..6] differ between the importers at some step");
@@ -230,7 +239,11 @@ fn closed_loop_matches_our_engine_bit_for_bit() {
     let mut step = [0];
     pi.get_integer(&[plant.vr("step")], &mut step).expect("fmi2GetInteger(step)");
     if let Some(n) = (0..STEPS).find(|&n| theirs[n] != ours[n]) {
-        panic!("q[1..6] differ first after step {n}: fmi crate {:?}, ours {:?}", theirs[n].iter().map(|b| f64::from_bits(*b)).collect::<Vec<_>>(), ours[n].iter().map(|b| f64::from_bits(*b)).collect::<Vec<_>>());
+        panic!(
+            "q[1..6] differ first after step {n}: fmi crate {:?}, ours {:?}",
+            theirs[n].iter().map(|b| f64::from_bits(*b)).collect::<Vec<_>>(),
+            ours[n].iter().map(|b| f64::from_bits(*b)).collect::<Vec<_>>()
+        );
     }
     assert_eq!(theirs_tau, ours_tau, "tau[1..6] at the end");
     assert_eq!(step[0], ours_step, "walking steps");

@@ -246,7 +246,10 @@ mod tests {
     use super::*;
     use std::sync::{Arc, Mutex};
 
-    fn capture() -> (Logger, Arc<Mutex<Vec<(fmi2Status, String, String)>>>) {
+    /// The messages a capturing logger received: (status, category, message).
+    type Captured = Arc<Mutex<Vec<(fmi2Status, String, String)>>>;
+
+    fn capture() -> (Logger, Captured) {
         let got = Arc::new(Mutex::new(Vec::new()));
         let g = got.clone();
         let sink = Sink::Rust(Box::new(move |s, c, m| g.lock().unwrap().push((s, c.to_string(), m.to_string()))));

@@ -441,14 +441,14 @@ impl VariableTable {
             if !vrs.insert(v.vr) {
                 return Err(format!("duplicate value reference {} ({})", v.vr, v.name));
             }
-            let ok = match (&v.start, v.ty) {
-                (None, _) => true,
-                (Some(Start::Real(_)), VarType::Real) => true,
-                (Some(Start::Integer(_)), VarType::Integer) => true,
-                (Some(Start::Boolean(_)), VarType::Boolean) => true,
-                (Some(Start::String(_)), VarType::String) => true,
-                _ => false,
-            };
+            let ok = matches!(
+                (&v.start, v.ty),
+                (None, _)
+                    | (Some(Start::Real(_)), VarType::Real)
+                    | (Some(Start::Integer(_)), VarType::Integer)
+                    | (Some(Start::Boolean(_)), VarType::Boolean)
+                    | (Some(Start::String(_)), VarType::String)
+            );
             if !ok {
                 return Err(format!("start value of {} does not match its type", v.name));
             }

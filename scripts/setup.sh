@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs what the project needs on a fresh Debian machine of this kind:
 # Debian packages (C compiler, BLAS/LAPACK, valgrind for the memcheck of tests/c, the CSDP solver `biped synth --solver csdp`
-# can use, libclang and its builtin headers for the bindgen build of the published `fmi` crate in tests/fmi-crate)
+# can use, libclang and its builtin headers for the bindgen build of the published `fmi` crate in tests/fmi-crate-check)
 # and a Python venv (.venv) with
 # fmpy, pytest, numpy and matplotlib. Idempotent: quick when all is there.
 set -euo pipefail

@@ -61,11 +61,11 @@ macro_rules! fmu {
 /// Every FMU of the project: add the controller here.
 const FMUS: &[FmuSpec] = &[
     #[cfg(feature = "plant")]
-    fmu!("biped_plant", "plant/fmu/resources", false, biped_plant_model::PlantFmu),
+    fmu!("biped_plant", "plant/biped_plant/resources", false, biped_plant_model::PlantFmu),
     #[cfg(feature = "controller")]
     // The H-infinity gains (`biped synth`) and the limit-cycle samples (`biped limit-cycle --samples`).
     fmu!("biped_controller", "controller/resources", false, biped_controller_model::ControllerFmu),
-    fmu!("fmi-testmodel", "fmi/testmodel/resources", true, fmi_testmodel::Oscillator),
+    fmu!("fmi-testmodel", "fmi/fmi-testmodel/resources", true, fmi_testmodel::Oscillator),
 ];
 
 fn root() -> PathBuf {

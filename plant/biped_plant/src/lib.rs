@@ -1,5 +1,5 @@
 //! The biped plant FMU: this cdylib only exports the `fmi2*` entry points of
-//! [`biped_plant_model::PlantFmu`]; the variables live in `plant/fmu-model`,
+//! [`biped_plant_model::PlantFmu`]; the variables live in `plant/biped-plant-model`,
 //! the physics in `plant`.
 
 fmi::export_fmu!(biped_plant_model::PlantFmu);

@@ -3,7 +3,7 @@
 //! documentation, on the oscillator test model (included by path so that
 //! these tests do not depend on the test cdylib or on the plant).
 
-#[path = "../testmodel/src/oscillator.rs"]
+#[path = "../fmi-testmodel/src/oscillator.rs"]
 #[allow(dead_code)]
 mod oscillator;
 

@@ -32,21 +32,14 @@ unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
 #[global_allocator]
 static GLOBAL: CountingAlloc = CountingAlloc;
 
-use analysis::built_fmus::fmu_dir;
+use analysis::built_fmus::fmu;
 
 fn plant() -> Option<PathBuf> {
-    let p = fmu_dir()?.join("biped_plant.fmu");
-    assert!(p.exists(), "{} missing after the FMU build", p.display());
-    Some(p)
+    fmu("biped_plant")
 }
 
 fn controller() -> Option<PathBuf> {
-    let p = fmu_dir()?.join("biped_controller.fmu");
-    if !p.exists() {
-        eprintln!("SKIPPED: {} does not exist (the controller FMU is not built by `cargo xtask fmu` yet)", p.display());
-        return None;
-    }
-    Some(p)
+    fmu("biped_controller")
 }
 
 fn states(c: &CoSim) -> Vec<f64> {

@@ -6,24 +6,17 @@
 //! `BIPED_FMU_DIR` to use FMUs built elsewhere instead. Without cargo the
 //! tests are skipped with a message.
 
-use analysis::built_fmus::fmu_dir;
+use analysis::built_fmus::fmu;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn plant() -> Option<PathBuf> {
-    let p = fmu_dir()?.join("biped_plant.fmu");
-    assert!(p.exists(), "{} missing after the FMU build", p.display());
-    Some(p)
+    fmu("biped_plant")
 }
 
 fn controller() -> Option<PathBuf> {
-    let p = fmu_dir()?.join("biped_controller.fmu");
-    if !p.exists() {
-        eprintln!("SKIPPED: {} does not exist (the controller FMU is not built by `cargo xtask fmu` yet)", p.display());
-        return None;
-    }
-    Some(p)
+    fmu("biped_controller")
 }
 
 fn tmp(name: &str) -> PathBuf {

@@ -6,7 +6,7 @@
 //! the H-infinity synthesis run ([`synthesis`]) and plots ([`plot`]). The `biped` binary is a
 //! thin command layer over this crate.
 
-pub mod built_fmus;
+pub use cosim::built_fmus;
 pub mod cosim_map;
 pub mod error;
 pub mod experiment;

@@ -8,6 +8,7 @@
 //! particular plant (the outputs that signal an event, the parameters that hold the initial
 //! state) comes in through [`CoSimOptions`].
 
+pub mod built_fmus;
 mod cosim;
 mod csv;
 mod error;

@@ -1,5 +1,5 @@
 //! The project's own FMUs for tests and benchmarks: `target/fmu/<id>.fmu` built once per process by
-//! `cargo xtask fmu`, or the directory `$BIPED_FMU_DIR` if set.
+//! `cargo xtask fmu --all` (the test model too), or the directory `$BIPED_FMU_DIR` if set.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -21,7 +21,7 @@ pub fn fmu_dir() -> Option<&'static Path> {
             return Some(PathBuf::from(d));
         }
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        match Command::new(&cargo).args(["xtask", "fmu"]).current_dir(workspace_root()).status() {
+        match Command::new(&cargo).args(["xtask", "fmu", "--all"]).current_dir(workspace_root()).status() {
             Err(e) => {
                 eprintln!(
                     "SKIPPED: cannot run `{cargo} xtask fmu` ({e}); set BIPED_FMU_DIR to a directory with the FMUs"

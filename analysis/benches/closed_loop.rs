@@ -3,7 +3,7 @@
 //! xtask fmu`, or `$BIPED_FMU_DIR`) driven by `cosim::CoSim` from the
 //! default gait state. Skipped if the controller FMU is missing.
 //!
-//! Run: `cargo xtask fmu && cargo bench -p biped --bench closed_loop`.
+//! Run: `cargo xtask fmu && cargo bench -p analysis --bench closed_loop`.
 //! Real-time factor = 10 s / the reported time.
 
 use analysis::walking::walking_options;

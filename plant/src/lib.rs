@@ -11,6 +11,7 @@ pub mod contact;
 pub mod integrate;
 pub mod impact;
 pub mod hybrid;
+pub mod multicontact;
 
 pub use contact::GroundReaction;
 pub use hybrid::{Advance, AdvanceToEvent, Biped, Event, EventKind, Failure, FootContact, HybridState, Knee, StuckReason};

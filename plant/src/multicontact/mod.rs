@@ -1,0 +1,19 @@
+//! Multi-contact plant (issue 13): both feet touch the ground at their heels and toes; contact sets
+//! (domains), the constrained dynamics of each set with every contact force, and rigid impacts onto a
+//! new contact set with the post-impact set chosen by a compressive-impulse rule. A tested library,
+//! not yet used by the hybrid automaton ([`crate::hybrid`]), whose behaviour it does not change.
+//!
+//! * [`points`]: the four contact points as functions of the floating-base coordinates
+//!   `x = (y, z, q1..q6)` (stance toe position plus the paper's angles).
+//! * [`domain`]: [`ContactPoint`], [`ContactSet`] and the constrained dynamics of a set.
+//! * [`impact`]: the rigid impact onto a set and the post-impact set selection.
+
+pub mod domain;
+pub mod impact;
+pub mod points;
+
+pub use domain::{
+    contact_residual, dynamics, dynamics_q, floating_energy, ContactForces, ContactPoint, ContactSet, Dynamics,
+};
+pub use impact::{impact, select_impact, Candidate, ImpactResult, Selection};
+pub use points::{floating, point_kin, PointKin, NX};

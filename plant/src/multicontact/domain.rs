@@ -242,9 +242,9 @@ pub fn floating_energy(model: &Model, x: &[f64; NX], xd: &[f64; NX]) -> f64 {
         - model.mtot * (model.grav[0] * x[0] + model.grav[1] * x[1])
 }
 
-/// Solves `M a = f + J^T l`, `J a = c` by the Schur complement, `(J M^-1 J^T) l = c - J M^-1 f`,
-/// with an SVD pseudo-inverse of `J M^-1 J^T` (singular values below `1e-10` of the largest are
-/// dropped; `deficient` says if any were). `None` if `M` is not positive definite or a value is not
+/// Solves `M a = f + J^T l`, `J a = c` by the Schur complement, `(J M^-1 J^T) l = c - J M^-1 f`:
+/// by Cholesky if its squared diagonal ratio (a condition estimate) is above `1e-10`, else by an SVD
+/// pseudo-inverse (singular values below `1e-10` of the largest dropped; `deficient` says if any were). `None` if `M` is not positive definite or a value is not
 /// finite.
 pub(crate) fn solve_kkt(
     m: &Mat8,
@@ -265,11 +265,22 @@ pub(crate) fn solve_kkt(
     }
     let a = jac * &x;
     let rhs = c - jac * DVector::from_column_slice(af.as_slice());
-    let svd = a.clone().svd(true, true);
-    let smax = svd.singular_values.max();
-    let tol = 1e-10 * smax;
-    let deficient = svd.singular_values.iter().any(|&s| s <= tol);
-    let lam = svd.solve(&rhs, tol).ok()?;
+    // Cholesky where the rows are independent (the reciprocal condition estimate from its diagonal
+    // above 1e-10), else the SVD pseudo-inverse
+    let chol_a = a.clone().cholesky().filter(|c| {
+        let d = c.l_dirty().diagonal();
+        let (lo, hi) = d.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        lo * lo > 1e-10 * hi * hi
+    });
+    let (lam, deficient) = match chol_a {
+        Some(c) => (c.solve(&rhs), false),
+        None => {
+            let svd = a.svd(true, true);
+            let tol = 1e-10 * svd.singular_values.max();
+            let deficient = svd.singular_values.iter().any(|&s| s <= tol);
+            (svd.solve(&rhs, tol).ok()?, deficient)
+        }
+    };
     let acc = af + Vec8::from_iterator((&x * &lam).iter().copied());
     (acc.iter().chain(lam.iter()).all(|v| v.is_finite())).then_some((acc, lam, deficient))
 }

@@ -1,0 +1,360 @@
+//! The multi-contact dynamics (issue 13): Jacobians against finite differences, single support against
+//! `Model::accel`, power balance and constraint drift in double support, standing forces, and impacts
+//! (energy, zero contact velocities, the post-impact set rule, today's ground collision).
+
+#![allow(clippy::needless_range_loop)]
+
+mod common;
+use common::*;
+
+use nalgebra::DMatrix;
+use plant::contact::ground_reaction;
+use plant::dynamics::{Constraints, Model};
+use plant::hybrid::{Biped, FootContact};
+use plant::impact::ground_collision;
+use plant::multicontact::domain::{constraint_rows, Row};
+use plant::multicontact::points::{angles, floating};
+use plant::multicontact::*;
+use plant::params::Params;
+use plant::WALKING_GAIT_X0;
+use std::f64::consts::PI;
+
+fn add8(a: &[f64; NX], s: f64, b: &[f64; NX]) -> [f64; NX] {
+    std::array::from_fn(|i| a[i] + s * b[i])
+}
+
+fn rel_err(a: &[f64], b: &[f64]) -> f64 {
+    let scale = 1.0 + b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale
+}
+
+#[test]
+fn jacobians_and_jdot_match_finite_differences() {
+    let p = Params::default();
+    let mut rng = Rng::new(3);
+    let h = 1e-6;
+    let mut worst: f64 = 0.0;
+    for _ in 0..200 {
+        let q = rng.any_config();
+        let mut x = [0.0; NX];
+        x[0] = rng.uniform(-1.0, 1.0);
+        x[1] = rng.uniform(-0.5, 0.5);
+        x[2..].copy_from_slice(&q);
+        let xd: [f64; NX] = std::array::from_fn(|_| rng.uniform(-2.0, 2.0));
+        for cp in ContactPoint::ALL {
+            let k = point_kin(&p, &x, &xd, cp);
+            // the position against the independent chain (base added)
+            let (_, _, pts) = chain(&p, &q);
+            let bp = [1, 0, 5, 6][cp as usize];
+            for r in 0..2 {
+                assert!((k.pos[r] - x[r] - pts[bp][r]).abs() < 1e-13);
+            }
+            // each Jacobian column against a central difference of the position
+            for c in 0..NX {
+                let mut e = [0.0; NX];
+                e[c] = 1.0;
+                let kp = point_kin(&p, &add8(&x, h, &e), &xd, cp);
+                let km = point_kin(&p, &add8(&x, -h, &e), &xd, cp);
+                for r in 0..2 {
+                    let fd = (kp.pos[r] - km.pos[r]) / (2.0 * h);
+                    worst = worst.max((fd - k.jac[r][c]).abs());
+                }
+            }
+            // velocity = J xd, and Jdot xd = d/dt (J) xd along the motion
+            let kp = point_kin(&p, &add8(&x, h, &xd), &xd, cp);
+            let km = point_kin(&p, &add8(&x, -h, &xd), &xd, cp);
+            for r in 0..2 {
+                let jv: f64 = (0..NX).map(|c| k.jac[r][c] * xd[c]).sum();
+                assert!((jv - k.vel[r]).abs() < 1e-12);
+                let fd = (kp.vel[r] - km.vel[r]) / (2.0 * h);
+                worst = worst.max((fd - k.jdot_xd[r]).abs() / (1.0 + k.jdot_xd[r].abs()));
+            }
+        }
+    }
+    eprintln!("jacobians: worst finite-difference mismatch {worst:.2e}");
+    assert!(worst < 1e-7, "{worst}");
+}
+
+#[test]
+fn contact_sets_codes_and_domains() {
+    assert_eq!(ContactSet::STANCE_FLAT.stance_code(), 3);
+    assert_eq!(ContactSet::STANCE_TOE.stance_code(), 2);
+    assert_eq!(ContactSet::of(&[ContactPoint::StanceHeel]).stance_code(), 1);
+    let s = ContactSet::from_codes(2, 1);
+    assert_eq!((s.stance_code(), s.other_code()), (2, 1));
+    assert_eq!(s.points(), vec![ContactPoint::StanceToe, ContactPoint::OtherHeel]);
+    assert!(s.is_double_support() && s.is_domain());
+    assert!(!ContactSet::EMPTY.is_domain());
+    assert_eq!(ContactSet::domains().len(), 15);
+    assert_eq!(ContactSet::BOTH_FLAT, ContactSet::from_codes(3, 3));
+    // flat feet drop the heel's tangential row
+    let m = Model::new(&Params::default());
+    let q = [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3];
+    let (x, xd) = floating(&q, &[0.0; 6]);
+    let r = constraint_rows(&m, &plant::kinematics::Trig::from_q(&q), &x, &xd, ContactSet::BOTH_FLAT, true);
+    assert_eq!(r.kind.len(), 7);
+    assert!(!r.kind.contains(&Row::Tangential(ContactPoint::StanceHeel)));
+    assert!(!r.kind.contains(&Row::Tangential(ContactPoint::OtherHeel)));
+}
+
+#[test]
+fn single_support_agrees_with_model_accel() {
+    let p = Params::default();
+    let m = Model::new(&p);
+    let mut rng = Rng::new(7);
+    let (mut worst_qdd, mut worst_force): (f64, f64) = (0.0, 0.0);
+    for _ in 0..500 {
+        let mut q = rng.config();
+        let mut qd = rng.vel(2.0);
+        let tau = rng.vel(30.0);
+        let d = rng.vel(5.0);
+        for flat in [false, true] {
+            for knee in [false, true] {
+                if flat {
+                    q[0] = PI;
+                    qd[0] = 0.0;
+                }
+                if knee {
+                    qd[4] = 0.0;
+                }
+                let set = if flat { ContactSet::STANCE_FLAT } else { ContactSet::STANCE_TOE };
+                let a = m.accel(&q, &qd, &tau, &d, Constraints { foot: flat, knee });
+                assert!(a.ok);
+                let r = dynamics_q(&m, set, &q, &qd, &tau, &d, knee).unwrap();
+                assert!(!r.rank_deficient);
+                worst_qdd = worst_qdd.max(rel_err(&r.qdd, &a.qdd));
+                assert!(r.xdd[0].abs() < 1e-9 && r.xdd[1].abs() < 1e-9, "base accelerates: {:?}", &r.xdd[..2]);
+                // ground force, toe moment, FRI and knee lock against today's
+                let g = ground_reaction(&m, &q, &qd, &tau, &d, flat, knee);
+                let f = r.forces;
+                let w = m.mtot * p.g0;
+                worst_force = worst_force.max(((f.foot[0][0] - g.f_t).abs() + (f.foot[0][1] - g.f_n).abs()) / w);
+                assert_eq!(f.foot[1], [0.0, 0.0]);
+                if flat {
+                    // the ground moment about the toe is the heel's normal force at -l1 along Y
+                    let moment = -p.l[0] * f.point[ContactPoint::StanceHeel as usize][1];
+                    worst_force = worst_force.max((moment - a.lambda_foot).abs() / (w * p.l[0]));
+                    // FRI from the toe along Y (<= 0 in the foot) = CoP from the heel - l1
+                    assert!((f.cop[0] - p.l[0] - g.fri).abs() < 1e-9 * (1.0 + g.fri.abs()), "{} {}", f.cop[0], g.fri);
+                } else {
+                    assert_eq!(f.cop[0], p.l[0]);
+                }
+                if knee {
+                    worst_force = worst_force.max((f.knee - a.lambda_knee).abs() / w);
+                }
+            }
+        }
+    }
+    eprintln!("single support vs Model::accel: qdd rel {worst_qdd:.2e}, forces rel (to m g) {worst_force:.2e}");
+    assert!(worst_qdd < 1e-9 && worst_force < 1e-9, "{worst_qdd} {worst_force}");
+}
+
+/// Moves `q` onto the set's contact manifold (every point of the set at z = 0, the stance toe at the
+/// origin, `q5` kept if the knee is locked) by Gauss-Newton, then `qd` onto its velocity constraints.
+fn consistent(m: &Model, set: ContactSet, q: [f64; 6], qd: [f64; 6], knee: bool) -> ([f64; 6], [f64; 6]) {
+    assert!(set.contains(ContactPoint::StanceToe));
+    let mut q = q;
+    for _ in 0..50 {
+        let (x, xd) = floating(&q, &[0.0; 6]);
+        let pts: Vec<_> = set.points().into_iter().filter(|&c| c != ContactPoint::StanceToe).collect();
+        let n = pts.len() + usize::from(knee);
+        let mut jz = DMatrix::<f64>::zeros(n, 6);
+        let mut phi = nalgebra::DVector::<f64>::zeros(n);
+        for (i, &cp) in pts.iter().enumerate() {
+            let k = point_kin(&m.params, &x, &xd, cp);
+            phi[i] = k.pos[1];
+            for c in 0..6 {
+                jz[(i, c)] = k.jac[1][2 + c];
+            }
+        }
+        if knee {
+            jz[(n - 1, 4)] = 1.0;
+        }
+        if phi.amax() < 1e-15 {
+            break;
+        }
+        let dq = jz.svd(true, true).solve(&phi, 1e-12).unwrap();
+        for c in 0..6 {
+            q[c] -= dq[c];
+        }
+    }
+    let (x, xd) = floating(&q, &qd);
+    let rows = constraint_rows(m, &plant::kinematics::Trig::from_q(&q), &x, &xd, set, knee);
+    // the base rows hold the base at rest; project the angle rates on the other rows' null space
+    let keep: Vec<usize> = (0..rows.kind.len()).filter(|&i| !matches!(rows.kind[i], Row::Tangential(ContactPoint::StanceToe) | Row::Normal(ContactPoint::StanceToe))).collect();
+    let j = DMatrix::from_fn(keep.len(), 6, |i, c| rows.jac[(keep[i], 2 + c)]);
+    let v = nalgebra::DVector::from_column_slice(&qd);
+    let pinv = j.clone().pseudo_inverse(1e-12).unwrap();
+    let vp = &v - &pinv * (&j * &v);
+    (q, std::array::from_fn(|i| vp[i]))
+}
+
+/// One RK4 step of the constrained ODE of `set` for `(q, qd, W)`, `W` the work of `tau'` and `d`.
+fn rk4<F: Fn(f64, &[f64; 6], &[f64; 6]) -> ([f64; 6], [f64; 6])>(m: &Model, set: ContactSet, knee: bool, t: f64, s: &[f64; 13], h: f64, input: &F) -> [f64; 13] {
+    let f = |t: f64, s: &[f64; 13]| -> [f64; 13] {
+        let q: [f64; 6] = std::array::from_fn(|i| s[i]);
+        let qd: [f64; 6] = std::array::from_fn(|i| s[6 + i]);
+        let (tau, d) = input(t, &q, &qd);
+        let r = dynamics_q(m, set, &q, &qd, &tau, &d, knee).unwrap();
+        let power: f64 = (1..6).map(|i| tau[i] * qd[i]).sum::<f64>() + (0..6).map(|i| d[i] * qd[i]).sum::<f64>();
+        let mut out = [0.0; 13];
+        out[..6].copy_from_slice(&qd);
+        out[6..12].copy_from_slice(&r.qdd);
+        out[12] = power;
+        out
+    };
+    let add = |a: &[f64; 13], c: f64, b: &[f64; 13]| -> [f64; 13] { std::array::from_fn(|i| a[i] + c * b[i]) };
+    let k1 = f(t, s);
+    let k2 = f(t + h / 2.0, &add(s, h / 2.0, &k1));
+    let k3 = f(t + h / 2.0, &add(s, h / 2.0, &k2));
+    let k4 = f(t + h, &add(s, h, &k3));
+    std::array::from_fn(|i| s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+}
+
+#[test]
+fn double_support_power_balance_and_drift() {
+    let p = Params::default();
+    let m = Model::new(&p);
+    let stand = [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3];
+    // (set, knee locked, initial guess): both flat with the other knee bent and free; the other foot on
+    // its toe (heel up) with the knee locked, a four-bar linkage; the stance foot on its toe with the
+    // other foot flat; both flat and locked (only the torso moves)
+    let bent = [PI, -1.25, -0.6, -2.0 * (PI - 1.3) - 0.25, -0.5, PI - 1.05];
+    let heel_up = [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3 - 0.2];
+    let cases: [(ContactSet, bool, [f64; 6]); 5] = [
+        (ContactSet::BOTH_FLAT, false, bent),
+        (ContactSet::from_codes(3, 2), true, heel_up),
+        (ContactSet::from_codes(2, 3), true, [PI - 0.1, -1.2, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.2]),
+        (ContactSet::from_codes(2, 2), true, [PI - 0.1, -1.2, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.4]),
+        (ContactSet::BOTH_FLAT, true, stand),
+    ];
+    let mut rng = Rng::new(5);
+    for (set, knee, guess) in cases {
+        let (q0, qd0) = consistent(&m, set, guess, rng.vel(0.5), knee);
+        let mr = &m;
+        let input = move |t: f64, q: &[f64; 6], qd: &[f64; 6]| {
+            let mut tau = [0.0; 6];
+            for i in 1..6 {
+                tau[i] = 40.0 * (q0[i] - q[i]) - 5.0 * qd[i] + 3.0 * (5.0 * t + i as f64).sin();
+            }
+            tau[2] += mr.gravity_vector(q)[2];
+            let d: [f64; 6] = std::array::from_fn(|i| 0.5 * (7.0 * t - i as f64).cos());
+            (tau, d)
+        };
+        let mut s = [0.0; 13];
+        s[..6].copy_from_slice(&q0);
+        s[6..12].copy_from_slice(&qd0);
+        let e0 = m.energy(&q0, &qd0);
+        let h = 2e-4;
+        let (mut worst_bal, mut worst_inst, mut worst_pos, mut worst_vel, mut scale): (f64, f64, f64, f64, f64) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut min_normal = f64::INFINITY;
+        for k in 0..1000 {
+            let t = k as f64 * h;
+            let q: [f64; 6] = std::array::from_fn(|i| s[i]);
+            let qd: [f64; 6] = std::array::from_fn(|i| s[6 + i]);
+            let (tau, d) = input(t, &q, &qd);
+            let r = dynamics_q(&m, set, &q, &qd, &tau, &d, knee).unwrap();
+            assert!(!r.rank_deficient, "{set:?}");
+            for cp in set.points() {
+                min_normal = min_normal.min(r.forces.point[cp as usize][1]);
+            }
+            // instantaneous dE/dt along (qd, qdd) by a central difference of the energy
+            let hh = 1e-6;
+            let ep = m.energy(&std::array::from_fn(|i| q[i] + hh * qd[i]), &std::array::from_fn(|i| qd[i] + hh * r.qdd[i]));
+            let em = m.energy(&std::array::from_fn(|i| q[i] - hh * qd[i]), &std::array::from_fn(|i| qd[i] - hh * r.qdd[i]));
+            let power: f64 = (1..6).map(|i| tau[i] * qd[i]).sum::<f64>() + (0..6).map(|i| d[i] * qd[i]).sum::<f64>();
+            let pscale = 1.0 + (1..6).map(|i| (tau[i] * qd[i]).abs()).sum::<f64>() + m.kinetic_energy(&q, &qd);
+            worst_inst = worst_inst.max(((ep - em) / (2.0 * hh) - power).abs() / pscale);
+            // energy balance along the RK4 trajectory, and the drift of the contacts
+            let e = m.energy(&q, &qd);
+            scale = scale.max(e0.abs()).max(e.abs());
+            worst_bal = worst_bal.max((e - e0 - s[12]).abs());
+            let (x, xd) = floating(&q, &qd);
+            let (pz, v) = contact_residual(&m, set, &x, &xd, knee);
+            worst_pos = worst_pos.max(pz);
+            worst_vel = worst_vel.max(v);
+            s = rk4(&m, set, knee, t, &s, h, &input);
+        }
+        let bal = worst_bal / scale;
+        eprintln!(
+            "double support {set:?} knee locked {knee}: energy balance {bal:.2e} (rel), instantaneous dE/dt {worst_inst:.2e} (rel), drift z {worst_pos:.2e} m, v {worst_vel:.2e} m/s, min normal force {min_normal:.1} N"
+        );
+        assert!(bal < 1e-9, "{set:?}: {bal}");
+        assert!(worst_inst < 1e-7, "{set:?}: {worst_inst}");
+        assert!(worst_pos < 1e-9 && worst_vel < 1e-9, "{set:?}: {worst_pos} {worst_vel}");
+    }
+}
+
+#[test]
+fn standing_still_in_double_support() {
+    let p = Params::default();
+    let m = Model::new(&p);
+    let q0 = [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3];
+    let qd = [0.0; 6];
+    let w = m.mtot * p.g0;
+    // a PD on the actuated joints toward the pose plus holding torques: the torso's gravity (the only
+    // motion left to a rigid triangle on two flat feet with the knee locked) and ankle torques `a`
+    // (stance, other) that the triangle takes up as internal forces; at rest on the pose the PD is 0
+    let tau = |q: &[f64; 6], qd: &[f64; 6], a: [f64; 2]| -> [f64; 6] {
+        let mut tau = [0.0; 6];
+        for i in 1..6 {
+            tau[i] = 150.0 * (q0[i] - q[i]) - 20.0 * qd[i];
+        }
+        tau[2] += m.gravity_vector(q)[2];
+        tau[1] += a[0];
+        tau[5] += a[1];
+        tau
+    };
+    let solve = |a: [f64; 2]| dynamics_q(&m, ContactSet::BOTH_FLAT, &q0, &qd, &tau(&q0, &qd, a), &[0.0; 6], true).unwrap();
+    // no ankle torque: the spring alone (K0 - KM q2 = 29 N m) pushes the front toe down
+    let r0 = solve([0.0, 0.0]);
+    eprintln!(
+        "standing, no ankle torque: normal front {:.3} N, rear {:.3} N, CoP from the heel front {:.5} m, rear {:.5} m",
+        r0.forces.foot[0][1], r0.forces.foot[1][1], r0.forces.cop[0], r0.forces.cop[1]
+    );
+    // the ankle torques that put both centres of pressure at mid-sole: there the heel and toe normal
+    // forces of each foot are equal, and their differences are affine in the torques
+    let diff = |r: &Dynamics| {
+        let n = |cp: ContactPoint| r.forces.point[cp as usize][1];
+        [n(ContactPoint::StanceToe) - n(ContactPoint::StanceHeel), n(ContactPoint::OtherToe) - n(ContactPoint::OtherHeel)]
+    };
+    let c0 = diff(&r0);
+    let c1 = diff(&solve([1.0, 0.0]));
+    let c2 = diff(&solve([0.0, 1.0]));
+    let (a11, a12, a21, a22) = (c1[0] - c0[0], c2[0] - c0[0], c1[1] - c0[1], c2[1] - c0[1]);
+    let (b1, b2) = (-c0[0], -c0[1]);
+    let det = a11 * a22 - a12 * a21;
+    let a = [(b1 * a22 - a12 * b2) / det, (a11 * b2 - a21 * b1) / det];
+    let r = solve(a);
+    let f = r.forces;
+    let total = [f.foot[0][0] + f.foot[1][0], f.foot[0][1] + f.foot[1][1]];
+    eprintln!(
+        "standing, ankle torques {:.3?} N m: normal front {:.3} N, rear {:.3} N, sum {:.6} vs m g cos phi {:.6}; tangential sum {:.6} vs -m g sin phi {:.6}; CoP front {:.5} m, rear {:.5} m; max |qdd| {:.1e}",
+        a,
+        f.foot[0][1],
+        f.foot[1][1],
+        total[1],
+        w * p.phi.cos(),
+        total[0],
+        -w * p.phi.sin(),
+        f.cop[0],
+        f.cop[1],
+        r.qdd.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+    );
+    for r in [&r0, &r] {
+        let f = r.forces;
+        assert!(r.qdd.iter().all(|v| v.abs() < 1e-9), "{:?}", r.qdd);
+        let total = [f.foot[0][0] + f.foot[1][0], f.foot[0][1] + f.foot[1][1]];
+        assert!((total[1] - w * p.phi.cos()).abs() < 1e-9 * w);
+        assert!((total[0] + w * p.phi.sin()).abs() < 1e-9 * w);
+    }
+    for foot in 0..2 {
+        assert!(f.foot[foot][1] > 0.0);
+        assert!((f.cop[foot] - 0.05).abs() < 1e-9, "CoP {foot}: {}", f.cop[foot]);
+    }
+    for cp in ContactPoint::ALL {
+        assert!(f.point[cp as usize][1] > 0.0, "{cp:?} pulls: {:?}", f.point[cp as usize]);
+    }
+    // without ankle torque the front CoP is beyond the toe: the front foot would tip onto its toe
+    assert!(r0.forces.cop[0] > p.l[0]);
+}

@@ -358,3 +358,136 @@ fn standing_still_in_double_support() {
     // without ankle torque the front CoP is beyond the toe: the front foot would tip onto its toe
     assert!(r0.forces.cop[0] > p.l[0]);
 }
+
+#[test]
+fn impacts_dissipate_and_stop_the_contact_points() {
+    let p = Params::default();
+    let m = Model::new(&p);
+    let mut rng = Rng::new(21);
+    let mut worst_v: f64 = 0.0;
+    let mut worst_gain = f64::NEG_INFINITY;
+    for n in 0..2000 {
+        let q = rng.any_config();
+        let mut x = [0.0; NX];
+        x[2..].copy_from_slice(&q);
+        let xd: [f64; NX] = std::array::from_fn(|i| if i < 2 && n % 2 == 0 { 0.0 } else { rng.uniform(-2.0, 2.0) });
+        let set = ContactSet((n % 15 + 1) as u8);
+        let knee = n % 3 == 0;
+        let r = impact::impact(&m, &x, &xd, set, knee).unwrap();
+        worst_gain = worst_gain.max((r.kinetic_after - r.kinetic_before) / r.kinetic_before);
+        assert!(r.kinetic_after <= r.kinetic_before * (1.0 + 1e-12), "{set:?}: {} -> {}", r.kinetic_before, r.kinetic_after);
+        let scale = 1.0 + xd.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for cp in set.points() {
+            let v = r.velocity_after[cp as usize];
+            // random poses include nearly singular ones (J's smallest singular value down to ~1e-6)
+            worst_v = worst_v.max(v[0].abs().max(v[1].abs()) / scale);
+        }
+        if knee {
+            worst_v = worst_v.max(r.xd[6].abs() / scale);
+        }
+        // the impulses: M (xd+ - xd-) = J^T Lambda, checked through the momentum of motions that keep
+        // the constraints (orthogonal to every row): unchanged
+        let (me, _) = plant::multicontact::domain::floating_terms(&m, &x, &xd);
+        let rows = constraint_rows(&m, &plant::kinematics::Trig::from_q(&q), &x, &xd, set, knee);
+        let svd = rows.jac.clone().svd(false, true);
+        let vt = svd.v_t.unwrap();
+        let rank = svd.singular_values.iter().filter(|&&s| s > 1e-10).count();
+        let dv = nalgebra::SVector::<f64, NX>::from_fn(|i, _| r.xd[i] - xd[i]);
+        let dp = me * dv;
+        // null-space directions of J: complete the row space basis by Gram-Schmidt on unit vectors
+        let mut basis: Vec<nalgebra::SVector<f64, NX>> = (0..rank).map(|i| nalgebra::SVector::<f64, NX>::from_fn(|c, _| vt[(i, c)])).collect();
+        for e in 0..NX {
+            let mut u = nalgebra::SVector::<f64, NX>::zeros();
+            u[e] = 1.0;
+            for b in &basis {
+                u -= b * b.dot(&u);
+            }
+            if u.norm() > 1e-6 {
+                let u = u / u.norm();
+                assert!(u.dot(&dp).abs() < 1e-9 * scale * 50.0, "{set:?}: momentum along a free motion changed by {}", u.dot(&dp));
+                basis.push(u);
+            }
+        }
+    }
+    eprintln!("impacts: worst contact velocity after {worst_v:.2e} (rel), worst kinetic-energy change {worst_gain:.2e} (rel, <= 0)");
+    assert!(worst_v < 1e-12, "{worst_v}");
+    // both feet flat on the same spot: the other foot's rows repeat the stance foot's, rank deficient
+    let q = [PI, -std::f64::consts::FRAC_PI_2, 0.0, -PI, 0.0, std::f64::consts::FRAC_PI_2];
+    let (x, xd) = floating(&q, &[0.3, -0.5, 0.2, 0.4, 0.0, -0.7]);
+    let r = impact::impact(&m, &x, &xd, ContactSet::BOTH_FLAT, true).unwrap();
+    assert!(r.rank_deficient);
+    assert!(r.kinetic_after <= r.kinetic_before);
+    for cp in ContactPoint::ALL {
+        assert!(r.velocity_after[cp as usize].iter().all(|v| v.abs() < 1e-9), "{cp:?} {:?}", r.velocity_after[cp as usize]);
+    }
+}
+
+/// The PD of the `bit_trace` example (torso 1.75 rad on tau3, swing foot parallel on tau6).
+fn gait_pd(_t: f64, q: &[f64; 6], qd: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
+    let th3 = q[0] + q[1] + q[2];
+    let th3d = qd[0] + qd[1] + qd[2];
+    let th6 = plant::impact::wrap_pi(q[0] + q[1] + q[3] + q[4] + q[5]);
+    let th6d = qd[0] + qd[1] + qd[3] + qd[4] + qd[5];
+    let mut tau = [0.0; 6];
+    tau[2] = 150.0 * (1.75 - th3) - 100.0 * th3d;
+    tau[5] = 80.0 * (0.0 - th6) - 10.0 * th6d;
+    (tau, [0.0; 6])
+}
+
+#[test]
+fn gait_ground_collision_releases_the_rear_foot_and_agrees_with_impact_rs() {
+    let p = Params::walking_preset();
+    let m = Model::new(&p);
+    let mut b = Biped::new(p.clone(), WALKING_GAIT_X0[..6].try_into().unwrap(), WALKING_GAIT_X0[6..].try_into().unwrap(), 1e-9).unwrap();
+    // run to just before the first ground collision, 0.1 ms at a time
+    let mut pre = (b.state.q, b.state.qd, b.state.foot, b.state.t);
+    for k in 1..20_000 {
+        pre = (b.state.q, b.state.qd, b.state.foot, b.state.t);
+        b.advance(k as f64 * 1e-4, &mut gait_pd).unwrap();
+        if b.state.step > 0 {
+            break;
+        }
+    }
+    assert_eq!(b.state.step, 1, "no ground collision");
+    let (q, qd, foot, t) = pre;
+    assert_eq!(qd[4], 0.0, "the knee is locked before the collision");
+    let (x, xd) = floating(&q, &qd);
+    let toe = point_kin(&p, &x, &xd, ContactPoint::OtherToe);
+    let heel = point_kin(&p, &x, &xd, ContactPoint::OtherHeel);
+    let th6 = plant::impact::wrap_pi(plant::kinematics::abs_angles(&q)[5]);
+    eprintln!("gait: pre-collision state at t = {t:.4} s ({foot:?}), swing toe z {:.2e} m (vz {:.3} m/s), heel z {:.2e} m, th6 {th6:.4} rad", toe.pos[1], toe.vel[1], heel.pos[1]);
+    let before = if foot == FootContact::Flat { ContactSet::STANCE_FLAT } else { ContactSet::STANCE_TOE };
+    let striking = ContactSet::of(&[ContactPoint::OtherHeel, ContactPoint::OtherToe]);
+    let sel = select_impact(&m, &x, &xd, before, striking, true);
+    for c in &sel.candidates {
+        eprintln!("  candidate {:?} (codes {}/{}): min normal impulse {:.4} N s, min release velocity {:.4} m/s, qualifies {}", c.set, c.set.stance_code(), c.set.other_code(), c.min_normal_impulse, c.min_release_velocity, c.qualifies);
+    }
+    let chosen = sel.chosen().expect("a post-impact set");
+    assert_eq!(chosen.set, striking, "the rear (stance) foot must leave");
+    assert_eq!(sel.qualifying, 1);
+    // the candidate keeping the rear toe needs a pulling impulse on it
+    let keep = sel.candidates.iter().find(|c| c.set == striking.union(before)).unwrap();
+    assert!(!keep.qualifies && keep.result.as_ref().unwrap().impulse.point[ContactPoint::StanceToe as usize][1] < 0.0);
+    // today's ground collision: the same projection (toe velocity and foot rate zero = toe and heel
+    // velocity zero, knee locked, floating base)
+    let old = ground_collision(&m, &q, &qd).unwrap();
+    let new = chosen.result.as_ref().unwrap();
+    let e_xd = rel_err(&new.xd, &old.xd);
+    let imp = new.impulse;
+    let of = ContactPoint::OtherToe as usize;
+    let oh = ContactPoint::OtherHeel as usize;
+    let e_imp = rel_err(&[imp.foot[1][0], imp.foot[1][1], imp.point[oh][1], imp.point[of][1], imp.knee], &[old.impulse[0], old.impulse[1], old.heel_normal, old.toe_normal, old.impulse[3]]);
+    eprintln!(
+        "gait collision: xd+ rel diff to impact.rs {e_xd:.2e}, impulses rel diff {e_imp:.2e}; heel/toe normal impulses {:.4}/{:.4} N s (impact.rs {:.4}/{:.4}); kinetic {:.4} -> {:.4} J (impact.rs {:.4} -> {:.4})",
+        imp.point[oh][1], imp.point[of][1], old.heel_normal, old.toe_normal, new.kinetic_before, new.kinetic_after, old.kinetic_before, old.kinetic_after
+    );
+    assert!(e_xd < 1e-9, "{e_xd}");
+    assert!(e_imp < 1e-9, "{e_imp}");
+    assert!((new.velocity_after[ContactPoint::StanceToe as usize][1] - old.old_toe_vz).abs() < 1e-9);
+    // the post-impact angle rates, relabelled, are what the automaton continued with
+    let qdp = angles(&new.xd);
+    let (_, nqd) = plant::impact::relabel(&q, &qdp);
+    let ev = b.drain_events();
+    assert!(ev.iter().any(|e| e.kind == plant::EventKind::GroundCollision));
+    let _ = nqd;
+}

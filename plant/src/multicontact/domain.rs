@@ -244,7 +244,8 @@ pub fn floating_energy(model: &Model, x: &[f64; NX], xd: &[f64; NX]) -> f64 {
 
 /// Solves `M a = f + J^T l`, `J a = c` by the Schur complement, `(J M^-1 J^T) l = c - J M^-1 f`:
 /// by Cholesky if its squared diagonal ratio (a condition estimate) is above `1e-10`, else by an SVD
-/// pseudo-inverse (singular values below `1e-10` of the largest dropped; `deficient` says if any were). `None` if `M` is not positive definite or a value is not
+/// pseudo-inverse (singular values below `1e-10` of the largest dropped; `deficient` says if any were),
+/// then one step of iterative refinement on the residual of `J a = c`. `None` if `M` is not positive definite or a value is not
 /// finite.
 pub(crate) fn solve_kkt(
     m: &Mat8,
@@ -272,16 +273,23 @@ pub(crate) fn solve_kkt(
         let (lo, hi) = d.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
         lo * lo > 1e-10 * hi * hi
     });
-    let (lam, deficient) = match chol_a {
-        Some(c) => (c.solve(&rhs), false),
+    let mut deficient = false;
+    let solve_a: Box<dyn Fn(&DVector<f64>) -> Option<DVector<f64>>> = match chol_a {
+        Some(c) => Box::new(move |r| Some(c.solve(r))),
         None => {
             let svd = a.svd(true, true);
             let tol = 1e-10 * svd.singular_values.max();
-            let deficient = svd.singular_values.iter().any(|&s| s <= tol);
-            (svd.solve(&rhs, tol).ok()?, deficient)
+            deficient = svd.singular_values.iter().any(|&s| s <= tol);
+            Box::new(move |r| svd.solve(r, tol).ok())
         }
     };
-    let acc = af + Vec8::from_iterator((&x * &lam).iter().copied());
+    let mut lam = solve_a(&rhs)?;
+    let mut acc = af + Vec8::from_iterator((&x * &lam).iter().copied());
+    // one step of iterative refinement on the constraint residual `c - J a`
+    let res = c - jac * DVector::from_column_slice(acc.as_slice());
+    let dl = solve_a(&res)?;
+    acc += Vec8::from_iterator((&x * &dl).iter().copied());
+    lam += dl;
     (acc.iter().chain(lam.iter()).all(|v| v.is_finite())).then_some((acc, lam, deficient))
 }
 

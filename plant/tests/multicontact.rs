@@ -181,7 +181,11 @@ fn consistent(m: &Model, set: ContactSet, q: [f64; 6], qd: [f64; 6], knee: bool)
     let (x, xd) = floating(&q, &qd);
     let rows = constraint_rows(m, &plant::kinematics::Trig::from_q(&q), &x, &xd, set, knee);
     // the base rows hold the base at rest; project the angle rates on the other rows' null space
-    let keep: Vec<usize> = (0..rows.kind.len()).filter(|&i| !matches!(rows.kind[i], Row::Tangential(ContactPoint::StanceToe) | Row::Normal(ContactPoint::StanceToe))).collect();
+    let keep: Vec<usize> = (0..rows.kind.len())
+        .filter(|&i| {
+            !matches!(rows.kind[i], Row::Tangential(ContactPoint::StanceToe) | Row::Normal(ContactPoint::StanceToe))
+        })
+        .collect();
     let j = DMatrix::from_fn(keep.len(), 6, |i, c| rows.jac[(keep[i], 2 + c)]);
     let v = nalgebra::DVector::from_column_slice(&qd);
     let pinv = j.clone().pseudo_inverse(1e-12).unwrap();
@@ -190,7 +194,15 @@ fn consistent(m: &Model, set: ContactSet, q: [f64; 6], qd: [f64; 6], knee: bool)
 }
 
 /// One RK4 step of the constrained ODE of `set` for `(q, qd, W)`, `W` the work of `tau'` and `d`.
-fn rk4<F: Fn(f64, &[f64; 6], &[f64; 6]) -> ([f64; 6], [f64; 6])>(m: &Model, set: ContactSet, knee: bool, t: f64, s: &[f64; 13], h: f64, input: &F) -> [f64; 13] {
+fn rk4<F: Fn(f64, &[f64; 6], &[f64; 6]) -> ([f64; 6], [f64; 6])>(
+    m: &Model,
+    set: ContactSet,
+    knee: bool,
+    t: f64,
+    s: &[f64; 13],
+    h: f64,
+    input: &F,
+) -> [f64; 13] {
     let f = |t: f64, s: &[f64; 13]| -> [f64; 13] {
         let q: [f64; 6] = std::array::from_fn(|i| s[i]);
         let qd: [f64; 6] = std::array::from_fn(|i| s[6 + i]);
@@ -246,7 +258,8 @@ fn double_support_power_balance_and_drift() {
         s[6..12].copy_from_slice(&qd0);
         let e0 = m.energy(&q0, &qd0);
         let h = 2e-4;
-        let (mut worst_bal, mut worst_inst, mut worst_pos, mut worst_vel, mut scale): (f64, f64, f64, f64, f64) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut worst_bal, mut worst_inst, mut worst_pos, mut worst_vel, mut scale): (f64, f64, f64, f64, f64) =
+            (0.0, 0.0, 0.0, 0.0, 0.0);
         let mut min_normal = f64::INFINITY;
         for k in 0..1000 {
             let t = k as f64 * h;
@@ -260,8 +273,10 @@ fn double_support_power_balance_and_drift() {
             }
             // instantaneous dE/dt along (qd, qdd) by a central difference of the energy
             let hh = 1e-6;
-            let ep = m.energy(&std::array::from_fn(|i| q[i] + hh * qd[i]), &std::array::from_fn(|i| qd[i] + hh * r.qdd[i]));
-            let em = m.energy(&std::array::from_fn(|i| q[i] - hh * qd[i]), &std::array::from_fn(|i| qd[i] - hh * r.qdd[i]));
+            let ep =
+                m.energy(&std::array::from_fn(|i| q[i] + hh * qd[i]), &std::array::from_fn(|i| qd[i] + hh * r.qdd[i]));
+            let em =
+                m.energy(&std::array::from_fn(|i| q[i] - hh * qd[i]), &std::array::from_fn(|i| qd[i] - hh * r.qdd[i]));
             let power: f64 = (1..6).map(|i| tau[i] * qd[i]).sum::<f64>() + (0..6).map(|i| d[i] * qd[i]).sum::<f64>();
             let pscale = 1.0 + (1..6).map(|i| (tau[i] * qd[i]).abs()).sum::<f64>() + m.kinetic_energy(&q, &qd);
             worst_inst = worst_inst.max(((ep - em) / (2.0 * hh) - power).abs() / pscale);
@@ -305,7 +320,8 @@ fn standing_still_in_double_support() {
         tau[5] += a[1];
         tau
     };
-    let solve = |a: [f64; 2]| dynamics_q(&m, ContactSet::BOTH_FLAT, &q0, &qd, &tau(&q0, &qd, a), &[0.0; 6], true).unwrap();
+    let solve =
+        |a: [f64; 2]| dynamics_q(&m, ContactSet::BOTH_FLAT, &q0, &qd, &tau(&q0, &qd, a), &[0.0; 6], true).unwrap();
     // no ankle torque: the spring alone (K0 - KM q2 = 29 N m) pushes the front toe down
     let r0 = solve([0.0, 0.0]);
     eprintln!(
@@ -316,7 +332,10 @@ fn standing_still_in_double_support() {
     // forces of each foot are equal, and their differences are affine in the torques
     let diff = |r: &Dynamics| {
         let n = |cp: ContactPoint| r.forces.point[cp as usize][1];
-        [n(ContactPoint::StanceToe) - n(ContactPoint::StanceHeel), n(ContactPoint::OtherToe) - n(ContactPoint::OtherHeel)]
+        [
+            n(ContactPoint::StanceToe) - n(ContactPoint::StanceHeel),
+            n(ContactPoint::OtherToe) - n(ContactPoint::OtherHeel),
+        ]
     };
     let c0 = diff(&r0);
     let c1 = diff(&solve([1.0, 0.0]));
@@ -375,7 +394,12 @@ fn impacts_dissipate_and_stop_the_contact_points() {
         let knee = n % 3 == 0;
         let r = impact::impact(&m, &x, &xd, set, knee).unwrap();
         worst_gain = worst_gain.max((r.kinetic_after - r.kinetic_before) / r.kinetic_before);
-        assert!(r.kinetic_after <= r.kinetic_before * (1.0 + 1e-12), "{set:?}: {} -> {}", r.kinetic_before, r.kinetic_after);
+        assert!(
+            r.kinetic_after <= r.kinetic_before * (1.0 + 1e-12),
+            "{set:?}: {} -> {}",
+            r.kinetic_before,
+            r.kinetic_after
+        );
         let scale = 1.0 + xd.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         for cp in set.points() {
             let v = r.velocity_after[cp as usize];
@@ -395,7 +419,8 @@ fn impacts_dissipate_and_stop_the_contact_points() {
         let dv = nalgebra::SVector::<f64, NX>::from_fn(|i, _| r.xd[i] - xd[i]);
         let dp = me * dv;
         // null-space directions of J: complete the row space basis by Gram-Schmidt on unit vectors
-        let mut basis: Vec<nalgebra::SVector<f64, NX>> = (0..rank).map(|i| nalgebra::SVector::<f64, NX>::from_fn(|c, _| vt[(i, c)])).collect();
+        let mut basis: Vec<nalgebra::SVector<f64, NX>> =
+            (0..rank).map(|i| nalgebra::SVector::<f64, NX>::from_fn(|c, _| vt[(i, c)])).collect();
         for e in 0..NX {
             let mut u = nalgebra::SVector::<f64, NX>::zeros();
             u[e] = 1.0;
@@ -404,7 +429,11 @@ fn impacts_dissipate_and_stop_the_contact_points() {
             }
             if u.norm() > 1e-6 {
                 let u = u / u.norm();
-                assert!(u.dot(&dp).abs() < 1e-9 * scale * 50.0, "{set:?}: momentum along a free motion changed by {}", u.dot(&dp));
+                assert!(
+                    u.dot(&dp).abs() < 1e-9 * scale * 50.0,
+                    "{set:?}: momentum along a free motion changed by {}",
+                    u.dot(&dp)
+                );
                 basis.push(u);
             }
         }
@@ -418,7 +447,11 @@ fn impacts_dissipate_and_stop_the_contact_points() {
     assert!(r.rank_deficient);
     assert!(r.kinetic_after <= r.kinetic_before);
     for cp in ContactPoint::ALL {
-        assert!(r.velocity_after[cp as usize].iter().all(|v| v.abs() < 1e-9), "{cp:?} {:?}", r.velocity_after[cp as usize]);
+        assert!(
+            r.velocity_after[cp as usize].iter().all(|v| v.abs() < 1e-9),
+            "{cp:?} {:?}",
+            r.velocity_after[cp as usize]
+        );
     }
 }
 
@@ -438,7 +471,9 @@ fn gait_pd(_t: f64, q: &[f64; 6], qd: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
 fn gait_ground_collision_releases_the_rear_foot_and_agrees_with_impact_rs() {
     let p = Params::walking_preset();
     let m = Model::new(&p);
-    let mut b = Biped::new(p.clone(), WALKING_GAIT_X0[..6].try_into().unwrap(), WALKING_GAIT_X0[6..].try_into().unwrap(), 1e-9).unwrap();
+    let mut b =
+        Biped::new(p.clone(), WALKING_GAIT_X0[..6].try_into().unwrap(), WALKING_GAIT_X0[6..].try_into().unwrap(), 1e-9)
+            .unwrap();
     // run to just before the first ground collision, 0.1 ms at a time
     let mut pre = (b.state.q, b.state.qd, b.state.foot, b.state.t);
     for k in 1..20_000 {
@@ -476,7 +511,10 @@ fn gait_ground_collision_releases_the_rear_foot_and_agrees_with_impact_rs() {
     let imp = new.impulse;
     let of = ContactPoint::OtherToe as usize;
     let oh = ContactPoint::OtherHeel as usize;
-    let e_imp = rel_err(&[imp.foot[1][0], imp.foot[1][1], imp.point[oh][1], imp.point[of][1], imp.knee], &[old.impulse[0], old.impulse[1], old.heel_normal, old.toe_normal, old.impulse[3]]);
+    let e_imp = rel_err(
+        &[imp.foot[1][0], imp.foot[1][1], imp.point[oh][1], imp.point[of][1], imp.knee],
+        &[old.impulse[0], old.impulse[1], old.heel_normal, old.toe_normal, old.impulse[3]],
+    );
     eprintln!(
         "gait collision: xd+ rel diff to impact.rs {e_xd:.2e}, impulses rel diff {e_imp:.2e}; heel/toe normal impulses {:.4}/{:.4} N s (impact.rs {:.4}/{:.4}); kinetic {:.4} -> {:.4} J (impact.rs {:.4} -> {:.4})",
         imp.point[oh][1], imp.point[of][1], old.heel_normal, old.toe_normal, new.kinetic_before, new.kinetic_after, old.kinetic_before, old.kinetic_after
@@ -484,10 +522,99 @@ fn gait_ground_collision_releases_the_rear_foot_and_agrees_with_impact_rs() {
     assert!(e_xd < 1e-9, "{e_xd}");
     assert!(e_imp < 1e-9, "{e_imp}");
     assert!((new.velocity_after[ContactPoint::StanceToe as usize][1] - old.old_toe_vz).abs() < 1e-9);
-    // the post-impact angle rates, relabelled, are what the automaton continued with
-    let qdp = angles(&new.xd);
-    let (_, nqd) = plant::impact::relabel(&q, &qdp);
+    // the post-impact angle rates relabel with the new stance toe at rest, as the automaton does it
+    let (_, nqd) = plant::impact::relabel(&q, &angles(&new.xd));
+    assert!(nqd[0].abs() < 1e-12, "new stance foot rate {}", nqd[0]);
     let ev = b.drain_events();
     assert!(ev.iter().any(|e| e.kind == plant::EventKind::GroundCollision));
-    let _ = nqd;
+}
+
+#[test]
+fn post_impact_set_rule() {
+    let p = Params::default();
+    let m = Model::new(&p);
+    let mut rng = Rng::new(33);
+    let (mut double, mut release, mut partial, mut none, mut several, mut landings, mut retried_on_toe) =
+        (0, 0, 0, 0, 0, 0, 0);
+    for n in 0..6000 {
+        let flat = n % 2 == 0;
+        let mut q = rng.config();
+        q[4] = 0.0;
+        q[0] = if flat { PI } else { rng.uniform(2.8, PI) };
+        let th2 = rng.uniform(1.0, 1.45);
+        let th4 = rng.uniform(-1.45, -1.0);
+        q[1] = th2 - q[0];
+        q[3] = th4 - th2;
+        q[5] = -rng.uniform(-0.05, 0.05) - (q[0] + q[1] + q[3]);
+        let mut qd = rng.vel(1.5);
+        qd[4] = 0.0;
+        if flat {
+            qd[0] = 0.0;
+        }
+        let (x, xd) = floating(&q, &qd);
+        let before = if flat { ContactSet::STANCE_FLAT } else { ContactSet::STANCE_TOE };
+        let striking = if n % 3 == 0 {
+            ContactSet::of(&[ContactPoint::OtherToe])
+        } else {
+            ContactSet::of(&[ContactPoint::OtherHeel, ContactPoint::OtherToe])
+        };
+        // a landing: the striking points move into the ground
+        if striking.points().into_iter().any(|cp| point_kin(&p, &x, &xd, cp).vel[1] >= 0.0) {
+            continue;
+        }
+        landings += 1;
+        let sel = select_impact(&m, &x, &xd, before, striking, true);
+        assert_eq!(sel.candidates.len(), 1 << before.len());
+        if sel.qualifying > 1 {
+            several += 1;
+        }
+        let Some(c) = sel.chosen() else {
+            none += 1;
+            // a flat landing whose heel would be pulled: the foot lands on its toe alone
+            // (the rest: a toe landing whose sticking impulse pulls the toe, the no-slip impact coupling
+            // the tangential impulse into the normal one; a sliding impact model would be needed there)
+            if striking.len() == 2 {
+                let toe = ContactSet::of(&[ContactPoint::OtherToe]);
+                if select_impact(&m, &x, &xd, before, toe, true).chosen().is_some() {
+                    retried_on_toe += 1;
+                }
+            }
+            assert_eq!(sel.qualifying, 0);
+            continue;
+        };
+        assert!(c.qualifies);
+        assert!(sel.candidates.iter().all(|o| !o.qualifies || o.set.len() <= c.set.len()), "a larger set qualifies");
+        let full = sel.candidates.iter().find(|o| o.set == striking.union(before)).unwrap();
+        if full.qualifies {
+            assert_eq!(c.set, full.set, "the set keeping every point qualifies and is the largest");
+        }
+        let r = c.result.as_ref().unwrap();
+        assert!(r.kinetic_after <= r.kinetic_before * (1.0 + 1e-12));
+        for cp in ContactPoint::ALL {
+            let v = r.velocity_after[cp as usize];
+            if c.set.contains(cp) {
+                assert!(v[0].abs() < 1e-9 && v[1].abs() < 1e-9);
+                assert!(r.impulse.point[cp as usize][1] >= -1e-9);
+            } else if before.contains(cp) {
+                assert!(v[1] >= -1e-9, "a released point moves into the ground");
+            }
+        }
+        if c.set == full.set {
+            double += 1;
+        } else if c.set == striking {
+            release += 1;
+            // the rear foot leaves because keeping it would pull it into the ground
+            let r = full.result.as_ref().unwrap();
+            let pulls = before
+                .points()
+                .into_iter()
+                .chain(striking.points())
+                .any(|cp| r.impulse.point[cp as usize][1] < -1e-12 * m.mtot * p.g0);
+            assert!(pulls || full.min_release_velocity < -1e-9);
+        } else {
+            partial += 1;
+        }
+    }
+    eprintln!("post-impact rule over {landings} random landings: double support {double}, rear foot released {release}, rear foot partly kept {partial}, none qualifies {none} (of which {retried_on_toe} flat landings qualify when struck on the toe alone), several qualify {several}");
+    assert!(double > 0 && release > 0);
 }

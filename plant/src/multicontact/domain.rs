@@ -273,16 +273,16 @@ pub(crate) fn solve_kkt(
         let (lo, hi) = d.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
         lo * lo > 1e-10 * hi * hi
     });
-    let mut deficient = false;
-    let solve_a: Box<dyn Fn(&DVector<f64>) -> Option<DVector<f64>>> = match chol_a {
-        Some(c) => Box::new(move |r| Some(c.solve(r))),
+    let solver = match chol_a {
+        Some(c) => SchurSolver::Cholesky(c),
         None => {
             let svd = a.svd(true, true);
             let tol = 1e-10 * svd.singular_values.max();
-            deficient = svd.singular_values.iter().any(|&s| s <= tol);
-            Box::new(move |r| svd.solve(r, tol).ok())
+            SchurSolver::Svd(svd, tol)
         }
     };
+    let deficient = matches!(&solver, SchurSolver::Svd(svd, tol) if svd.singular_values.iter().any(|s| s <= tol));
+    let solve_a = |r: &DVector<f64>| solver.solve(r);
     let mut lam = solve_a(&rhs)?;
     let mut acc = af + Vec8::from_iterator((&x * &lam).iter().copied());
     // one step of iterative refinement on the constraint residual `c - J a`
@@ -291,6 +291,21 @@ pub(crate) fn solve_kkt(
     acc += Vec8::from_iterator((&x * &dl).iter().copied());
     lam += dl;
     (acc.iter().chain(lam.iter()).all(|v| v.is_finite())).then_some((acc, lam, deficient))
+}
+
+/// The factorised Schur complement `J M^-1 J^T` of [`solve_kkt`].
+enum SchurSolver {
+    Cholesky(nalgebra::Cholesky<f64, nalgebra::Dyn>),
+    Svd(nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>, f64),
+}
+
+impl SchurSolver {
+    fn solve(&self, r: &DVector<f64>) -> Option<DVector<f64>> {
+        match self {
+            SchurSolver::Cholesky(c) => Some(c.solve(r)),
+            SchurSolver::Svd(svd, tol) => svd.solve(r, *tol).ok(),
+        }
+    }
 }
 
 /// Contact forces (or impulses) of a set, on the robot.

@@ -21,7 +21,8 @@
 
 use nalgebra::{DVector, SVector};
 
-use super::domain::{constraint_rows, solve_kkt, ContactForces, ContactPoint, ContactSet, Vec8};
+use super::domain::{constraint_rows, ContactForces, ContactPoint, ContactSet, Vec8};
+use super::kkt::solve_kkt;
 use super::points::{angles, point_kin_t, NX};
 use crate::dynamics::Model;
 use crate::impact::floating_mass_matrix;

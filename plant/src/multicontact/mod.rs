@@ -7,9 +7,12 @@
 //!   `x = (y, z, q1..q6)` (stance toe position plus the paper's angles).
 //! * [`domain`]: [`ContactPoint`], [`ContactSet`] and the constrained dynamics of a set.
 //! * [`impact`]: the rigid impact onto a set and the post-impact set selection.
+//! * `kkt` (private): the Schur-complement solve of both, Cholesky with an SVD fallback and one step of
+//!   iterative refinement.
 
 pub mod domain;
 pub mod impact;
+mod kkt;
 pub mod points;
 
 pub use domain::{

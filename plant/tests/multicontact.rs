@@ -522,6 +522,22 @@ fn gait_ground_collision_releases_the_rear_foot_and_agrees_with_impact_rs() {
     assert!(e_xd < 1e-9, "{e_xd}");
     assert!(e_imp < 1e-9, "{e_imp}");
     assert!((new.velocity_after[ContactPoint::StanceToe as usize][1] - old.old_toe_vz).abs() < 1e-9);
+    // geometrically the toe strikes first (the heel is a fraction of a millimetre up): the impact onto
+    // the toe alone, for the record (a foot slap of the heel would follow)
+    let toe_only = select_impact(&m, &x, &xd, before, ContactSet::of(&[ContactPoint::OtherToe]), true);
+    if let Some(c) = toe_only.chosen() {
+        let r = c.result.as_ref().unwrap();
+        eprintln!(
+            "gait collision on the toe alone: chosen {:?}, toe impulse (t, n) {:.4?} N s, kinetic {:.4} -> {:.4} J, heel vz after {:.4} m/s",
+            c.set,
+            r.impulse.point[of],
+            r.kinetic_before,
+            r.kinetic_after,
+            r.velocity_after[oh][1]
+        );
+    } else {
+        eprintln!("gait collision on the toe alone: no candidate qualifies");
+    }
     // the post-impact angle rates relabel with the new stance toe at rest, as the automaton does it
     let (_, nqd) = plant::impact::relabel(&q, &angles(&new.xd));
     assert!(nqd[0].abs() < 1e-12, "new stance foot rate {}", nqd[0]);
@@ -617,4 +633,92 @@ fn post_impact_set_rule() {
     }
     eprintln!("post-impact rule over {landings} random landings: double support {double}, rear foot released {release}, rear foot partly kept {partial}, none qualifies {none} (of which {retried_on_toe} flat landings qualify when struck on the toe alone), several qualify {several}");
     assert!(double > 0 && release > 0);
+}
+
+#[test]
+fn floating_base_domains_balance_power() {
+    // domains without the stance toe: the base moves, so the base rows of the bias are exercised
+    let p = Params::default();
+    let m = Model::new(&p);
+    let mut rng = Rng::new(8);
+    // the floating energy with the base at rest at the origin is today's energy
+    for _ in 0..50 {
+        let (q, qd) = (rng.config(), rng.vel(2.0));
+        let (x, xd) = floating(&q, &qd);
+        assert!((floating_energy(&m, &x, &xd) - m.energy(&q, &qd)).abs() < 1e-12 * (1.0 + m.energy(&q, &qd).abs()));
+    }
+    // (set, knee locked, angles): the other foot flat with the stance foot in the air (after a collision
+    // that released it); the stance foot on its heel alone; the other foot on its toe, knee free
+    let cases: [(ContactSet, bool, [f64; 6]); 3] = [
+        (ContactSet::from_codes(0, 3), true, [PI - 0.2, -1.2, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3 - 0.1]),
+        (ContactSet::from_codes(1, 0), false, [PI + 0.15, -1.6, -0.1, -3.0, -0.4, 2.0]),
+        (ContactSet::from_codes(0, 2), false, [PI - 0.2, -1.2, -0.6, -2.0 * (PI - 1.3), -0.3, PI - 1.5]),
+    ];
+    for (set, knee, q) in cases {
+        // put the base so that the set's first point is on the ground, the foot flat if both its points are
+        let mut x = [0.0; NX];
+        x[2..].copy_from_slice(&q);
+        if set.other_code() == 3 {
+            x[7] -= plant::kinematics::abs_angles(&q)[5];
+        }
+        let cp0 = set.points()[0];
+        let k = point_kin(&p, &x, &[0.0; NX], cp0);
+        x[1] -= k.pos[1];
+        // velocities in the null space of the rows
+        let xd0: [f64; NX] = std::array::from_fn(|_| rng.uniform(-0.5, 0.5));
+        let rows = constraint_rows(&m, &plant::kinematics::Trig::from_q(&angles(&x)), &x, &xd0, set, knee);
+        let v = nalgebra::DVector::from_column_slice(&xd0);
+        let vp = &v - rows.jac.clone().pseudo_inverse(1e-12).unwrap() * (&rows.jac * &v);
+        let xd: [f64; NX] = std::array::from_fn(|i| vp[i]);
+        let input = |t: f64, q: &[f64; 6], qd: &[f64; 6]| -> ([f64; 6], [f64; 6]) {
+            let tau: [f64; 6] = std::array::from_fn(|i| {
+                if i == 0 {
+                    0.0
+                } else {
+                    -5.0 * qd[i] + 2.0 * (3.0 * t + i as f64).sin() + 0.1 * q[i]
+                }
+            });
+            let d: [f64; 6] = std::array::from_fn(|i| 0.3 * (4.0 * t + i as f64).cos());
+            (tau, d)
+        };
+        let f = |t: f64, s: &[f64; 17]| -> [f64; 17] {
+            let x: [f64; NX] = std::array::from_fn(|i| s[i]);
+            let xd: [f64; NX] = std::array::from_fn(|i| s[NX + i]);
+            let (tau, d) = input(t, &angles(&x), &angles(&xd));
+            let r = dynamics(&m, set, &x, &xd, &tau, &d, knee).unwrap();
+            let qd = angles(&xd);
+            let mut out = [0.0; 17];
+            out[..NX].copy_from_slice(&xd);
+            out[NX..2 * NX].copy_from_slice(&r.xdd);
+            out[16] = (1..6).map(|i| tau[i] * qd[i]).sum::<f64>() + (0..6).map(|i| d[i] * qd[i]).sum::<f64>();
+            out
+        };
+        let add = |a: &[f64; 17], c: f64, b: &[f64; 17]| -> [f64; 17] { std::array::from_fn(|i| a[i] + c * b[i]) };
+        let mut s = [0.0; 17];
+        s[..NX].copy_from_slice(&x);
+        s[NX..2 * NX].copy_from_slice(&xd);
+        let e0 = floating_energy(&m, &x, &xd);
+        let h = 2e-4;
+        let (mut worst, mut scale, mut drift): (f64, f64, f64) = (0.0, e0.abs(), 0.0);
+        for k in 0..1000 {
+            let t = k as f64 * h;
+            let k1 = f(t, &s);
+            let k2 = f(t + h / 2.0, &add(&s, h / 2.0, &k1));
+            let k3 = f(t + h / 2.0, &add(&s, h / 2.0, &k2));
+            let k4 = f(t + h, &add(&s, h, &k3));
+            s = std::array::from_fn(|i| s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+            let x: [f64; NX] = std::array::from_fn(|i| s[i]);
+            let xd: [f64; NX] = std::array::from_fn(|i| s[NX + i]);
+            let e = floating_energy(&m, &x, &xd);
+            scale = scale.max(e.abs());
+            worst = worst.max((e - e0 - s[16]).abs());
+            let (pz, v) = contact_residual(&m, set, &x, &xd, knee);
+            drift = drift.max(pz).max(v);
+        }
+        let base_moved = (s[0] - x[0]).abs() + (s[1] - x[1]).abs();
+        eprintln!("floating {set:?} knee locked {knee}: energy balance {:.2e} (rel), contact drift {drift:.2e}, base moved {base_moved:.3} m", worst / scale);
+        assert!(worst / scale < 1e-9, "{set:?}");
+        assert!(drift < 1e-9, "{set:?}: {drift}");
+        assert!(base_moved > 1e-3, "{set:?}: the base should move");
+    }
 }

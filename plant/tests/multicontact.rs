@@ -60,6 +60,9 @@ fn jacobians_and_jdot_match_finite_differences() {
                     worst = worst.max((fd - k.jac[r][c]).abs());
                 }
             }
+            // the base columns are the identity; jac_q the angle columns
+            assert_eq!([k.jac[0][0], k.jac[0][1], k.jac[1][0], k.jac[1][1]], [1.0, 0.0, 0.0, 1.0]);
+            assert_eq!(k.jac_q()[1][..], k.jac[1][2..]);
             // velocity = J xd, and Jdot xd = d/dt (J) xd along the motion
             let kp = point_kin(&p, &add8(&x, h, &xd), &xd, cp);
             let km = point_kin(&p, &add8(&x, -h, &xd), &xd, cp);
@@ -720,5 +723,54 @@ fn floating_base_domains_balance_power() {
         assert!(worst / scale < 1e-9, "{set:?}");
         assert!(drift < 1e-9, "{set:?}: {drift}");
         assert!(base_moved > 1e-3, "{set:?}: the base should move");
+    }
+}
+
+#[test]
+fn guards_reproduce_todays_single_support_guards() {
+    let p = Params::default();
+    let m = Model::new(&p);
+    let mut rng = Rng::new(13);
+    for _ in 0..300 {
+        let mut q = rng.config();
+        let mut qd = rng.vel(2.0);
+        let (tau, d) = (rng.vel(30.0), rng.vel(5.0));
+        for flat in [false, true] {
+            if flat {
+                q[0] = PI;
+                qd[0] = 0.0;
+            }
+            let set = if flat { ContactSet::STANCE_FLAT } else { ContactSet::STANCE_TOE };
+            let (x, xd) = floating(&q, &qd);
+            let r = dynamics(&m, set, &x, &xd, &tau, &d, false).unwrap();
+            let g = guard_values(&m, set, &x, &xd, &r, p.mu);
+            let a = m.accel(&q, &qd, &tau, &d, Constraints { foot: flat, knee: false });
+            let f = plant::contact::reaction_force(&m, &a);
+            let w = m.mtot * p.g0;
+            let get = |k: GuardKind| g.iter().find(|(kk, _)| *kk == k).map(|(_, v)| *v).unwrap();
+            let close = |a: f64, b: f64, s: f64| assert!((a - b).abs() < 1e-9 * s, "{a} vs {b}");
+            if flat {
+                // foot rotation (-lambda1) and heel rotation (lambda1 + l F_n) of hybrid::guards
+                close(p.l[0] * get(GuardKind::LiftOff(ContactPoint::StanceHeel)), -a.lambda_foot, w * p.l[0]);
+                close(
+                    p.l[0] * get(GuardKind::LiftOff(ContactPoint::StanceToe)),
+                    a.lambda_foot + p.l[0] * f[1],
+                    w * p.l[0],
+                );
+                assert_eq!(GuardKind::LiftOff(ContactPoint::StanceHeel).set_after(set), Some(ContactSet::STANCE_TOE));
+            } else {
+                close(get(GuardKind::LiftOff(ContactPoint::StanceToe)), f[1], w);
+                // heel contact: today's guard is pi - q1, here the heel's height l1 sin(q1)
+                close(get(GuardKind::Touchdown(ContactPoint::StanceHeel)), p.l[0] * q[0].sin(), 1.0);
+            }
+            close(get(GuardKind::Slip { other: false }), p.mu * f[1] - f[0].abs(), w);
+            for (cp, bp) in [
+                (ContactPoint::OtherHeel, plant::kinematics::BodyPoint::SwingHeel),
+                (ContactPoint::OtherToe, plant::kinematics::BodyPoint::SwingToe),
+            ] {
+                close(get(GuardKind::Touchdown(cp)), plant::kinematics::position(&p, &q, bp)[1], 1.0);
+            }
+            assert!(g.iter().all(|(k, _)| *k != GuardKind::Slip { other: true }));
+        }
     }
 }

@@ -6,11 +6,13 @@
 //! * [`points`]: the four contact points as functions of the floating-base coordinates
 //!   `x = (y, z, q1..q6)` (stance toe position plus the paper's angles).
 //! * [`domain`]: [`ContactPoint`], [`ContactSet`] and the constrained dynamics of a set.
+//! * [`guards`]: the guard values of a set (lift-off, touchdown and foot slap, slip).
 //! * [`impact`]: the rigid impact onto a set and the post-impact set selection.
 //! * `kkt` (private): the Schur-complement solve of both, Cholesky with an SVD fallback and one step of
 //!   iterative refinement.
 
 pub mod domain;
+pub mod guards;
 pub mod impact;
 mod kkt;
 pub mod points;
@@ -18,5 +20,6 @@ pub mod points;
 pub use domain::{
     contact_residual, dynamics, dynamics_q, floating_energy, ContactForces, ContactPoint, ContactSet, Dynamics,
 };
+pub use guards::{guard_values, GuardKind};
 pub use impact::{impact, select_impact, Candidate, ImpactResult, Selection};
 pub use points::{floating, point_kin, PointKin, NX};

@@ -25,10 +25,19 @@ pub struct PointKin {
     pub pos: [f64; 2],
     /// Velocity, m/s.
     pub vel: [f64; 2],
-    /// Jacobian rows `d vel / d xd`: row 0 tangential (Y), row 1 normal (Z).
+    /// Jacobian rows `d vel / d xd` (2x8): row 0 tangential (Y), row 1 normal (Z); columns base `(y, z)`,
+    /// then `q1..q6` ([`PointKin::jac_q`]).
     pub jac: [[f64; NX]; 2],
     /// `Jdot xd`: the acceleration of the point when `xdd = 0`, m/s^2.
     pub jdot_xd: [f64; 2],
+}
+
+impl PointKin {
+    /// The Jacobian's columns on the angles (2x6, rows Y and Z): the point's Jacobian in the paper's
+    /// minimal coordinates, where the base is held.
+    pub fn jac_q(&self) -> [[f64; 6]; 2] {
+        std::array::from_fn(|r| std::array::from_fn(|c| self.jac[r][2 + c]))
+    }
 }
 
 /// The body point of the chain that a contact point is.

@@ -14,13 +14,18 @@
 //! row when asked for.
 //!
 //! Domains: every non-empty set is a domain of this rigid model (flight, the empty set, is a fall).
+//! Whether a state lies in a set's domain is a property of the state: [`contact_residual`] (its
+//! points on the ground and at rest), the normal forces (positive) and `rank_deficient` (independent
+//! rows) say it.
+//!
 //! Double support closes the chain through the other foot. **The other knee is meant locked there**:
 //! the kit locks it at the knee strike, before the ground collision, and keeps it locked until the
-//! relabelling (the paper's eq. 5); with the stance leg rigid too, double support is a four-bar linkage
-//! (one foot on one point) or a rigid triangle (both feet flat) plus the torso, and the knee, if it were
-//! free, would be at its stop `q5 = 0` anyway (a unilateral limit this model does not have). The knee
-//! lock is nevertheless a flag of every function here, and double support with the knee free is
-//! tested too (away from the straight knee, where the loop is singular).
+//! relabelling (the paper's eq. 5), so a double support that begins at the collision begins with it
+//! locked; with the stance leg rigid too, double support is a four-bar linkage (one foot on one point)
+//! or a rigid triangle (both feet flat) plus the torso. A free knee there would need the knee stop
+//! `q5 <= 0` as one more unilateral constraint (the straight knee is where the loop is singular). The
+//! knee lock is nevertheless a flag of every function here, and double support with the knee free and
+//! bent is tested too.
 
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 

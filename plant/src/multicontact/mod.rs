@@ -7,9 +7,16 @@
 //!   `x = (y, z, q1..q6)` (stance toe position plus the paper's angles).
 //! * [`domain`]: [`ContactPoint`], [`ContactSet`] and the constrained dynamics of a set.
 //! * [`guards`]: the guard values of a set (lift-off, touchdown and foot slap, slip).
-//! * [`impact`]: the rigid impact onto a set and the post-impact set selection.
+//! * [`impact`](mod@impact): the rigid impact onto a set and the post-impact set selection.
 //! * `kkt` (private): the Schur-complement solve of both, Cholesky with an SVD fallback and one step of
 //!   iterative refinement.
+//!
+//! Not done yet (the wiring): a mode of the automaton per contact set (the state then needs the base
+//! position and velocity whenever the stance toe is off the ground), event location on
+//! [`guard_values`], [`select_impact`] at touchdowns (with a fallback when no candidate qualifies: a
+//! flat landing whose heel would be pulled lands on its toe alone; a sticking impact whose tangential
+//! impulse pulls the point needs a sliding impact law), the relabelling from a double support, and the
+//! FMU outputs `contact[1]`, `contact[2]` ([`ContactSet::stance_code`], [`ContactSet::other_code`]).
 
 pub mod domain;
 pub mod guards;

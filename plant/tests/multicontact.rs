@@ -774,3 +774,101 @@ fn guards_reproduce_todays_single_support_guards() {
         }
     }
 }
+
+/// Floating-base state on the contact manifold of `set`: Gauss-Newton on the heights of its points over
+/// all eight coordinates from `q` (base at the origin), then `xd` projected on the rows' null space.
+fn consistent_floating(m: &Model, set: ContactSet, q: [f64; 6], xd: [f64; NX], knee: bool) -> ([f64; NX], [f64; NX]) {
+    let (mut x, _) = floating(&q, &[0.0; 6]);
+    let pts = set.points();
+    for _ in 0..60 {
+        let mut jz = DMatrix::<f64>::zeros(pts.len(), NX);
+        let mut phi = nalgebra::DVector::<f64>::zeros(pts.len());
+        for (i, &cp) in pts.iter().enumerate() {
+            let k = point_kin(&m.params, &x, &[0.0; NX], cp);
+            phi[i] = k.pos[1];
+            for c in 0..NX {
+                jz[(i, c)] = k.jac[1][c];
+            }
+        }
+        if knee {
+            jz.column_mut(6).fill(0.0);
+        }
+        if phi.amax() < 1e-15 {
+            break;
+        }
+        let dx = jz.svd(true, true).solve(&phi, 1e-12).unwrap();
+        for c in 0..NX {
+            x[c] -= dx[c];
+        }
+    }
+    let rows = constraint_rows(m, &plant::kinematics::Trig::from_q(&angles(&x)), &x, &xd, set, knee);
+    let v = nalgebra::DVector::from_column_slice(&xd);
+    let vp = &v - rows.jac.clone().pseudo_inverse(1e-12).unwrap() * (&rows.jac * &v);
+    (x, std::array::from_fn(|i| vp[i]))
+}
+
+#[test]
+fn every_domain_balances_power_and_holds_its_contacts() {
+    let p = Params::default();
+    let m = Model::new(&p);
+    let mut rng = Rng::new(99);
+    // near the section 4.2 pose, the other knee a little bent, both feet a little tilted
+    let q = [PI - 0.05, -1.25, -0.6, -2.0 * (PI - 1.3) - 0.1, -0.2, PI - 1.3 + 0.15];
+    let (mut worst_bal, mut worst_drift): (f64, f64) = (0.0, 0.0);
+    for set in ContactSet::domains() {
+        for knee in [false, true] {
+            let xd0: [f64; NX] = std::array::from_fn(|_| rng.uniform(-0.3, 0.3));
+            let (x0, xd0) = consistent_floating(&m, set, q, xd0, knee);
+            let (pz, v) = contact_residual(&m, set, &x0, &xd0, knee);
+            assert!(pz < 1e-12 && v < 1e-12, "{set:?} start: {pz} {v}");
+            let input = |t: f64, q: &[f64; 6], qd: &[f64; 6]| -> ([f64; 6], [f64; 6]) {
+                let tau: [f64; 6] = std::array::from_fn(|i| {
+                    if i == 0 {
+                        0.0
+                    } else {
+                        -3.0 * qd[i] + 2.0 * (3.0 * t + i as f64).sin() + 0.1 * q[i]
+                    }
+                });
+                let d: [f64; 6] = std::array::from_fn(|i| 0.3 * (4.0 * t + i as f64).cos());
+                (tau, d)
+            };
+            let f = |t: f64, s: &[f64; 17]| -> [f64; 17] {
+                let x: [f64; NX] = std::array::from_fn(|i| s[i]);
+                let xd: [f64; NX] = std::array::from_fn(|i| s[NX + i]);
+                let (tau, d) = input(t, &angles(&x), &angles(&xd));
+                let r = dynamics(&m, set, &x, &xd, &tau, &d, knee).unwrap();
+                assert!(!r.rank_deficient, "{set:?} knee {knee}");
+                let qd = angles(&xd);
+                let mut out = [0.0; 17];
+                out[..NX].copy_from_slice(&xd);
+                out[NX..2 * NX].copy_from_slice(&r.xdd);
+                out[16] = (1..6).map(|i| tau[i] * qd[i]).sum::<f64>() + (0..6).map(|i| d[i] * qd[i]).sum::<f64>();
+                out
+            };
+            let add = |a: &[f64; 17], c: f64, b: &[f64; 17]| -> [f64; 17] { std::array::from_fn(|i| a[i] + c * b[i]) };
+            let mut s = [0.0; 17];
+            s[..NX].copy_from_slice(&x0);
+            s[NX..2 * NX].copy_from_slice(&xd0);
+            let e0 = floating_energy(&m, &x0, &xd0);
+            let h = 2e-4;
+            let mut scale = e0.abs();
+            for k in 0..250 {
+                let t = k as f64 * h;
+                let k1 = f(t, &s);
+                let k2 = f(t + h / 2.0, &add(&s, h / 2.0, &k1));
+                let k3 = f(t + h / 2.0, &add(&s, h / 2.0, &k2));
+                let k4 = f(t + h, &add(&s, h, &k3));
+                s = std::array::from_fn(|i| s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+                let x: [f64; NX] = std::array::from_fn(|i| s[i]);
+                let xd: [f64; NX] = std::array::from_fn(|i| s[NX + i]);
+                let e = floating_energy(&m, &x, &xd);
+                scale = scale.max(e.abs());
+                worst_bal = worst_bal.max((e - e0 - s[16]).abs() / scale);
+                let (pz, v) = contact_residual(&m, set, &x, &xd, knee);
+                worst_drift = worst_drift.max(pz).max(v);
+            }
+        }
+    }
+    eprintln!("all 15 domains x knee free/locked: worst energy balance {worst_bal:.2e} (rel), worst contact drift {worst_drift:.2e}");
+    assert!(worst_bal < 1e-9 && worst_drift < 1e-9, "{worst_bal} {worst_drift}");
+}

@@ -525,6 +525,18 @@ fn gait_ground_collision_releases_the_rear_foot_and_agrees_with_impact_rs() {
     assert!(e_xd < 1e-9, "{e_xd}");
     assert!(e_imp < 1e-9, "{e_imp}");
     assert!((new.velocity_after[ContactPoint::StanceToe as usize][1] - old.old_toe_vz).abs() < 1e-9);
+    // entering the new domain (the front foot flat, the rear foot in the air, base moving): the normal
+    // forces with the torques off (the controller's labels change at the relabelling)
+    let after = dynamics(&m, chosen.set, &x, &new.xd, &[0.0; 6], &[0.0; 6], true).unwrap();
+    let fz = |cp: ContactPoint| after.forces.point[cp as usize][1];
+    eprintln!(
+        "entering {:?} after the collision: heel/toe normal forces {:.2}/{:.2} N, CoP {:.4} m from the heel",
+        chosen.set,
+        fz(ContactPoint::OtherHeel),
+        fz(ContactPoint::OtherToe),
+        after.forces.cop[1]
+    );
+    assert!(fz(ContactPoint::OtherHeel) > 0.0 && fz(ContactPoint::OtherToe) > 0.0);
     // geometrically the toe strikes first (the heel is a fraction of a millimetre up): the impact onto
     // the toe alone, for the record (a foot slap of the heel would follow)
     let toe_only = select_impact(&m, &x, &xd, before, ContactSet::of(&[ContactPoint::OtherToe]), true);

@@ -15,6 +15,7 @@ pub mod hybrid;
 pub mod impact;
 pub mod integrate;
 pub mod kinematics;
+pub mod multicontact;
 pub mod params;
 
 pub use contact::GroundReaction;

@@ -62,6 +62,14 @@ pub enum Slot {
     Q0(usize),
     Qd0(usize),
     Tol,
+    /// Contact code of foot `i` (0 the stance foot, 1 the other): 0 air, 1 heel, 2 toe, 3 flat.
+    Contact(usize),
+    /// Normal ground force on foot `i`.
+    NormalForce(usize),
+    /// Tangential ground force on foot `i`.
+    TangentialForce(usize),
+    /// Centre of pressure of foot `i` along its sole from its heel.
+    CentreOfPressure(usize),
 }
 
 const BODY: [&str; 6] =
@@ -319,6 +327,43 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         )
         .with_min(0.0),
     );
+    for (i, foot) in ["the stance foot", "the other foot"].iter().enumerate() {
+        let n = i + 1;
+        t.push(
+            Slot::Contact(i),
+            Variable::integer_output(
+                format!("contact[{n}]"),
+                format!("Points of {foot} on the ground: 0 in the air, 1 heel only, 2 toe only, 3 flat (heel and toe)"),
+            ),
+        );
+    }
+    for (i, foot) in ["the stance foot", "the other foot"].iter().enumerate() {
+        let n = i + 1;
+        t.push(
+            Slot::NormalForce(i),
+            Variable::real_output(
+                format!("fn[{n}]"),
+                Some("N"),
+                format!("Normal ground force on {foot} (+Z; 0 in the air)"),
+            ),
+        );
+        t.push(
+            Slot::TangentialForce(i),
+            Variable::real_output(
+                format!("ft[{n}]"),
+                Some("N"),
+                format!("Tangential ground force on {foot} (+Y, downhill; 0 in the air)"),
+            ),
+        );
+        t.push(
+            Slot::CentreOfPressure(i),
+            Variable::real_output(
+                format!("cop[{n}]"),
+                Some("m"),
+                format!("Centre of pressure of {foot} along its sole from its heel (0 in the air)"),
+            ),
+        );
+    }
     t.into_entries()
 }
 
@@ -459,6 +504,15 @@ impl PlantFmu {
             Slot::HipZ => d.hip[1],
             Slot::ComY => d.com[0],
             Slot::ComZ => d.com[1],
+            // the other foot is in the air between ground collisions in this automaton
+            Slot::NormalForce(0) => d.reaction.f_n,
+            Slot::TangentialForce(0) => d.reaction.f_t,
+            // flat: where the ground's resultant acts (the FRI, from the toe, is inside the foot);
+            // on the toe: at the toe
+            Slot::CentreOfPressure(0) => match sim.state.foot {
+                FootContact::Flat => self.params.l[0] + d.reaction.fri,
+                FootContact::Toe => self.params.l[0],
+            },
             _ => 0.0,
         }
     }
@@ -540,6 +594,8 @@ impl CoSimModel for PlantFmu {
             Slot::Phase => sim.phase(),
             Slot::Step => sim.state.step as i32,
             Slot::Failure => sim.state.failure.map_or(0, Failure::code),
+            Slot::Contact(0) => sim.contact_set().stance_code() as i32,
+            Slot::Contact(_) => sim.contact_set().other_code() as i32,
             _ => 0,
         }
     }

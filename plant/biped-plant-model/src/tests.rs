@@ -229,3 +229,39 @@ fn non_finite_inputs_are_an_error_and_keep_the_state() {
     assert_eq!(m.get_real(q_vr), q_before);
     assert!(!m.get_boolean(table().vr("fallen")));
 }
+
+/// The contact outputs of issue 13 on today's automaton: the stance foot's code, force and
+/// centre of pressure, the other foot in the air.
+#[test]
+fn contact_outputs_describe_the_stance_foot_and_the_other_in_the_air() {
+    let real = |m: &PlantFmu, n: &str| m.get_real(table().vr(n));
+    let int = |m: &PlantFmu, n: &str| m.get_integer(table().vr(n));
+    // the walking gait starts on the stance toe
+    let mut m = PlantFmu::default();
+    started(&mut m);
+    assert_eq!((int(&m, "contact[1]"), int(&m, "contact[2]")), (2, 0));
+    assert_eq!(real(&m, "fn[1]"), real(&m, "grf_n"));
+    assert_eq!(real(&m, "ft[1]"), real(&m, "grf_t"));
+    assert!(real(&m, "fn[1]") > 0.0);
+    assert_eq!(real(&m, "cop[1]"), m.params.l[0]);
+    for n in ["fn[2]", "ft[2]", "cop[2]"] {
+        assert_eq!(real(&m, n), 0.0, "{n}");
+    }
+    // a flat stance foot (the pose of the plant's flat-foot tests): the centre of pressure is the
+    // FRI measured from the heel, inside the sole
+    let mut m = PlantFmu::default();
+    let q0 = [std::f64::consts::PI, -1.3, -0.6, -3.68, -0.3, 2.14];
+    for (i, &q) in q0.iter().enumerate() {
+        m.set_real(table().vr(&format!("q0[{}]", i + 1)), q);
+        m.set_real(table().vr(&format!("qd0[{}]", i + 1)), 0.0);
+    }
+    started(&mut m);
+    assert_eq!(int(&m, "phase"), 1);
+    assert_eq!((int(&m, "contact[1]"), int(&m, "contact[2]")), (3, 0));
+    let cop = real(&m, "cop[1]");
+    assert_eq!(cop, m.params.l[0] + real(&m, "fri"));
+    assert!((0.0..=m.params.l[0]).contains(&cop), "cop {cop}");
+    // before the initialisation they are 0
+    let m = PlantFmu::default();
+    assert_eq!((int(&m, "contact[1]"), real(&m, "fn[1]"), real(&m, "cop[1]")), (0, 0.0, 0.0));
+}

@@ -23,6 +23,7 @@ pub use crate::contact::GroundReaction;
 use crate::contact::{self, reaction_force};
 use crate::dynamics::{Constraints, Model};
 use crate::kinematics::{self, coeffs, point_pos, BodyPoint, Trig};
+use crate::multicontact::ContactSet;
 use crate::params::{ParamError, Params};
 
 pub use advance::{Advance, AdvanceToEvent, StuckReason};
@@ -230,6 +231,15 @@ impl Biped {
             (Knee::Locked, _) => 3,
             (Knee::Free, FootContact::Flat) => 1,
             (Knee::Free, FootContact::Toe) => 2,
+        }
+    }
+
+    /// The points touching the ground: the stance foot flat (heel and toe) or on its toe; the
+    /// other foot is in the air between ground collisions in this automaton.
+    pub fn contact_set(&self) -> ContactSet {
+        match self.state.foot {
+            FootContact::Flat => ContactSet::STANCE_FLAT,
+            FootContact::Toe => ContactSet::STANCE_TOE,
         }
     }
 

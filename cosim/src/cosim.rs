@@ -275,7 +275,8 @@ impl CoSim {
                 )));
             }
             let st = self.plant.inst.get_mut().set_real(vrs, x);
-            self.plant.check(&format!("setting the initial state q0, qd0 = {x:?}"), st)?;
+            self.plant
+                .check(&format!("setting the initial state {} = {x:?}", self.opts.initial_state.join(", ")), st)?;
         }
         for u in std::iter::once(&mut self.plant).chain(self.controller.as_mut()) {
             let st = u.inst.get_mut().enter_initialization_mode();
@@ -430,12 +431,12 @@ impl CoSim {
         self.plant.real(name)
     }
 
-    /// An Integer variable of the plant (`step`, `phase`, `failure`, ...).
+    /// An Integer variable of the plant (outputs from the cache, anything else from the FMU).
     pub fn plant_integer(&self, name: &str) -> Result<i32> {
         self.plant.integer(name)
     }
 
-    /// A Boolean variable of the plant (`fallen`).
+    /// A Boolean variable of the plant (outputs from the cache, anything else from the FMU).
     pub fn plant_boolean(&self, name: &str) -> Result<bool> {
         self.plant.boolean(name)
     }

@@ -1,5 +1,5 @@
 //! The trait a co-simulation model implements. It knows nothing of the C ABI:
-//! the instance state machine (`instance.rs`) and the export macro
+//! the instance state machine (`instance/`) and the export macro
 //! (`export.rs`) wrap it into the FMI 2.0 CS entry points.
 
 use crate::serial::{Reader, SerialError, Writer};

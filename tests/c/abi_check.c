@@ -149,7 +149,7 @@ static const char* const state_name[N_STATES] = {"instantiated", "initialization
                                                  "terminated", "error", "fatal"};
 #define IN(s) (1u << (s))
 #define ALL_STATES (IN(S_INSTANTIATED) | IN(S_INIT_MODE) | IN(S_STEP_COMPLETE) | IN(S_STEP_FAILED) | IN(S_TERMINATED) | IN(S_ERROR) | IN(S_FATAL))
-/* The standard's table, written down independently of fmi/src/instance.rs. Each mask is the set of
+/* The standard's table, written down independently of fmi/src/instance/states.rs. Each mask is the set of
    states in which the standard allows the function (column "x" of the table; footnotes that only
    restrict which variables may be read or written are not about the state). */
 #define T_ANY (IN(S_INSTANTIATED) | IN(S_INIT_MODE) | IN(S_STEP_COMPLETE) | IN(S_STEP_FAILED) | IN(S_TERMINATED) | IN(S_ERROR))

@@ -12,16 +12,10 @@ use plant::WALKING_GAIT_X0;
 use std::f64::consts::PI;
 use std::fmt::Write;
 
-fn pd(_t: f64, q: &[f64; 6], qd: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
-    let th3 = q[0] + q[1] + q[2];
-    let th3d = qd[0] + qd[1] + qd[2];
-    let th6 = plant::impact::wrap_pi(q[0] + q[1] + q[3] + q[4] + q[5]);
-    let th6d = qd[0] + qd[1] + qd[3] + qd[4] + qd[5];
-    let mut tau = [0.0; 6];
-    tau[2] = 150.0 * (1.75 - th3) - 100.0 * th3d;
-    tau[5] = 80.0 * (0.0 - th6) - 10.0 * th6d;
-    (tau, [0.0; 6])
-}
+#[allow(dead_code)]
+#[path = "../benches/reference_gait.rs"]
+mod reference_gait;
+use reference_gait::pd;
 
 fn bits(out: &mut String, b: &Biped) {
     let s = &b.state;

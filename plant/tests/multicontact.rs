@@ -5,6 +5,10 @@
 #![allow(clippy::needless_range_loop)]
 
 mod common;
+#[allow(dead_code)]
+#[path = "../benches/reference_gait.rs"]
+mod reference_gait;
+
 use common::*;
 
 use nalgebra::DMatrix;
@@ -458,18 +462,6 @@ fn impacts_dissipate_and_stop_the_contact_points() {
     }
 }
 
-/// The PD of the `bit_trace` example (torso 1.75 rad on tau3, swing foot parallel on tau6).
-fn gait_pd(_t: f64, q: &[f64; 6], qd: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
-    let th3 = q[0] + q[1] + q[2];
-    let th3d = qd[0] + qd[1] + qd[2];
-    let th6 = plant::impact::wrap_pi(q[0] + q[1] + q[3] + q[4] + q[5]);
-    let th6d = qd[0] + qd[1] + qd[3] + qd[4] + qd[5];
-    let mut tau = [0.0; 6];
-    tau[2] = 150.0 * (1.75 - th3) - 100.0 * th3d;
-    tau[5] = 80.0 * (0.0 - th6) - 10.0 * th6d;
-    (tau, [0.0; 6])
-}
-
 #[test]
 fn gait_ground_collision_releases_the_rear_foot_and_agrees_with_impact_rs() {
     let p = Params::walking_preset();
@@ -481,7 +473,7 @@ fn gait_ground_collision_releases_the_rear_foot_and_agrees_with_impact_rs() {
     let mut pre = (b.state.q, b.state.qd, b.state.foot, b.state.t);
     for k in 1..20_000 {
         pre = (b.state.q, b.state.qd, b.state.foot, b.state.t);
-        b.advance(k as f64 * 1e-4, &mut gait_pd).unwrap();
+        b.advance(k as f64 * 1e-4, &mut reference_gait::pd).unwrap();
         if b.state.step > 0 {
             break;
         }
@@ -685,54 +677,12 @@ fn floating_base_domains_balance_power() {
         let v = nalgebra::DVector::from_column_slice(&xd0);
         let vp = &v - rows.jac.clone().pseudo_inverse(1e-12).unwrap() * (&rows.jac * &v);
         let xd: [f64; NX] = std::array::from_fn(|i| vp[i]);
-        let input = |t: f64, q: &[f64; 6], qd: &[f64; 6]| -> ([f64; 6], [f64; 6]) {
-            let tau: [f64; 6] = std::array::from_fn(|i| {
-                if i == 0 {
-                    0.0
-                } else {
-                    -5.0 * qd[i] + 2.0 * (3.0 * t + i as f64).sin() + 0.1 * q[i]
-                }
-            });
-            let d: [f64; 6] = std::array::from_fn(|i| 0.3 * (4.0 * t + i as f64).cos());
-            (tau, d)
-        };
-        let f = |t: f64, s: &[f64; 17]| -> [f64; 17] {
-            let x: [f64; NX] = std::array::from_fn(|i| s[i]);
-            let xd: [f64; NX] = std::array::from_fn(|i| s[NX + i]);
-            let (tau, d) = input(t, &angles(&x), &angles(&xd));
-            let r = dynamics(&m, set, &x, &xd, &tau, &d, knee).unwrap();
-            let qd = angles(&xd);
-            let mut out = [0.0; 17];
-            out[..NX].copy_from_slice(&xd);
-            out[NX..2 * NX].copy_from_slice(&r.xdd);
-            out[16] = (1..6).map(|i| tau[i] * qd[i]).sum::<f64>() + (0..6).map(|i| d[i] * qd[i]).sum::<f64>();
-            out
-        };
-        let add = |a: &[f64; 17], c: f64, b: &[f64; 17]| -> [f64; 17] { std::array::from_fn(|i| a[i] + c * b[i]) };
-        let mut s = [0.0; 17];
-        s[..NX].copy_from_slice(&x);
-        s[NX..2 * NX].copy_from_slice(&xd);
-        let e0 = floating_energy(&m, &x, &xd);
-        let h = 2e-4;
-        let (mut worst, mut scale, mut drift): (f64, f64, f64) = (0.0, e0.abs(), 0.0);
-        for k in 0..1000 {
-            let t = k as f64 * h;
-            let k1 = f(t, &s);
-            let k2 = f(t + h / 2.0, &add(&s, h / 2.0, &k1));
-            let k3 = f(t + h / 2.0, &add(&s, h / 2.0, &k2));
-            let k4 = f(t + h, &add(&s, h, &k3));
-            s = std::array::from_fn(|i| s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-            let x: [f64; NX] = std::array::from_fn(|i| s[i]);
-            let xd: [f64; NX] = std::array::from_fn(|i| s[NX + i]);
-            let e = floating_energy(&m, &x, &xd);
-            scale = scale.max(e.abs());
-            worst = worst.max((e - e0 - s[16]).abs());
-            let (pz, v) = contact_residual(&m, set, &x, &xd, knee);
-            drift = drift.max(pz).max(v);
-        }
+        let run = floating_run(&m, set, knee, &x, &xd, 5.0, 1000, false);
+        let s = run.end;
+        let (worst, drift) = (run.balance, run.drift);
         let base_moved = (s[0] - x[0]).abs() + (s[1] - x[1]).abs();
-        eprintln!("floating {set:?} knee locked {knee}: energy balance {:.2e} (rel), contact drift {drift:.2e}, base moved {base_moved:.3} m", worst / scale);
-        assert!(worst / scale < 1e-9, "{set:?}");
+        eprintln!("floating {set:?} knee locked {knee}: energy balance {worst:.2e} (rel), contact drift {drift:.2e}, base moved {base_moved:.3} m");
+        assert!(worst < 1e-9, "{set:?}");
         assert!(drift < 1e-9, "{set:?}: {drift}");
         assert!(base_moved > 1e-3, "{set:?}: the base should move");
     }
@@ -833,54 +783,85 @@ fn every_domain_balances_power_and_holds_its_contacts() {
             let (x0, xd0) = consistent_floating(&m, set, q, xd0, knee);
             let (pz, v) = contact_residual(&m, set, &x0, &xd0, knee);
             assert!(pz < 1e-12 && v < 1e-12, "{set:?} start: {pz} {v}");
-            let input = |t: f64, q: &[f64; 6], qd: &[f64; 6]| -> ([f64; 6], [f64; 6]) {
-                let tau: [f64; 6] = std::array::from_fn(|i| {
-                    if i == 0 {
-                        0.0
-                    } else {
-                        -3.0 * qd[i] + 2.0 * (3.0 * t + i as f64).sin() + 0.1 * q[i]
-                    }
-                });
-                let d: [f64; 6] = std::array::from_fn(|i| 0.3 * (4.0 * t + i as f64).cos());
-                (tau, d)
-            };
-            let f = |t: f64, s: &[f64; 17]| -> [f64; 17] {
-                let x: [f64; NX] = std::array::from_fn(|i| s[i]);
-                let xd: [f64; NX] = std::array::from_fn(|i| s[NX + i]);
-                let (tau, d) = input(t, &angles(&x), &angles(&xd));
-                let r = dynamics(&m, set, &x, &xd, &tau, &d, knee).unwrap();
-                assert!(!r.rank_deficient, "{set:?} knee {knee}");
-                let qd = angles(&xd);
-                let mut out = [0.0; 17];
-                out[..NX].copy_from_slice(&xd);
-                out[NX..2 * NX].copy_from_slice(&r.xdd);
-                out[16] = (1..6).map(|i| tau[i] * qd[i]).sum::<f64>() + (0..6).map(|i| d[i] * qd[i]).sum::<f64>();
-                out
-            };
-            let add = |a: &[f64; 17], c: f64, b: &[f64; 17]| -> [f64; 17] { std::array::from_fn(|i| a[i] + c * b[i]) };
-            let mut s = [0.0; 17];
-            s[..NX].copy_from_slice(&x0);
-            s[NX..2 * NX].copy_from_slice(&xd0);
-            let e0 = floating_energy(&m, &x0, &xd0);
-            let h = 2e-4;
-            let mut scale = e0.abs();
-            for k in 0..250 {
-                let t = k as f64 * h;
-                let k1 = f(t, &s);
-                let k2 = f(t + h / 2.0, &add(&s, h / 2.0, &k1));
-                let k3 = f(t + h / 2.0, &add(&s, h / 2.0, &k2));
-                let k4 = f(t + h, &add(&s, h, &k3));
-                s = std::array::from_fn(|i| s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-                let x: [f64; NX] = std::array::from_fn(|i| s[i]);
-                let xd: [f64; NX] = std::array::from_fn(|i| s[NX + i]);
-                let e = floating_energy(&m, &x, &xd);
-                scale = scale.max(e.abs());
-                worst_bal = worst_bal.max((e - e0 - s[16]).abs() / scale);
-                let (pz, v) = contact_residual(&m, set, &x, &xd, knee);
-                worst_drift = worst_drift.max(pz).max(v);
-            }
+            let run = floating_run(&m, set, knee, &x0, &xd0, 3.0, 250, true);
+            worst_bal = worst_bal.max(run.balance);
+            worst_drift = worst_drift.max(run.drift);
         }
     }
     eprintln!("all 15 domains x knee free/locked: worst energy balance {worst_bal:.2e} (rel), worst contact drift {worst_drift:.2e}");
     assert!(worst_bal < 1e-9 && worst_drift < 1e-9, "{worst_bal} {worst_drift}");
+}
+
+/// What [`floating_run`] measured.
+struct FloatingRun {
+    /// Worst `|E - E0 - W| / max |E|` over the run (the scale the largest energy so far), `W` the
+    /// work of the actuated torques and the disturbances.
+    balance: f64,
+    /// Worst contact position or velocity residual of the set.
+    drift: f64,
+    /// The final `[x; xd; W]`.
+    end: [f64; 17],
+}
+
+/// Integrates the floating-base dynamics of `set` by RK4 (2e-4 s, `n` steps) from a consistent
+/// `(x, xd)` under a damped, forced input (`-damping qd + 2 sin(3t + i) + 0.1 q` on the actuated
+/// joints, disturbances `0.3 cos(4t + i)`), with the work of the input as a 17th state.
+#[allow(clippy::too_many_arguments)]
+fn floating_run(
+    m: &Model,
+    set: ContactSet,
+    knee: bool,
+    x: &[f64; NX],
+    xd: &[f64; NX],
+    damping: f64,
+    n: usize,
+    require_full_rank: bool,
+) -> FloatingRun {
+    let input = |t: f64, q: &[f64; 6], qd: &[f64; 6]| -> ([f64; 6], [f64; 6]) {
+        let tau: [f64; 6] = std::array::from_fn(|i| {
+            if i == 0 {
+                0.0
+            } else {
+                -damping * qd[i] + 2.0 * (3.0 * t + i as f64).sin() + 0.1 * q[i]
+            }
+        });
+        let d: [f64; 6] = std::array::from_fn(|i| 0.3 * (4.0 * t + i as f64).cos());
+        (tau, d)
+    };
+    let f = |t: f64, s: &[f64; 17]| -> [f64; 17] {
+        let x: [f64; NX] = std::array::from_fn(|i| s[i]);
+        let xd: [f64; NX] = std::array::from_fn(|i| s[NX + i]);
+        let (tau, d) = input(t, &angles(&x), &angles(&xd));
+        let r = dynamics(m, set, &x, &xd, &tau, &d, knee).unwrap();
+        assert!(!(require_full_rank && r.rank_deficient), "{set:?} knee {knee}");
+        let qd = angles(&xd);
+        let mut out = [0.0; 17];
+        out[..NX].copy_from_slice(&xd);
+        out[NX..2 * NX].copy_from_slice(&r.xdd);
+        out[16] = (1..6).map(|i| tau[i] * qd[i]).sum::<f64>() + (0..6).map(|i| d[i] * qd[i]).sum::<f64>();
+        out
+    };
+    let add = |a: &[f64; 17], c: f64, b: &[f64; 17]| -> [f64; 17] { std::array::from_fn(|i| a[i] + c * b[i]) };
+    let mut s = [0.0; 17];
+    s[..NX].copy_from_slice(x);
+    s[NX..2 * NX].copy_from_slice(xd);
+    let e0 = floating_energy(m, x, xd);
+    let h = 2e-4;
+    let (mut balance, mut drift, mut scale): (f64, f64, f64) = (0.0, 0.0, e0.abs());
+    for k in 0..n {
+        let t = k as f64 * h;
+        let k1 = f(t, &s);
+        let k2 = f(t + h / 2.0, &add(&s, h / 2.0, &k1));
+        let k3 = f(t + h / 2.0, &add(&s, h / 2.0, &k2));
+        let k4 = f(t + h, &add(&s, h, &k3));
+        s = std::array::from_fn(|i| s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        let x: [f64; NX] = std::array::from_fn(|i| s[i]);
+        let xd: [f64; NX] = std::array::from_fn(|i| s[NX + i]);
+        let e = floating_energy(m, &x, &xd);
+        scale = scale.max(e.abs());
+        balance = balance.max((e - e0 - s[16]).abs() / scale);
+        let (pz, v) = contact_residual(m, set, &x, &xd, knee);
+        drift = drift.max(pz).max(v);
+    }
+    FloatingRun { balance, drift, end: s }
 }

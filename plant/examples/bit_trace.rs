@@ -25,8 +25,12 @@ fn bits(out: &mut String, b: &Biped) {
     }
     writeln!(
         out,
-        " {:?} {:?} step {} toe {:016x} last {:016x} {:?}",
-        s.foot,
+        " {} {:?} step {} toe {:016x} last {:016x} {:?}",
+        match (s.contact.stance_code(), s.contact.other_code()) {
+            (3, 0) => "Flat".to_string(),
+            (2, 0) => "Toe".to_string(),
+            (st, o) => format!("contact {st}/{o}"),
+        },
         s.knee,
         s.step,
         s.toe_y.to_bits(),

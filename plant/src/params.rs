@@ -28,6 +28,11 @@ pub struct Params {
     pub mu: f64,
     /// The hip below this height (normal to the ground) is a fall, m.
     pub fall_height: f64,
+    /// Flat-landing tolerance, m: when a foot in the air touches the ground with one point, its other
+    /// point strikes with it if it is within this height of the ground (the paper's flat landing);
+    /// after the impact it stays off the ground, at rest normal to it, until it lands. 0: only the
+    /// points on the ground strike (a toe-first landing is followed by a heel slap).
+    pub landing_tol: f64,
 }
 
 impl Default for Params {
@@ -43,6 +48,7 @@ impl Default for Params {
             g0: 9.81,
             mu: 0.8,
             fall_height: 0.4,
+            landing_tol: 1e-3,
         }
     }
 }
@@ -122,6 +128,12 @@ impl Params {
             self.fall_height,
             |v| v >= 0.0 && v < self.l[1] + self.l[0],
             "must be finite, >= 0 and below the leg length",
+        )?;
+        check(
+            "landing_tol",
+            self.landing_tol,
+            |v| (0.0..=0.5 * self.l[0]).contains(&v),
+            "flat-landing tolerance must be finite, >= 0 m and at most half the foot length",
         )?;
         Ok(())
     }

@@ -5,6 +5,7 @@
 use plant::dynamics::{Constraints, Model};
 use plant::hybrid::*;
 use plant::kinematics::BodyPoint;
+use plant::multicontact::{ContactPoint, ContactSet};
 use plant::params::Params;
 use std::f64::consts::PI;
 
@@ -92,7 +93,7 @@ fn scenario_unforced_is_physical_and_fails() {
 fn reference_gait_one_step_report() {
     let mut b = gait_biped();
     let mut pd = pd_with(1.75, 0.0);
-    println!("initial: phase {} foot {:?} knee {:?}", b.phase(), b.state.foot, b.state.knee);
+    println!("initial: phase {} foot {:?} knee {:?}", b.phase(), b.state.foot(), b.state.knee);
     let mut knee_t = f64::NAN;
     let mut fail = None;
     loop {
@@ -182,7 +183,7 @@ fn knee_strike_time_is_located_exactly() {
     let q0 = [3.0, -1.5, 0.1, -2.7, -0.3, 1.5];
     let qd0 = [0.0, 0.0, 0.0, 0.0, 0.1, 0.0];
     let mut b = Biped::new(p.clone(), q0, qd0, 1e-10).unwrap();
-    assert_eq!(b.state.foot, FootContact::Toe);
+    assert_eq!(b.state.foot(), FootContact::Toe);
     assert_eq!(b.state.knee, Knee::Free);
     let acc = 2.0;
     let mut input = computed(&p, [0.0, 0.0, 0.0, 0.0, acc, 0.0], Constraints::NONE);
@@ -214,7 +215,7 @@ fn heel_contact_time_is_located_and_foot_lands() {
     let q0 = [PI - 0.02, -1.5, 0.1, -2.7, -0.3, 1.5];
     let qd0 = [0.05, 0.0, 0.0, 0.0, 0.0, 0.0];
     let mut b = Biped::new(p.clone(), q0, qd0, 1e-10).unwrap();
-    assert_eq!(b.state.foot, FootContact::Toe);
+    assert_eq!(b.state.foot(), FootContact::Toe);
     let acc = 0.5;
     let mut input = computed(&p, [acc, 0.0, 0.0, 0.0, 0.0, 0.0], Constraints::NONE);
     // q1(t) = pi - 0.02 + 0.05 t + acc t^2 / 2 = pi
@@ -252,9 +253,9 @@ fn heel_contact_time_is_located_and_foot_lands() {
     // the foot is flat iff the flat-foot FRI is inside the foot
     let (tau, d) = input2(b2.state.t, &b2.state.q, &b2.state.qd);
     let r = b2.ground_reaction(&tau, &d);
-    println!("after heel strike: foot {:?}, FRI {:.4}", b2.state.foot, r.fri);
-    assert_eq!(b2.state.foot == FootContact::Flat, r.fri <= 0.0 && r.fri >= -p.l[0]);
-    assert_eq!(b2.phase(), if b2.state.foot == FootContact::Flat { 1 } else { 2 });
+    println!("after heel strike: foot {:?}, FRI {:.4}", b2.state.foot(), r.fri);
+    assert_eq!(b2.state.foot() == FootContact::Flat, r.fri <= 0.0 && r.fri >= -p.l[0]);
+    assert_eq!(b2.phase(), if b2.state.foot() == FootContact::Flat { 1 } else { 2 });
 }
 
 #[test]
@@ -264,22 +265,22 @@ fn modes_are_derived_from_the_initial_state() {
     let base = [PI, -1.3, -0.6, -3.68, -0.3, 2.14];
     let z = [0.0; 6];
     let b = Biped::new(p.clone(), base, z, 1e-9).unwrap();
-    assert_eq!((b.state.foot, b.state.knee, b.phase()), (FootContact::Flat, Knee::Free, 1));
+    assert_eq!((b.state.foot(), b.state.knee, b.phase()), (FootContact::Flat, Knee::Free, 1));
     // heel up
     let mut q = base;
     q[0] = 3.0;
     let b = Biped::new(p.clone(), q, z, 1e-9).unwrap();
-    assert_eq!((b.state.foot, b.phase()), (FootContact::Toe, 2));
+    assert_eq!((b.state.foot(), b.phase()), (FootContact::Toe, 2));
     // flat angle but heel lifting
     let mut qd = z;
     qd[0] = -0.1;
     let b = Biped::new(p.clone(), base, qd, 1e-9).unwrap();
-    assert_eq!(b.state.foot, FootContact::Toe);
+    assert_eq!(b.state.foot(), FootContact::Toe);
     // within 1e-12 of pi counts as flat
     let mut q = base;
     q[0] = PI - 5e-13;
     let b = Biped::new(p.clone(), q, z, 1e-9).unwrap();
-    assert_eq!(b.state.foot, FootContact::Flat);
+    assert_eq!(b.state.foot(), FootContact::Flat);
     assert_eq!(b.state.q[0], PI);
     // flat, but the FRI ahead of the toe: a strong ankle spring pushing forward
     for k0 in [-40.0, -10.0, 10.0, 30.0] {
@@ -288,8 +289,8 @@ fn modes_are_derived_from_the_initial_state() {
         let mk = Model::new(&pk);
         let r = plant::contact::ground_reaction(&mk, &base, &z, &z, &z, true, false);
         let inside = r.fri <= 0.0 && r.fri >= -pk.l[0];
-        println!("k0 {k0}: flat FRI {:.4} -> {:?}", r.fri, b.state.foot);
-        assert_eq!(b.state.foot == FootContact::Flat, inside);
+        println!("k0 {k0}: flat FRI {:.4} -> {:?}", r.fri, b.state.foot());
+        assert_eq!(b.state.foot() == FootContact::Flat, inside);
     }
     // knee rule
     let q = [PI, -1.5, 0.0, -3.4, 0.0, 1.758];
@@ -302,14 +303,14 @@ fn modes_are_derived_from_the_initial_state() {
         let mut qq = q;
         qq[3] = q4;
         let Ok(b) = Biped::new(p.clone(), qq, z, 1e-9) else { continue };
-        let a = m.accel(&b.state.q, &z, &z, &z, Constraints { foot: b.state.foot == FootContact::Flat, knee: false });
+        let a = m.accel(&b.state.q, &z, &z, &z, Constraints { foot: b.state.foot() == FootContact::Flat, knee: false });
         let expect = if a.qdd[4] <= 0.0 { Knee::Free } else { Knee::Locked };
         println!("q4 {q4}: free qdd5 {:.4} -> {:?}", a.qdd[4], b.state.knee);
         assert_eq!(b.state.knee, expect);
     }
     // the reference fixed point starts in toe rotation with the knee free
     let b = gait_biped();
-    assert_eq!((b.state.foot, b.state.knee), (FootContact::Toe, Knee::Free));
+    assert_eq!((b.state.foot(), b.state.knee), (FootContact::Toe, Knee::Free));
 }
 
 #[test]
@@ -544,13 +545,28 @@ fn failures_are_detected() {
     let r = b.advance(3.0, &mut pd_heel);
     println!("heel-down swing foot: {r:?} at {:.4}", b.state.t);
     assert!(matches!(r, Err(Failure::HeelFirstContact) | Err(Failure::Scuff)));
-    // heel rotation: the spring pulls the stance leg back hard with a flat foot
+    // heel rotation (a failure of the single-support automaton, now a domain): the spring pulls the
+    // stance leg back hard with a flat foot; the toe lifts and the foot rotates about its heel, which
+    // stays where it was on the ground
     let p = Params { k0: -80.0, ..Params::default() };
     let base = [PI, -1.3, -0.6, -3.68, -0.3, 2.14];
     let mut b = Biped::new(p, base, [0.0; 6], 1e-10).unwrap();
-    let r = b.advance(1.0, &mut zero);
-    println!("strong backward spring: {r:?} at {:.6}", b.state.t);
-    assert_eq!(r, Err(Failure::HeelRotation));
+    let heel0 = b.point_position(BodyPoint::StanceHeel);
+    // the flat-foot forces at the start put the FRI behind the heel: the foot stands on its heel
+    assert_eq!(b.contact_set(), ContactSet::of(&[ContactPoint::StanceHeel]));
+    let t_lift = b.state.t;
+    while b.contact_set() == ContactSet::of(&[ContactPoint::StanceHeel]) && b.state.failure.is_none() {
+        let t = b.state.t + 1e-3;
+        if !matches!(b.advance_to_event(t, &mut zero), Ok(AdvanceToEvent::Reached)) {
+            break;
+        }
+        let heel = b.point_position(BodyPoint::StanceHeel);
+        assert!((heel[0] - heel0[0]).abs() < 1e-12 && heel[1].abs() < 1e-12, "{heel:?} {heel0:?}");
+        assert!(b.point_position(BodyPoint::StanceToe)[1] > 0.0);
+    }
+    let t_end = b.state.t;
+    println!("on the heel from {t_lift:.6} s to {t_end:.6} s: {:?}", b.drain_events().last());
+    assert!(b.state.t > t_lift + 1e-3);
     // unforced reference state: the torso falls
     let mut b = gait_biped();
     let r = b.advance(5.0, &mut zero);
@@ -717,10 +733,12 @@ fn knee_strike_with_flat_foot_is_consistent() {
             let te = b.state.t;
             let mut pre = before.clone();
             assert_eq!(pre.advance(te - 1e-12, &mut input), Ok(Advance::Reached));
-            let flat_before = pre.state.foot == FootContact::Flat;
+            let flat_before = pre.state.foot() == FootContact::Flat;
             println!(
                 "q4 {q4}, tau5 {tau5}: knee strike at {te:.6}, foot {:?} -> {:?}, qd1 {:.3e}",
-                pre.state.foot, b.state.foot, b.state.qd[0]
+                pre.state.foot(),
+                b.state.foot(),
+                b.state.qd[0]
             );
             for e in b.drain_events() {
                 println!("   {}", e.message);
@@ -734,10 +752,10 @@ fn knee_strike_with_flat_foot_is_consistent() {
             let held = plant::impact::knee_strike(&m, &q, &pre.state.qd, true).unwrap();
             assert_eq!(b.state.knee, Knee::Locked);
             if held.impulse[0] <= 0.0 {
-                assert_eq!(b.state.foot, FootContact::Flat);
+                assert_eq!(b.state.foot(), FootContact::Flat);
                 assert_eq!(b.state.qd[0], 0.0);
             } else {
-                assert_eq!(b.state.foot, FootContact::Toe);
+                assert_eq!(b.state.foot(), FootContact::Toe);
                 assert!(b.state.qd[0] < 0.0);
             }
             assert!(m.kinetic_energy(&b.state.q, &b.state.qd) < m.kinetic_energy(&pre.state.q, &pre.state.qd));

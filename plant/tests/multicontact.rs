@@ -470,9 +470,9 @@ fn gait_ground_collision_releases_the_rear_foot_and_agrees_with_impact_rs() {
         Biped::new(p.clone(), WALKING_GAIT_X0[..6].try_into().unwrap(), WALKING_GAIT_X0[6..].try_into().unwrap(), 1e-9)
             .unwrap();
     // run to just before the first ground collision, 0.1 ms at a time
-    let mut pre = (b.state.q, b.state.qd, b.state.foot, b.state.t);
+    let mut pre = (b.state.q, b.state.qd, b.state.foot(), b.state.t);
     for k in 1..20_000 {
-        pre = (b.state.q, b.state.qd, b.state.foot, b.state.t);
+        pre = (b.state.q, b.state.qd, b.state.foot(), b.state.t);
         b.advance(k as f64 * 1e-4, &mut reference_gait::pd).unwrap();
         if b.state.step > 0 {
             break;

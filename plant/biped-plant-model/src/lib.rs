@@ -7,10 +7,11 @@
 //! only maps variables onto it.
 
 use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
-use fmi::serial::{Codec, Field, Reader, SerialError, Writer};
+use fmi::serial::{Field, Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, TableBuilder, Variable, VariableTable};
 use plant::contact::GroundReaction;
-use plant::hybrid::{Advance, AdvanceToEvent, Biped, EventKind, Failure, FootContact, HybridState, Knee, DEFAULT_TOL};
+use plant::hybrid::{Advance, AdvanceToEvent, Biped, EventKind, Failure, DEFAULT_TOL};
+use plant::multicontact::{ContactForces, ContactSet};
 use plant::params::{Params, WALKING_GAIT_X0};
 use std::cell::OnceCell;
 use std::path::Path;
@@ -70,6 +71,9 @@ pub enum Slot {
     TangentialForce(usize),
     /// Centre of pressure of foot `i` along its sole from its heel.
     CentreOfPressure(usize),
+    /// Initial contact code of foot `i` (-1: derived from the state).
+    Contact0(usize),
+    LandingTol,
 }
 
 const BODY: [&str; 6] =
@@ -144,7 +148,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         Slot::Phase,
         Variable::integer_output(
             "phase",
-            "Swing sub-phase: 1 stance foot flat, 2 rotation about the stance toe, 3 swing knee locked",
+            "Sub-phase: 1 stance foot flat, 2 stance foot rotating (on its toe, or on its heel: see contact[1]), 3 single support with the swing knee locked; double support (both feet on the ground, see contact[2]): 4 with the other knee locked, 5 with it free",
         ),
     );
     t.push(Slot::Step, Variable::integer_output("step", "Ground collisions (steps) so far"));
@@ -364,6 +368,27 @@ fn build_slots() -> Vec<(Slot, Variable)> {
             ),
         );
     }
+    for (i, foot) in ["the stance foot", "the other foot"].iter().enumerate() {
+        let n = i + 1;
+        t.push(
+            Slot::Contact0(i),
+            Variable::integer_parameter(
+                format!("contact0[{n}]"),
+                -1,
+                format!("Initial points of {foot} on the ground (codes of contact[{n}]); -1 derives them from q0, qd0 (every point on the ground at rest); a code the initial state does not satisfy is refused at initialisation"),
+            ),
+        );
+    }
+    t.push(
+        Slot::LandingTol,
+        Variable::real_parameter(
+            "landing_tol",
+            p.landing_tol,
+            Some("m"),
+            "Flat-landing tolerance: a foot touching down with one point lands flat (its other point strikes with it) if the other point is within this height of the ground, the paper's flat-foot collision; that point then stays off the ground, at rest normal to it, until it lands. 0: only points on the ground strike (toe-first landings are followed by a heel slap)",
+        )
+        .with_min(0.0),
+    );
     t.into_entries()
 }
 
@@ -387,6 +412,8 @@ pub struct PlantFmu {
     params: Params,
     q0: [f64; 6],
     qd0: [f64; 6],
+    /// Initial contact codes (`contact0[i]`, -1: derive).
+    contact0: [i32; 2],
     tol: f64,
     tau: [f64; 6],
     d: [f64; 6],
@@ -422,6 +449,7 @@ impl CollisionRecord {
 struct Derived {
     energy: f64,
     reaction: GroundReaction,
+    forces: ContactForces,
     hip: [f64; 2],
     com: [f64; 2],
 }
@@ -434,6 +462,7 @@ impl Default for PlantFmu {
             params: default_params(),
             q0,
             qd0,
+            contact0: [-1, -1],
             tol: DEFAULT_TOL,
             tau: [0.0; 6],
             d: [0.0; 6],
@@ -478,6 +507,7 @@ impl PlantFmu {
             Slot::G0 => p.g0,
             Slot::Mu => p.mu,
             Slot::FallHeight => p.fall_height,
+            Slot::LandingTol => p.landing_tol,
             Slot::Q0(i) => self.q0[i],
             Slot::Qd0(i) => self.qd0[i],
             Slot::Tol => self.tol,
@@ -485,12 +515,27 @@ impl PlantFmu {
         }
     }
 
+    /// The stance foot's ground reaction: the single-support model's in the paper's sets, else the
+    /// stance foot's share of the multi-contact forces (the moment about the stance toe from the heel's
+    /// normal force, the FRI at the foot's centre of pressure).
+    fn reaction(&self, sim: &Biped) -> GroundReaction {
+        let set = sim.contact_set();
+        if set == ContactSet::STANCE_FLAT || set == ContactSet::STANCE_TOE {
+            return sim.ground_reaction(&self.tau, &self.d);
+        }
+        let f = sim.contact_forces(&self.tau, &self.d);
+        let l = self.params.l[0];
+        let [f_t, f_n] = f.foot[0];
+        GroundReaction { f_t, f_n, moment: -l * f.point[0][1], fri: if f_n > 0.0 { f.cop[0] - l } else { 0.0 } }
+    }
+
     /// The outputs that cost a dynamics evaluation: computed on the first read of one of them.
     #[inline(never)]
     fn derived(&self, sim: &Biped, s: Slot) -> f64 {
         let d = self.derived.get_or_init(|| Derived {
             energy: sim.energy(),
-            reaction: sim.ground_reaction(&self.tau, &self.d),
+            reaction: self.reaction(sim),
+            forces: sim.contact_forces(&self.tau, &self.d),
             hip: sim.hip_position(),
             com: sim.com_position(),
         });
@@ -504,15 +549,9 @@ impl PlantFmu {
             Slot::HipZ => d.hip[1],
             Slot::ComY => d.com[0],
             Slot::ComZ => d.com[1],
-            // the other foot is in the air between ground collisions in this automaton
-            Slot::NormalForce(0) => d.reaction.f_n,
-            Slot::TangentialForce(0) => d.reaction.f_t,
-            // flat: where the ground's resultant acts (the FRI, from the toe, is inside the foot);
-            // on the toe: at the toe
-            Slot::CentreOfPressure(0) => match sim.state.foot {
-                FootContact::Flat => self.params.l[0] + d.reaction.fri,
-                FootContact::Toe => self.params.l[0],
-            },
+            Slot::NormalForce(i) => d.forces.foot[i][1],
+            Slot::TangentialForce(i) => d.forces.foot[i][0],
+            Slot::CentreOfPressure(i) => d.forces.cop[i],
             _ => 0.0,
         }
     }
@@ -574,6 +613,7 @@ impl CoSimModel for PlantFmu {
                 Slot::G0 => p.g0 = value,
                 Slot::Mu => p.mu = value,
                 Slot::FallHeight => p.fall_height = value,
+                Slot::LandingTol => p.landing_tol = value,
                 Slot::Q0(i) => self.q0[i] = value,
                 Slot::Qd0(i) => self.qd0[i] = value,
                 Slot::Tol => self.tol = value,
@@ -587,6 +627,7 @@ impl CoSimModel for PlantFmu {
         let Some(sim) = &self.sim else {
             return match slot(vr) {
                 Slot::Phase => 1,
+                Slot::Contact0(i) => self.contact0[i],
                 _ => 0,
             };
         };
@@ -596,7 +637,14 @@ impl CoSimModel for PlantFmu {
             Slot::Failure => sim.state.failure.map_or(0, Failure::code),
             Slot::Contact(0) => sim.contact_set().stance_code() as i32,
             Slot::Contact(_) => sim.contact_set().other_code() as i32,
+            Slot::Contact0(i) => self.contact0[i],
             _ => 0,
+        }
+    }
+
+    fn set_integer(&mut self, vr: u32, value: i32) {
+        if let Slot::Contact0(i) = slot(vr) {
+            self.contact0[i] = value;
         }
     }
 
@@ -608,15 +656,25 @@ impl CoSimModel for PlantFmu {
     }
 
     fn exit_initialization(&mut self, log: &mut dyn Log) -> ModelResult<()> {
-        let mut sim = Biped::new(self.params.clone(), self.q0, self.qd0, self.tol)
+        let contact = match self.contact0 {
+            [-1, -1] => None,
+            [s, o] if (0..=3).contains(&s) && (0..=3).contains(&o) => Some(ContactSet::from_codes(s as u8, o as u8)),
+            c => {
+                return Err(ModelError::error(format!(
+                    "contact0 = {c:?}: give both codes (0 air, 1 heel, 2 toe, 3 flat) or leave both at -1"
+                )))
+            }
+        };
+        let mut sim = Biped::with_contact(self.params.clone(), self.q0, self.qd0, self.tol, contact)
             .map_err(|e| ModelError::error(e.to_string()))?;
         log.log(
             "logEvents",
             &format!(
-                "initial state q0 = {:?}: phase {} ({:?} foot, {:?} knee)",
+                "initial state q0 = {:?}: phase {} (contact {}/{}, {:?} knee)",
                 self.q0,
                 sim.phase(),
-                sim.state.foot,
+                sim.state.contact.stance_code(),
+                sim.state.contact.other_code(),
                 sim.state.knee
             ),
         );
@@ -635,14 +693,27 @@ impl CoSimModel for PlantFmu {
         fmi::model::clear_cache(&mut self.derived);
         let t_end = t + h;
         // Step event by event, to record the state on the Poincare section.
+        // (events at one time are bounded: the automaton refuses more than 1000 in a row within one
+        // call, and this loop the same across calls)
+        let mut same_time = (f64::NAN, 0u32);
         let result = loop {
-            let toe_before = sim.state.toe_y;
+            let toe_before = sim.base_world().0[0];
             match sim.advance_to_event(t_end, &mut |_, _, _| (tau, d)) {
-                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
+                Ok(AdvanceToEvent::Event(kind)) => {
                     let s = &sim.state;
-                    self.collision = CollisionRecord { t: s.t, q: s.q, qd: s.qd, step_length: s.toe_y - toe_before };
+                    if matches!(kind, EventKind::GroundCollision | EventKind::LegSwap) {
+                        let step_length = s.toe_y - toe_before;
+                        self.collision = CollisionRecord { t: s.t, q: s.q, qd: s.qd, step_length };
+                    }
+                    let te = s.t;
+                    same_time = if te == same_time.0 { (te, same_time.1 + 1) } else { (te, 0) };
+                    if same_time.1 > 1000 {
+                        log_events(sim, log);
+                        return Err(ModelError::error(format!(
+                            "more than 1000 events at t = {te} s: the contact events do not settle; the state is kept"
+                        )));
+                    }
                 }
-                Ok(AdvanceToEvent::Event(_)) => {}
                 Ok(AdvanceToEvent::Reached) => break Ok(Advance::Reached),
                 Ok(AdvanceToEvent::Stuck { t, reason }) => break Ok(Advance::Stuck { t, reason }),
                 Err(f) => break Err(f),
@@ -668,7 +739,7 @@ impl CoSimModel for PlantFmu {
         Ok(())
     }
 
-    const STATE_VERSION: u32 = 1;
+    const STATE_VERSION: u32 = 2;
 
     fn serialize(&self, w: &mut Writer) {
         PlantRecord::of(self).write(w);
@@ -679,147 +750,8 @@ impl CoSimModel for PlantFmu {
     }
 }
 
-fmi::serial_record! {
-    /// The serialised plant FMU (`STATE_VERSION` 1): these fields, in this order, are the bytes.
-    #[derive(Clone, Debug, PartialEq)]
-    struct PlantRecord {
-        m: [f64; 6],
-        l: [f64; 6],
-        c: [f64; 6],
-        inertia: [f64; 6],
-        k0: f64,
-        km: f64,
-        phi: f64,
-        g0: f64,
-        mu: f64,
-        fall_height: f64,
-        tol: f64,
-        q0: [f64; 6],
-        qd0: [f64; 6],
-        tau: [f64; 6],
-        d: [f64; 6],
-        /// The running simulation, if initialised.
-        sim: Option<SimRecord>,
-        collision: CollisionRecord,
-    }
-}
-
-fmi::serial_record! {
-    /// The running simulation: its [`HybridState`] and the integrator's next step size.
-    #[derive(Clone, Debug, PartialEq)]
-    struct SimRecord {
-        t: f64,
-        q: [f64; 6],
-        qd: [f64; 6],
-        foot: FootContact as FootCode,
-        knee: Knee as KneeCode,
-        step: u32,
-        toe_y: f64,
-        last_event_time: f64,
-        failure: Option<Failure> as FailureCode,
-        step_size: f64,
-    }
-    check = SimRecord::check;
-}
-
-impl PlantRecord {
-    fn of(m: &PlantFmu) -> Self {
-        let PlantFmu { params, q0, qd0, tol, tau, d, sim, collision, derived: _ } = m;
-        let Params { m, l, c, inertia, k0, km, phi, g0, mu, fall_height } = params.clone();
-        let (q0, qd0, tol, tau, d) = (*q0, *qd0, *tol, *tau, *d);
-        PlantRecord {
-            m,
-            l,
-            c,
-            inertia,
-            k0,
-            km,
-            phi,
-            g0,
-            mu,
-            fall_height,
-            tol,
-            q0,
-            qd0,
-            tau,
-            d,
-            sim: sim.as_ref().map(SimRecord::of),
-            collision: collision.clone(),
-        }
-    }
-
-    fn into_model(self) -> PlantFmu {
-        let PlantRecord { m, l, c, inertia, k0, km, phi, g0, mu, fall_height, tol, q0, qd0, tau, d, sim, collision } =
-            self;
-        let params = Params { m, l, c, inertia, k0, km, phi, g0, mu, fall_height };
-        let sim = sim.map(|s| s.restore(params.clone(), tol));
-        PlantFmu { params, q0, qd0, tol, tau, d, sim, collision, derived: OnceCell::new() }
-    }
-}
-
-impl SimRecord {
-    fn of(sim: &Biped) -> Self {
-        let HybridState { t, q, qd, foot, knee, step, toe_y, last_event_time, failure } = sim.state.clone();
-        SimRecord { t, q, qd, foot, knee, step, toe_y, last_event_time, failure, step_size: sim.step_size_hint() }
-    }
-
-    fn restore(self, params: Params, tol: f64) -> Biped {
-        let SimRecord { t, q, qd, foot, knee, step, toe_y, last_event_time, failure, step_size } = self;
-        Biped::restore(
-            params,
-            tol,
-            HybridState { t, q, qd, foot, knee, step, toe_y, last_event_time, failure },
-            step_size,
-        )
-    }
-
-    /// The state the integrator continues from is finite.
-    fn check(&self) -> Result<(), SerialError> {
-        if !self.q.iter().chain(&self.qd).chain([&self.t, &self.toe_y, &self.step_size]).all(|x| x.is_finite()) {
-            return Err(SerialError::Invalid("non-finite state value".into()));
-        }
-        Ok(())
-    }
-}
-
-/// [`FootContact`] as its `u8` code.
-struct FootCode;
-
-impl Codec<FootContact> for FootCode {
-    fn write(foot: &FootContact, w: &mut Writer) {
-        w.u8(foot.code());
-    }
-    fn read(r: &mut Reader<'_>) -> Result<FootContact, SerialError> {
-        FootContact::from_code(r.u8()?).ok_or_else(|| SerialError::Invalid("foot contact code".into()))
-    }
-}
-
-/// [`Knee`] as its `u8` code.
-struct KneeCode;
-
-impl Codec<Knee> for KneeCode {
-    fn write(knee: &Knee, w: &mut Writer) {
-        w.u8(knee.code());
-    }
-    fn read(r: &mut Reader<'_>) -> Result<Knee, SerialError> {
-        Knee::from_code(r.u8()?).ok_or_else(|| SerialError::Invalid("knee code".into()))
-    }
-}
-
-/// The failure as its `i32` code, 0 for none (the `failure` output's values).
-struct FailureCode;
-
-impl Codec<Option<Failure>> for FailureCode {
-    fn write(failure: &Option<Failure>, w: &mut Writer) {
-        w.i32(failure.map_or(0, Failure::code));
-    }
-    fn read(r: &mut Reader<'_>) -> Result<Option<Failure>, SerialError> {
-        match r.i32()? {
-            0 => Ok(None),
-            c => Failure::from_code(c).map(Some).ok_or_else(|| SerialError::Invalid(format!("failure code {c}"))),
-        }
-    }
-}
-
+mod state;
 #[cfg(test)]
 mod tests;
+
+use state::PlantRecord;

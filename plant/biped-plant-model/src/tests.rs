@@ -1,5 +1,7 @@
+use super::state::SimRecord;
 use super::*;
 use fmi::vars::VarType;
+use plant::hybrid::Knee;
 
 #[test]
 fn table_is_consistent_and_names_are_the_papers() {
@@ -76,10 +78,11 @@ fn changed_record() -> PlantRecord {
         t: 0.75,
         q: plus(q0, 0.01),
         qd: plus(qd0, 0.02),
-        foot: FootContact::Flat,
+        contact: ContactSet::BOTH_FLAT,
         knee: Knee::Locked,
         step: 3,
         toe_y: 1.25,
+        heel_y: 1.05,
         last_event_time: 0.5,
         failure: Some(Failure::Slip),
         step_size: 2.5e-4,
@@ -96,9 +99,11 @@ fn changed_record() -> PlantRecord {
         g0: 9.7,
         mu: p.mu + 0.1,
         fall_height: p.fall_height + 0.1,
+        landing_tol: p.landing_tol + 1e-4,
         tol: 1e-8,
         q0: plus(q0, 0.03),
         qd0: plus(qd0, 0.04),
+        contact0: [3, 3],
         tau: [1.0; 6],
         d: [-1.0; 6],
         sim: Some(sim),
@@ -136,19 +141,22 @@ fn serialised_state_refuses_bad_codes_and_non_finite_values() {
         w.into_bytes()
     };
     let good = bytes(&changed_record());
-    // the sim's foot code follows 4 arrays, 7 reals, 4 arrays, the flag, t, q and qd
-    let foot = 4 * 52 + 7 * 8 + 4 * 52 + 1 + 8 + 2 * 52;
-    assert_eq!(good[foot], FootContact::Flat.code());
-    let mut bad = good.clone();
-    bad[foot] = 9;
-    assert_eq!(
-        PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(),
-        SerialError::Invalid("foot contact code".into())
-    );
+    // the sim's contact code follows 4 arrays, 8 reals, 2 arrays, the 2 initial contact codes, 2
+    // arrays, the flag, t, q and qd
+    let foot = 4 * 52 + 8 * 8 + 2 * 52 + 8 + 2 * 52 + 1 + 8 + 2 * 52;
+    assert_eq!(good[foot], ContactSet::BOTH_FLAT.0);
+    for code in [0u8, 16] {
+        let mut bad = good.clone();
+        bad[foot] = code;
+        assert_eq!(
+            PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(),
+            SerialError::Invalid(format!("contact set code {code}"))
+        );
+    }
     let mut bad = good.clone();
     bad[foot + 1] = 9;
     assert_eq!(PlantFmu::deserialize(&mut Reader::new(&bad)).unwrap_err(), SerialError::Invalid("knee code".into()));
-    let failure = foot + 2 + 4 + 16;
+    let failure = foot + 2 + 4 + 24;
     let mut bad = good.clone();
     bad[failure..failure + 4].copy_from_slice(&99i32.to_le_bytes());
     assert_eq!(

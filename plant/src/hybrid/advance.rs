@@ -5,11 +5,9 @@ use std::sync::Arc;
 use crate::dynamics::Model;
 use crate::integrate::{dp_step, find_root, DenseStep, Dopri5, Method, StepError};
 
+use super::domain::{derivative, ModeAccel};
 use super::guards::{zero_bands, Guard, GuardState, GUARDS, GUARD_COUNT};
-use super::ode::{
-    derivative_from_accel, join, mode_constraints, split, state_derivative, state_derivative_recorded, Input,
-    StateVector,
-};
+use super::ode::{join, mode_derivative, mode_derivative_recorded, split, Input, StateVector};
 use super::{Biped, EventKind, Failure};
 
 /// How [`Biped::advance`] ended, when it did not end in a failure.
@@ -177,23 +175,23 @@ impl Biped {
         let mut last_event_t = f64::NAN;
         let mut st = DenseStep::default();
         'segment: while self.state.t < t_end {
-            let cons = mode_constraints(self.state.foot, self.state.knee);
+            let mode = self.mode();
             let mut t = self.state.t;
             let mut y = join(&self.state.q, &self.state.qd);
             let mut k1 = [0.0; 12];
             let (g0, acc0) = g_start;
-            derivative_from_accel(&acc0, &self.state.qd, cons, &mut k1);
-            if !acc0.ok || !k1.iter().all(|v| v.is_finite()) {
+            derivative(&acc0, &self.state.qd, mode, &mut k1);
+            if !acc0.ok() || !k1.iter().all(|v| v.is_finite()) {
                 return Ok(self.stuck(StuckReason::NonFiniteDynamics)); // keep the state
             }
             if !(self.h > 0.0 && self.h.is_finite()) {
                 let mut f =
-                    |tt: f64, yy: &StateVector, dy: &mut StateVector| state_derivative(model, cons, input, tt, yy, dy);
+                    |tt: f64, yy: &StateVector, dy: &mut StateVector| mode_derivative(model, mode, input, tt, yy, dy);
                 self.h = dp.initial_step(&mut f, t, &y, &k1);
             }
             // guard states at the segment start
             let mut gs = [GuardState::Inactive; GUARD_COUNT];
-            for &g in GUARDS.iter() {
+            for g in GUARDS.iter().map(|s| s.guard) {
                 if self.guard_active(g) {
                     let v = g0[g as usize];
                     gs[g as usize] = if v > bands[g as usize] {
@@ -209,7 +207,7 @@ impl Biped {
                 let h_next = {
                     let stage = &mut self.stage;
                     let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| {
-                        state_derivative_recorded(model, cons, input, tt, yy, dy, stage)
+                        mode_derivative_recorded(model, mode, input, tt, yy, dy, stage)
                     };
                     match dp.step(&mut f, t, &y, &k1, self.h, t_end - t, &mut st) {
                         Ok(h_next) => h_next,
@@ -234,12 +232,12 @@ impl Biped {
                         let ys = st.eval(ts);
                         let gv = match &self.stage {
                             Some(l) if js == ns && l.t == ts && l.y == ys => {
-                                let (q, _) = split(&ys);
-                                self.guard_values_from_accel(model, &q, &l.acc)
+                                let (q, qd) = split(&ys);
+                                self.guard_values_from_accel(model, &q, &qd, &ModeAccel::Single(l.acc))
                             }
                             _ => self.guard_values(model, input, ts, &ys),
                         };
-                        for &g in GUARDS.iter() {
+                        for g in GUARDS.iter().map(|s| s.guard) {
                             let k = g as usize;
                             let v = gv[k];
                             let eps = bands[k];
@@ -280,7 +278,7 @@ impl Biped {
                     if fired.is_some() && st.method == Method::Rk4 {
                         let stage = &mut self.stage;
                         let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| {
-                            state_derivative_recorded(model, cons, input, tt, yy, dy, stage)
+                            mode_derivative_recorded(model, mode, input, tt, yy, dy, stage)
                         };
                         let mut redo = DenseStep::default();
                         dp_step(&mut f, st.t0, &st.y0, &k1, st.h, &mut redo);
@@ -296,7 +294,7 @@ impl Biped {
                     // exact event state: a final short step from the step start to the event time
                     let ye = if te > st.t0 {
                         let mut f = |tt: f64, yy: &StateVector, dy: &mut StateVector| {
-                            state_derivative(model, cons, input, tt, yy, dy)
+                            mode_derivative(model, mode, input, tt, yy, dy)
                         };
                         let mut short = DenseStep::default();
                         dp_step(&mut f, st.t0, &st.y0, &k1, te - st.t0, &mut short);

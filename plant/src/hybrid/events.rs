@@ -1,18 +1,20 @@
-//! Applying events: failures, foot rotation, heel, knee and ground impacts, events due at entry.
-//!
-//! The ground impact relabels the legs (a new step); a mode entry first applies the events whose
-//! guards are already violated there.
+//! Applying events: the dispatch by the guard list's triggers, failures, events due at a mode
+//! entry, and the impacts of the paper's single-support sets (foot rotation, heel strike, knee
+//! strike), kept as they were. Contacts with several points (lift-off, touchdown, the legs' swap)
+//! are in `contacts`.
 
 use std::f64::consts::PI;
 
 use crate::contact::reaction_force;
-use crate::dynamics::{Accel, Constraints, Model};
+use crate::dynamics::{Constraints, Model};
 use crate::impact;
-use crate::kinematics::{self, abs_angles, BodyPoint};
+use crate::kinematics::BodyPoint;
+use crate::multicontact::{ContactPoint, ContactSet};
 
-use super::guards::{is_geometric, zero_band, Guard, ENTRY_PRIORITY, GUARD_COUNT};
+use super::domain::ModeAccel;
+use super::guards::{zero_band, Guard, Trigger, ENTRY_PRIORITY, GUARD_COUNT};
 use super::ode::{join, Input};
-use super::{Biped, Event, EventKind, Failure, FootContact, Knee, FLAT_EPS, INIT_GEO_TOL};
+use super::{Biped, Event, EventKind, Failure, Knee, FLAT_EPS, INIT_GEO_TOL};
 
 impl Biped {
     /// Logs an event at the current time.
@@ -34,10 +36,13 @@ impl Biped {
         &mut self,
         model: &Model,
         input: &mut Input<'_>,
-    ) -> Result<([f64; GUARD_COUNT], Accel), Failure> {
+    ) -> Result<([f64; GUARD_COUNT], ModeAccel), Failure> {
         // a heel on the ground (toe phase, q1 = pi, not lifting) that the free dynamics would push
         // into the ground is an active heel contact
-        if self.state.foot == FootContact::Toe && (self.state.q[0] - PI).abs() <= FLAT_EPS && self.state.qd[0] >= 0.0 {
+        if self.state.contact == ContactSet::STANCE_TOE
+            && (self.state.q[0] - PI).abs() <= FLAT_EPS
+            && self.state.qd[0] >= 0.0
+        {
             let (tau, d) = self.inputs_now(input);
             let held = model.accel(
                 &self.state.q,
@@ -48,7 +53,7 @@ impl Biped {
             );
             // clearly pressed (the holding moment is below the zero band); inside the band the
             // pending heel-contact guard decides from the motion
-            if self.state.qd[0] > 0.0 || held.lambda_foot < -zero_band(model, Guard::FootRotation) {
+            if self.state.qd[0] > 0.0 || held.lambda_foot < -zero_band(model, Guard::LiftStanceHeel) {
                 self.state.last_event_time = self.state.t;
                 self.heel_contact(model, input)?;
             }
@@ -56,12 +61,23 @@ impl Biped {
         for _ in 0..16 {
             let y = join(&self.state.q, &self.state.qd);
             let (gv, acc) = self.guard_values_and_accel(model, input, self.state.t, &y);
-            let mut hit = None;
-            for &g in ENTRY_PRIORITY.iter() {
-                let thr = if is_geometric(g) { INIT_GEO_TOL } else { zero_band(model, g) };
-                if self.guard_active(g) && gv[g as usize] < -thr {
-                    hit = Some(g);
-                    break;
+            let violated = |g: Guard| {
+                let thr = if g.is_geometric() { INIT_GEO_TOL } else { zero_band(model, g) };
+                self.guard_active(g) && gv[g as usize] < -thr
+            };
+            let mut hit = ENTRY_PRIORITY.iter().copied().find(|&g| violated(g));
+            if let Some(g) = hit {
+                if matches!(g.spec().trigger, Trigger::LiftOff(_)) {
+                    // several points pulled: the most pulled one leaves first (relative to its band)
+                    hit = ENTRY_PRIORITY
+                        .iter()
+                        .copied()
+                        .filter(|&h| matches!(h.spec().trigger, Trigger::LiftOff(_)) && violated(h))
+                        .min_by(|&a, &b| {
+                            let ra = gv[a as usize] / zero_band(model, a);
+                            let rb = gv[b as usize] / zero_band(model, b);
+                            ra.total_cmp(&rb)
+                        });
                 }
             }
             match hit {
@@ -79,27 +95,39 @@ impl Biped {
         (tau, d)
     }
 
-    /// Applies the event of guard `g` at the current state.
+    /// Applies the event of guard `g` at the current state (what its entry in the guard list
+    /// triggers; in the paper's single-support sets the foot rotation, the heel strike and the knee
+    /// strike keep their handlers).
     pub(super) fn apply_event(&mut self, model: &Model, input: &mut Input<'_>, g: Guard) -> Result<(), Failure> {
-        let t = self.state.t;
-        self.state.last_event_time = t;
-        let p = model.params.clone();
-        match g {
-            Guard::Hip => {
-                let z = self.point_position(BodyPoint::Hip)[1];
-                self.fail(Failure::Fall, format!("hip height {z:.4} m below fall_height {}", p.fall_height))
-            }
-            Guard::TorsoTop => self.fail(Failure::Fall, "torso top reached the ground".into()),
-            Guard::SwingKnee => self.fail(Failure::Fall, "swing knee reached the ground".into()),
-            Guard::LiftOff => self.fail(Failure::LiftOff, "normal force reached 0".into()),
-            Guard::Slip => {
+        self.state.last_event_time = self.state.t;
+        let set = self.state.contact;
+        let single = self.mode().single_support().is_some();
+        match g.spec().trigger {
+            Trigger::Failure(Failure::Slip) => {
                 let (tau, d) = self.inputs_now(input);
-                let r = self.ground_reaction(&tau, &d);
-                self.fail(Failure::Slip, format!("|F_t| = {:.3} N > mu F_n = {:.3} N", r.f_t.abs(), p.mu * r.f_n))
+                let f = self.contact_forces(&tau, &d);
+                let foot = if g == Guard::SlipOther { 1 } else { 0 };
+                let [t, n] = f.foot[foot];
+                let which = if foot == 0 { "stance" } else { "other" };
+                self.fail(
+                    Failure::Slip,
+                    format!("{which} foot: |F_t| = {:.3} N > mu F_n = {:.3} N", t.abs(), model.params.mu * n),
+                )
             }
-            Guard::HeelRotation => self.fail(Failure::HeelRotation, "FRI behind the heel".into()),
-            Guard::FootRotation => {
-                self.state.foot = FootContact::Toe;
+            Trigger::Failure(f) => {
+                let what = match g {
+                    Guard::Hip => format!(
+                        "hip height {:.4} m below fall_height {}",
+                        self.point_position(BodyPoint::Hip)[1],
+                        model.params.fall_height
+                    ),
+                    Guard::TorsoTop => "torso top reached the ground".into(),
+                    _ => "other knee reached the ground".into(),
+                };
+                self.fail(f, what)
+            }
+            Trigger::LiftOff(ContactPoint::StanceHeel) if set == ContactSet::STANCE_FLAT => {
+                self.state.contact = ContactSet::STANCE_TOE;
                 self.zeno_hold = false;
                 self.note_foot_event();
                 self.log(
@@ -108,35 +136,19 @@ impl Biped {
                 );
                 Ok(())
             }
-            Guard::HeelContact => self.heel_contact(model, input),
-            Guard::KneeStrike => self.knee_strike(model, input),
-            Guard::SwingHeel | Guard::SwingToe => {
-                let which = if g == Guard::SwingHeel { "heel" } else { "toe" };
-                if self.state.knee == Knee::Free {
-                    return self.fail(Failure::Scuff, format!("swing {which} touched the ground with the knee free"));
-                }
-                let toe = kinematics::position(&p, &self.state.q, BodyPoint::SwingToe);
-                if toe[0] <= 0.0 {
-                    return self.fail(
-                        Failure::Scuff,
-                        format!("swing {which} touched the ground behind the stance toe (y = {:.4} m)", toe[0]),
-                    );
-                }
-                let th6 = abs_angles(&self.state.q)[5];
-                if impact::wrap_pi(th6) > 0.0 {
-                    return self.fail(
-                        Failure::HeelFirstContact,
-                        format!("swing foot angle theta6 = {:.4} rad > 0", impact::wrap_pi(th6)),
-                    );
-                }
-                self.ground_collision(model, input)
+            Trigger::LiftOff(p) => self.lift_off(model, input, p),
+            Trigger::Touchdown(ContactPoint::StanceHeel) if set == ContactSet::STANCE_TOE => {
+                self.heel_contact(model, input)
             }
+            Trigger::Touchdown(p) => self.touchdown(model, input, p),
+            Trigger::KneeStrike if single => self.knee_strike(model, input),
+            Trigger::KneeStrike => self.knee_strike_multi(model, input),
         }
     }
 
     /// Records a foot event (rotation or heel strike) for the Zeno guard: the foot events of the
     /// last millisecond.
-    fn note_foot_event(&mut self) {
+    pub(super) fn note_foot_event(&mut self) {
         let t = self.state.t;
         self.foot_events.retain(|&te| t - te < 1e-3);
         self.foot_events.push(t);
@@ -166,7 +178,7 @@ impl Biped {
         );
         let f = reaction_force(model, &a);
         let lam = a.lambda_foot;
-        let eps = zero_band(model, Guard::FootRotation);
+        let eps = zero_band(model, Guard::LiftStanceHeel);
         let zeno = self.foot_events.len() > 50;
         if zeno && !self.zeno_hold {
             self.zeno_hold = true;
@@ -178,17 +190,19 @@ impl Biped {
             lam / f[1]
         );
         if lam < -foot_length(model) * f[1] - eps {
-            self.log(EventKind::HeelContact, msg);
-            return self.fail(Failure::HeelRotation, "FRI behind the heel right after heel strike".into());
+            // the toe's force is negative: it leaves the ground at the entry of the flat mode
+            self.state.contact = ContactSet::STANCE_FLAT;
+            self.log(EventKind::HeelContact, format!("{msg}; FRI behind the heel: the toe lifts"));
+            return Ok(());
         }
         if lam > eps && !self.zeno_hold {
-            self.state.foot = FootContact::Toe;
+            self.state.contact = ContactSet::STANCE_TOE;
             self.log(
                 EventKind::HeelContact,
                 format!("{msg}; FRI ahead of the toe: stays in toe rotation with qd1 = 0"),
             );
         } else {
-            self.state.foot = FootContact::Flat;
+            self.state.contact = ContactSet::STANCE_FLAT;
             let z = if self.zeno_hold { " (Zeno guard: held flat)" } else { "" };
             self.log(EventKind::HeelContact, format!("{msg}; foot flat{z}"));
         }
@@ -201,7 +215,7 @@ impl Biped {
         let s = &mut self.state;
         s.q[4] = 0.0;
         let qd5 = s.qd[4];
-        let flat = s.foot == FootContact::Flat;
+        let flat = s.contact == ContactSet::STANCE_FLAT;
         let mut pr = match impact::knee_strike(model, &s.q, &s.qd, flat) {
             Some(p) => p,
             None => return self.fail(Failure::ImpactInfeasible, "singular knee-strike impact".into()),
@@ -215,7 +229,7 @@ impl Biped {
                     Some(p) => p,
                     None => return self.fail(Failure::ImpactInfeasible, "singular knee-strike impact".into()),
                 };
-                self.state.foot = FootContact::Toe;
+                self.state.contact = ContactSet::STANCE_TOE;
                 note = "; the impulse lifts the heel: toe rotation".into();
             } else if pr.impulse[0] < -l1 * pr.ground[1] {
                 note = "; impulse moment behind the heel (logged only)".into();
@@ -228,63 +242,6 @@ impl Biped {
             EventKind::KneeStrike,
             format!("knee strike (qd5- = {qd5:.4} rad/s, lock impulse {:.4e} N m s, stance normal impulse {:.4e} N s){note}", pr.impulse[4], pr.ground[1]),
         );
-        Ok(())
-    }
-
-    /// Ground collision of the swing foot: feasibility checks, the impact, the relabelling of the
-    /// legs (a new step), and the new stance foot's and knee's modes.
-    fn ground_collision(&mut self, model: &Model, input: &mut Input<'_>) -> Result<(), Failure> {
-        let p = &model.params;
-        let (q, qd) = (self.state.q, self.state.qd);
-        let col = match impact::ground_collision(model, &q, &qd) {
-            Some(c) => c,
-            None => return self.fail(Failure::ImpactInfeasible, "singular ground-collision impact".into()),
-        };
-        let w = model.mtot * p.g0;
-        if col.impulse[1] < -1e-12 * w {
-            return self.fail(Failure::ImpactInfeasible, format!("negative normal impulse {:.4e} N s", col.impulse[1]));
-        }
-        if col.old_toe_vz < -1e-9 {
-            return self.fail(
-                Failure::ImpactInfeasible,
-                format!("old stance toe pushed into the ground (vz = {:.3e} m/s)", col.old_toe_vz),
-            );
-        }
-        let heel_z = kinematics::position(p, &q, BodyPoint::StanceHeel)[1];
-        if heel_z < 1e-9 && col.old_heel_vz < -1e-9 {
-            return self.fail(
-                Failure::ImpactInfeasible,
-                format!("old stance heel pushed into the ground (vz = {:.3e} m/s)", col.old_heel_vz),
-            );
-        }
-        let toe = kinematics::position(p, &q, BodyPoint::SwingToe);
-        let e_before = model.energy(&q, &qd);
-        let qdp = [col.xd[2], col.xd[3], col.xd[4], col.xd[5], col.xd[6], col.xd[7]];
-        let (nq, mut nqd) = impact::relabel(&q, &qdp);
-        // the swing foot's angular velocity is constrained to zero by the impact: make it exact
-        nqd[0] = 0.0;
-        self.state.q = nq;
-        self.state.qd = nqd;
-        self.state.toe_y += toe[0];
-        self.state.step += 1;
-        self.state.knee = Knee::Free;
-        self.state.foot = FootContact::Toe;
-        self.h = 0.0;
-        self.foot_events.clear();
-        self.zeno_hold = false;
-        let (tau, d) = self.inputs_now(input);
-        if (self.state.q[0] - PI).abs() <= FLAT_EPS {
-            self.state.foot = self.derive_foot(model, &tau, &d);
-        }
-        self.state.knee = self.derive_knee(model, &tau, &d);
-        let e_after = model.energy(&self.state.q, &self.state.qd);
-        let msg = format!(
-            "step {} ground collision: step length {:.4} m, impulse (F_t {:.3}, F_n {:.3}) N s, heel/toe normal {:.3}/{:.3} N s, \
-             kinetic energy {:.4} -> {:.4} J, energy {:.4} -> {:.4} J (relabelled), new foot {:?}, knee {:?}",
-            self.state.step, toe[0], col.impulse[0], col.impulse[1], col.heel_normal, col.toe_normal, col.kinetic_before, col.kinetic_after,
-            e_before, e_after, self.state.foot, self.state.knee
-        );
-        self.log(EventKind::GroundCollision, msg);
         Ok(())
     }
 }

@@ -6,6 +6,7 @@ use crate::dynamics::{Accel, Constraints, Model, StateTerms};
 use crate::integrate::StepError;
 use crate::params::Params;
 
+use super::domain::{derivative, mode_accel_of, Mode};
 use super::{FootContact, Knee};
 
 /// The state vector `y = [q; qd]`.
@@ -50,7 +51,7 @@ pub fn mode_accel(
     model.accel(q, qd, tau, d, mode_constraints(foot, knee))
 }
 
-/// The right-hand side `dy = f(t, y)` of a continuous mode.
+/// The right-hand side `dy = f(t, y)` of a single-support mode.
 #[inline]
 pub(super) fn state_derivative(
     model: &Model,
@@ -64,6 +65,48 @@ pub(super) fn state_derivative(
     let (tau, d) = input(t, &q, &qd);
     let a = model.accel(&q, &qd, &tau, &d, cons);
     derivative_from_accel(&a, &qd, cons, dy);
+}
+
+/// The right-hand side `dy = f(t, y)` of any continuous mode.
+#[inline]
+pub(super) fn mode_derivative(
+    model: &Model,
+    mode: Mode,
+    input: &mut Input<'_>,
+    t: f64,
+    y: &StateVector,
+    dy: &mut StateVector,
+) {
+    match mode.single_support() {
+        Some(cons) => state_derivative(model, cons, input, t, y, dy),
+        None => {
+            let (q, qd) = split(y);
+            let (tau, d) = input(t, &q, &qd);
+            let a = mode_accel_of(model, mode, &q, &qd, &tau, &d);
+            derivative(&a, &qd, mode, dy);
+        }
+    }
+}
+
+/// [`mode_derivative`] that records single-support evaluations in `stage` (multi-contact modes
+/// keep no stage).
+#[inline]
+pub(super) fn mode_derivative_recorded(
+    model: &Model,
+    mode: Mode,
+    input: &mut Input<'_>,
+    t: f64,
+    y: &StateVector,
+    dy: &mut StateVector,
+    stage: &mut Option<Stage>,
+) {
+    match mode.single_support() {
+        Some(cons) => state_derivative_recorded(model, cons, input, t, y, dy, stage),
+        None => {
+            *stage = None;
+            mode_derivative(model, mode, input, t, y, dy)
+        }
+    }
 }
 
 /// A right-hand side evaluation kept with its input-independent terms: the FSAL stage at the

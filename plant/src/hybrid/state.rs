@@ -2,6 +2,8 @@
 //!
 //! The state record is plain data that the FMU serialises field by field.
 
+use crate::multicontact::ContactSet;
+
 /// How the stance foot touches the ground.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FootContact {
@@ -61,17 +63,22 @@ impl Knee {
 pub enum Failure {
     /// Hip below `fall_height`, or torso top or swing knee below the ground.
     Fall,
-    /// Swing foot on the ground with the knee free, or behind the stance toe.
+    /// The legs would have to swap roles with the other knee bent: the swing foot struck the ground
+    /// with its knee free and the stance foot left it, or the stance foot lifted off in double support
+    /// with the other knee bent (the model's stance leg is rigid). A touchdown with the knee bent that
+    /// keeps the stance foot on the ground is a double support, not a scuff.
     Scuff,
     /// Normal ground force at the stance foot reached zero.
     LiftOff,
     /// Tangential ground force exceeded `mu` times the normal force.
     Slip,
-    /// The FRI passed behind the stance heel.
+    /// Retired (code kept): the FRI behind the stance heel; now the flat foot's toe lifts and the
+    /// foot rotates about its heel.
     HeelRotation,
-    /// Heel-first ground contact of the swing foot (not modelled).
+    /// Retired (code kept): a heel-first landing; now a heel touchdown.
     HeelFirstContact,
-    /// Negative normal impulse, or the rear foot pulled into the ground, at an impact.
+    /// No post-impact contact set has compressive impulses and separating released points (a
+    /// sticking impact that would pull a point: this rigid, no-slip model has no sliding impact).
     ImpactInfeasible,
 }
 
@@ -106,13 +113,13 @@ impl Failure {
     pub fn describe(self) -> &'static str {
         match self {
             Failure::Fall => "fall: hip below fall_height, or torso top or swing knee below the ground",
-            Failure::Scuff => "scuff: swing foot touched the ground with the knee free, or behind the stance toe",
-            Failure::LiftOff => "lift-off: normal ground force at the stance foot reached zero",
+            Failure::Scuff => "scuff: the legs would swap roles with the other knee bent (the stance leg is rigid)",
+            Failure::LiftOff => "lift-off: the last point on the ground lost its normal force (the robot leaves the ground)",
             Failure::Slip => "slip: tangential ground force exceeded mu times the normal force",
-            Failure::HeelRotation => "heel rotation: the FRI passed behind the stance heel",
-            Failure::HeelFirstContact => "heel-first ground contact of the swing foot (not modelled)",
+            Failure::HeelRotation => "heel rotation (retired code): the FRI passed behind the stance heel",
+            Failure::HeelFirstContact => "heel-first contact (retired code)",
             Failure::ImpactInfeasible => {
-                "infeasible impact: negative normal impulse or the rear foot pulled into the ground"
+                "infeasible impact: no contact set after the impact has compressive impulses and separating released points"
             }
         }
     }
@@ -127,18 +134,34 @@ pub struct HybridState {
     pub q: [f64; 6],
     /// Joint rates, rad/s.
     pub qd: [f64; 6],
-    /// Stance foot contact of the current mode.
-    pub foot: FootContact,
+    /// The points on the ground (the stance foot's code in the low two bits, the other foot's in the
+    /// high two: [`ContactSet`]).
+    pub contact: ContactSet,
     /// Swing knee of the current mode.
     pub knee: Knee,
     /// Ground collisions so far.
     pub step: u32,
-    /// World position of the stance toe along the slope, m.
+    /// World position of the stance toe along the slope, m, while the stance toe is on the ground.
     pub toe_y: f64,
+    /// World position of the stance heel along the slope, m, while the stance foot stands on its heel
+    /// alone (the heel is then the chain's pivot and the toe moves; unused otherwise).
+    pub heel_y: f64,
     /// Time of the last event (discrete transition or failure), s.
     pub last_event_time: f64,
     /// The failure that ended the walk, if any.
     pub failure: Option<Failure>,
+}
+
+impl HybridState {
+    /// The stance foot's contact in the single-support terms: `Flat` with heel and toe on the
+    /// ground, else `Toe` (on its toe, or on its heel alone: see `contact`).
+    pub fn foot(&self) -> FootContact {
+        if self.contact.stance_code() == 3 {
+            FootContact::Flat
+        } else {
+            FootContact::Toe
+        }
+    }
 }
 
 /// The kinds of event (discrete transition) of the automaton.
@@ -150,8 +173,19 @@ pub enum EventKind {
     HeelContact,
     /// The swing knee reached full extension and locked (inelastic knee strike).
     KneeStrike,
-    /// The swing foot reached the ground: impact and relabelling of the legs (a new step).
+    /// The swing foot reached the ground and the rear foot left it at the impact: relabelling of the
+    /// legs (a new step), the paper's collision.
     GroundCollision,
+    /// A point struck the ground and the legs kept their roles: the other foot landing into double
+    /// support, or a foot slap (the free point of a rotating foot reaching the ground) in double
+    /// support or on a foot standing on its heel.
+    Touchdown,
+    /// A point left the ground with no velocity jump (its normal force reached zero): the flat stance
+    /// foot's toe (rotation about the heel), a point of the other foot in double support.
+    LiftOff,
+    /// The stance foot left the ground in double support: the legs swap roles by the relabelling
+    /// (eq. 13-14) with no impact (a new step).
+    LegSwap,
     /// A failure ended the walk.
     Failure(Failure),
 }

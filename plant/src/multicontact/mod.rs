@@ -29,4 +29,4 @@ pub use domain::{
 };
 pub use guards::{guard_values, GuardKind};
 pub use impact::{impact, select_impact, Candidate, ImpactResult, Selection};
-pub use points::{floating, point_kin, PointKin, NX};
+pub use points::{angles, floating, point_kin, PointKin, NX};

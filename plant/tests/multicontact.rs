@@ -14,7 +14,7 @@ use common::*;
 use nalgebra::DMatrix;
 use plant::contact::ground_reaction;
 use plant::dynamics::{Constraints, Model};
-use plant::hybrid::{Biped, FootContact};
+use plant::hybrid::{Biped, FootContact, Guard, HybridState, Knee};
 use plant::impact::ground_collision;
 use plant::multicontact::domain::{constraint_rows, Row};
 use plant::multicontact::points::{angles, floating};
@@ -689,7 +689,9 @@ fn floating_base_domains_balance_power() {
 }
 
 #[test]
-fn guards_reproduce_todays_single_support_guards() {
+fn single_support_guards_are_the_multi_contact_forces() {
+    // the automaton's guards in the paper's sets (minimal-coordinate multipliers) against the forces
+    // of the multi-contact dynamics that every other set uses
     let p = Params::default();
     let m = Model::new(&p);
     let mut rng = Rng::new(13);
@@ -703,36 +705,44 @@ fn guards_reproduce_todays_single_support_guards() {
                 qd[0] = 0.0;
             }
             let set = if flat { ContactSet::STANCE_FLAT } else { ContactSet::STANCE_TOE };
+            let state = HybridState {
+                t: 0.0,
+                q,
+                qd,
+                contact: set,
+                knee: Knee::Free,
+                step: 0,
+                toe_y: 0.0,
+                heel_y: 0.0,
+                last_event_time: 0.0,
+                failure: None,
+            };
+            let b = Biped::restore(p.clone(), 1e-9, state, 0.0);
+            let g = b.guard_values_for(&tau, &d);
             let (x, xd) = floating(&q, &qd);
             let r = dynamics(&m, set, &x, &xd, &tau, &d, false).unwrap();
-            let g = guard_values(&m, set, &x, &xd, &r, p.mu);
-            let a = m.accel(&q, &qd, &tau, &d, Constraints { foot: flat, knee: false });
-            let f = plant::contact::reaction_force(&m, &a);
             let w = m.mtot * p.g0;
-            let get = |k: GuardKind| g.iter().find(|(kk, _)| *kk == k).map(|(_, v)| *v).unwrap();
             let close = |a: f64, b: f64, s: f64| assert!((a - b).abs() < 1e-9 * s, "{a} vs {b}");
+            let n = |cp: ContactPoint| r.forces.point[cp as usize][1];
             if flat {
-                // foot rotation (-lambda1) and heel rotation (lambda1 + l F_n) of hybrid::guards
-                close(p.l[0] * get(GuardKind::LiftOff(ContactPoint::StanceHeel)), -a.lambda_foot, w * p.l[0]);
-                close(
-                    p.l[0] * get(GuardKind::LiftOff(ContactPoint::StanceToe)),
-                    a.lambda_foot + p.l[0] * f[1],
-                    w * p.l[0],
-                );
-                assert_eq!(GuardKind::LiftOff(ContactPoint::StanceHeel).set_after(set), Some(ContactSet::STANCE_TOE));
+                close(g[Guard::LiftStanceHeel as usize], p.l[0] * n(ContactPoint::StanceHeel), w * p.l[0]);
+                assert_eq!(g[Guard::TouchStanceHeel as usize], f64::INFINITY);
             } else {
-                close(get(GuardKind::LiftOff(ContactPoint::StanceToe)), f[1], w);
-                // heel contact: today's guard is pi - q1, here the heel's height l1 sin(q1)
-                close(get(GuardKind::Touchdown(ContactPoint::StanceHeel)), p.l[0] * q[0].sin(), 1.0);
+                assert_eq!(g[Guard::LiftStanceHeel as usize], f64::INFINITY);
+                assert_eq!(g[Guard::TouchStanceHeel as usize], PI - q[0]);
             }
-            close(get(GuardKind::Slip { other: false }), p.mu * f[1] - f[0].abs(), w);
-            for (cp, bp) in [
-                (ContactPoint::OtherHeel, plant::kinematics::BodyPoint::SwingHeel),
-                (ContactPoint::OtherToe, plant::kinematics::BodyPoint::SwingToe),
+            close(g[Guard::LiftStanceToe as usize], p.l[0] * n(ContactPoint::StanceToe), w * p.l[0]);
+            let [ft, fnn] = r.forces.foot[0];
+            close(g[Guard::SlipStance as usize], p.mu * fnn - ft.abs(), w);
+            for (guard, bp) in [
+                (Guard::TouchOtherHeel, plant::kinematics::BodyPoint::SwingHeel),
+                (Guard::TouchOtherToe, plant::kinematics::BodyPoint::SwingToe),
             ] {
-                close(get(GuardKind::Touchdown(cp)), plant::kinematics::position(&p, &q, bp)[1], 1.0);
+                assert_eq!(g[guard as usize], plant::kinematics::position(&p, &q, bp)[1]);
             }
-            assert!(g.iter().all(|(k, _)| *k != GuardKind::Slip { other: true }));
+            for guard in [Guard::LiftOtherHeel, Guard::LiftOtherToe, Guard::SlipOther, Guard::TouchStanceToe] {
+                assert_eq!(g[guard as usize], f64::INFINITY);
+            }
         }
     }
 }

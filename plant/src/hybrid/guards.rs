@@ -252,6 +252,20 @@ impl Biped {
         Mode { set: self.state.contact, knee: self.state.knee }
     }
 
+    /// Every guard's value at the current state for the inputs `(tau, d)`, indexed by [`Guard`]
+    /// (`+inf` for the guards the current mode does not watch): what the event location sees, e.g.
+    /// as event indicators.
+    pub fn guard_values_for(&self, tau: &[f64; 6], d: &[f64; 6]) -> [f64; GUARD_COUNT] {
+        let model = self.model();
+        let s = &self.state;
+        let a = mode_accel_of(&model, self.mode(), &s.q, &s.qd, tau, d);
+        let mut g = self.guard_values_from_accel(&model, &s.q, &s.qd, &a);
+        for spec in GUARDS.iter().filter(|spec| !spec.guard.active(self.mode())) {
+            g[spec.guard as usize] = f64::INFINITY;
+        }
+        g
+    }
+
     /// Whether the current mode watches guard `g`.
     pub(super) fn guard_active(&self, g: Guard) -> bool {
         g.active(self.mode())

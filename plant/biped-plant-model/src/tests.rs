@@ -242,8 +242,6 @@ fn non_finite_inputs_are_an_error_and_keep_the_state() {
 /// centre of pressure, the other foot in the air.
 #[test]
 fn contact_outputs_describe_the_stance_foot_and_the_other_in_the_air() {
-    let real = |m: &PlantFmu, n: &str| m.get_real(table().vr(n));
-    let int = |m: &PlantFmu, n: &str| m.get_integer(table().vr(n));
     // the walking gait starts on the stance toe
     let mut m = PlantFmu::default();
     started(&mut m);
@@ -272,4 +270,63 @@ fn contact_outputs_describe_the_stance_foot_and_the_other_in_the_air() {
     // before the initialisation they are 0
     let m = PlantFmu::default();
     assert_eq!((int(&m, "contact[1]"), real(&m, "fn[1]"), real(&m, "cop[1]")), (0, 0.0, 0.0));
+}
+
+#[test]
+fn bad_initial_contact_is_refused_naming_the_foot_and_the_distance() {
+    let set_q0 = |m: &mut PlantFmu, q0: [f64; 6]| {
+        for (i, &q) in q0.iter().enumerate() {
+            m.set_real(table().vr(&format!("q0[{}]", i + 1)), q);
+            m.set_real(table().vr(&format!("qd0[{}]", i + 1)), 0.0);
+        }
+    };
+    let pi = std::f64::consts::PI;
+    // the section 4.2 pose with the printed q4 = -3.68: the other heel 0.68 mm below the ground
+    let mut m = PlantFmu::default();
+    set_q0(&mut m, [pi, -1.3, -0.6, -3.68, 0.0, pi - 1.3]);
+    let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
+    assert_eq!(err.severity, fmi::model::Severity::Error);
+    assert!(err.message.contains("other (swing) foot's heel is 6.777"), "{}", err.message);
+    assert!(err.message.contains("m below the ground"), "{}", err.message);
+    // the exact pose stands on both feet
+    let exact = [pi, -1.3, -0.6, -2.0 * (pi - 1.3), 0.0, pi - 1.3];
+    let mut m = PlantFmu::default();
+    set_q0(&mut m, exact);
+    started(&mut m);
+    assert_eq!((int(&m, "contact[1]"), int(&m, "contact[2]"), int(&m, "phase")), (3, 3, 4));
+    // a contact set the state does not satisfy: the walking gait's swing foot is in the air
+    let mut m = PlantFmu::default();
+    m.set_integer(table().vr("contact0[1]"), 2);
+    m.set_integer(table().vr("contact0[2]"), 3);
+    let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
+    assert!(err.message.contains("contact0[2]"), "{}", err.message);
+    assert!(err.message.contains("other heel is in the contact set but"), "{}", err.message);
+    assert!(err.message.contains("m above the ground"), "{}", err.message);
+    // a moving contact point, and a half-given set
+    let mut m = PlantFmu::default();
+    set_q0(&mut m, exact);
+    m.set_real(table().vr("qd0[4]"), 0.5);
+    m.set_integer(table().vr("contact0[1]"), 3);
+    m.set_integer(table().vr("contact0[2]"), 3);
+    let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
+    assert!(err.message.contains("moves at"), "{}", err.message);
+    let mut m = PlantFmu::default();
+    m.set_integer(table().vr("contact0[1]"), 2);
+    let err = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err();
+    assert!(err.message.contains("leave both at -1"), "{}", err.message);
+    // a given set may leave out a point that is on the ground: the stance foot on its toe alone
+    let mut m = PlantFmu::default();
+    set_q0(&mut m, exact);
+    m.set_integer(table().vr("contact0[1]"), 2);
+    m.set_integer(table().vr("contact0[2]"), 3);
+    started(&mut m);
+    assert_eq!((int(&m, "contact[1]"), int(&m, "contact[2]")), (2, 3));
+}
+
+fn real(m: &PlantFmu, name: &str) -> f64 {
+    m.get_real(table().vr(name))
+}
+
+fn int(m: &PlantFmu, name: &str) -> i32 {
+    m.get_integer(table().vr(name))
 }

@@ -159,7 +159,8 @@ pub fn contact_forces(model: &Model, mode: Mode, a: &ModeAccel) -> ContactForces
                 let (sh, st) = if f[1] != 0.0 { (n_heel / f[1], n_toe / f[1]) } else { (0.5, 0.5) };
                 out.point[h] = [f[0] * sh, n_heel];
                 out.point[t] = [f[0] * st, n_toe];
-                out.cop[0] = if f[1] != 0.0 { l * n_toe / f[1] } else { f64::NAN };
+                // the FRI from the toe is lambda1 / N: the same value as the `fri` output
+                out.cop[0] = if f[1] != 0.0 { l + acc.lambda_foot / f[1] } else { f64::NAN };
             } else {
                 out.point[t] = [f[0], f[1]];
                 out.cop[0] = l;

@@ -23,6 +23,7 @@ pub mod guards;
 pub mod impact;
 mod kkt;
 pub mod points;
+pub mod statics;
 
 pub use domain::{
     contact_residual, dynamics, dynamics_q, floating_energy, ContactForces, ContactPoint, ContactSet, Dynamics,
@@ -30,3 +31,4 @@ pub use domain::{
 pub use guards::{guard_values, GuardKind};
 pub use impact::{impact, select_impact, Candidate, ImpactResult, Selection};
 pub use points::{floating, point_kin, PointKin, NX};
+pub use statics::{static_torques, StaticHold};

@@ -1,0 +1,311 @@
+//! The controller FMU's variable table: one row per variable, its value reference the row's index, and the range checks of its Integer variables.
+
+use super::{LAW_HYBRID, LAW_PD};
+use controller::hybrid::{HybridParams, ReferenceKind};
+use controller::params::ControllerParams;
+use fmi::model::{ModelError, ModelResult};
+use fmi::vars::{TableBuilder, Variable, VariableTable};
+use std::sync::OnceLock;
+
+/// What a value reference stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slot {
+    Q(usize),
+    Qd(usize),
+    Phase,
+    Step,
+    Tau(usize),
+    Mode,
+    ThetaTorso,
+    ThetaSwingFoot,
+    ETorso,
+    TauGc(usize),
+    Kp4,
+    Kd4,
+    Kp6,
+    Kd6,
+    Theta4d,
+    Theta6d,
+    Phi,
+    Phi0,
+    GravityCompensation,
+    Mass(usize),
+    Length(usize),
+    Com(usize),
+    Inertia(usize),
+    G0,
+    Law,
+    BasinC,
+    Reference,
+    Distance,
+    HinfPhases,
+}
+
+const BODY: [&str; 6] = ["stance foot", "stance leg", "torso", "swing thigh", "swing shank", "swing foot"];
+
+const COM_FROM: [&str; 6] = [
+    "from the stance toe (foot midpoint)",
+    "from the hip along the stance leg",
+    "from the hip along the torso",
+    "from the hip along the swing thigh",
+    "from the knee along the swing shank",
+    "from the swing heel (foot midpoint)",
+];
+
+const TAU: [&str; 6] = [
+    "Torque at the stance toe: always 0, the toe is never actuated",
+    "Torque at the stance ankle (q[2]): gravity compensation only",
+    "Torque between stance leg and torso (q[3]): the torso PD of eq 15 (the paper's tau4) plus gravity compensation",
+    "Torque between stance leg and swing thigh (q[4]): gravity compensation only",
+    "Torque at the swing knee (q[5]): gravity compensation only, 0 while the knee is locked (phase 3)",
+    "Torque at the swing ankle (q[6]): the swing-foot PD of eq 15 plus gravity compensation",
+];
+
+/// Extra unit of the derivative gains.
+pub(crate) const GAIN_D_UNIT: &str = "N.m.s/rad";
+
+/// The slot table. A value reference is the index into this list.
+pub fn slots() -> &'static [(Slot, Variable)] {
+    static TABLE: OnceLock<Vec<(Slot, Variable)>> = OnceLock::new();
+    TABLE.get_or_init(build_slots)
+}
+
+fn build_slots() -> Vec<(Slot, Variable)> {
+    let p = ControllerParams::default();
+    let mut t = TableBuilder::new();
+    for i in 0..6 {
+        let n = i + 1;
+        t.push(
+            Slot::Q(i),
+            Variable::real_input(
+                format!("q[{n}]"),
+                0.0,
+                Some("rad"),
+                format!("Plant coordinate q{n} (connect to the plant's output q[{n}])"),
+            ),
+        );
+    }
+    for i in 0..6 {
+        let n = i + 1;
+        t.push(
+            Slot::Qd(i),
+            Variable::real_input(
+                format!("qd[{n}]"),
+                0.0,
+                Some("rad/s"),
+                format!("Rate of q[{n}] (connect to the plant's output qd[{n}])"),
+            ),
+        );
+    }
+    t.push(
+        Slot::Phase,
+        Variable::integer_input(
+            "phase",
+            1,
+            "Plant sub-phase (connect to the plant's phase): 1 foot flat, 2 toe rotation, 3 knee locked; selects the gravity-compensated joints (other values are refused)",
+        ),
+    );
+    t.push(
+        Slot::Step,
+        Variable::integer_input("step", 0, "Plant step count (connect to the plant's step): the hybrid supervisor (law 2) recognises a new step by its change; not used by law 1"),
+    );
+    for (i, desc) in TAU.iter().enumerate() {
+        t.push(Slot::Tau(i), Variable::real_output(format!("tau[{}]", i + 1), Some("N.m"), *desc));
+    }
+    t.push(
+        Slot::Mode,
+        Variable::integer_output("mode", "Law acting now: 1 PD (eq 15) + gravity compensation (eq 18); 2 nonlinear H-infinity tracking (law 2, chosen by the supervisor)"),
+    );
+    t.push(
+        Slot::ThetaTorso,
+        Variable::real_output(
+            "theta_torso",
+            Some("rad"),
+            "Absolute torso angle q1+q2+q3 from +Y (the paper's theta4), wrapped to (-pi, pi]",
+        ),
+    );
+    t.push(
+        Slot::ThetaSwingFoot,
+        Variable::real_output("theta_swing_foot", Some("rad"), "Absolute swing-foot angle q1+q2+q4+q5+q6 (heel to toe) from +Y, wrapped to (-pi, pi]; 0 is parallel to the ground"),
+    );
+    t.push(
+        Slot::ETorso,
+        Variable::real_output(
+            "e_torso",
+            Some("rad"),
+            "Torso set-point error theta4d - theta_torso, wrapped to (-pi, pi]",
+        ),
+    );
+    for i in 0..6 {
+        let n = i + 1;
+        let toe = if i == 0 { "; always 0 (unactuated toe)" } else { "" };
+        let desc = format!("Gravity-compensation part of tau[{n}]: g(q; phi) - g(q; phi0) on the compensated joints (eq 18), 0 when phi = phi0 or gravity_compensation is false{toe}");
+        t.push(Slot::TauGc(i), Variable::real_output(format!("tau_gc[{n}]"), Some("N.m"), desc));
+    }
+    t.push(
+        Slot::Kp4,
+        Variable::real_parameter("Kp4", p.kp4, Some("N.m/rad"), "Torso PD proportional gain (eq 15; paper 150)")
+            .with_min(0.0),
+    );
+    t.push(
+        Slot::Kd4,
+        Variable::real_parameter("Kd4", p.kd4, Some(GAIN_D_UNIT), "Torso PD derivative gain (eq 15; paper 100)")
+            .with_min(0.0),
+    );
+    t.push(
+        Slot::Kp6,
+        Variable::real_parameter("Kp6", p.kp6, Some("N.m/rad"), "Swing-foot PD proportional gain (eq 15; paper 80)")
+            .with_min(0.0),
+    );
+    t.push(
+        Slot::Kd6,
+        Variable::real_parameter("Kd6", p.kd6, Some(GAIN_D_UNIT), "Swing-foot PD derivative gain (eq 15; paper 10)")
+            .with_min(0.0),
+    );
+    t.push(
+        Slot::Theta4d,
+        Variable::real_parameter(
+            "theta4d",
+            p.torso_setpoint,
+            Some("rad"),
+            "Torso set point: absolute torso angle q1+q2+q3 (1.75 rad walks with the reference gait; the paper's 80 deg = 1.3963 rad does not)",
+        ),
+    );
+    t.push(
+        Slot::Theta6d,
+        Variable::real_parameter(
+            "theta6d",
+            p.theta6_setpoint,
+            Some("rad"),
+            "Swing-foot set point: absolute swing-foot angle (0 = parallel to the ground)",
+        ),
+    );
+    t.push(
+        Slot::Phi,
+        Variable::real_parameter("phi", p.phi, Some("rad"), "Actual ground slope (set it equal to the plant's phi)"),
+    );
+    t.push(
+        Slot::Phi0,
+        Variable::real_parameter(
+            "phi0",
+            p.phi0,
+            Some("rad"),
+            "Slope the gait was designed for; the gravity compensation makes the robot feel this slope (eq 16-18)",
+        ),
+    );
+    t.push(
+        Slot::GravityCompensation,
+        Variable::boolean_parameter(
+            "gravity_compensation",
+            true,
+            "Apply the gravity compensation of eq 18 (exact in phase 1, inexact by the unactuated toe term in phases 2 and 3 with the foot rotating)",
+        ),
+    );
+    let m = &p.model;
+    let copy = "the controller's model copy, used by the gravity compensation; may differ from the plant's";
+    for (i, body) in BODY.iter().enumerate() {
+        t.push(
+            Slot::Mass(i),
+            Variable::real_parameter(
+                format!("m[{}]", i + 1),
+                m.m[i],
+                Some("kg"),
+                format!("Mass of the {body} ({copy})"),
+            )
+            .with_min(0.0),
+        );
+    }
+    for (i, body) in BODY.iter().enumerate() {
+        t.push(
+            Slot::Length(i),
+            Variable::real_parameter(
+                format!("l[{}]", i + 1),
+                m.l[i],
+                Some("m"),
+                format!("Length of the {body} ({copy})"),
+            )
+            .with_min(0.0),
+        );
+    }
+    for (i, (body, from)) in BODY.iter().zip(COM_FROM).enumerate() {
+        let desc = format!("Centre of mass of the {body}, {from} ({copy})");
+        t.push(Slot::Com(i), Variable::real_parameter(format!("c[{}]", i + 1), m.c[i], Some("m"), desc).with_min(0.0));
+    }
+    for (i, body) in BODY.iter().enumerate() {
+        let desc = format!("Moment of inertia of the {body} about its centre of mass ({copy})");
+        t.push(
+            Slot::Inertia(i),
+            Variable::real_parameter(format!("I[{}]", i + 1), m.inertia[i], Some("kg.m2"), desc).with_min(0.0),
+        );
+    }
+    t.push(
+        Slot::G0,
+        Variable::real_parameter("g0", m.g0, Some("m/s2"), format!("Gravitational acceleration ({copy})"))
+            .with_min(0.0),
+    );
+    let h = HybridParams::default();
+    t.push(
+        Slot::Law,
+        Variable::integer_parameter(
+            "law",
+            LAW_PD,
+            "Control law: 1 PD + gravity compensation (eq 15-18); 2 hybrid (eq 27 supervisor, nonlinear H-infinity tracking before the knee strike; needs the resources hinf_gains.json and limit_cycle.json)",
+        ),
+    );
+    t.push(
+        Slot::BasinC,
+        Variable::real_parameter(
+            "C",
+            h.c,
+            Some("rad"),
+            "Basin size of eq 27 (law 2): H-infinity when the distance to the limit cycle exceeds C (paper 0.15)",
+        )
+        .with_min(0.0),
+    );
+    t.push(
+        Slot::Reference,
+        Variable::integer_parameter(
+            "reference",
+            h.reference.code(),
+            "H-infinity reference (law 2): 1 a quintic per joint from the departure state to the cycle's knee-strike state; 2 the cycle from its nearest sample plus a quintic taking the departure error to zero at the knee strike; 3 as 2, indexed by the stance leg's absolute angle q1+q2 instead of time",
+        ),
+    );
+    t.push(
+        Slot::Distance,
+        Variable::real_output(
+            "distance",
+            Some("rad"),
+            "Eq 27: distance of q to the nearest limit-cycle sample (law 2; 0 with law 1)",
+        ),
+    );
+    t.push(
+        Slot::HinfPhases,
+        Variable::integer_output("hinf_phases", "Number of H-infinity phases started since the initialisation (law 2)"),
+    );
+    t.into_entries()
+}
+
+pub(crate) fn table() -> &'static VariableTable {
+    static TABLE: OnceLock<VariableTable> = OnceLock::new();
+    TABLE.get_or_init(|| VariableTable::new(slots().iter().map(|(_, v)| v.clone()).collect()))
+}
+
+pub(crate) fn slot(vr: u32) -> Slot {
+    slots()[vr as usize].0
+}
+
+/// Refuses an Integer value out of its variable's range.
+pub(crate) fn check_integer(s: Slot, x: i32) -> ModelResult<()> {
+    match s {
+        Slot::Law if x != LAW_PD && x != LAW_HYBRID => {
+            Err(ModelError::error(format!("law must be 1 (PD + gravity compensation) or 2 (hybrid), got {x}")))
+        }
+        Slot::Reference if ReferenceKind::from_code(x).is_none() => Err(ModelError::error(format!(
+            "reference must be 1 (quintic), 2 (cycle blend) or 3 (phase-indexed cycle blend), got {x}"
+        ))),
+        Slot::Phase if !(1..=3).contains(&x) => {
+            Err(ModelError::error(format!("phase must be 1, 2 or 3 (the plant's phase output), got {x}")))
+        }
+        _ => Ok(()),
+    }
+}

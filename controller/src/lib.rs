@@ -8,13 +8,16 @@
 //!   the FMU `biped_controller`'s `law = 1`;
 //! * [`lpv`], [`hinf`], [`mod@reference`], [`cycle`], [`hybrid`]: the quasi-LPV model (eq. 22-26),
 //!   the H-infinity gain schedule, the quintic reference, the limit-cycle samples and the hybrid
-//!   supervisor of eq. 27 (the FMU's `law = 2`, with a discrete state).
+//!   supervisor of eq. 27 (the FMU's `law = 2`, with a discrete state);
+//! * [`hold`]: the hold law, a stiff PD on every actuated joint toward the pose latched at the
+//!   start plus that pose's static torques (the FMU's `law = 3`, for standing).
 //!
 //! Plain Rust, no FMI. See `controller/README.md`.
 
 pub mod cycle;
 pub mod gravity_comp;
 pub mod hinf;
+pub mod hold;
 pub mod hybrid;
 pub mod lpv;
 pub mod params;
@@ -43,6 +46,9 @@ pub mod modes {
     pub const PD_GRAVITY: i32 = 1;
     /// Nonlinear H-infinity tracking (section 3.1), chosen by the hybrid supervisor ([`crate::hybrid`]).
     pub const H_INFINITY: i32 = 2;
+    /// The hold law ([`crate::hold`], the FMU's `law = 3`): PD toward the latched pose plus its
+    /// static torques.
+    pub const HOLD: i32 = 3;
 }
 
 /// The walking controller: PD of eq. 15 plus, if enabled, the gravity compensation of eq. 18.

@@ -5,15 +5,20 @@
 //! page and the dispatch of the getters and setters below. The control law is the `controller`
 //! crate's; this file only maps variables onto it.
 //!
-//! Two laws, chosen by the parameter `law`:
+//! Three laws, chosen by the parameter `law`:
 //! * `law = 1` (default): PD (eq 15) + gravity compensation (eq 16-18), a static law;
 //! * `law = 2`: the hybrid controller of section 3.2 ([`controller::hybrid`]): the supervisor of
 //!   eq 27 switches to the nonlinear H-infinity tracking controller when the robot is farther
 //!   than `C` from the limit cycle. It needs the FMU's resources: `hinf_gains.json` (from
 //!   `biped synth`) and `limit_cycle.json` (from `biped limit-cycle --samples`), read from
-//!   `fmuResourceLocation` at instantiation.
+//!   `fmuResourceLocation` at instantiation;
+//! * `law = 3`: the hold law ([`controller::hold`], for standing): a PD with `Kp_hold`, `Kd_hold` on
+//!   every actuated joint toward the pose latched at the first `fmi2DoStep` (the inputs at the start
+//!   time), plus that pose's static torques (`tau_ff`) as feedforward. Before the first step the
+//!   outputs show the law as if latched at the current inputs (the same torques at the start). The
+//!   latched pose is part of the FMU state and is forgotten by `fmi2Reset`.
 //!
-//! Both have direct feedthrough: outputs are computed from the *current* inputs (and, for the
+//! All have direct feedthrough: outputs are computed from the *current* inputs (and, for the
 //! hybrid law, the current communication point and the supervisor's state) whenever they are
 //! read, so a master can set `q`, `qd`, `phase`, `step`, read `tau` and then step the plant
 //! (Gauss-Seidel). `fmi2DoStep(t, h)` commits the supervisor's decision for the inputs at `t`
@@ -21,10 +26,11 @@
 
 use controller::cycle::{LimitCycleSamples, CYCLE_FILE};
 use controller::hinf::{HinfSchedule, GAINS_FILE};
+use controller::hold::{HoldGains, HoldPose};
 use controller::hybrid::{HybridController, HybridOutput, HybridParams, Mode, ReferenceKind, SupervisorState};
 use controller::params::ControllerParams;
 use controller::pd;
-use controller::{TorqueParts, WalkingController};
+use controller::{modes, TorqueParts, WalkingController};
 use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome, Value};
 use fmi::serial::{Field, Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, UnitDef, VariableTable};
@@ -42,6 +48,8 @@ pub use vars::{slots, Slot};
 pub const LAW_PD: i32 = 1;
 /// See [`LAW_PD`].
 pub const LAW_HYBRID: i32 = 2;
+/// See [`LAW_PD`].
+pub const LAW_HOLD: i32 = 3;
 
 /// The resources of the hybrid law, loaded once per folder and process (instances and
 /// deserialised FMU states share them).
@@ -90,6 +98,14 @@ pub struct ControllerFmu {
     t: f64,
     /// The hybrid law's output for the current inputs and time.
     hybrid_output: OnceCell<HybridOutput>,
+    /// The hold law's gains (law 3).
+    hold_gains: HoldGains,
+    /// The pose the hold law latched at its first `fmi2DoStep`, with its feedforward.
+    hold: Option<HoldPose>,
+    /// Before the latch: the hold law as if latched at the current inputs.
+    hold_preview: OnceCell<HoldPose>,
+    /// The hold law's torques for the current inputs.
+    hold_tau: OnceCell<[f64; 6]>,
 }
 
 impl Default for ControllerFmu {
@@ -109,6 +125,10 @@ impl Default for ControllerFmu {
             supervisor: SupervisorState::default(),
             t: 0.0,
             hybrid_output: OnceCell::new(),
+            hold_gains: HoldGains::default(),
+            hold: None,
+            hold_preview: OnceCell::new(),
+            hold_tau: OnceCell::new(),
         }
     }
 }
@@ -139,7 +159,27 @@ impl ControllerFmu {
         )
     }
 
+    /// The hold law's pose and feedforward (law 3 only): the latched one, or before the latch the
+    /// current inputs'.
+    fn hold_pose(&self) -> Option<&HoldPose> {
+        if self.law != LAW_HOLD {
+            return None;
+        }
+        Some(match &self.hold {
+            Some(h) => h,
+            None => self.hold_preview.get_or_init(|| HoldPose::latch(&self.controller.params, &self.q)),
+        })
+    }
+
+    fn hold_torques(&self) -> Option<&[f64; 6]> {
+        let h = self.hold_pose()?;
+        Some(self.hold_tau.get_or_init(|| h.torques(&self.hold_gains, &self.q, &self.qd)))
+    }
+
     fn tau(&self, i: usize) -> f64 {
+        if let Some(t) = self.hold_torques() {
+            return t[i];
+        }
         match self.hybrid_out() {
             Some(o) => o.tau[i],
             None => self.parts().total[i],
@@ -156,7 +196,12 @@ impl ControllerFmu {
             Slot::Tau(i) => self.tau(i),
             Slot::Distance => self.hybrid_out().map_or(0.0, |o| o.distance),
             Slot::BasinC => self.settings.c,
-            Slot::TauGc(i) => self.parts().gc[i],
+            Slot::TauGc(i) if self.law != LAW_HOLD => self.parts().gc[i],
+            Slot::TauFf(i) => self.hold_pose().map_or(0.0, |h| h.feedforward[i]),
+            Slot::KpHold => self.hold_gains.kp,
+            Slot::KdHold => self.hold_gains.kd,
+            Slot::K0 => p.model.k0,
+            Slot::KM => p.model.km,
             Slot::ThetaTorso => wrap_pi(pd::torso_angle(&self.q)),
             Slot::ThetaSwingFoot => wrap_pi(pd::swing_foot_angle(&self.q)),
             Slot::ETorso => pd::torso_error(p, &self.q),
@@ -180,6 +225,8 @@ impl ControllerFmu {
     fn invalidate(&mut self) {
         fmi::model::clear_cache(&mut self.parts);
         fmi::model::clear_cache(&mut self.hybrid_output);
+        fmi::model::clear_cache(&mut self.hold_preview);
+        fmi::model::clear_cache(&mut self.hold_tau);
     }
 
     fn build_hybrid(&mut self) -> ModelResult<()> {
@@ -212,8 +259,9 @@ impl CoSimModel for ControllerFmu {
             model_identifier: "biped_controller",
             guid: "{9c3f6d2e-41a8-4e57-b0c2-c0a7b011e001}",
             description: "Walking controller of the biped (Siqueira, Terra, Tubota, section 3): PD loops on the absolute torso \
-                          angle (tau3) and the swing-foot angle (tau6), eq 15, plus the gravity compensation of eq 16-18. \
-                          Static law with direct feedthrough: inputs q, qd, phase from the plant; outputs the joint torques.",
+                          angle (tau3) and the swing-foot angle (tau6), eq 15, plus the gravity compensation of eq 16-18 \
+                          (law 1); the hybrid H-infinity controller of section 3.2 (law 2); a hold law for standing (law 3). \
+                          Direct feedthrough: inputs q, qd, phase from the plant; outputs the joint torques.",
             version: env!("CARGO_PKG_VERSION"),
             author: "biped co-simulation kit contributors",
             units,
@@ -278,6 +326,10 @@ impl CoSimModel for ControllerFmu {
                 Slot::Inertia(i) => p.model.inertia[i] = value,
                 Slot::G0 => p.model.g0 = value,
                 Slot::BasinC => self.settings.c = value,
+                Slot::KpHold => self.hold_gains.kp = value,
+                Slot::KdHold => self.hold_gains.kd = value,
+                Slot::K0 => p.model.k0 = value,
+                Slot::KM => p.model.km = value,
                 // outputs: the instance lets no write through to them
                 _ => {}
             }
@@ -288,7 +340,9 @@ impl CoSimModel for ControllerFmu {
         match slot(vr) {
             Slot::Phase => self.phase,
             Slot::Step => self.step,
+            Slot::Mode if self.law == LAW_HOLD => modes::HOLD,
             Slot::Mode => self.hybrid_out().map_or(self.controller.mode(), |o| o.mode),
+            Slot::HoldSupport => self.hold_pose().map_or(0, |h| h.support.code()),
             Slot::Law => self.law,
             Slot::Reference => self.settings.reference.code(),
             Slot::HinfPhases => self.supervisor.switches as i32,
@@ -343,6 +397,7 @@ impl CoSimModel for ControllerFmu {
                 p.beta()
             ),
         );
+        self.hold_gains.validate().map_err(|e| ModelError::error(e.to_string()))?;
         if !(self.settings.c.is_finite() && self.settings.c > 0.0) {
             return Err(ModelError::error(format!("C must be > 0, got {}", self.settings.c)));
         }
@@ -353,7 +408,17 @@ impl CoSimModel for ControllerFmu {
                 &format!("hybrid law: C = {} rad, reference {:?}", self.settings.c, self.settings.reference),
             );
         }
+        if self.law == LAW_HOLD {
+            log.log(
+                "logEvents",
+                &format!(
+                    "hold law: Kp_hold = {} N.m/rad, Kd_hold = {} N.m.s/rad; the pose is latched at the first step",
+                    self.hold_gains.kp, self.hold_gains.kd
+                ),
+            );
+        }
         self.supervisor = SupervisorState::default();
+        self.hold = None;
         self.invalidate();
         Ok(())
     }
@@ -380,6 +445,17 @@ impl CoSimModel for ControllerFmu {
             }
             self.supervisor = next;
         }
+        if self.law == LAW_HOLD && self.hold.is_none() {
+            let h = HoldPose::latch(&self.controller.params, &self.q);
+            log.log(
+                "logEvents",
+                &format!(
+                    "t = {t} s: hold law latched q = {:?} rad, feedforward {:?} N.m ({:?})",
+                    h.pose, h.feedforward, h.support
+                ),
+            );
+            self.hold = Some(h);
+        }
         self.t = t + h;
         self.invalidate();
         Ok(StepOutcome::Completed)
@@ -395,7 +471,7 @@ impl CoSimModel for ControllerFmu {
         Ok(())
     }
 
-    const STATE_VERSION: u32 = 2;
+    const STATE_VERSION: u32 = 3;
 
     fn serialize(&self, w: &mut Writer) {
         ControllerRecord::of(self).write(w);

@@ -6,8 +6,9 @@ use fmi::serial::Codec;
 use plant::params::Params;
 
 fmi::serial_record! {
-    /// The serialised controller FMU (`STATE_VERSION` 2): these fields, in this order, are the
-    /// bytes. The resources are not in it: they are read again from `resource_dir`.
+    /// The serialised controller FMU (`STATE_VERSION` 3): these fields, in this order, are the
+    /// bytes. The resources are not in it: they are read again from `resource_dir`; nor is the hold
+    /// law's feedforward: it is computed again from the latched pose and the model copy.
     #[derive(Clone, Debug, PartialEq)]
     pub(crate) struct ControllerRecord {
         kp4: f64,
@@ -39,6 +40,13 @@ fmi::serial_record! {
         switches: u32,
         /// The H-infinity phase under way, if any.
         hinf: Option<PlanRecord>,
+        kp_hold: f64,
+        kd_hold: f64,
+        /// The model copy's ankle spring.
+        k0: f64,
+        km: f64,
+        /// The pose the hold law latched, if it did.
+        hold: Option<[f64; 6]>,
     }
 }
 
@@ -107,6 +115,10 @@ impl ControllerRecord {
             supervisor,
             t,
             hybrid_output: _,
+            hold_gains,
+            hold,
+            hold_preview: _,
+            hold_tau: _,
         } = fmu;
         let ControllerParams {
             kp4,
@@ -121,7 +133,7 @@ impl ControllerRecord {
             model,
         } = controller.params.clone();
         // The model copy's phi is `phi`; its other fields are not parameters of the FMU.
-        let Params { m, l, c, inertia, g0, .. } = model;
+        let Params { m, l, c, inertia, g0, k0, km, .. } = model;
         let SupervisorState { mode, step: last_step, pending, switches } = *supervisor;
         let hinf = match mode {
             Mode::Pd => None,
@@ -153,6 +165,11 @@ impl ControllerRecord {
             pending,
             switches,
             hinf,
+            kp_hold: hold_gains.kp,
+            kd_hold: hold_gains.kd,
+            k0,
+            km,
+            hold: hold.as_ref().map(|h| h.pose),
         }
     }
 
@@ -185,6 +202,11 @@ impl ControllerRecord {
             pending,
             switches,
             hinf,
+            kp_hold,
+            kd_hold,
+            k0,
+            km,
+            hold,
         } = self;
         let mut fmu = ControllerFmu { q, qd, phase, step, law, t, ..ControllerFmu::default() };
         let p = &mut fmu.controller.params;
@@ -192,6 +214,8 @@ impl ControllerRecord {
             (kp4, kd4, kp6, kd6, torso_setpoint, theta6_setpoint, phi, phi0);
         p.gravity_compensation = gravity_compensation;
         (p.model.m, p.model.l, p.model.c, p.model.inertia, p.model.g0, p.model.phi) = (m, l, c, inertia, g0, phi);
+        (p.model.k0, p.model.km) = (k0, km);
+        fmu.hold_gains = HoldGains { kp: kp_hold, kd: kd_hold };
         fmu.settings.c = basin_c;
         fmu.settings.reference = reference;
         if !resource_dir.is_empty() {
@@ -204,8 +228,17 @@ impl ControllerRecord {
             switches,
             ..SupervisorState::default()
         };
-        if law != LAW_PD && law != LAW_HYBRID {
+        if ![LAW_PD, LAW_HYBRID, LAW_HOLD].contains(&law) {
             return Err(SerialError::Invalid(format!("law {law}")));
+        }
+        if let Some(pose) = hold {
+            if law != LAW_HOLD {
+                return Err(SerialError::Invalid("a latched pose without the hold law".into()));
+            }
+            if !pose.iter().all(|x| x.is_finite()) {
+                return Err(SerialError::Invalid("non-finite latched pose".into()));
+            }
+            fmu.hold = Some(HoldPose::latch(&fmu.controller.params, &pose));
         }
         fmu.build_hybrid().map_err(|e| SerialError::Invalid(e.message))?;
         if let Some(PlanRecord { t0, from_q, from_qd }) = hinf {
@@ -222,8 +255,9 @@ impl ControllerRecord {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
-    /// A state in which every serialised field differs from the default's: law 2 in an
+    /// A state in which every serialised field but `hold` differs from the default's: law 2 in an
     /// H-infinity phase, on the project's resources.
     fn changed() -> ControllerRecord {
         let p = ControllerParams::default();
@@ -257,6 +291,40 @@ mod tests {
             pending: true,
             switches: 2,
             hinf: Some(PlanRecord { t0: 0.375, from_q: q.map(|v| v + 0.02), from_qd: qd.map(|v| v + 0.02) }),
+            kp_hold: 900.0,
+            kd_hold: 40.0,
+            k0: -30.0,
+            km: 45.0,
+            hold: None,
+        }
+    }
+
+    /// [`changed`] under the hold law with a latched pose (the section 4.2 start), no H-infinity phase.
+    fn changed_hold() -> ControllerRecord {
+        let x = plant::params::WALKING_GAIT_X0;
+        let pose = [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3];
+        ControllerRecord {
+            law: LAW_HOLD,
+            hinf: None,
+            hold: Some(pose),
+            inputs: InputRecord { q: x.map(|v| v + 0.01)[..6].try_into().unwrap(), ..changed().inputs },
+            ..changed()
+        }
+    }
+
+    /// The record through the model and back, and through the bytes and back; every cut refused.
+    fn round_trip(changed: &ControllerRecord) {
+        let model = changed.clone().into_model().unwrap();
+        let mut w = Writer::new();
+        model.serialize(&mut w);
+        let bytes = w.into_bytes();
+        assert_eq!(bytes, self::bytes(changed));
+        let mut r = Reader::new(&bytes);
+        let back = ControllerFmu::deserialize(&mut r).unwrap();
+        r.finish().unwrap();
+        assert_eq!(&ControllerRecord::of(&back), changed);
+        for cut in 0..bytes.len() {
+            assert!(ControllerFmu::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
         }
     }
 
@@ -270,21 +338,19 @@ mod tests {
     fn serialised_state_round_trips_with_every_field_changed() {
         let changed = changed();
         let default = ControllerRecord::of(&ControllerFmu::default());
-        assert_eq!(changed.same_fields(&default), Vec::<&str>::new());
+        assert_eq!(changed.same_fields(&default), vec!["hold"]);
         assert_eq!(changed.inputs.same_fields(&default.inputs), Vec::<&str>::new());
         assert_ne!(ReferenceKind::CycleBlend, ReferenceKind::default());
-        let model = changed.clone().into_model().unwrap();
-        let mut w = Writer::new();
-        model.serialize(&mut w);
-        let bytes = w.into_bytes();
-        assert_eq!(bytes, self::bytes(&changed));
-        let mut r = Reader::new(&bytes);
-        let back = ControllerFmu::deserialize(&mut r).unwrap();
-        r.finish().unwrap();
-        assert_eq!(ControllerRecord::of(&back), changed);
-        for cut in 0..bytes.len() {
-            assert!(ControllerFmu::deserialize(&mut Reader::new(&bytes[..cut])).is_err(), "accepted {cut} bytes");
-        }
+        round_trip(&changed);
+        // the latched pose: under the hold law, whose feedforward is computed again from it
+        let hold = changed_hold();
+        assert!(!hold.same_fields(&default).contains(&"hold"));
+        round_trip(&hold);
+        let model = hold.clone().into_model().unwrap();
+        let h = model.hold.as_ref().unwrap();
+        assert_eq!(h.pose, hold.hold.unwrap());
+        assert_eq!(h, &HoldPose::latch(&model.controller.params, &h.pose));
+        assert_eq!(model.controller.params.model.k0, -30.0);
     }
 
     #[test]
@@ -298,7 +364,16 @@ mod tests {
         let mut nan = c.clone();
         nan.inputs.qd[1] = f64::NAN;
         assert_eq!(refused(nan), SerialError::Invalid("non-finite input value".into()));
-        assert_eq!(refused(ControllerRecord { law: 3, ..c.clone() }), SerialError::Invalid("law 3".into()));
+        assert_eq!(refused(ControllerRecord { law: 4, ..c.clone() }), SerialError::Invalid("law 4".into()));
+        let h = changed_hold();
+        assert_eq!(
+            refused(ControllerRecord { law: LAW_PD, ..h.clone() }),
+            SerialError::Invalid("a latched pose without the hold law".into())
+        );
+        assert_eq!(
+            refused(ControllerRecord { hold: Some([f64::NAN; 6]), ..h.clone() }),
+            SerialError::Invalid("non-finite latched pose".into())
+        );
         let pd = ControllerRecord { law: LAW_PD, ..c.clone() };
         assert_eq!(refused(pd), SerialError::Invalid("an H-infinity phase without the hybrid law".into()));
         let no_resources = ControllerRecord { resource_dir: String::new(), ..c.clone() };

@@ -65,7 +65,18 @@ fn table_has_the_documented_variables() {
     assert_eq!(kind("C"), (Causality::Parameter, VarType::Real));
     assert_eq!(kind("distance"), (Causality::Output, VarType::Real));
     assert_eq!(kind("hinf_phases"), (Causality::Output, VarType::Integer));
-    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5);
+    for n in ["Kp_hold", "Kd_hold", "K0", "KM"] {
+        assert_eq!(kind(n), (Causality::Parameter, VarType::Real));
+    }
+    for n in 1..=6 {
+        assert_eq!(kind(&format!("tau_ff[{n}]")), (Causality::Output, VarType::Real));
+    }
+    assert_eq!(kind("hold_support"), (Causality::Output, VarType::Integer));
+    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1);
+    // the hold law's rows come after every earlier one: the earlier value references stay
+    assert_eq!(vr("hinf_phases"), 68);
+    assert_eq!(vr("Kp_hold"), 69);
+    assert_eq!(vr("hold_support"), 79);
     // the xml and documentation generate
     fmi::xml::try_model_description::<ControllerFmu>().unwrap();
 }
@@ -155,12 +166,17 @@ fn getters_and_setters_round_trip_and_refuse() {
         ("g0", 9.8),
         ("q[4]", -3.0),
         ("qd[6]", 0.3),
+        ("Kp_hold", 800.0),
+        ("Kd_hold", 30.0),
+        ("K0", -20.0),
+        ("KM", 40.0),
     ] {
         m.set_real(vr(n), v);
         assert_eq!(m.get_real(vr(n)), v, "{n}");
     }
     assert_eq!(m.params().phi, 0.01);
     assert_eq!(m.params().model.phi, 0.01);
+    assert_eq!((m.params().model.k0, m.params().model.km), (-20.0, 40.0));
     m.set_integer(vr("step"), 7);
     assert_eq!(m.get_integer(vr("step")), 7);
     m.set_integer(vr("phase"), 3);
@@ -187,6 +203,9 @@ fn invalid_parameters_are_refused_naming_the_variable() {
         ("c[5]", 1.0),
         ("I[6]", 0.0),
         ("g0", -9.81),
+        ("Kp_hold", -1.0),
+        ("Kd_hold", f64::INFINITY),
+        ("K0", f64::NAN),
     ] {
         let mut m = ControllerFmu::default();
         m.set_real(vr(name), value);
@@ -261,7 +280,8 @@ fn hybrid_law_without_resources_is_refused_with_a_reason() {
     let mut m = ControllerFmu::instantiate(Some(std::path::Path::new("/nonexistent"))).unwrap();
     m.set_integer(vr("law"), LAW_HYBRID);
     assert!(m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err().message.contains("hinf_gains.json"));
-    assert!(m.check_value(vr("law"), Value::Integer(3)).unwrap_err().message.contains("law must be 1"));
+    assert!(m.check_value(vr("law"), Value::Integer(4)).unwrap_err().message.contains("law must be 1"));
+    assert!(m.check_value(vr("law"), Value::Integer(0)).unwrap_err().message.contains("3 (hold)"));
     assert!(m.check_value(vr("reference"), Value::Integer(0)).unwrap_err().message.contains("reference must be 1"));
     for ok in [1, 2, 3] {
         m.check_value(vr("reference"), Value::Integer(ok)).unwrap();
@@ -349,4 +369,82 @@ fn the_instance_refuses_whole_calls() {
     assert_eq!(i.enter_initialization_mode(), fmi2OK);
     assert_eq!(i.get_real(&vrs, &mut tau), fmi2OK);
     assert_eq!(tau, taus(i.model(), "tau"));
+}
+
+/// The section 4.2 start: both feet flat.
+const STAND: [f64; 6] =
+    [std::f64::consts::PI, -1.3, -0.6, -2.0 * (std::f64::consts::PI - 1.3), 0.0, std::f64::consts::PI - 1.3];
+
+#[test]
+fn hold_law_latches_at_the_first_step_and_holds_that_pose() {
+    let mut m = ControllerFmu::default();
+    m.set_integer(vr("law"), LAW_HOLD);
+    let mut log = Quiet(Vec::new());
+    m.exit_initialization(&mut log).unwrap();
+    assert!(log.0.iter().any(|l| l.contains("hold law")), "{:?}", log.0);
+    with_inputs(&mut m, &STAND, &[0.0; 6]);
+    m.set_integer(vr("phase"), 3);
+    // before the first step: as if latched at the current inputs, the static torques alone
+    let want = HoldPose::latch(m.params(), &STAND);
+    assert_eq!(want.support, controller::hold::Support::BothFlat);
+    assert_eq!(taus(&m, "tau"), want.feedforward);
+    assert_eq!(taus(&m, "tau_ff"), want.feedforward);
+    assert_eq!(taus(&m, "tau_gc"), [0.0; 6]);
+    assert_eq!(m.get_integer(vr("mode")), controller::modes::HOLD);
+    assert_eq!(m.get_integer(vr("hold_support")), 1);
+    assert!((want.feedforward[1] + 19.2589).abs() < 1e-4, "{:?}", want.feedforward);
+    m.do_step(0.0, 1e-3, &mut log).unwrap();
+    assert!(log.0.last().unwrap().contains("latched"), "{:?}", log.0);
+    // after it: PD toward the latched pose (the phase does not matter)
+    let mut q = STAND;
+    q[2] += 0.01;
+    let qd = [0.0, 0.0, 0.2, 0.0, 0.0, 0.0];
+    with_inputs(&mut m, &q, &qd);
+    m.set_integer(vr("phase"), 2);
+    let tau = taus(&m, "tau");
+    assert!((tau[2] - (want.feedforward[2] - 1000.0 * 0.01 - 50.0 * 0.2)).abs() < 1e-9, "{tau:?}");
+    assert_eq!(taus(&m, "tau_ff"), want.feedforward, "the feedforward of the latched pose");
+    // the latched pose is in the FMU state
+    let mut w = Writer::new();
+    m.serialize(&mut w);
+    let back = ControllerFmu::deserialize(&mut Reader::new(&w.into_bytes())).unwrap();
+    assert_eq!(taus(&back, "tau"), tau);
+    let mut fresh = back.clone();
+    fresh.hold = None;
+    fresh.invalidate();
+    assert_ne!(taus(&fresh, "tau"), tau, "without the latch the law would hold the current pose");
+    // gains
+    m.set_real(vr("Kp_hold"), 500.0);
+    m.set_real(vr("Kd_hold"), 0.0);
+    assert!((m.get_real(vr("tau[3]")) - (want.feedforward[2] - 5.0)).abs() < 1e-9);
+    // fmi2Reset forgets it: the next initialisation latches again
+    m.reset().unwrap();
+    m.set_integer(vr("law"), LAW_HOLD);
+    m.exit_initialization(&mut log).unwrap();
+    with_inputs(&mut m, &q, &[0.0; 6]);
+    m.do_step(0.0, 1e-3, &mut log).unwrap();
+    assert_eq!(m.hold.as_ref().unwrap().pose, q);
+    // another law shows no hold outputs
+    let m = ControllerFmu::default();
+    assert_eq!(taus(&m, "tau_ff"), [0.0; 6]);
+    assert_eq!(m.get_integer(vr("hold_support")), 0);
+}
+
+#[test]
+fn hold_law_off_both_feet_uses_the_gravity_torques() {
+    let mut m = ControllerFmu::default();
+    m.set_integer(vr("law"), LAW_HOLD);
+    m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
+    let mut q = STAND;
+    q[4] = -0.4;
+    with_inputs(&mut m, &q, &[0.0; 6]);
+    assert_eq!(m.get_integer(vr("hold_support")), 3);
+    let model = plant::dynamics::Model::new(&m.params().model);
+    let g = model.gravity_vector(&q);
+    let tau = taus(&m, "tau");
+    assert!((tau[1] - (g[1] - model.spring_torque(&q))).abs() < 1e-12);
+    assert_eq!(tau[2..], g[2..]);
+    // the spring of the model copy is the FMU's K0, KM
+    m.set_real(vr("K0"), -10.0);
+    assert!((m.get_real(vr("tau[2]")) - (tau[1] - 25.0)).abs() < 1e-9);
 }

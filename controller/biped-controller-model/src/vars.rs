@@ -1,6 +1,7 @@
 //! The controller FMU's variable table: one row per variable, its value reference the row's index, and the range checks of its Integer variables.
 
-use super::{LAW_HYBRID, LAW_PD};
+use super::{LAW_HOLD, LAW_HYBRID, LAW_PD};
+use controller::hold::HoldGains;
 use controller::hybrid::{HybridParams, ReferenceKind};
 use controller::params::ControllerParams;
 use fmi::model::{ModelError, ModelResult};
@@ -39,6 +40,12 @@ pub enum Slot {
     Reference,
     Distance,
     HinfPhases,
+    KpHold,
+    KdHold,
+    K0,
+    KM,
+    TauFf(usize),
+    HoldSupport,
 }
 
 const BODY: [&str; 6] = ["stance foot", "stance leg", "torso", "swing thigh", "swing shank", "swing foot"];
@@ -54,11 +61,11 @@ const COM_FROM: [&str; 6] = [
 
 const TAU: [&str; 6] = [
     "Torque at the stance toe: always 0, the toe is never actuated",
-    "Torque at the stance ankle (q[2]): gravity compensation only",
-    "Torque between stance leg and torso (q[3]): the torso PD of eq 15 (the paper's tau4) plus gravity compensation",
-    "Torque between stance leg and swing thigh (q[4]): gravity compensation only",
-    "Torque at the swing knee (q[5]): gravity compensation only, 0 while the knee is locked (phase 3)",
-    "Torque at the swing ankle (q[6]): the swing-foot PD of eq 15 plus gravity compensation",
+    "Torque at the stance ankle (q[2]): law 1, gravity compensation only; law 3, the hold PD plus its feedforward",
+    "Torque between stance leg and torso (q[3]): law 1, the torso PD of eq 15 (the paper's tau4) plus gravity compensation; law 3, the hold PD plus its feedforward",
+    "Torque between stance leg and swing thigh (q[4]): law 1, gravity compensation only; law 3, the hold PD plus its feedforward",
+    "Torque at the swing knee (q[5]): law 1, gravity compensation only, 0 while the knee is locked (phases 3 and 4); law 3, the hold PD plus its feedforward",
+    "Torque at the swing ankle (q[6]): law 1, the swing-foot PD of eq 15 plus gravity compensation; law 3, the hold PD plus its feedforward",
 ];
 
 /// Extra unit of the derivative gains.
@@ -114,7 +121,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     }
     t.push(
         Slot::Mode,
-        Variable::integer_output("mode", "Law acting now: 1 PD (eq 15) + gravity compensation (eq 18); 2 nonlinear H-infinity tracking (law 2, chosen by the supervisor)"),
+        Variable::integer_output("mode", "Law acting now: 1 PD (eq 15) + gravity compensation (eq 18); 2 nonlinear H-infinity tracking (law 2, chosen by the supervisor); 3 the hold law (law 3)"),
     );
     t.push(
         Slot::ThetaTorso,
@@ -139,7 +146,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     for i in 0..6 {
         let n = i + 1;
         let toe = if i == 0 { "; always 0 (unactuated toe)" } else { "" };
-        let desc = format!("Gravity-compensation part of tau[{n}]: g(q; phi) - g(q; phi0) on the compensated joints (eq 18), 0 when phi = phi0 or gravity_compensation is false{toe}");
+        let desc = format!("Gravity-compensation part of tau[{n}]: g(q; phi) - g(q; phi0) on the compensated joints (eq 18), 0 when phi = phi0, gravity_compensation is false or law = 3{toe}");
         t.push(Slot::TauGc(i), Variable::real_output(format!("tau_gc[{n}]"), Some("N.m"), desc));
     }
     t.push(
@@ -249,7 +256,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         Variable::integer_parameter(
             "law",
             LAW_PD,
-            "Control law: 1 PD + gravity compensation (eq 15-18); 2 hybrid (eq 27 supervisor, nonlinear H-infinity tracking before the knee strike; needs the resources hinf_gains.json and limit_cycle.json)",
+            "Control law: 1 PD + gravity compensation (eq 15-18); 2 hybrid (eq 27 supervisor, nonlinear H-infinity tracking before the knee strike; needs the resources hinf_gains.json and limit_cycle.json); 3 hold (standing: PD with Kp_hold, Kd_hold on every actuated joint toward the pose latched at the first fmi2DoStep, plus that pose's static torques, tau_ff; ignores phase and step)",
         ),
     );
     t.push(
@@ -282,6 +289,59 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         Slot::HinfPhases,
         Variable::integer_output("hinf_phases", "Number of H-infinity phases started since the initialisation (law 2)"),
     );
+    // appended after the hybrid law's rows, so that every earlier value reference stays
+    let g = HoldGains::default();
+    t.push(
+        Slot::KpHold,
+        Variable::real_parameter(
+            "Kp_hold",
+            g.kp,
+            Some("N.m/rad"),
+            "Hold law (law 3): proportional gain on every actuated joint q[2..6] toward the latched pose",
+        )
+        .with_min(0.0),
+    );
+    t.push(
+        Slot::KdHold,
+        Variable::real_parameter(
+            "Kd_hold",
+            g.kd,
+            Some(GAIN_D_UNIT),
+            "Hold law (law 3): derivative gain on every actuated joint rate qd[2..6]",
+        )
+        .with_min(0.0),
+    );
+    t.push(
+        Slot::K0,
+        Variable::real_parameter(
+            "K0",
+            m.k0,
+            Some("N.m"),
+            format!("Ankle spring preload, tau_M = K0 - KM*q2 ({copy}; also used by the hold law's feedforward and the H-infinity computed torque; set it equal to the plant's K0)"),
+        ),
+    );
+    t.push(
+        Slot::KM,
+        Variable::real_parameter(
+            "KM",
+            m.km,
+            Some("N.m/rad"),
+            format!("Ankle spring stiffness ({copy}; also used by the hold law's feedforward and the H-infinity computed torque; set it equal to the plant's KM)"),
+        ),
+    );
+    for i in 0..6 {
+        let n = i + 1;
+        let toe = if i == 0 { "; always 0 (unactuated toe)" } else { "" };
+        let desc = format!("Feedforward part of tau[{n}] under the hold law (law 3): the static torques of the latched pose (both feet flat by the controller's model copy: double support, both centres of pressure at mid-sole; else the flat-foot single-support gravity torques); 0 with laws 1 and 2{toe}");
+        t.push(Slot::TauFf(i), Variable::real_output(format!("tau_ff[{n}]"), Some("N.m"), desc));
+    }
+    t.push(
+        Slot::HoldSupport,
+        Variable::integer_output(
+            "hold_support",
+            "Which static torques the hold law's feedforward is (law 3): 1 both feet flat, centres of pressure at mid-sole, other knee free; 2 the same with the other knee locked (the knee-free problem had no solution); 3 flat stance foot alone (gravity torques); 0 with laws 1 and 2",
+        ),
+    );
     t.into_entries()
 }
 
@@ -297,9 +357,9 @@ pub(crate) fn slot(vr: u32) -> Slot {
 /// Refuses an Integer value out of its variable's range.
 pub(crate) fn check_integer(s: Slot, x: i32) -> ModelResult<()> {
     match s {
-        Slot::Law if x != LAW_PD && x != LAW_HYBRID => {
-            Err(ModelError::error(format!("law must be 1 (PD + gravity compensation) or 2 (hybrid), got {x}")))
-        }
+        Slot::Law if ![LAW_PD, LAW_HYBRID, LAW_HOLD].contains(&x) => Err(ModelError::error(format!(
+            "law must be 1 (PD + gravity compensation), 2 (hybrid) or 3 (hold), got {x}"
+        ))),
         Slot::Reference if ReferenceKind::from_code(x).is_none() => Err(ModelError::error(format!(
             "reference must be 1 (quintic), 2 (cycle blend) or 3 (phase-indexed cycle blend), got {x}"
         ))),

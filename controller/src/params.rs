@@ -30,11 +30,12 @@ pub struct ControllerParams {
     pub phi0: f64,
     /// Apply the gravity compensation of eq. 18 (`gravity_compensation`).
     pub gravity_compensation: bool,
-    /// The controller's own copy of the model parameters (`m[i]`, `l[i]`, `c[i]`, `I[i]`, `g0`),
-    /// used by the gravity compensation; it may differ from the plant's (model mismatch).
+    /// The controller's own copy of the model parameters (`m[i]`, `l[i]`, `c[i]`, `I[i]`, `g0`,
+    /// `K0`, `KM`), used by the gravity compensation; it may differ from the plant's (model mismatch).
     /// `model.phi` is **not** used: the compensation evaluates the gravity vector with
-    /// [`ControllerParams::phi`] and [`ControllerParams::phi0`]. The spring, friction and
-    /// fall-height fields are not used either.
+    /// [`ControllerParams::phi`] and [`ControllerParams::phi0`]. The spring (`K0`, `KM`) is used by
+    /// the H-infinity computed torque and the hold law's feedforward; the friction and fall-height
+    /// fields are not used.
     pub model: Params,
 }
 

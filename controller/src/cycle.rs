@@ -24,7 +24,7 @@ pub struct CycleSample {
     pub qd: [f64; 6],
     /// Accelerations, rad/s^2.
     pub qdd: [f64; 6],
-    /// The plant's phase code (1 flat, 2 toe, 3 knee locked).
+    /// The plant's phase code (1 flat, 2 toe, 3 knee locked; 4, 5 double support: [`crate::phase`]).
     pub phase: i32,
 }
 

@@ -29,6 +29,9 @@
 //! * **Phase 3** (swing knee locked, `q5` held): `q2, q3, q4, q6` are compensated; `tau5` would
 //!   only load the lock, so it is left at 0. Exact if the foot is also flat, inexact in `q1`
 //!   if the foot rotates (the reference gait's case).
+//! * **Phases 4 and 5** (double support, the other knee locked or free): read as 3 and 2
+//!   ([`crate::phase`]): `q5` is left out in 4. Not exact in either: the single-support
+//!   argument above does not hold with the other foot's contact forces, which depend on gravity.
 //!
 //! The reference gait rotates about the toe for the whole step (phases 2 and 3), so on that gait
 //! the compensation is inexact throughout, by the missing `q1` term.
@@ -49,10 +52,11 @@ pub fn gravity_difference(p: &ControllerParams, q: &[f64; 6]) -> [f64; 6] {
     std::array::from_fn(|i| a[i] - b[i])
 }
 
-/// Which coordinates are compensated in `phase` (1 flat, 2 toe rotation, 3 knee locked): `q2..q6`,
-/// without `q5` in phase 3. Other phase values are treated like 1 and 2. `q1` never.
+/// Which coordinates are compensated in `phase` (the plant's codes, [`crate::phase`]): `q2..q6`,
+/// without `q5` while the knee is locked (phases 3 and 4). Other phase values are treated like 1
+/// and 2. `q1` never.
 pub fn compensated(phase: i32) -> [bool; 6] {
-    [false, true, true, true, phase != 3, true]
+    [false, true, true, true, !crate::phase::knee_locked(phase), true]
 }
 
 /// Eq. 18 on the actuated, compensated coordinates: `tau_gc[i] = g_i(q; phi) - g_i(q; phi0)`

@@ -2,7 +2,8 @@
 //! nonlinear H-infinity tracking controller when the robot leaves the cycle's basin.
 //!
 //! **Supervisor (eq. 27).** `d = min_i |q - q_r(i)|` over the cycle's samples
-//! ([`LimitCycleSamples::nearest`]). Before the knee strike (plant phase 1 or 2):
+//! ([`LimitCycleSamples::nearest`]). Before the knee strike (plant phase 1 or 2, and 5, double
+//! support with the other knee free, read as 2: [`crate::phase`]):
 //! * in PD mode, `d > C` switches to H-infinity: a reference ([`Plan`]) is planned from the
 //!   current state to the cycle's knee-strike pose, lasting the time the cycle still needs from
 //!   its nearest sample `i` before the knee strike (or from its time at the robot's phase) to
@@ -22,7 +23,8 @@
 //!   does not switch back when `d` drops below `C`: the paper ends the H-infinity phase at the
 //!   knee strike, "to guarantee a smooth and natural walking").
 //!
-//! After the knee strike (phase 3) the PD + gravity-compensation law acts. If `d > C` there, the
+//! After the knee strike (phase 3, and 4, double support with the other knee locked, read as 3)
+//! the PD + gravity-compensation law acts. If `d > C` there, the
 //! H-infinity controller takes over at the start of the next step (whatever `d` is then) and
 //! runs to that step's knee strike. A new step is recognised by a change of the plant's `step`.
 //!
@@ -483,6 +485,35 @@ mod tests {
         assert!(!s.pending);
         // The step after: on the cycle, PD again.
         let (s, out) = h.update(&s, 0.03, &[0.1; 6], &[1.0; 6], 2, 6);
+        assert_eq!((s.mode, out.mode), (Mode::Pd, modes::PD_GRAVITY));
+    }
+
+    #[test]
+    fn double_support_phases_read_as_their_single_support_equivalents() {
+        // 4 (double support, the other knee locked) as 3, 5 (the other knee free) as 2, whatever the
+        // supervisor's state, on and off the cycle, in the same step and a new one
+        let h = controller();
+        let (near, far) = ([0.3; 6], [2.0; 6]);
+        let (s_hinf, _) = h.update(&SupervisorState::default(), 0.0, &far, &[0.0; 6], 2, 0);
+        let (s_pending, _) = h.update(&SupervisorState::default(), 0.0, &far, &[0.0; 6], 3, 0);
+        assert!(matches!(s_hinf.mode, Mode::Hinf(_)) && s_pending.pending);
+        for s in [SupervisorState::default(), s_hinf, s_pending] {
+            for q in [near, far] {
+                for step in [0, 1] {
+                    for (double, single) in [(4, 3), (5, 2)] {
+                        let a = h.update(&s, 0.1, &q, &[0.1; 6], double, step);
+                        let b = h.update(&s, 0.1, &q, &[0.1; 6], single, step);
+                        assert_eq!(a.0, b.0, "{double}");
+                        assert_eq!(a.1.tau, b.1.tau, "{double}");
+                        assert_eq!((a.1.mode, a.1.distance), (b.1.mode, b.1.distance));
+                    }
+                }
+            }
+        }
+        // an H-infinity phase started in 5 ends in 4
+        let (s, out) = h.update(&SupervisorState::default(), 0.0, &far, &[0.0; 6], 5, 0);
+        assert_eq!(out.mode, modes::H_INFINITY);
+        let (s, out) = h.update(&s, 0.1, &far, &[0.0; 6], 4, 0);
         assert_eq!((s.mode, out.mode), (Mode::Pd, modes::PD_GRAVITY));
     }
 

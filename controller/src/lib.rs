@@ -9,6 +9,7 @@
 //! * [`lpv`], [`hinf`], [`mod@reference`], [`cycle`], [`hybrid`]: the quasi-LPV model (eq. 22-26),
 //!   the H-infinity gain schedule, the quintic reference, the limit-cycle samples and the hybrid
 //!   supervisor of eq. 27 (the FMU's `law = 2`, with a discrete state);
+//! * [`phase`]: the plant's phase codes 1 to 5 and how the laws read the double-support ones;
 //! * [`hold`]: the hold law, a stiff PD on every actuated joint toward the pose latched at the
 //!   start plus that pose's static torques (the FMU's `law = 3`, for standing).
 //!
@@ -22,6 +23,7 @@ pub mod hybrid;
 pub mod lpv;
 pub mod params;
 pub mod pd;
+pub mod phase;
 pub mod reference;
 
 pub use gravity_comp::gravity_compensation;
@@ -82,8 +84,8 @@ impl WalkingController {
         TorqueParts { pd, gc, total }
     }
 
-    /// Joint torques `pd + gc` for the state `(q, qd)` in `phase` (1 flat, 2 toe, 3 knee
-    /// locked; the plant's `phase` output). `tau[0]` (the toe) is always 0.
+    /// Joint torques `pd + gc` for the state `(q, qd)` in `phase` (the plant's `phase` output, 1 to 5,
+    /// see [`phase`]: the knee is left uncompensated in 3 and 4). `tau[0]` (the toe) is always 0.
     pub fn torques(&self, q: &[f64; 6], qd: &[f64; 6], phase: i32) -> [f64; 6] {
         self.torque_parts(q, qd, phase).total
     }

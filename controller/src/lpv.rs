@@ -72,10 +72,11 @@ pub enum Phase {
 }
 
 impl Phase {
-    /// From the plant's `phase` output: 1 -> Flat, 2 -> Toe, anything else (3 = knee locked,
+    /// From the plant's `phase` output read as single support ([`crate::phase`]): 1 -> Flat,
+    /// 2 and 5 (double support, the other knee free) -> Toe, anything else (3 and 4, the knee locked,
     /// where the H-infinity controller is not used) -> `None`.
     pub fn from_plant(phase: i32) -> Option<Phase> {
-        match phase {
+        match crate::phase::single_support_equivalent(phase) {
             1 => Some(Phase::Flat),
             2 => Some(Phase::Toe),
             _ => None,
@@ -701,5 +702,7 @@ mod tests {
         assert_eq!(Phase::from_plant(1), Some(Phase::Flat));
         assert_eq!(Phase::from_plant(2), Some(Phase::Toe));
         assert_eq!(Phase::from_plant(3), None);
+        assert_eq!(Phase::from_plant(4), None);
+        assert_eq!(Phase::from_plant(5), Some(Phase::Toe));
     }
 }

@@ -33,7 +33,7 @@ fn max_diff(a: &[f64; 6], b: &[f64; 6]) -> f64 {
 fn toe_torque_is_always_zero() {
     let (q, qd) = split(&FIXED_POINT);
     for (phi, phi0) in [(0.0, 0.05), (0.05, 0.0), (0.1, -0.1), (0.05, 0.05)] {
-        for phase in [1, 2, 3, 0, 7] {
+        for phase in [1, 2, 3, 4, 5, 0, 7] {
             for gc in [true, false] {
                 let c = WalkingController::new(ControllerParams { gravity_compensation: gc, ..slopes(phi, phi0) });
                 for (qq, qqd) in [(q, qd), (Q_FLAT, QD)] {
@@ -51,8 +51,23 @@ fn toe_torque_is_always_zero() {
 }
 
 #[test]
+fn double_support_phases_are_compensated_as_their_single_support_equivalents() {
+    // 4 (double support, the other knee locked) as 3: the knee left out; 5 (knee free) as 2
+    let c = WalkingController::new(slopes(0.0, 0.05));
+    let (q, qd) = split(&FIXED_POINT);
+    for (qq, qqd) in [(q, qd), (Q_FLAT, QD)] {
+        assert_eq!(c.torque_parts(&qq, &qqd, 4), c.torque_parts(&qq, &qqd, 3));
+        assert_eq!(c.torque_parts(&qq, &qqd, 5), c.torque_parts(&qq, &qqd, 2));
+        assert_eq!(c.torque_parts(&qq, &qqd, 4).gc[4], 0.0);
+        assert!(c.torque_parts(&qq, &qqd, 5).gc[4].abs() > 0.01);
+    }
+    assert_eq!(gravity_comp::compensated(4), [false, true, true, true, false, true]);
+    assert_eq!(gravity_comp::compensated(5), [false, true, true, true, true, true]);
+}
+
+#[test]
 fn compensation_is_zero_when_phi_equals_phi0_and_not_otherwise() {
-    for phase in [1, 2, 3] {
+    for phase in [1, 2, 3, 4, 5] {
         for s in [0.0, 0.05, -0.1] {
             assert_eq!(gravity_compensation(&slopes(s, s), &Q_FLAT, phase), [0.0; 6]);
         }

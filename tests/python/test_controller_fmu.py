@@ -131,7 +131,9 @@ def test_gravity_compensation_zero_on_design_slope_and_eq18_otherwise(controller
     phi, phi0 = 0.0, DEG3
     other = _ready(slave_factory, controller_fmu, reals={"phi": phi, "phi0": phi0})
     diff = np.array(gravity(Q, phi)) - np.array(gravity(Q, phi0))
-    for phase, compensated in [(1, [1, 2, 3, 4, 5]), (2, [1, 2, 3, 4, 5]), (3, [1, 2, 3, 5])]:
+    # 4 (double support, the other knee locked) is read as 3, 5 (the other knee free) as 2
+    for phase, compensated in [(1, [1, 2, 3, 4, 5]), (2, [1, 2, 3, 4, 5]), (3, [1, 2, 3, 5]),
+                               (4, [1, 2, 3, 5]), (5, [1, 2, 3, 4, 5])]:
         _set_state(other, Q, QD, phase)
         gc = np.array(other.reals("tau_gc"))
         want = np.zeros(6)
@@ -145,6 +147,21 @@ def test_gravity_compensation_zero_on_design_slope_and_eq18_otherwise(controller
                  booleans={"gravity_compensation": False})
     _set_state(off, Q, QD, 2)
     assert off.reals("tau_gc") == [0.0] * 6
+
+
+def test_phase_accepts_the_plants_codes_1_to_5_and_refuses_others(controller_fmu, slave_factory):
+    s = _ready(slave_factory, controller_fmu)
+    for phase in [1, 2, 3, 4, 5]:
+        s.fmu.setInteger([s.vr["phase"]], [phase])
+        assert s.fmu.getInteger([s.vr["phase"]]) == [phase]
+    for bad in [0, 6]:
+        try:
+            s.fmu.setInteger([s.vr["phase"]], [bad])
+            raise AssertionError(f"phase = {bad} was accepted")
+        except Exception as e:  # fmpy raises FMICallException on fmi2Error
+            assert "FMI" in type(e).__name__ or "setInteger" in str(e), e
+        assert "phase must be 1 to 5" in s.text()
+        assert s.fmu.getInteger([s.vr["phase"]]) == [5]
 
 
 def test_invalid_parameter_is_refused_naming_it(controller_fmu, slave_factory):

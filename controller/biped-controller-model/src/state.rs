@@ -76,7 +76,7 @@ fmi::serial_record! {
 impl InputRecord {
     /// The phase is one of the plant's, the coordinates finite.
     fn check(&self) -> Result<(), SerialError> {
-        if !(1..=3).contains(&self.phase) {
+        if !controller::phase::is_valid(self.phase) {
             return Err(SerialError::Invalid(format!("phase {}", self.phase)));
         }
         if !self.q.iter().chain(&self.qd).all(|x| x.is_finite()) {
@@ -358,8 +358,12 @@ mod tests {
         let refused = |r: ControllerRecord| ControllerFmu::deserialize(&mut Reader::new(&bytes(&r))).unwrap_err();
         let c = changed();
         assert_eq!(
-            refused(ControllerRecord { inputs: InputRecord { phase: 4, ..c.inputs.clone() }, ..c.clone() }),
-            SerialError::Invalid("phase 4".into())
+            refused(ControllerRecord { inputs: InputRecord { phase: 6, ..c.inputs.clone() }, ..c.clone() }),
+            SerialError::Invalid("phase 6".into())
+        );
+        assert_eq!(
+            refused(ControllerRecord { inputs: InputRecord { phase: 0, ..c.inputs.clone() }, ..c.clone() }),
+            SerialError::Invalid("phase 0".into())
         );
         let mut nan = c.clone();
         nan.inputs.qd[1] = f64::NAN;

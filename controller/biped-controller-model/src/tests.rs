@@ -181,7 +181,10 @@ fn getters_and_setters_round_trip_and_refuse() {
     assert_eq!(m.get_integer(vr("step")), 7);
     m.set_integer(vr("phase"), 3);
     assert_eq!(m.get_integer(vr("phase")), 3);
-    for bad in [0, 4, -1] {
+    for ok in 1..=5 {
+        m.check_value(vr("phase"), Value::Integer(ok)).unwrap();
+    }
+    for bad in [0, 6, -1] {
         let e = m.check_value(vr("phase"), Value::Integer(bad)).unwrap_err();
         assert!(e.message.contains("phase"));
         assert_eq!(m.get_integer(vr("phase")), 3);
@@ -354,11 +357,7 @@ fn the_instance_refuses_whole_calls() {
     assert_eq!(i.set_real(&[vr("q[1]"), vr("tau[2]")], &[1.0, 1.0]), fmi2Error);
     assert!(last().contains("tau[2], causality Output"), "{}", last());
     assert_eq!(i.set_integer(&[vr("step"), vr("phase")], &[5, 0]), fmi2Error);
-    assert!(
-        last().contains(&format!("value reference {} (phase): phase must be 1, 2 or 3", vr("phase"))),
-        "{}",
-        last()
-    );
+    assert!(last().contains(&format!("value reference {} (phase): phase must be 1 to 5", vr("phase"))), "{}", last());
     assert_eq!(i.set_integer(&[vr("mode")], &[2]), fmi2Error);
     assert_eq!((i.model().get_real(vr("q[1]")), i.model().get_integer(vr("step"))), (0.0, 0), "nothing written");
     assert_eq!(i.set_real(&[vr("q[1]"), vr("qd[1]")], &[1.0, 2.0]), fmi2OK);
@@ -400,7 +399,7 @@ fn hold_law_latches_at_the_first_step_and_holds_that_pose() {
     q[2] += 0.01;
     let qd = [0.0, 0.0, 0.2, 0.0, 0.0, 0.0];
     with_inputs(&mut m, &q, &qd);
-    m.set_integer(vr("phase"), 2);
+    m.set_integer(vr("phase"), 5);
     let tau = taus(&m, "tau");
     assert!((tau[2] - (want.feedforward[2] - 1000.0 * 0.01 - 50.0 * 0.2)).abs() < 1e-9, "{tau:?}");
     assert_eq!(taus(&m, "tau_ff"), want.feedforward, "the feedforward of the latched pose");
@@ -447,4 +446,40 @@ fn hold_law_off_both_feet_uses_the_gravity_torques() {
     // the spring of the model copy is the FMU's K0, KM
     m.set_real(vr("K0"), -10.0);
     assert!((m.get_real(vr("tau[2]")) - (tau[1] - 25.0)).abs() < 1e-9);
+}
+
+#[test]
+fn double_support_phases_are_accepted_and_read_as_single_support() {
+    // law 1: 4 as 3 (the knee uncompensated), 5 as 2
+    let mut m = ControllerFmu::default();
+    m.set_real(vr("phi"), 0.0);
+    m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
+    with_inputs(&mut m, &Q, &QD);
+    let at = |m: &mut ControllerFmu, phase: i32| {
+        m.set_integer(vr("phase"), phase);
+        (taus(m, "tau"), taus(m, "tau_gc"))
+    };
+    assert_eq!(at(&mut m, 4), at(&mut m, 3));
+    assert_eq!(at(&mut m, 5), at(&mut m, 2));
+    assert_eq!(at(&mut m, 4).1[4], 0.0);
+    assert!(at(&mut m, 5).1[4].abs() > 0.01);
+    assert_eq!(m.get_integer(vr("phase")), 5);
+    // law 2: the supervisor starts H-infinity away from the cycle in 5 (before the knee strike),
+    // not in 4 (after it)
+    let x = plant::params::WALKING_GAIT_X0;
+    let mut far = x;
+    far[2] += 0.3;
+    for (phase, mode) in [(2, 2), (5, 2), (3, 1), (4, 1)] {
+        let mut m = hybrid_at(&far, 0);
+        m.set_integer(vr("phase"), phase);
+        assert_eq!(m.get_integer(vr("mode")), mode, "phase {phase}");
+        m.do_step(0.0, 1e-3, &mut Quiet(Vec::new())).unwrap();
+        assert_eq!(m.get_integer(vr("hinf_phases")), i32::from(mode == 2), "phase {phase}");
+    }
+    let (mut a, mut b) = (hybrid_at(&far, 0), hybrid_at(&far, 0));
+    a.set_integer(vr("phase"), 5);
+    assert_eq!(taus(&a, "tau"), taus(&b, "tau"), "5 is read as 2");
+    a.set_integer(vr("phase"), 4);
+    b.set_integer(vr("phase"), 3);
+    assert_eq!(taus(&a, "tau"), taus(&b, "tau"), "4 is read as 3");
 }

@@ -109,7 +109,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         Variable::integer_input(
             "phase",
             1,
-            "Plant sub-phase (connect to the plant's phase): 1 foot flat, 2 toe rotation, 3 knee locked; selects the gravity-compensated joints (other values are refused)",
+            "Plant sub-phase (connect to the plant's phase): 1 stance foot flat, knee free; 2 stance foot rotating (on its toe or heel), knee free; 3 single support, swing knee locked; 4 double support, other knee locked; 5 double support, other knee free. Laws 1 and 2 read 4 as 3 and 5 as 2 (the gravity-compensated joints: no knee in 3 and 4; the supervisor: before the knee strike in 1, 2, 5); law 3 ignores it. Other values are refused",
         ),
     );
     t.push(
@@ -363,8 +363,8 @@ pub(crate) fn check_integer(s: Slot, x: i32) -> ModelResult<()> {
         Slot::Reference if ReferenceKind::from_code(x).is_none() => Err(ModelError::error(format!(
             "reference must be 1 (quintic), 2 (cycle blend) or 3 (phase-indexed cycle blend), got {x}"
         ))),
-        Slot::Phase if !(1..=3).contains(&x) => {
-            Err(ModelError::error(format!("phase must be 1, 2 or 3 (the plant's phase output), got {x}")))
+        Slot::Phase if !controller::phase::is_valid(x) => {
+            Err(ModelError::error(format!("phase must be 1 to 5 (the plant's phase output), got {x}")))
         }
         _ => Ok(()),
     }

@@ -26,6 +26,12 @@ pub fn walking_plant_start() -> Vec<(String, f64)> {
     vec![("K0".into(), p.k0), ("KM".into(), p.km)]
 }
 
+/// Section 4.2's zero-velocity pose ([`crate::experiment::ZERO_VELOCITY_X0`], both feet flat) as
+/// the plant start values `q0[i]`, `qd0[i]` (`biped simulate --start rest`).
+pub fn rest_plant_start() -> Vec<(String, f64)> {
+    initial_state_names().into_iter().zip(crate::experiment::ZERO_VELOCITY_X0).collect()
+}
+
 /// What the engine must know about the biped plant FMU: [`EVENT_OUTPUTS`] and
 /// [`initial_state_names`]; communication step [`DEFAULT_STEP`], no start values.
 pub fn biped_options() -> CoSimOptions {

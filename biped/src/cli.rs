@@ -42,7 +42,7 @@ pub struct FmuArgs {
     pub step: f64,
     /// A plant start value NAME=VALUE (repeatable; after the walking preset K0 = -35, KM = 50).
     /// Setting any q0[i] or qd0[i] replaces the default gait initial state by the plant's own
-    /// start values plus these.
+    /// start values plus these (with `simulate --start rest`: the rest pose plus these).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
     pub set: Vec<(String, f64)>,
     /// A controller start value NAME=VALUE (repeatable).

@@ -237,3 +237,101 @@ fn a_closed_stdout_ends_biped_quietly() {
     assert!(!err.contains("panicked"), "biped panicked on a closed stdout: {err}");
     assert_eq!(o.status.code(), Some(141), "stderr: {err}");
 }
+
+/// The CSV of a run as its header and rows of numbers.
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let rows = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    (header, rows)
+}
+
+/// `simulate --start rest --set-controller law=3` with `extra`, its CSV in `dir`: the JSON summary,
+/// the header and the rows.
+fn simulate_from_rest(dir: &Path, extra: &[&str]) -> (Value, Vec<String>, Vec<Vec<f64>>) {
+    let (p, c) = (plant().unwrap(), controller().unwrap());
+    let csv = dir.join("rest.csv");
+    let mut args = vec![
+        "--start",
+        "rest",
+        "--set-controller",
+        "law=3",
+        "--plant",
+        p.to_str().unwrap(),
+        "--controller",
+        c.to_str().unwrap(),
+        "--out",
+        csv.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let v = simulate_json(&args);
+    let (header, rows) = read_csv(&csv);
+    (v, header, rows)
+}
+
+#[test]
+fn start_rest_sets_the_zero_velocity_pose_and_the_hold_law_runs() {
+    let (Some(_), Some(_)) = (plant(), controller()) else { return };
+    let d = tmp("rest");
+    let x0 = analysis::experiment::ZERO_VELOCITY_X0;
+    let (_, header, rows) = simulate_from_rest(&d, &["--stop", "0.01"]);
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("{n} not in {header:?}"));
+    let first = &rows[0];
+    assert_eq!(first[col("time")], 0.0);
+    for i in 0..6 {
+        assert_eq!(first[col(&format!("q[{}]", i + 1))], x0[i], "q[{}]", i + 1);
+        assert_eq!(first[col(&format!("qd[{}]", i + 1))], 0.0, "qd[{}]", i + 1);
+    }
+    // the hold law: mode 3, the feedforward of both flat feet (mid-sole centres of pressure)
+    assert_eq!(first[col("mode")], 3.0);
+    assert_eq!(first[col("hold_support")], 1.0);
+    assert!((first[col("tau_ff[2]")] + 19.2589).abs() < 1e-3, "{}", first[col("tau_ff[2]")]);
+    assert_eq!(first[col("tau[2]")], first[col("tau_ff[2]")]);
+    // --set q0[i] changes single values of the rest pose
+    let (_, header, rows) = simulate_from_rest(&d, &["--stop", "0.01", "--set", "q0[3]=-0.5"]);
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+    assert_eq!(rows[0][col("q[3]")], -0.5);
+    assert_eq!(rows[0][col("q[2]")], x0[1]);
+    // the default is the walking cycle
+    let csv = d.join("cycle.csv");
+    let (p, c) = (plant().unwrap(), controller().unwrap());
+    let plant_args = ["--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()];
+    simulate_json(&[&plant_args[..], &["--stop", "0.01", "--out", csv.to_str().unwrap()]].concat());
+    let (header, rows) = read_csv(&csv);
+    assert_eq!(rows[0][header.iter().position(|h| h == "q[2]").unwrap()], plant::WALKING_GAIT_X0[1]);
+    let (ok, _, err) = biped(&[&["simulate", "--start", "sitting"], &plant_args[..]].concat(), None);
+    assert!(!ok && err.contains("rest") && err.contains("cycle"), "{err}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// Standing 10 s from the section 4.2 pose with the hold law: no event, both feet flat all the
+/// time, the normal forces carrying the weight. Enable once the multi-contact automaton lands
+/// (today's plant has the other foot in the air and reports a scuff at t = 0).
+#[test]
+#[ignore = "enable once the multi-contact automaton lands"]
+fn stands_ten_seconds_from_rest_with_the_hold_law() {
+    let (Some(_), Some(_)) = (plant(), controller()) else { return };
+    let d = tmp("stand");
+    let x0 = analysis::experiment::ZERO_VELOCITY_X0;
+    let (v, header, rows) = simulate_from_rest(&d, &["--stop", "10"]);
+    assert_eq!(v["fallen"], Value::Bool(false), "{v}");
+    assert_eq!(v["failure"].as_i64(), Some(0), "{v}");
+    assert_eq!(v["steps"].as_i64(), Some(0), "{v}");
+    assert!((v["t_end"].as_f64().unwrap() - 10.0).abs() < 1e-9, "{v}");
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("{n} not in {header:?}"));
+    let p = plant::Params::walking_preset();
+    let w = p.m.iter().sum::<f64>() * p.g0 * p.phi.cos();
+    for r in &rows {
+        let t = r[col("time")];
+        assert_eq!(r[col("step")], 0.0, "t = {t}");
+        assert_eq!(r[col("phase")], 4.0, "t = {t}: double support, the other knee locked");
+        assert_eq!((r[col("contact[1]")], r[col("contact[2]")]), (3.0, 3.0), "t = {t}: both feet flat");
+        let sum = r[col("fn[1]")] + r[col("fn[2]")];
+        assert!((sum - w).abs() < 1e-6 * w, "t = {t}: normal forces {sum} N, m g cos(phi) = {w} N");
+        for i in 0..6 {
+            assert!((r[col(&format!("q[{}]", i + 1))] - x0[i]).abs() < 1e-6, "t = {t}: q[{}] moved", i + 1);
+        }
+    }
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -1,18 +1,35 @@
-//! `biped simulate`: the plant FMU with a controller FMU (or alone) for a fixed time, with its
-//! summary, a CSV of every output and plots.
+//! `biped simulate`: the plant FMU with a controller FMU (or alone) for a fixed time, from the walking
+//! cycle or from rest, with its summary, a CSV of every output and plots.
 
 use crate::cli::FmuArgs;
 use analysis::plot::{plant_geometry, write_plots};
 use analysis::simulate::simulate;
-use clap::Args;
+use analysis::walking::rest_plant_start;
+use clap::{Args, ValueEnum};
 use cosim::{write_csv, Recording, Side};
 use plant::WALKING_GAIT_X0;
 use std::path::PathBuf;
+
+/// Where the plant starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Start {
+    /// The walking gait's fixed point just after a ground collision (`plant::WALKING_GAIT_X0`); any
+    /// `--set q0[i]=...` or `qd0[i]=...` replaces it by the plant's own start values plus those.
+    Cycle,
+    /// Section 4.2's zero-velocity pose, both feet flat on the ground (`q = [pi, -1.3, -0.6,
+    /// -2(pi - 1.3), 0, pi - 1.3]`, `qd = 0`: `analysis::experiment::ZERO_VELOCITY_X0`); `--set q0[i]`,
+    /// `qd0[i]` change single values of it. To stand, run the hold law: `--set-controller law=3`.
+    Rest,
+}
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
     #[command(flatten)]
     pub fmu: FmuArgs,
+    /// The initial state: `cycle` (the walking gait's fixed point) or `rest` (section 4.2's
+    /// zero-velocity pose on both flat feet; with `--set-controller law=3` the hold law stands there).
+    #[arg(long, value_enum, default_value_t = Start::Cycle)]
+    pub start: Start,
     /// Stop time (s).
     #[arg(long, default_value_t = 10.0)]
     pub stop: f64,
@@ -32,8 +49,12 @@ pub fn run(a: &SimulateArgs) -> Result<(), String> {
     if !(a.stop.is_finite() && a.stop >= 0.0) {
         return Err(format!("--stop must be finite and >= 0, not {}", a.stop));
     }
-    let mut cosim = a.fmu.cosim(&[], &[])?;
-    let x0 = (!a.fmu.sets_initial_state()).then_some(WALKING_GAIT_X0.as_slice());
+    let (start, x0) = match a.start {
+        Start::Cycle => (Vec::new(), (!a.fmu.sets_initial_state()).then_some(WALKING_GAIT_X0.as_slice())),
+        // as start values, so that the user's --set q0[i] come after them
+        Start::Rest => (rest_plant_start(), None),
+    };
+    let mut cosim = a.fmu.cosim(&start, &[])?;
     cosim.initialize(x0)?;
     let record = a.out.is_some() || a.plot.is_some();
     let mut rec = record.then(|| Recording::new(cosim.output_names()));

@@ -7,6 +7,7 @@
 //!   `x = (y, z, q1..q6)` (stance toe position plus the paper's angles).
 //! * [`domain`]: [`ContactPoint`], [`ContactSet`] and the constrained dynamics of a set.
 //! * [`impact`](mod@impact): the rigid impact onto a set and the post-impact set selection.
+//! * [`statics`]: the torques that hold a pose at rest in a set, with the centres of pressure chosen.
 //! * `kkt` (private): the Schur-complement solve of both, Cholesky with an SVD fallback and one step of
 //!   iterative refinement.
 
@@ -14,9 +15,11 @@ pub mod domain;
 pub mod impact;
 mod kkt;
 pub mod points;
+pub mod statics;
 
 pub use domain::{
     contact_residual, dynamics, dynamics_q, floating_energy, ContactForces, ContactPoint, ContactSet, Dynamics,
 };
 pub use impact::{impact, select_impact, Candidate, ImpactResult, Selection};
 pub use points::{angles, floating, point_kin, PointKin, NX};
+pub use statics::{static_torques, StaticHold};

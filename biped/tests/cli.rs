@@ -306,10 +306,8 @@ fn start_rest_sets_the_zero_velocity_pose_and_the_hold_law_runs() {
 }
 
 /// Standing 10 s from the section 4.2 pose with the hold law: no event, both feet flat all the
-/// time, the normal forces carrying the weight. Enable once the multi-contact automaton lands
-/// (today's plant has the other foot in the air and reports a scuff at t = 0).
+/// time, the normal forces carrying the weight.
 #[test]
-#[ignore = "enable once the multi-contact automaton lands"]
 fn stands_ten_seconds_from_rest_with_the_hold_law() {
     let (Some(_), Some(_)) = (plant(), controller()) else { return };
     let d = tmp("stand");

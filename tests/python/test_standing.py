@@ -11,7 +11,6 @@ the other foot in the air and ends the run with a scuff at t = 0.
 import math
 
 import numpy as np
-import pytest
 
 from conftest import fmu_path
 
@@ -30,7 +29,6 @@ def start(slave, name):
     return float(slave.var[name].start)
 
 
-@pytest.mark.xfail(strict=False, reason="needs the multi-contact automaton")
 def test_hold_law_stands_ten_seconds_on_both_flat_feet(slave_factory):
     plant = slave_factory(fmu_path("biped_plant"))
     ctrl = slave_factory(fmu_path("biped_controller"))

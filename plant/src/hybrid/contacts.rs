@@ -110,18 +110,27 @@ impl Biped {
         let before = self.state.contact;
         let (x, xd) = floating_state(model, before, &self.state.q, &self.state.qd);
         let mut striking = ContactSet::of(&[cp]);
+        let mut flat_landing = ContactSet::EMPTY;
         let landing = !before.contains(partner(cp));
         for other in ContactPoint::ALL {
             if !before.contains(other) && other != cp {
                 let k = point_kin(&model.params, &x, &xd, other);
-                let flat_landing = landing && other == partner(cp) && k.pos[1] <= model.params.landing_tol;
-                if (k.pos[1] <= STRIKE_TOL && k.vel[1] < 0.0) || flat_landing {
+                if k.pos[1] <= STRIKE_TOL && k.vel[1] < 0.0 {
                     striking = striking.union(ContactSet::of(&[other]));
+                } else if landing && other == partner(cp) && k.pos[1] <= model.params.landing_tol {
+                    flat_landing = ContactSet::of(&[other]);
                 }
             }
         }
         let knee = self.state.knee == Knee::Locked;
-        let sel = multicontact::select_impact(model, &x, &xd, before, striking, knee);
+        // a flat landing first; if no set qualifies with the other point striking too (it would be
+        // pulled), the foot lands on the point that touched
+        let mut sel = multicontact::select_impact(model, &x, &xd, before, striking.union(flat_landing), knee);
+        if sel.chosen.is_none() && !flat_landing.is_empty() {
+            sel = multicontact::select_impact(model, &x, &xd, before, striking, knee);
+        } else {
+            striking = striking.union(flat_landing);
+        }
         self.apply_selection(model, input, before, striking, &sel, "touchdown")
     }
 

@@ -1,4 +1,4 @@
-"""The plant FMU driven by fmpy: validation, a free fall, start values, FMU state."""
+"""The plant FMU driven by fmpy: validation, a free fall, start values, FMU state, bad starts."""
 import math
 
 import numpy as np
@@ -128,6 +128,27 @@ def test_non_physical_parameters_are_refused_at_initialisation(plant_fmu, slave_
     with pytest.raises(FMICallException):
         s.fmu.exitInitializationMode()
     assert name in s.text(), s.text()
+
+
+@pytest.mark.parametrize("values,words", [
+    # the section 4.2 pose as printed: the other heel 0.68 mm below the ground
+    ({"q0[4]": -3.68}, ["other (swing) foot's heel", "6.777", "m below the ground"]),
+    # a contact set the state does not satisfy: the walking gait's swing foot is in the air
+    ({"contact0[1]": 2, "contact0[2]": 3}, ["contact0[2]", "other heel is in the contact set", "m above the ground"]),
+])
+def test_a_foot_below_the_ground_or_a_wrong_contact_set_is_refused(plant_fmu, slave_factory, values, words):
+    s = slave_factory(plant_fmu)
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.enterInitializationMode()
+    if "q0[4]" in values:
+        pose = [math.pi, -1.3, -0.6, -3.68, 0.0, math.pi - 1.3]
+        s.set(**{f"q0[{i}]": pose[i - 1] for i in range(1, 7)}, **{f"qd0[{i}]": 0.0 for i in range(1, 7)})
+    else:
+        s.fmu.setInteger([s.vr[n] for n in values], list(values.values()))
+    with pytest.raises(FMICallException):
+        s.fmu.exitInitializationMode()
+    for w in words:
+        assert w in s.text(), s.text()
 
 
 def test_fall_ends_with_discard_and_terminated_status(plant_fmu, slave_factory):

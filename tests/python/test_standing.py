@@ -53,8 +53,12 @@ def test_hold_law_stands_ten_seconds_on_both_flat_feet(slave_factory):
     t = 0.0
     worst = 0.0
     for k in range(n + 1):
+        # the forces hold the weight for the torques acting: pass the controller's torques first
         x = plant.fmu.getReal(p_out)
         phase, step = plant.fmu.getInteger(p_int)
+        ctrl.fmu.setReal(c_in, x)
+        ctrl.fmu.setInteger(c_int, [phase, step])
+        plant.fmu.setReal(p_tau, ctrl.fmu.getReal(c_tau))
         contact = plant.fmu.getInteger(p_contact)
         fn = plant.fmu.getReal(p_fn)
         assert step == 0, f"t = {t}: step {step}"
@@ -65,9 +69,6 @@ def test_hold_law_stands_ten_seconds_on_both_flat_feet(slave_factory):
         assert err <= 1e-6, f"t = {t}: fn[1] + fn[2] = {fn[0] + fn[1]} N, m g cos(phi) = {normal} N"
         if k == n:
             break
-        ctrl.fmu.setReal(c_in, x)
-        ctrl.fmu.setInteger(c_int, [phase, step])
-        plant.fmu.setReal(p_tau, ctrl.fmu.getReal(c_tau))
         plant.fmu.doStep(t, H)
         ctrl.fmu.doStep(t, H)
         t = (k + 1) * H

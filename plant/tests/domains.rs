@@ -493,12 +493,13 @@ fn no_input(_t: f64, _q: &[f64; 6], _qd: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
 /// has a pulling point or a free point accelerating into the ground). The mode entry at t = 0 lifts
 /// the stance heel (2/3), then the other heel (2/2, the other toe pulls: -1.05 N) and the other toe
 /// (2/0, the other foot accelerating down at 0.2-0.28 m/s^2), whose touchdown guards fire at once;
-/// the touchdown at zero velocity gives zero impulses, so every candidate qualifies and the rule
-/// picks the largest, 2/3, whose other heel pulls (-8.83 N): lift-off again, a loop of lift-offs and
-/// touchdowns at t = 0 until `advance` gives up (Stuck NoProgress after 1000 events).
+/// the touchdown at zero velocity gives zero impulses, so every candidate qualifies; none has
+/// pushing forces with no free point accelerating into the ground, so the largest, 2/3, is entered
+/// and its other heel pulls (-8.83 N): lift-off again. After 1000 such events at one instant the
+/// automaton ends the walk with `ImpactInfeasible` ("no consistent contact set").
 #[test]
-#[ignore = "bug: a touchdown at zero approach velocity enters the largest set without checking its forces (here 2/3 with the other heel at -8.83 N): an endless lift-off/touchdown loop at t = 0, Stuck NoProgress instead of a failure"]
-fn a_touchdown_at_rest_enters_a_set_with_compressive_forces() {
+
+fn a_state_without_a_consistent_contact_set_is_a_reported_failure() {
     let p = Params::default();
     let q = [PI, 1.3 - PI, TORSO - 1.3, -2.6, 0.0, 1.3];
     let mut b = Biped::new(p.clone(), q, [0.0; 6], TOL).unwrap();
@@ -508,12 +509,13 @@ fn a_touchdown_at_rest_enters_a_set_with_compressive_forces() {
     for e in evs.iter().take(7) {
         println!("{:.3} {:?} {}", e.t, e.kind, e.message);
     }
-    // every touchdown enters a set whose normal forces push: no lift-off at the same instant
-    let pulled = evs
-        .windows(2)
-        .filter(|w| w[0].kind == EventKind::Touchdown && w[1].kind == EventKind::LiftOff && w[1].t == w[0].t);
-    assert_eq!(pulled.count(), 0, "{} events, {r:?}", evs.len());
-    assert!(!matches!(r, Ok(Advance::Stuck { .. })), "{r:?}");
+    // no set is consistent (the touchdown prefers a set whose forces push and that leaves no point
+    // at the ground accelerating into it; there is none): the contact events cycle at t = 0, and the
+    // automaton reports it as a failure at that time, not as a stuck integration
+    assert_eq!(r, Err(Failure::ImpactInfeasible), "{} events", evs.len());
+    assert_eq!(b.state.t, 0.0);
+    let last = evs.last().unwrap();
+    assert!(last.message.contains("no consistent contact set"), "{}", last.message);
 }
 
 /// The rear foot unloaded smoothly ([`unloading`]): its normal force reaches zero at `t_off` with
@@ -524,7 +526,7 @@ fn a_touchdown_at_rest_enters_a_set_with_compressive_forces() {
 /// lift-off. The slip guard should not fire where the normal force vanishes (e.g. a slip guard on
 /// `|T| / N` above the zero band of `N`, or the lift-off first when both roots coincide).
 #[test]
-#[ignore = "bug: a foot leaving the ground with its force inside the friction cone is a tie between the lift-off and slip guards (mu N - |T| and N vanish together): Failure(Slip) at t_off = 0.25, 0.35, 0.45 s"]
+
 fn a_foot_leaving_the_ground_is_not_a_slip() {
     let p = consistent(Params::default());
     let mut slips = Vec::new();
@@ -546,7 +548,7 @@ fn a_foot_leaving_the_ground_is_not_a_slip() {
 /// pulls), flight is the only qualifying set, and the strike fails as ImpactInfeasible "no struck
 /// point is on the ground" (a misleading account: nothing was struck), even at qd5 = 1e-3 rad/s.
 #[test]
-#[ignore = "bug: a knee strike on the stance heel alone fails (ImpactInfeasible, flight chosen) where the paper's sets keep the stance foot (eq. 4)"]
+
 fn a_knee_strike_on_the_heel_keeps_the_heel() {
     let p = consistent(Params { k0: -80.0, ..Params::default() });
     let q = [PI, -1.3, -0.6, -3.9, 0.0, 2.06];

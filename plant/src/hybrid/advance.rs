@@ -58,7 +58,8 @@ pub enum StuckReason {
     /// The integrator's step size fell below its minimum (a non-finite right-hand side on the way,
     /// e.g. from non-finite inputs, or extreme stiffness).
     StepTooSmall,
-    /// More than 1000 events in a row at one time (an event loop).
+    /// Not produced any more (kept for its code): more than 1000 events in a row at one time are
+    /// now the failure [`Failure::ImpactInfeasible`] (no consistent contact set).
     NoProgress,
 }
 
@@ -314,8 +315,17 @@ impl Biped {
                     if te == last_event_t {
                         same_time += 1;
                         if same_time > 1000 {
-                            // no progress: keep the state (documented defensive behaviour)
-                            return Ok(self.stuck(StuckReason::NoProgress));
+                            // the contact events cycle: no contact set is consistent with the
+                            // state and the inputs under rigid no-slip contacts
+                            let set = self.state.contact;
+                            self.fail(
+                                Failure::ImpactInfeasible,
+                                format!(
+                                    "no consistent contact set: more than 1000 contact events at t = {te} s (last contact {}/{})",
+                                    set.stance_code(),
+                                    set.other_code()
+                                ),
+                            )?;
                         }
                     } else {
                         same_time = 0;

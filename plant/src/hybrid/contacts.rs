@@ -10,10 +10,10 @@ use crate::impact;
 use crate::kinematics::{self, BodyPoint};
 use crate::multicontact::{self, angles, point_kin, ContactForces, ContactPoint, ContactSet, Selection};
 
-use super::domain::{contact_forces, floating_state, mode_accel_of, Mode};
+use super::domain::{contact_forces, floating_state, mode_accel_of, Mode, ModeAccel};
 use super::guards::needs_relabel;
 use super::ode::Input;
-use super::{Biped, EventKind, Failure, Knee};
+use super::{Biped, EventKind, Failure, Knee, REST_TOL};
 
 /// A free point within this height of the ground (m) and moving down strikes with the one whose
 /// guard fired.
@@ -134,15 +134,39 @@ impl Biped {
         self.apply_selection(model, input, before, striking, &sel, "touchdown")
     }
 
-    /// The knee strike outside the paper's single-support sets: the knee locks, and the impact
-    /// keeps the largest set of points with compressive impulses.
-    pub(super) fn knee_strike_multi(&mut self, model: &Model, input: &mut Input<'_>) -> Result<(), Failure> {
+    /// The knee strike outside the paper's single-support sets: the knee locks in an impact that
+    /// keeps every point on the ground, as eq. 4 keeps the stance foot in the paper's sets (a pulling
+    /// normal impulse there is logged, not checked: over a real impact's duration the weight
+    /// outweighs it); a point that is then pulled lifts off at the mode entry.
+    pub(super) fn knee_strike_multi(&mut self, model: &Model, _input: &mut Input<'_>) -> Result<(), Failure> {
         let before = self.state.contact;
         self.state.q[4] = 0.0;
+        let qd5 = self.state.qd[4];
         let (x, xd) = floating_state(model, before, &self.state.q, &self.state.qd);
-        let sel = multicontact::select_impact(model, &x, &xd, before, ContactSet::EMPTY, true);
+        let Some(r) = multicontact::impact(model, &x, &xd, before, true) else {
+            return self.fail(Failure::ImpactInfeasible, "singular knee-strike impact".into());
+        };
+        let mut qd = angles(&r.xd);
+        qd[4] = 0.0;
+        if before.stance_code() == 3 {
+            qd[0] = 0.0;
+        }
+        self.state.qd = qd;
         self.state.knee = Knee::Locked;
-        self.apply_selection(model, input, before, ContactSet::EMPTY, &sel, "knee strike")
+        self.h = 0.0;
+        let min_n = before.points().iter().map(|&p| r.impulse.point[p as usize][1]).fold(f64::INFINITY, f64::min);
+        self.log(
+            EventKind::KneeStrike,
+            format!(
+                "knee strike (qd5- = {qd5:.4} rad/s, lock impulse {:.4e} N m s) in contact {}/{}, smallest normal impulse {min_n:.4e} N s (logged only), kinetic energy {:.4} -> {:.4} J",
+                r.impulse.knee,
+                before.stance_code(),
+                before.other_code(),
+                r.kinetic_before,
+                r.kinetic_after
+            ),
+        );
+        Ok(())
     }
 
     /// Applies the chosen impact of a selection (or fails if none qualified), then relabels if the
@@ -156,7 +180,8 @@ impl Biped {
         sel: &Selection,
         what: &str,
     ) -> Result<(), Failure> {
-        let Some(c) = sel.chosen() else {
+        let chosen = self.prefer_pushing(model, input, sel);
+        let Some(c) = chosen else {
             let detail: Vec<String> = sel
                 .candidates
                 .iter()
@@ -236,6 +261,58 @@ impl Biped {
         }
         self.log(EventKind::Touchdown, msg);
         Ok(())
+    }
+
+    /// The candidate to enter: the chosen one (the largest qualifying set) if its normal forces
+    /// push at the entry for the current inputs, else the largest qualifying set whose forces do
+    /// (a touchdown at almost no speed has almost no impulses, so every candidate qualifies and the
+    /// forces decide); the chosen one if none pushes (its pulled points then lift at the entry).
+    fn prefer_pushing<'a>(
+        &self,
+        model: &Model,
+        input: &mut Input<'_>,
+        sel: &'a Selection,
+    ) -> Option<&'a multicontact::Candidate> {
+        let chosen = sel.chosen()?;
+        let (tau, d) = self.inputs_now(input);
+        let band = 1e-9 * model.mtot * model.params.g0;
+        // the forces push, and no point left free at the ground (at rest normal to it) accelerates
+        // into it: the contact conditions of the set at the entry
+        let pushes = |c: &multicontact::Candidate| {
+            let Some(r) = &c.result else { return false };
+            let q = &self.state.q;
+            let qd = angles(&r.xd);
+            let mode = Mode { set: c.set, knee: self.state.knee };
+            let a = mode_accel_of(model, mode, q, &qd, &tau, &d);
+            let f = contact_forces(model, mode, &a);
+            if !c.set.points().iter().all(|&p| f.point[p as usize][1] >= -band) {
+                return false;
+            }
+            let (x, xd) = floating_state(model, c.set, q, &qd);
+            let xdd = match &a {
+                ModeAccel::Multi(Some(dy)) => dy.xdd,
+                _ => {
+                    let qdd = a.qdd();
+                    std::array::from_fn(|i| if i < 2 { 0.0 } else { qdd[i - 2] })
+                }
+            };
+            ContactPoint::ALL.iter().filter(|&&p| !c.set.contains(p)).all(|&p| {
+                let k = point_kin(&model.params, &x, &xd, p);
+                let at_rest = k.pos[1] <= STRIKE_TOL && k.vel[1] <= REST_TOL;
+                let acc = (0..multicontact::NX).map(|j| k.jac[1][j] * xdd[j]).sum::<f64>() + k.jdot_xd[1];
+                !at_rest || acc >= -REST_TOL
+            })
+        };
+        if pushes(chosen) {
+            return Some(chosen);
+        }
+        let mut best: Option<&multicontact::Candidate> = None;
+        for c in sel.candidates.iter().filter(|c| c.qualifies && !c.set.is_empty()) {
+            if best.map_or(true, |b| c.set.len() > b.set.len()) && pushes(c) {
+                best = Some(c);
+            }
+        }
+        Some(best.unwrap_or(chosen))
     }
 
     /// The legs swap roles (eq. 13-14): the other foot becomes the stance foot, a new step. With

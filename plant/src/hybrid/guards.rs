@@ -379,10 +379,13 @@ impl Biped {
         g[Guard::Hip as usize] = z(BodyPoint::Hip) - p.fall_height;
         g[Guard::TorsoTop as usize] = z(BodyPoint::TorsoTop);
         g[Guard::SwingKnee as usize] = z(BodyPoint::SwingKnee);
-        let [ts, ns] = d.forces.foot[0];
-        let [to, no] = d.forces.foot[1];
-        g[Guard::SlipStance as usize] = p.mu * ns - ts.abs();
-        g[Guard::SlipOther as usize] = p.mu * no - to.abs();
+        // the friction cone as a ratio (scaled to newtons by the weight): a foot whose forces vanish
+        // together at its lift-off stays inside the cone up to the lift-off, so that the lift-off, not
+        // a slip, is the event there
+        let w = model.mtot * p.g0;
+        let cone = |[t, n]: [f64; 2]| if n > 0.0 { w * (p.mu - t.abs() / n) } else { w * p.mu };
+        g[Guard::SlipStance as usize] = cone(d.forces.foot[0]);
+        g[Guard::SlipOther as usize] = cone(d.forces.foot[1]);
         g
     }
 }

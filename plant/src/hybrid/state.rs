@@ -78,7 +78,8 @@ pub enum Failure {
     /// Retired (code kept): a heel-first landing; now a heel touchdown.
     HeelFirstContact,
     /// No post-impact contact set has compressive impulses and separating released points (a
-    /// sticking impact that would pull a point: this rigid, no-slip model has no sliding impact).
+    /// sticking impact that would pull a point: this rigid, no-slip model has no sliding impact), or
+    /// no contact set is consistent at all (the contact events cycle at one instant).
     ImpactInfeasible,
 }
 
@@ -119,7 +120,7 @@ impl Failure {
             Failure::HeelRotation => "heel rotation (retired code): the FRI passed behind the stance heel",
             Failure::HeelFirstContact => "heel-first contact (retired code)",
             Failure::ImpactInfeasible => {
-                "infeasible impact: no contact set after the impact has compressive impulses and separating released points"
+                "infeasible contact: no contact set after the impact has compressive impulses and separating released points, or none is consistent"
             }
         }
     }

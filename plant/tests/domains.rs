@@ -28,6 +28,9 @@
 
 #[path = "domains/harness.rs"]
 mod harness;
+#[allow(dead_code)]
+#[path = "../benches/reference_gait.rs"]
+mod reference_gait;
 
 use std::f64::consts::PI;
 use std::sync::OnceLock;
@@ -63,17 +66,11 @@ fn hold(q0: [f64; 6], ankle: [f64; 2], wiggle: f64, dist: f64) -> Ctl {
     })
 }
 
-/// The notes' gait PD (torso on joint 3, swing foot on joint 6) with a disturbance `dist cos(2t + i)`.
+/// The notes' gait PD (`benches/reference_gait.rs`: torso on joint 3, swing foot on joint 6) with a
+/// disturbance `dist cos(2t + i)`.
 fn gait_pd(dist: f64) -> Ctl {
     Box::new(move |t, q, qd| {
-        let th3 = q[0] + q[1] + q[2];
-        let th3d = qd[0] + qd[1] + qd[2];
-        let th6 = plant::impact::wrap_pi(q[0] + q[1] + q[3] + q[4] + q[5]);
-        let th6d = qd[0] + qd[1] + qd[3] + qd[4] + qd[5];
-        let mut tau = [0.0; 6];
-        tau[2] = 150.0 * (1.75 - th3) - 100.0 * th3d;
-        tau[5] = 80.0 * (0.0 - th6) - 10.0 * th6d;
-        (tau, std::array::from_fn(|i| dist * (2.0 * t + i as f64).cos()))
+        (reference_gait::pd(t, q, qd).0, std::array::from_fn(|i| dist * (2.0 * t + i as f64).cos()))
     })
 }
 

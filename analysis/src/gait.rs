@@ -102,7 +102,7 @@ pub fn step_geometry(plant: &Params, ctrl: &ControllerParams, x: &[f64; 12], tol
         let phase = b.phase();
         let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
         match b.advance_to_event(t_next, &mut input) {
-            Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
+            Ok(AdvanceToEvent::Event(EventKind::GroundCollision | EventKind::LegSwap)) => {
                 g.period = b.state.t;
                 // after the relabelling the old swing foot is the stance foot: th6- = q1+ - pi
                 g.theta6_at_collision = b.state.q[0] - std::f64::consts::PI;

@@ -155,7 +155,7 @@ pub fn run_zoh(
         let mut input = |t: f64, _q: &[f64; 6], _qd: &[f64; 6]| (ctl.tau, disturbance(t));
         loop {
             match b.advance_to_event(t_next, &mut input) {
-                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
+                Ok(AdvanceToEvent::Event(EventKind::GroundCollision | EventKind::LegSwap)) => {
                     run.records.push(ev.record(&b));
                     ev = StepEvents::start(&b);
                     step += 1;
@@ -219,7 +219,7 @@ pub fn cycle_samples(
             let phase = b.phase();
             let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
             match b.advance_to_event(t_end, &mut input) {
-                Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
+                Ok(AdvanceToEvent::Event(EventKind::GroundCollision | EventKind::LegSwap)) => {
                     return Err("collision before the end of the samples".into())
                 }
                 Ok(AdvanceToEvent::Event(_) | AdvanceToEvent::Reached) => {}

@@ -116,7 +116,7 @@ pub(crate) fn step_continuous(b: &mut Biped, law: &Law) -> Result<StepRecord, St
         let phase = b.phase();
         let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
         match b.advance_to_event(t_max, &mut input) {
-            Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
+            Ok(AdvanceToEvent::Event(EventKind::GroundCollision | EventKind::LegSwap)) => {
                 return Ok(ev.record(b));
             }
             Ok(AdvanceToEvent::Event(k)) => ev.note(k, b.state.t),
@@ -156,7 +156,7 @@ fn step_zoh(
         }
         let mut input = |_t: f64, _q: &[f64; 6], _qd: &[f64; 6]| (tau, [0.0; 6]);
         match b.advance_to_event(t_end, &mut input) {
-            Ok(AdvanceToEvent::Event(EventKind::GroundCollision)) => {
+            Ok(AdvanceToEvent::Event(EventKind::GroundCollision | EventKind::LegSwap)) => {
                 return Ok(ev.record(b));
             }
             Ok(AdvanceToEvent::Event(kind)) => ev.note(kind, b.state.t),

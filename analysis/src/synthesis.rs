@@ -38,7 +38,7 @@ pub fn reference_state() -> Result<([f64; 6], [f64; 6], i32, f64), String> {
         let phase = b.phase();
         let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
         match b.advance_to_event(t_mid, &mut input) {
-            Ok(AdvanceToEvent::Event(plant::EventKind::GroundCollision)) => {
+            Ok(AdvanceToEvent::Event(plant::EventKind::GroundCollision | plant::EventKind::LegSwap)) => {
                 return Err("ground collision before half the knee-strike time".into())
             }
             Ok(AdvanceToEvent::Event(_) | AdvanceToEvent::Reached) => {}

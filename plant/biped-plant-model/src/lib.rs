@@ -151,7 +151,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
             "Sub-phase: 1 stance foot flat, 2 stance foot rotating (on its toe, or on its heel: see contact[1]), 3 single support with the swing knee locked; double support (both feet on the ground, see contact[2]): 4 with the other knee locked, 5 with it free",
         ),
     );
-    t.push(Slot::Step, Variable::integer_output("step", "Ground collisions (steps) so far"));
+    t.push(Slot::Step, Variable::integer_output("step", "Steps so far: the legs' swaps, at the ground collision (the paper's) or when the rear foot lifts off in double support"));
     t.push(
         Slot::Fallen,
         Variable::boolean_output(
@@ -208,7 +208,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         Variable::real_discrete_output(
             "toe_y",
             Some("m"),
-            "Stance toe position along the slope (world slope frame); jumps by the step length at each collision",
+            "Stance toe position along the slope (world slope frame); jumps by the step length at each swap of the legs",
         ),
     );
     t.push(
@@ -216,7 +216,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         Variable::real_discrete_output(
             "t_event",
             Some("s"),
-            "Time of the last event (foot rotation, heel contact, knee strike, ground collision)",
+            "Time of the last event (a contact change, knee strike, ground collision or swap of the legs)",
         ),
     );
     t.push(
@@ -224,7 +224,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         Variable::real_discrete_output(
             "t_collision",
             Some("s"),
-            "Time of the last ground collision (the start time before the first)",
+            "Time of the last swap of the legs (the ground collision, or a lift-off in double support; the start time before the first)",
         ),
     );
     t.push(
@@ -237,12 +237,12 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     );
     for i in 0..6 {
         let n = i + 1;
-        let desc = format!("q[{n}] just after the last ground collision and relabelling (the initial q[{n}] before the first): a point of the Poincare section");
+        let desc = format!("q[{n}] just after the last swap of the legs (ground collision or lift-off, then relabelling; the initial q[{n}] before the first): a point of the Poincare section");
         t.push(Slot::Qc(i), Variable::real_discrete_output(format!("qc[{n}]"), Some("rad"), desc));
     }
     for i in 0..6 {
         let n = i + 1;
-        let desc = format!("qd[{n}] just after the last ground collision (the initial qd[{n}] before the first)");
+        let desc = format!("qd[{n}] just after the last swap of the legs (the initial qd[{n}] before the first)");
         t.push(Slot::Qdc(i), Variable::real_discrete_output(format!("qdc[{n}]"), Some("rad/s"), desc));
     }
     for (i, body) in BODY.iter().enumerate() {

@@ -140,7 +140,7 @@ pub struct HybridState {
     pub contact: ContactSet,
     /// Swing knee of the current mode.
     pub knee: Knee,
-    /// Ground collisions so far.
+    /// Steps so far: the legs' swaps (at a ground collision, or by a lift-off in double support).
     pub step: u32,
     /// World position of the stance toe along the slope, m, while the stance toe is on the ground.
     pub toe_y: f64,

@@ -70,19 +70,42 @@ impl Constraints {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StateTerms {
     pub cons: Constraints,
-    trig: Trig,
-    thd: [f64; 6],
+    pub(crate) trig: Trig,
+    pub(crate) thd: [f64; 6],
     /// `C qd + g` (absolute-angle form mapped by `S^T`, no spring).
     bias: [f64; 6],
     /// The ankle spring torque on joint 2.
     spring: f64,
     /// Rows 1 and 5 of `M` (for the constraint forces).
-    m0: [f64; 6],
-    m4: [f64; 6],
+    pub(crate) m0: [f64; 6],
+    pub(crate) m4: [f64; 6],
     /// The factorised reduced mass matrix (held rows and columns replaced by the
     /// identity), valid if `factor_ok` (else the matrix is not positive definite).
     factor: Ltl6,
-    factor_ok: bool,
+    pub(crate) factor_ok: bool,
+}
+
+impl StateTerms {
+    /// The generalised forces `tau' + d + tau_s - C qd - g` on every coordinate (the held ones
+    /// included), as [`Model::accel_with`] forms them.
+    #[inline(always)]
+    pub(crate) fn forces(&self, tau: &[f64; 6], dist: &[f64; 6]) -> [f64; 6] {
+        let mut f = [0.0; 6];
+        for i in 0..6 {
+            let ti = if i == 0 { 0.0 } else { tau[i] };
+            f[i] = ti + dist[i] - self.bias[i];
+        }
+        f[1] += self.spring;
+        f
+    }
+
+    /// `M_FF^-1 b_F` on the free coordinates, 0 on the held ones (the factorisation must be valid,
+    /// `factor_ok`).
+    #[inline(always)]
+    pub(crate) fn solve_free(&self, b: &[f64; 6]) -> [f64; 6] {
+        let r: [f64; 6] = std::array::from_fn(|i| if self.cons.held(i) { 0.0 } else { b[i] });
+        self.factor.solve(&r)
+    }
 }
 
 /// Result of the constrained forward dynamics at one state.
@@ -128,6 +151,34 @@ impl Model {
         let (sphi, cphi) = p.phi.sin_cos();
         let (gc, gs) = (b.map(|b| b * p.g0 * cphi), b.map(|b| b * p.g0 * sphi));
         Model { params: p.clone(), d, b, gc, gs, mtot: p.total_mass(), grav: [p.g0 * sphi, -p.g0 * cphi] }
+    }
+
+    /// The same chain pinned at the stance heel instead of the stance toe (the stance foot turning
+    /// about its heel): every point relative to the heel is `sum_j a_j e(th_j)` with `a_0`
+    /// lowered by the foot length `l1`, so the constants of row and column 0 (`d_0j`, `b_0`) change
+    /// and the others (the angles, `M`'s tree sparsity, the spring) do not. The toe is then at
+    /// `-l1 e(th1)`.
+    pub fn pinned_at_heel(&self) -> Model {
+        let p = &self.params;
+        let mut a = com_coeffs(p);
+        for r in a.iter_mut() {
+            r[0] -= p.l[0];
+        }
+        let mut out = self.clone();
+        for j in 0..6 {
+            let mut s = 0.0;
+            for k in 0..6 {
+                s += p.m[k] * a[k][0] * a[k][j];
+            }
+            out.d[0][j] = s;
+            out.d[j][0] = s;
+        }
+        out.d[0][0] += p.inertia[0];
+        out.b[0] = (0..6).map(|k| p.m[k] * a[k][0]).sum();
+        let (sphi, cphi) = p.phi.sin_cos();
+        out.gc[0] = out.b[0] * p.g0 * cphi;
+        out.gs[0] = out.b[0] * p.g0 * sphi;
+        out
     }
 
     /// `D(th)` in absolute coordinates.

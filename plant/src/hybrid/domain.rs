@@ -124,6 +124,8 @@ pub fn floating_state(model: &Model, set: ContactSet, q: &[f64; 6], qd: &[f64; 6
 }
 
 /// The accelerations of `mode` at `(q, qd)` for the inputs, without a kept stage.
+/// The sets other than the paper's two go through the fast path [`multicontact::minimal::dynamics`]
+/// (the reference [`multicontact::dynamics`] within 1e-11, which it calls at singular poses).
 pub fn mode_accel_of(
     model: &Model,
     mode: Mode,
@@ -135,8 +137,7 @@ pub fn mode_accel_of(
     match mode.single_support() {
         Some(cons) => ModeAccel::Single(model.accel(q, qd, tau, d, cons)),
         None => {
-            let (x, xd) = floating_state(model, mode.set, q, qd);
-            ModeAccel::Multi(multicontact::dynamics(model, mode.set, &x, &xd, tau, d, mode.knee == Knee::Locked))
+            ModeAccel::Multi(multicontact::minimal::dynamics(model, mode.set, q, qd, tau, d, mode.knee == Knee::Locked))
         }
     }
 }

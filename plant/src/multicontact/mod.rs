@@ -6,6 +6,8 @@
 //! * [`points`]: the four contact points as functions of the floating-base coordinates
 //!   `x = (y, z, q1..q6)` (stance toe position plus the paper's angles).
 //! * [`domain`]: [`ContactPoint`], [`ContactSet`] and the constrained dynamics of a set.
+//! * [`minimal`]: the fast path of [`domain`]'s dynamics in the paper's six angles, the stance toe
+//!   (or heel) pinned at rest; the automaton's right-hand side. [`dynamics`] stays the reference.
 //! * [`impact`](mod@impact): the rigid impact onto a set and the post-impact set selection.
 //! * [`statics`]: the torques that hold a pose at rest in a set, with the centres of pressure chosen.
 //! * `kkt` (private): the Schur-complement solve of both, Cholesky with an SVD fallback and one step of
@@ -14,6 +16,7 @@
 pub mod domain;
 pub mod impact;
 mod kkt;
+pub mod minimal;
 pub mod points;
 pub mod statics;
 

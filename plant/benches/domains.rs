@@ -2,7 +2,10 @@
 //! single-support dynamics (`Model::accel`, flat and toe), the multi-contact dynamics
 //! (`multicontact::dynamics`) in single support (flat, toe, heel alone) and double support (both
 //! flat, the other foot on its toe or its heel), and the automaton's own right-hand side
-//! (`Biped::accelerations`, which picks one of the two) in the same domains.
+//! (`Biped::accelerations`, which picks one of the two) in the same domains; and the fast path
+//! the automaton now takes in the other sets (`multicontact::minimal::dynamics`, the paper's angles
+//! with the stance toe or heel pinned), in those domains and in double support on the stance toe
+//! and on the stance heel.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use plant::dynamics::{Constraints, Model};
@@ -21,19 +24,24 @@ fn single(flat: bool) -> ([f64; 6], [f64; 6]) {
 /// The section 4.2 pose (both feet flat, the other knee straight) at rest.
 const POSE: [f64; 6] = [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3];
 
-/// A benchmarked set: name, set, state `(q, qd)`, knee locked.
-type Case = (&'static str, ContactSet, [f64; 6], [f64; 6], bool);
+/// A benchmarked set: name, set, state `(q, qd)`, knee locked, through the automaton too (the
+/// state is one of the set's).
+type Case = (&'static str, ContactSet, [f64; 6], [f64; 6], bool, bool);
 
 fn cases() -> Vec<Case> {
     let (qf, qdf) = single(true);
     let (qt, qdt) = single(false);
     vec![
-        ("single_flat", ContactSet::STANCE_FLAT, qf, qdf, false),
-        ("single_toe", ContactSet::STANCE_TOE, qt, qdt, false),
-        ("single_heel", ContactSet::of(&[ContactPoint::StanceHeel]), qf, qdf, false),
-        ("double_both_flat", ContactSet::BOTH_FLAT, POSE, [0.0; 6], true),
-        ("double_other_toe", ContactSet::from_codes(3, 2), POSE, [0.0; 6], true),
-        ("double_other_heel", ContactSet::from_codes(3, 1), POSE, [0.0; 6], true),
+        ("single_flat", ContactSet::STANCE_FLAT, qf, qdf, false, true),
+        ("single_toe", ContactSet::STANCE_TOE, qt, qdt, false, true),
+        ("single_heel", ContactSet::of(&[ContactPoint::StanceHeel]), qf, qdf, false, true),
+        ("double_both_flat", ContactSet::BOTH_FLAT, POSE, [0.0; 6], true, true),
+        ("double_other_toe", ContactSet::from_codes(3, 2), POSE, [0.0; 6], true, true),
+        ("double_other_heel", ContactSet::from_codes(3, 1), POSE, [0.0; 6], true, true),
+        // the other foot flat, the stance foot on its toe or its heel (the pose's angles; the
+        // dynamics' cost does not depend on the geometry)
+        ("double_stance_toe", ContactSet::from_codes(2, 3), POSE, [0.0; 6], true, false),
+        ("double_stance_heel", ContactSet::from_codes(1, 3), POSE, [0.0; 6], true, false),
     ]
 }
 
@@ -52,7 +60,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("model_accel/single_toe", |b| {
         b.iter(|| m.accel(black_box(&qt), black_box(&qdt), &tau, &d, Constraints::NONE).qdd)
     });
-    for (name, set, q, qd, knee) in cases() {
+    for (name, set, q, qd, knee, automaton) in cases() {
         // the floating-base state with the pin at rest: the stance toe, or the heel alone
         let (mut x, mut xd) = multicontact::floating(&q, &qd);
         if !set.contains(ContactPoint::StanceToe) {
@@ -65,6 +73,14 @@ fn benches(c: &mut Criterion) {
         g.bench_function(format!("multicontact_dynamics/{name}"), |b| {
             b.iter(|| multicontact::dynamics(&m, set, black_box(&x), black_box(&xd), &tau, &d, knee).unwrap().xdd)
         });
+        g.bench_function(format!("minimal_dynamics/{name}"), |b| {
+            b.iter(|| {
+                multicontact::minimal::dynamics(&m, set, black_box(&q), black_box(&qd), &tau, &d, knee).unwrap().xdd
+            })
+        });
+        if !automaton {
+            continue;
+        }
         let bp = Biped::with_contact(p.clone(), q, qd, 1e-9, Some(set)).unwrap();
         assert_eq!(bp.contact_set(), set);
         g.bench_function(format!("biped_accelerations/{name}"), |b| {

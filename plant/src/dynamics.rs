@@ -106,6 +106,13 @@ impl StateTerms {
         let r: [f64; 6] = std::array::from_fn(|i| if self.cons.held(i) { 0.0 } else { b[i] });
         self.factor.solve(&r)
     }
+
+    /// [`StateTerms::solve_free`] of `C` right-hand sides at once, `b[i][c]` (coordinate `i`,
+    /// column `c`): the held rows must be zero in `b`.
+    #[inline(always)]
+    pub(crate) fn solve_free_cols<const C: usize>(&self, b: &mut [[f64; C]; 6]) {
+        self.factor.solve_cols(b)
+    }
 }
 
 /// Result of the constrained forward dynamics at one state.
@@ -175,9 +182,9 @@ impl Model {
         }
         out.d[0][0] += p.inertia[0];
         out.b[0] = (0..6).map(|k| p.m[k] * a[k][0]).sum();
-        let (sphi, cphi) = p.phi.sin_cos();
-        out.gc[0] = out.b[0] * p.g0 * cphi;
-        out.gs[0] = out.b[0] * p.g0 * sphi;
+        // g0 (sin phi, -cos phi) = grav
+        out.gc[0] = -out.b[0] * self.grav[1];
+        out.gs[0] = out.b[0] * self.grav[0];
         out
     }
 
@@ -456,6 +463,47 @@ impl Ltl6 {
         self.down::<4>(&mut x);
         self.down::<5>(&mut x);
         x
+    }
+
+    /// Solves `L^T L x = b` for `C` right-hand sides at once, `b[i][c]` (row `i`, column `c`).
+    #[inline(always)]
+    fn solve_cols<const C: usize>(&self, x: &mut [[f64; C]; 6]) {
+        self.up_cols::<5, C>(x);
+        self.up_cols::<4, C>(x);
+        self.up_cols::<3, C>(x);
+        self.up_cols::<2, C>(x);
+        self.up_cols::<1, C>(x);
+        self.up_cols::<0, C>(x);
+        self.down_cols::<0, C>(x);
+        self.down_cols::<1, C>(x);
+        self.down_cols::<2, C>(x);
+        self.down_cols::<3, C>(x);
+        self.down_cols::<4, C>(x);
+        self.down_cols::<5, C>(x);
+    }
+
+    /// [`Ltl6::up`] on `C` columns.
+    #[inline(always)]
+    fn up_cols<const K: usize, const C: usize>(&self, x: &mut [[f64; C]; 6]) {
+        let xk: [f64; C] = std::array::from_fn(|c| x[K][c] * self.inv[K]);
+        x[K] = xk;
+        for &i in const { ANCESTORS[K] } {
+            for c in 0..C {
+                x[i][c] -= self.l[K][i] * xk[c];
+            }
+        }
+    }
+
+    /// [`Ltl6::down`] on `C` columns.
+    #[inline(always)]
+    fn down_cols<const K: usize, const C: usize>(&self, x: &mut [[f64; C]; 6]) {
+        let mut xk = x[K];
+        for &j in const { ANCESTORS[K] } {
+            for c in 0..C {
+                xk[c] -= self.l[K][j] * x[j][c];
+            }
+        }
+        x[K] = xk.map(|v| v * self.inv[K]);
     }
 
     /// Row `K` of `L^T y = b`: `y_K`, and its share taken off the ancestors' right-hand sides.

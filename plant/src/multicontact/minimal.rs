@@ -17,13 +17,13 @@
 //! `q5`. Where the Schur complement is ill-conditioned (the reference's test) or the stance foot is
 //! in the air, the reference [`super::domain::dynamics`] is called (`rank_deficient` from it).
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SMatrix;
 
 use super::domain::{ContactForces, ContactPoint, ContactSet, Dynamics};
 use super::points::NX;
 use crate::contact::reaction_force;
 use crate::dynamics::{dot6, Accel, Constraints, Model, StateTerms};
-use crate::kinematics::{coeffs, st_mul, BodyPoint, Trig};
+use crate::kinematics::{st_mul, BodyPoint, Trig};
 
 /// The other foot's constraint rows: the point and the direction (0 tangential, 1 normal).
 #[derive(Clone, Copy, Debug)]
@@ -69,12 +69,11 @@ pub fn dynamics(
     }
     let rows = other_rows(model, &s.trig, &s.thd, set, heel);
     let f = s.forces(tau, d);
-    let a0 = s.solve_free(&f);
     let sol = match rows.n {
-        0 => Some((a0, [0.0; 3])),
-        1 => schur::<1>(&s, &a0, &rows),
-        2 => schur::<2>(&s, &a0, &rows),
-        _ => schur::<3>(&s, &a0, &rows),
+        0 => Some((s.solve_free(&f), [0.0; 3])),
+        1 => schur::<1, 2>(&s, &f, &rows),
+        2 => schur::<2, 3>(&s, &f, &rows),
+        _ => schur::<3, 4>(&s, &f, &rows),
     };
     let Some((qdd, lam)) = sol else {
         return reference(model, set, q, qd, tau, d, knee_locked);
@@ -103,6 +102,8 @@ pub fn dynamics(
 }
 
 /// The reference [`super::domain::dynamics`] at the floating-base state of the pin.
+#[cold]
+#[inline(never)]
 fn reference(
     model: &Model,
     set: ContactSet,
@@ -134,10 +135,9 @@ fn other_rows(model: &Model, t: &Trig, thd: &[f64; 6], set: ContactSet, heel: bo
         if !set.contains(cp) {
             continue;
         }
-        let mut a = coeffs(&model.params, bp);
-        if heel {
-            a[0] -= model.params.l[0];
-        }
+        let l = &model.params.l;
+        let toe = if bp == BodyPoint::SwingToe { l[5] } else { 0.0 };
+        let a = [if heel { 0.0 } else { l[0] }, l[1], 0.0, l[3], l[4], toe];
         let (mut jy, mut jz, mut acc) = ([0.0; 6], [0.0; 6], [0.0; 2]);
         for j in 0..6 {
             jy[j] = -a[j] * t.s[j];
@@ -160,38 +160,105 @@ fn other_rows(model: &Model, t: &Trig, thd: &[f64; 6], set: ContactSet, heel: bo
     out
 }
 
-/// `qdd = a0 + X lambda`, `X = M_FF^-1 J_F^T`, with `(J_F X) lambda = c - J_F a0` by a fixed-size
-/// Cholesky, one step of refinement on `c - J qdd`; `None` if the Schur complement fails the
-/// reference's condition test (`lo^2 > 1e-10 hi^2` on its Cholesky diagonal).
+/// `qdd = a0 + X lambda`, `X = M_FF^-1 J_F^T` (`a0` and `X` by one tree solve of `C = N + 1`
+/// columns), with `(J_F X) lambda = c - J_F a0` by a fixed-size Cholesky, one step of refinement
+/// on `c - J qdd`; `None` if the Schur complement fails the reference's condition test
+/// (`lo^2 > 1e-10 hi^2` on its Cholesky diagonal).
 #[inline(always)]
-fn schur<const N: usize>(s: &StateTerms, a0: &[f64; 6], rows: &OtherRows) -> Option<([f64; 6], [f64; 3])> {
+fn schur<const N: usize, const C: usize>(
+    s: &StateTerms,
+    f: &[f64; 6],
+    rows: &OtherRows,
+) -> Option<([f64; 6], [f64; 3])> {
+    debug_assert_eq!(C, N + 1);
     let cons = s.cons;
-    let jf: [[f64; 6]; N] =
-        std::array::from_fn(|k| std::array::from_fn(|i| if cons.held(i) { 0.0 } else { rows.jac[k][i] }));
-    let x: [[f64; 6]; N] = std::array::from_fn(|k| s.solve_free(&jf[k]));
-    let sm = SMatrix::<f64, N, N>::from_fn(|i, j| dot6(&jf[i], &x[j]));
-    let chol = sm.cholesky()?;
-    let diag = chol.l_dirty().diagonal();
-    let (lo, hi) = diag.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-    if !(lo * lo > 1e-10 * hi * hi) {
-        return None;
-    }
-    let add = |qdd: &mut [f64; 6], l: &SVector<f64, N>| {
-        for k in 0..N {
-            for i in 0..6 {
-                qdd[i] += x[k][i] * l[k];
+    // column 0 the forces, column 1 + k the masked row k
+    let mut cols: [[f64; C]; 6] = std::array::from_fn(|i| {
+        std::array::from_fn(|c| match (cons.held(i), c) {
+            (true, _) => 0.0,
+            (false, 0) => f[i],
+            (false, c) => rows.jac[c - 1][i],
+        })
+    });
+    let jf: [[f64; 6]; N] = std::array::from_fn(|k| std::array::from_fn(|i| cols[i][k + 1]));
+    s.solve_free_cols(&mut cols);
+    let a0: [f64; 6] = std::array::from_fn(|i| cols[i][0]);
+    let xdot = |k: usize, v: &[f64; 6]| (0..6).map(|i| cols[i][k + 1] * v[i]).sum::<f64>();
+    let chol = Chol::<N>::factor(&SMatrix::from_fn(|i, j| if i >= j { xdot(j, &jf[i]) } else { 0.0 }))?;
+    let add = |qdd: &mut [f64; 6], l: &[f64; N]| {
+        for i in 0..6 {
+            for k in 0..N {
+                qdd[i] += cols[i][k + 1] * l[k];
             }
         }
     };
-    let rhs = SVector::<f64, N>::from_fn(|i, _| rows.c[i] - dot6(&jf[i], a0));
-    let mut lam = chol.solve(&rhs);
-    let mut qdd = *a0;
+    let mut lam = chol.solve(std::array::from_fn(|i| rows.c[i] - dot6(&jf[i], &a0)));
+    let mut qdd = a0;
     add(&mut qdd, &lam);
-    let res = SVector::<f64, N>::from_fn(|i, _| rows.c[i] - dot6(&jf[i], &qdd));
-    let dl = chol.solve(&res);
+    let dl = chol.solve(std::array::from_fn(|i| rows.c[i] - dot6(&jf[i], &qdd)));
     add(&mut qdd, &dl);
-    lam += dl;
+    for k in 0..N {
+        lam[k] += dl[k];
+    }
     Some((qdd, std::array::from_fn(|k| if k < N { lam[k] } else { 0.0 })))
+}
+
+/// The Cholesky factor `L L^T` of a small symmetric positive definite matrix (its lower triangle
+/// read), on the stack.
+struct Chol<const N: usize> {
+    l: SMatrix<f64, N, N>,
+    /// The reciprocals of `L`'s diagonal.
+    inv: [f64; N],
+}
+
+impl<const N: usize> Chol<N> {
+    /// `None` unless positive definite with the reference's condition estimate: the squared ratio
+    /// of `L`'s smallest to largest diagonal entry above `1e-10`.
+    #[inline(always)]
+    fn factor(a: &SMatrix<f64, N, N>) -> Option<Self> {
+        let mut l = SMatrix::<f64, N, N>::zeros();
+        let mut inv = [0.0; N];
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for j in 0..N {
+            let mut s = a[(j, j)];
+            for k in 0..j {
+                s -= l[(j, k)] * l[(j, k)];
+            }
+            if !(s > 0.0) {
+                return None;
+            }
+            let d = s.sqrt();
+            (lo, hi) = (lo.min(d), hi.max(d));
+            l[(j, j)] = d;
+            inv[j] = 1.0 / d;
+            for i in j + 1..N {
+                let mut s = a[(i, j)];
+                for k in 0..j {
+                    s -= l[(i, k)] * l[(j, k)];
+                }
+                l[(i, j)] = s * inv[j];
+            }
+        }
+        (lo * lo > 1e-10 * hi * hi).then_some(Chol { l, inv })
+    }
+
+    /// Solves `L L^T x = b`.
+    #[inline(always)]
+    fn solve(&self, mut b: [f64; N]) -> [f64; N] {
+        for i in 0..N {
+            for k in 0..i {
+                b[i] -= self.l[(i, k)] * b[k];
+            }
+            b[i] *= self.inv[i];
+        }
+        for i in (0..N).rev() {
+            for k in i + 1..N {
+                b[i] -= self.l[(k, i)] * b[k];
+            }
+            b[i] *= self.inv[i];
+        }
+        b
+    }
 }
 
 /// Every contact force from the other foot's multipliers, the robot's total ground force `total`

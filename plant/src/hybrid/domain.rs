@@ -8,9 +8,10 @@
 //!
 //! * The paper's single-support sets ([`ContactSet::STANCE_FLAT`], [`ContactSet::STANCE_TOE`])
 //!   keep today's minimal-coordinate dynamics ([`Model::accel`], the cached terms, the same bits).
-//! * Every other set goes through [`multicontact::dynamics`]: double support closes the chain
-//!   through the other foot's points, held at acceleration level; the flat stance foot holds `q1`
-//!   exactly and the locked knee `q5`, as in single support.
+//! * Every other set goes through [`multicontact::minimal::dynamics`] (the same results as the
+//!   floating-base reference [`multicontact::dynamics`], in the six angles with the pin at rest):
+//!   double support closes the chain through the other foot's points, held at acceleration level;
+//!   the flat stance foot holds `q1` exactly and the locked knee `q5`, as in single support.
 
 use crate::dynamics::{Accel, Constraints, Model};
 use crate::kinematics::abs_angles;

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use crate::dynamics::Model;
 use crate::integrate::{dp_step, find_root, DenseStep, Dopri5, Method, StepError};
 
-use super::domain::{derivative, ModeAccel};
+use super::domain::derivative;
 use super::guards::{zero_bands, Guard, GuardState, GUARDS, GUARD_COUNT};
 use super::ode::{join, mode_derivative, mode_derivative_recorded, split, Input, StateVector};
 use super::{Biped, EventKind, Failure};
@@ -167,7 +167,7 @@ impl Biped {
         let dp = Dopri5::new(self.tol);
         let bands = zero_bands(model);
         let n0 = self.events.len();
-        let mut g_start = self.settle(model, input)?;
+        let mut g_start = self.settle(model, input, &bands)?;
         if stop_at_event && self.events.len() > n0 {
             return Ok(self.first_event_since(n0));
         }
@@ -232,9 +232,9 @@ impl Biped {
                         let ts = if js == ns { st.t1() } else { st.t0 + st.h * js as f64 / ns as f64 };
                         let ys = st.eval(ts);
                         let gv = match &self.stage {
-                            Some(l) if js == ns && l.t == ts && l.y == ys => {
-                                let (q, qd) = split(&ys);
-                                self.guard_values_from_accel(model, &q, &qd, &ModeAccel::Single(l.acc))
+                            Some(l) if js == ns && l.t == ts && l.y == ys && mode.single_support().is_some() => {
+                                let (q, _) = split(&ys);
+                                self.single_support_guards(model, &q, &l.acc)
                             }
                             _ => self.guard_values(model, input, ts, &ys),
                         };
@@ -332,7 +332,7 @@ impl Biped {
                         last_event_t = te;
                     }
                     self.apply_event(model, input, g)?;
-                    g_start = self.settle(model, input)?;
+                    g_start = self.settle(model, input, &bands)?;
                     if stop_at_event {
                         return Ok(self.first_event_since(n0));
                     }

@@ -12,9 +12,9 @@ use crate::kinematics::BodyPoint;
 use crate::multicontact::{ContactPoint, ContactSet};
 
 use super::domain::ModeAccel;
-use super::guards::{zero_band, Guard, Trigger, ENTRY_PRIORITY, GUARD_COUNT};
+use super::guards::{active_mask, entry_thresholds, zero_band, Guard, Trigger, ENTRY_PRIORITY, GUARD_COUNT};
 use super::ode::{join, Input};
-use super::{Biped, Event, EventKind, Failure, Knee, FLAT_EPS, INIT_GEO_TOL};
+use super::{Biped, Event, EventKind, Failure, Knee, FLAT_EPS};
 
 impl Biped {
     /// Logs an event at the current time.
@@ -36,7 +36,9 @@ impl Biped {
         &mut self,
         model: &Model,
         input: &mut Input<'_>,
+        bands: &[f64; GUARD_COUNT],
     ) -> Result<([f64; GUARD_COUNT], ModeAccel), Failure> {
+        let thresholds = entry_thresholds(bands);
         // a heel on the ground (toe phase, q1 = pi, not lifting) that the free dynamics would push
         // into the ground is an active heel contact
         if self.state.contact == ContactSet::STANCE_TOE
@@ -61,10 +63,8 @@ impl Biped {
         for _ in 0..16 {
             let y = join(&self.state.q, &self.state.qd);
             let (gv, acc) = self.guard_values_and_accel(model, input, self.state.t, &y);
-            let violated = |g: Guard| {
-                let thr = if g.is_geometric() { INIT_GEO_TOL } else { zero_band(model, g) };
-                self.guard_active(g) && gv[g as usize] < -thr
-            };
+            let mask = active_mask(self.mode());
+            let violated = |g: Guard| mask & (1 << g as u16) != 0 && gv[g as usize] < -thresholds[g as usize];
             let mut hit = ENTRY_PRIORITY.iter().copied().find(|&g| violated(g));
             if let Some(g) = hit {
                 if matches!(g.spec().trigger, Trigger::LiftOff(_)) {
@@ -74,8 +74,8 @@ impl Biped {
                         .copied()
                         .filter(|&h| matches!(h.spec().trigger, Trigger::LiftOff(_)) && violated(h))
                         .min_by(|&a, &b| {
-                            let ra = gv[a as usize] / zero_band(model, a);
-                            let rb = gv[b as usize] / zero_band(model, b);
+                            let ra = gv[a as usize] / bands[a as usize];
+                            let rb = gv[b as usize] / bands[b as usize];
                             ra.total_cmp(&rb)
                         });
                 }

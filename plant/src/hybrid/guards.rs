@@ -194,8 +194,15 @@ impl Guard {
         &GUARDS[self as usize]
     }
 
-    /// Whether a mode watches the guard.
+    /// Whether a mode watches the guard (from a table of the modes' watch masks, derived from the
+    /// list once).
+    #[inline]
     pub fn active(self, mode: Mode) -> bool {
+        active_mask(mode) & (1 << self as u16) != 0
+    }
+
+    /// [`Guard::active`] from the guard's trigger.
+    fn watched_by(self, mode: Mode) -> bool {
         match self.spec().trigger {
             Trigger::LiftOff(p) => mode.set.contains(p),
             Trigger::Touchdown(p) => !mode.set.contains(p),
@@ -213,6 +220,27 @@ impl Guard {
         matches!(self.spec().trigger, Trigger::Touchdown(_) | Trigger::KneeStrike)
             || matches!(self, Guard::Hip | Guard::TorsoTop | Guard::SwingKnee)
     }
+}
+
+/// The guards a mode watches, bit `g` for guard `g`: a table over the 16 contact codes and the two
+/// knee modes, built once from [`GUARDS`].
+pub(super) fn active_mask(mode: Mode) -> u16 {
+    static MASKS: std::sync::OnceLock<[[u16; 2]; 16]> = std::sync::OnceLock::new();
+    let masks = MASKS.get_or_init(|| {
+        std::array::from_fn(|code| {
+            [Knee::Free, Knee::Locked].map(|knee| {
+                let mode = Mode { set: ContactSet(code as u8), knee };
+                GUARDS.iter().filter(|s| s.guard.watched_by(mode)).fold(0, |m, s| m | 1 << s.guard as u16)
+            })
+        })
+    });
+    masks[(mode.set.0 & 0xf) as usize][mode.knee.code() as usize]
+}
+
+/// The entry thresholds of the guards: [`INIT_GEO_TOL`](super::INIT_GEO_TOL) for the geometric
+/// ones, else the zero band.
+pub(super) fn entry_thresholds(bands: &[f64; GUARD_COUNT]) -> [f64; GUARD_COUNT] {
+    GUARDS.map(|s| if s.guard.is_geometric() { super::INIT_GEO_TOL } else { bands[s.guard as usize] })
 }
 
 /// Detection state of one guard along a continuous segment.

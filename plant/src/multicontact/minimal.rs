@@ -20,10 +20,10 @@
 use nalgebra::SMatrix;
 
 use super::domain::{ContactForces, ContactPoint, ContactSet, Dynamics};
-use super::points::NX;
+use super::points::{chain_rows, NX};
 use crate::contact::reaction_force;
 use crate::dynamics::{dot6, Accel, Constraints, Model, StateTerms};
-use crate::kinematics::{st_mul, BodyPoint, Trig};
+use crate::kinematics::{BodyPoint, Trig};
 
 /// The other foot's constraint rows: the point and the direction (0 tangential, 1 normal).
 #[derive(Clone, Copy, Debug)]
@@ -138,22 +138,15 @@ fn other_rows(model: &Model, t: &Trig, thd: &[f64; 6], set: ContactSet, heel: bo
         let l = &model.params.l;
         let toe = if bp == BodyPoint::SwingToe { l[5] } else { 0.0 };
         let a = [if heel { 0.0 } else { l[0] }, l[1], 0.0, l[3], l[4], toe];
-        let (mut jy, mut jz, mut acc) = ([0.0; 6], [0.0; 6], [0.0; 2]);
-        for j in 0..6 {
-            jy[j] = -a[j] * t.s[j];
-            jz[j] = a[j] * t.c[j];
-            let w2 = a[j] * thd[j] * thd[j];
-            acc[0] -= w2 * t.c[j];
-            acc[1] -= w2 * t.s[j];
-        }
+        let (jy, jz, acc) = chain_rows(&a, t, thd);
         if !(flat && cp == ContactPoint::OtherHeel) {
             out.kind[out.n] = (cp, 0);
-            out.jac[out.n] = st_mul(&jy);
+            out.jac[out.n] = jy;
             out.c[out.n] = -acc[0];
             out.n += 1;
         }
         out.kind[out.n] = (cp, 1);
-        out.jac[out.n] = st_mul(&jz);
+        out.jac[out.n] = jz;
         out.c[out.n] = -acc[1];
         out.n += 1;
     }

@@ -76,6 +76,20 @@ pub fn point_kin_t(p: &Params, t: &Trig, x: &[f64; NX], xd: &[f64; NX], cp: Cont
     let thd = abs_angles(&angles(xd));
     let rel = point_pos(&a, t);
     let vrel = point_vel(&a, t, &thd);
+    let (jy, jz, acc) = chain_rows(&a, t, &thd);
+    let mut jac = [[0.0; NX]; 2];
+    jac[0][0] = 1.0;
+    jac[1][1] = 1.0;
+    jac[0][2..].copy_from_slice(&jy);
+    jac[1][2..].copy_from_slice(&jz);
+    PointKin { pos: [x[0] + rel[0], x[1] + rel[1]], vel: [xd[0] + vrel[0], xd[1] + vrel[1]], jac, jdot_xd: acc }
+}
+
+/// The angle Jacobian rows `(d y / d q, d z / d q)` and the velocity-product acceleration `Jdot qd`
+/// of the chain point with coefficients `a` (its position `sum_j a_j e(th_j)` from the base), at the
+/// absolute angles of `t` and the absolute rates `thd`.
+#[inline(always)]
+pub(crate) fn chain_rows(a: &[f64; 6], t: &Trig, thd: &[f64; 6]) -> ([f64; 6], [f64; 6], [f64; 2]) {
     let mut jy = [0.0; 6];
     let mut jz = [0.0; 6];
     let mut acc = [0.0; 2];
@@ -86,13 +100,7 @@ pub fn point_kin_t(p: &Params, t: &Trig, x: &[f64; NX], xd: &[f64; NX], cp: Cont
         acc[0] -= w2 * t.c[j];
         acc[1] -= w2 * t.s[j];
     }
-    let (jy, jz) = (st_mul(&jy), st_mul(&jz));
-    let mut jac = [[0.0; NX]; 2];
-    jac[0][0] = 1.0;
-    jac[1][1] = 1.0;
-    jac[0][2..].copy_from_slice(&jy);
-    jac[1][2..].copy_from_slice(&jz);
-    PointKin { pos: [x[0] + rel[0], x[1] + rel[1]], vel: [xd[0] + vrel[0], xd[1] + vrel[1]], jac, jdot_xd: acc }
+    (st_mul(&jy), st_mul(&jz), acc)
 }
 
 /// The absolute angle of a foot's sole from its heel to its toe (`q1 + pi` for the stance foot, whose

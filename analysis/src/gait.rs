@@ -415,11 +415,17 @@ pub fn zoh_study(dts: &[f64]) -> Result<(Crossing, Vec<ZohResult>), String> {
     Ok((c, out))
 }
 
-/// One step of the in-process cycle at slope `phi` (rad; plant and controller), found by Newton
-/// from `x0`, sampled every `dt` (the hybrid controller's `limit_cycle.json`).
-pub fn cycle_samples_at(phi: f64, x0: &[f64; 12], dt: f64) -> Result<controller::cycle::LimitCycleSamples, String> {
-    let plant = Params { phi, ..Params::walking_preset() };
-    let ctrl = ControllerParams { phi, ..ControllerParams::default() };
+/// One step of the in-process cycle of `gait` at slope `phi` (rad; the plant's and the
+/// controller's `phi`, the gait's `phi0`), found by Newton from `x0`, sampled every `dt` (the
+/// hybrid controller's `limit_cycle.json`).
+pub fn cycle_samples_at(
+    gait: &controller::gaits::Gait,
+    phi: f64,
+    x0: &[f64; 12],
+    dt: f64,
+) -> Result<controller::cycle::LimitCycleSamples, String> {
+    let plant = Params { phi, ..gait.plant_params().map_err(|e| e.0)? };
+    let ctrl = ControllerParams { phi, ..gait.controller_params().map_err(|e| e.0)? };
     let lc = find_gait(&plant, &ctrl, *x0, &gait_newton()).map_err(|e| format!("the in-process cycle: {e}"))?;
     crate::hybrid_loop::cycle_samples(&plant, &ctrl, &lc.fixed_point, dt, MAP_TOL)
 }

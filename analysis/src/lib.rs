@@ -8,6 +8,7 @@
 
 pub use cosim::built_fmus;
 pub mod cosim_map;
+pub mod design;
 pub mod error;
 pub mod experiment;
 pub mod gait;

@@ -1,10 +1,12 @@
 //! The `biped` command line.
 
 use crate::commands::{
-    experiment::ExperimentArgs, limit_cycle::LimitCycleArgs, simulate::SimulateArgs, synth::SynthArgs,
+    experiment::ExperimentArgs, gait_design::GaitDesignArgs, limit_cycle::LimitCycleArgs, simulate::SimulateArgs,
+    synth::SynthArgs,
 };
 use analysis::walking::{walking_options, DEFAULT_STEP};
 use clap::{Args, Parser, Subcommand};
+use controller::gaits::Gait;
 use cosim::{CoSim, CoSimOptions, Side};
 use std::path::PathBuf;
 
@@ -24,6 +26,8 @@ pub enum Command {
     LimitCycle(LimitCycleArgs),
     /// The paper's experiments with the hybrid controller (in-process, zero-order hold).
     Experiment(ExperimentArgs),
+    /// Design a gait with margins (flat foot, clearance, upright torso, stability) from a named gait.
+    GaitDesign(GaitDesignArgs),
     /// Synthesise the nonlinear H-infinity gains (both sub-phases) and write the gains file.
     Synth(SynthArgs),
 }
@@ -40,7 +44,13 @@ pub struct FmuArgs {
     /// Communication step (s).
     #[arg(long, default_value_t = DEFAULT_STEP)]
     pub step: f64,
-    /// A plant start value NAME=VALUE (repeatable; after the walking preset K0 = -35, KM = 50).
+    /// The gait (`biped gait-design --list`): its plant and controller parameters are set before
+    /// any `--set`, and its fixed point is the start of `simulate --start cycle` and of the
+    /// `limit-cycle` search.
+    #[arg(long, default_value = controller::gaits::DEFAULT_GAIT)]
+    pub gait: String,
+    /// A plant start value NAME=VALUE (repeatable; after the walking preset K0 = -35, KM = 50
+    /// and the gait's values).
     /// Setting any q0[i] or qd0[i] replaces the default gait initial state by the plant's own
     /// start values plus these (with `simulate --start rest`: the rest pose plus these).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
@@ -97,16 +107,27 @@ impl FmuArgs {
         self.set.iter().any(|(n, _)| n.starts_with("q0[") || n.starts_with("qd0["))
     }
 
-    /// Builds the co-simulation with the walking preset plus `extra` plant
-    /// and controller start values and the user's.
+    /// The gait of `--gait`.
+    pub fn gait(&self) -> Result<Gait, String> {
+        controller::gaits::builtin(&self.gait).map_err(|e| format!("--gait: {e}"))
+    }
+
+    /// Builds the co-simulation with the walking preset, the gait's values, `extra` plant
+    /// and controller start values and the user's, in this order.
     pub fn cosim(&self, extra_plant: &[(String, f64)], extra_controller: &[(String, f64)]) -> Result<CoSim, String> {
         self.check_plant()?;
+        let gait = self.gait()?;
         let controller = self.controller_path()?;
         let defaults = walking_options();
         let mut plant_start = defaults.plant_start.clone();
+        plant_start.extend(gait.plant_start());
         plant_start.extend_from_slice(extra_plant);
         plant_start.extend(self.set.iter().cloned());
-        let mut controller_start = if controller.is_some() { extra_controller.to_vec() } else { Vec::new() };
+        let mut controller_start = Vec::new();
+        if controller.is_some() {
+            controller_start.extend(gait.controller_start());
+            controller_start.extend_from_slice(extra_controller);
+        }
         controller_start.extend(self.set_controller.iter().cloned());
         let opts = CoSimOptions { step: self.step, plant_start, controller_start, verbose: self.verbose, ..defaults };
         let cosim = CoSim::new(&self.plant, controller.as_deref(), opts)?;
@@ -130,6 +151,7 @@ pub fn run(cli: &Cli) -> Result<(), String> {
         Command::Simulate(a) => crate::commands::simulate::run(a),
         Command::LimitCycle(a) => crate::commands::limit_cycle::run(a),
         Command::Experiment(a) => crate::commands::experiment::run(a),
+        Command::GaitDesign(a) => crate::commands::gait_design::run(a),
         Command::Synth(a) => crate::commands::synth::run(a),
     }
 }

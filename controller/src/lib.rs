@@ -10,12 +10,16 @@
 //!   the H-infinity gain schedule, the quintic reference, the limit-cycle samples and the hybrid
 //!   supervisor of eq. 27 (the FMU's `law = 2`, with a discrete state);
 //! * [`phase`]: the plant's phase codes 1 to 5 and how the laws read the double-support ones;
+//! * [`swing`]: swing-leg loops beyond the paper (a hip PD along the stance leg's angle, a knee
+//!   PD switched by the thigh), part of law 1's PD when their gains are set;
+//! * [`gaits`]: the named gaits (parameters and fixed point) of `controller/resources/gaits/`;
 //! * [`hold`]: the hold law, a stiff PD on every actuated joint toward the pose latched at the
 //!   start plus that pose's static torques (the FMU's `law = 3`, for standing).
 //!
 //! Plain Rust, no FMI. See `controller/README.md`.
 
 pub mod cycle;
+pub mod gaits;
 pub mod gravity_comp;
 pub mod hinf;
 pub mod hold;
@@ -25,6 +29,7 @@ pub mod params;
 pub mod pd;
 pub mod phase;
 pub mod reference;
+pub mod swing;
 
 pub use gravity_comp::gravity_compensation;
 pub use params::ControllerParams;
@@ -62,7 +67,7 @@ pub struct WalkingController {
 /// The two parts of the torque, for diagnostics.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TorqueParts {
-    /// Eq. 15.
+    /// Eq. 15, plus the swing-leg loops of [`crate::swing`] when they are on.
     pub pd: [f64; 6],
     /// Eq. 18 (zero if the compensation is off or `phi == phi0`).
     pub gc: [f64; 6],
@@ -77,7 +82,11 @@ impl WalkingController {
 
     /// PD and gravity-compensation parts and their sum.
     pub fn torque_parts(&self, q: &[f64; 6], qd: &[f64; 6], phase: i32) -> TorqueParts {
-        let pd = pd_torques(&self.params, q, qd);
+        let mut pd = pd_torques(&self.params, q, qd);
+        let sw = self.params.swing.torques(q, qd, phase);
+        for i in 3..5 {
+            pd[i] += sw[i];
+        }
         let gc = if self.params.gravity_compensation { gravity_compensation(&self.params, q, phase) } else { [0.0; 6] };
         let mut total: [f64; 6] = std::array::from_fn(|i| pd[i] + gc[i]);
         total[0] = 0.0;

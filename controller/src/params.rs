@@ -1,6 +1,7 @@
 //! Parameters of the walking controller: the PD gains and set points of eq. 15, the slopes of the
 //! gravity compensation (eq. 16-18), and the controller's own copy of the model parameters.
 
+use crate::swing::SwingShaping;
 use plant::params::{ParamError, Params};
 use std::f64::consts::FRAC_PI_4;
 
@@ -37,6 +38,8 @@ pub struct ControllerParams {
     /// the H-infinity computed torque and the hold law's feedforward; the friction and fall-height
     /// fields are not used.
     pub model: Params,
+    /// The swing-leg loops beyond the paper (hip and knee, [`crate::swing`]); off by default.
+    pub swing: SwingShaping,
 }
 
 /// 3 degrees, the paper's slope.
@@ -57,6 +60,7 @@ impl Default for ControllerParams {
             phi0: THREE_DEG,
             gravity_compensation: true,
             model: Params::walking_preset(),
+            swing: SwingShaping::default(),
         }
     }
 }
@@ -91,6 +95,7 @@ impl ControllerParams {
                 return Err(ParamError::new(name, &format!("slope must be finite and |{name}| < pi/4 rad (got {v})")));
             }
         }
+        self.swing.validate()?;
         // The model copy's own slope is not used; check it with the actual one so that a stale
         // value cannot produce a misleading error.
         Params { phi: self.phi, ..self.model.clone() }.validate()

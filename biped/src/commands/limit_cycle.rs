@@ -2,11 +2,13 @@
 //! period and eigenvalues, and optionally the cycle's samples for the hybrid controller.
 
 use crate::cli::FmuArgs;
+use analysis::design::metrics::measure_cosim_step;
 use analysis::gait::cycle_samples_at;
+use analysis::plot::plant_geometry;
 use analysis::poincare::{find_limit_cycle, NewtonOptions};
 use analysis::CoSimMap;
 use clap::Args;
-use plant::WALKING_GAIT_X0;
+use controller::gaits::Gait;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -50,14 +52,18 @@ pub fn run(a: &LimitCycleArgs) -> Result<(), String> {
     if !(a.sample_interval.is_finite() && a.sample_interval > 0.0) {
         return Err(format!("--sample-interval must be > 0, not {}", a.sample_interval));
     }
+    let gait = a.fmu.gait()?;
     let cosim = a.fmu.cosim(&[("phi".into(), phi)], &[("phi".into(), phi)])?;
     let mut map = CoSimMap::new(cosim)?;
     let opts = NewtonOptions { tol: a.tol, max_iter: a.max_iter, verbose: a.fmu.verbose, ..Default::default() };
     let clock = std::time::Instant::now();
-    let lc = find_limit_cycle(&mut map, WALKING_GAIT_X0, &opts)?;
+    let lc = find_limit_cycle(&mut map, gait.fixed_point, &opts)?;
     let wall = clock.elapsed().as_secs_f64();
+    // the gait's measures, on one more step through the FMUs from the fixed point
+    let geometry = plant_geometry(&map.cosim)?;
+    let m = measure_cosim_step(&mut map.cosim, &geometry, &lc.fixed_point)?;
     if let Some(path) = &a.samples {
-        write_cycle_samples(path, phi, &lc.fixed_point, a.sample_interval)?;
+        write_cycle_samples(path, &gait, phi, &lc.fixed_point, a.sample_interval)?;
         if !a.json {
             println!("wrote {}", path.display());
         }
@@ -68,6 +74,12 @@ pub fn run(a: &LimitCycleArgs) -> Result<(), String> {
             o.insert("slope_deg".into(), a.slope.into());
             o.insert("communication_step".into(), a.fmu.step.into());
             o.insert("wall_time_s".into(), wall.into());
+            o.insert("gait".into(), gait.name.clone().into());
+            o.insert("flat_foot_fraction".into(), m.flat_foot_fraction.into());
+            o.insert("min_clearance".into(), m.min_clearance.into());
+            o.insert("torso_mean_deg".into(), m.torso_mean_deg.into());
+            o.insert("paper_event_order".into(), m.paper_event_order.into());
+            o.insert("peak_torque".into(), serde_json::json!(m.peak_torque));
         }
         println!("{v}");
     } else {
@@ -78,6 +90,14 @@ pub fn run(a: &LimitCycleArgs) -> Result<(), String> {
         println!("fixed point: {:?}", lc.fixed_point);
         println!("period {:.6} s, step length {:.6} m", lc.period, lc.step_length);
         println!("foot rotation at {:?} s, knee strike at {:?} s", lc.t_foot_rotation, lc.t_knee_strike);
+        println!(
+            "gait {}: stance foot flat {:.1} % of the step, swing clearance {:.1} mm (from 10 % of the step to the knee strike), mean torso {:.1} deg, the paper's event order: {}",
+            gait.name,
+            100.0 * m.flat_foot_fraction,
+            1e3 * m.min_clearance,
+            m.torso_mean_deg,
+            m.paper_event_order
+        );
         println!(
             "max |eigenvalue| {:.6} ({})",
             lc.max_abs_eigenvalue,
@@ -90,9 +110,9 @@ pub fn run(a: &LimitCycleArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// The in-process cycle at slope `phi` near `x0`, sampled every `dt`, written as JSON.
-fn write_cycle_samples(path: &std::path::Path, phi: f64, x0: &[f64; 12], dt: f64) -> Result<(), String> {
-    let samples = cycle_samples_at(phi, x0, dt).map_err(|e| format!("--samples: {e}"))?;
+/// The in-process cycle of `gait` at slope `phi` near `x0`, sampled every `dt`, written as JSON.
+fn write_cycle_samples(path: &std::path::Path, gait: &Gait, phi: f64, x0: &[f64; 12], dt: f64) -> Result<(), String> {
+    let samples = cycle_samples_at(gait, phi, x0, dt).map_err(|e| format!("--samples: {e}"))?;
     let text = serde_json::to_string_pretty(&samples).map_err(|e| e.to_string())?;
     std::fs::write(path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))
 }

@@ -7,13 +7,13 @@ use analysis::simulate::simulate;
 use analysis::walking::rest_plant_start;
 use clap::{Args, ValueEnum};
 use cosim::{write_csv, Recording, Side};
-use plant::WALKING_GAIT_X0;
 use std::path::PathBuf;
 
 /// Where the plant starts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Start {
-    /// The walking gait's fixed point just after a ground collision (`plant::WALKING_GAIT_X0`); any
+    /// The gait's fixed point just after an exchange of the feet (`--gait`; the default's is
+    /// `plant::WALKING_GAIT_X0`); any
     /// `--set q0[i]=...` or `qd0[i]=...` replaces it by the plant's own start values plus those.
     Cycle,
     /// Section 4.2's zero-velocity pose, both feet flat on the ground (`q = [pi, -1.3, -0.6,
@@ -49,13 +49,14 @@ pub fn run(a: &SimulateArgs) -> Result<(), String> {
     if !(a.stop.is_finite() && a.stop >= 0.0) {
         return Err(format!("--stop must be finite and >= 0, not {}", a.stop));
     }
+    let gait = a.fmu.gait()?;
     let (start, x0) = match a.start {
-        Start::Cycle => (Vec::new(), (!a.fmu.sets_initial_state()).then_some(WALKING_GAIT_X0.as_slice())),
+        Start::Cycle => (Vec::new(), (!a.fmu.sets_initial_state()).then_some(gait.fixed_point)),
         // as start values, so that the user's --set q0[i] come after them
         Start::Rest => (rest_plant_start(), None),
     };
     let mut cosim = a.fmu.cosim(&start, &[])?;
-    cosim.initialize(x0)?;
+    cosim.initialize(x0.as_ref().map(|x| x.as_slice()))?;
     let record = a.out.is_some() || a.plot.is_some();
     let mut rec = record.then(|| Recording::new(cosim.output_names()));
     let summary = simulate(&mut cosim, a.stop, rec.as_mut())?;

@@ -218,6 +218,7 @@ impl ControllerFmu {
             Slot::Com(i) => p.model.c[i],
             Slot::Inertia(i) => p.model.inertia[i],
             Slot::G0 => p.model.g0,
+            Slot::Swing(i) => p.swing.values()[i],
             _ => 0.0,
         }
     }
@@ -330,6 +331,7 @@ impl CoSimModel for ControllerFmu {
                 Slot::KdHold => self.hold_gains.kd = value,
                 Slot::K0 => p.model.k0 = value,
                 Slot::KM => p.model.km = value,
+                Slot::Swing(i) => *p.swing.value_mut(i) = value,
                 // outputs: the instance lets no write through to them
                 _ => {}
             }
@@ -471,7 +473,7 @@ impl CoSimModel for ControllerFmu {
         Ok(())
     }
 
-    const STATE_VERSION: u32 = 3;
+    const STATE_VERSION: u32 = 4;
 
     fn serialize(&self, w: &mut Writer) {
         ControllerRecord::of(self).write(w);

@@ -6,7 +6,7 @@ use fmi::serial::Codec;
 use plant::params::Params;
 
 fmi::serial_record! {
-    /// The serialised controller FMU (`STATE_VERSION` 3): these fields, in this order, are the
+    /// The serialised controller FMU (`STATE_VERSION` 4): these fields, in this order, are the
     /// bytes. The resources are not in it: they are read again from `resource_dir`; nor is the hold
     /// law's feedforward: it is computed again from the latched pose and the model copy.
     #[derive(Clone, Debug, PartialEq)]
@@ -47,6 +47,8 @@ fmi::serial_record! {
         km: f64,
         /// The pose the hold law latched, if it did.
         hold: Option<[f64; 6]>,
+        /// The swing-leg loops (`controller::swing::PARAMETERS` order).
+        swing: [f64; 10],
     }
 }
 
@@ -131,6 +133,7 @@ impl ControllerRecord {
             phi0,
             gravity_compensation,
             model,
+            swing,
         } = controller.params.clone();
         // The model copy's phi is `phi`; its other fields are not parameters of the FMU.
         let Params { m, l, c, inertia, g0, k0, km, .. } = model;
@@ -170,6 +173,7 @@ impl ControllerRecord {
             k0,
             km,
             hold: hold.as_ref().map(|h| h.pose),
+            swing: swing.values(),
         }
     }
 
@@ -207,6 +211,7 @@ impl ControllerRecord {
             k0,
             km,
             hold,
+            swing,
         } = self;
         let mut fmu = ControllerFmu { q, qd, phase, step, law, t, ..ControllerFmu::default() };
         let p = &mut fmu.controller.params;
@@ -215,6 +220,7 @@ impl ControllerRecord {
         p.gravity_compensation = gravity_compensation;
         (p.model.m, p.model.l, p.model.c, p.model.inertia, p.model.g0, p.model.phi) = (m, l, c, inertia, g0, phi);
         (p.model.k0, p.model.km) = (k0, km);
+        p.swing = controller::swing::SwingShaping::from_values(swing);
         fmu.hold_gains = HoldGains { kp: kp_hold, kd: kd_hold };
         fmu.settings.c = basin_c;
         fmu.settings.reference = reference;

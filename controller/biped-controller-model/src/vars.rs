@@ -46,6 +46,8 @@ pub enum Slot {
     KM,
     TauFf(usize),
     HoldSupport,
+    /// The swing-leg loops' parameter `i` (`controller::swing::PARAMETERS`).
+    Swing(usize),
 }
 
 const BODY: [&str; 6] = ["stance foot", "stance leg", "torso", "swing thigh", "swing shank", "swing foot"];
@@ -342,6 +344,20 @@ fn build_slots() -> Vec<(Slot, Variable)> {
             "Which static torques the hold law's feedforward is (law 3): 1 both feet flat, centres of pressure at mid-sole, other knee free; 2 the same with the other knee locked (the knee-free problem had no solution); 3 flat stance foot alone (gravity torques); 0 with laws 1 and 2",
         ),
     );
+    for (i, (name, unit, desc)) in controller::swing::PARAMETERS.iter().enumerate() {
+        let v = Variable::real_parameter(
+            *name,
+            p.swing.values()[i],
+            Some(*unit),
+            format!("{desc}; beyond the paper, see docs/model.md"),
+        );
+        let v = match *name {
+            "hip_h" | "hip_c" | "knee_switch" => v,
+            "knee_flex" => v.with_max(0.0),
+            _ => v.with_min(0.0),
+        };
+        t.push(Slot::Swing(i), v);
+    }
     t.into_entries()
 }
 

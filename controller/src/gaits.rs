@@ -1,0 +1,212 @@
+//! Named gaits: a gait is the plant and controller parameters it was designed with plus its fixed point, stored in `controller/resources/gaits/NAME.json`.
+//!
+//! A gait file (JSON) holds, by FMU variable name, the plant start values (`plant`, e.g. the ankle
+//! spring `K0`, `KM`) and the controller's (`controller`, e.g. `theta4d`, `Kp_hip`) that differ
+//! from the FMUs' defaults, the slope it was designed on, and its fixed point just after an
+//! exchange of the feet: what `--gait NAME` sets before the user's own `--set` values. Its
+//! `design` object records what the design search measured (period, eigenvalues, margins) and how
+//! to regenerate it; it is informative only. The files are compiled in ([`builtin`]).
+
+use serde::{Deserialize, Serialize};
+
+use crate::params::ControllerParams;
+use crate::ResourceError;
+use plant::params::Params;
+
+/// A gait: parameters by FMU variable name and its fixed point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Gait {
+    /// Its name (`--gait NAME`).
+    pub name: String,
+    /// One paragraph: what the gait is and where it comes from.
+    pub description: String,
+    /// The slope it was designed on, rad (the plant's and the controller's `phi` and `phi0`).
+    pub slope: f64,
+    /// Plant start values, in order.
+    pub plant: Vec<(String, f64)>,
+    /// Controller start values, in order.
+    pub controller: Vec<(String, f64)>,
+    /// `[q; qd]` just after an exchange of the feet, on `slope`.
+    pub fixed_point: [f64; 12],
+    /// What the design measured (informative).
+    #[serde(default)]
+    pub design: serde_json::Value,
+}
+
+/// The compiled-in gait files: (name, text).
+const FILES: [(&str, &str); 3] = [
+    ("lean-back", include_str!("../resources/gaits/lean-back.json")),
+    ("probe", include_str!("../resources/gaits/probe.json")),
+    ("upright", include_str!("../resources/gaits/upright.json")),
+];
+
+/// The default gait's name.
+pub const DEFAULT_GAIT: &str = "lean-back";
+
+/// The names of the compiled-in gaits.
+pub fn names() -> Vec<&'static str> {
+    FILES.iter().map(|f| f.0).collect()
+}
+
+/// The compiled-in gait `name`.
+pub fn builtin(name: &str) -> Result<Gait, ResourceError> {
+    let text = FILES
+        .iter()
+        .find(|f| f.0 == name)
+        .map(|f| f.1)
+        .ok_or_else(|| ResourceError(format!("no gait named {name:?} (the gaits: {})", names().join(", "))))?;
+    let g = Gait::from_json(text)?;
+    if g.name != name {
+        return Err(ResourceError(format!("gait file {name}.json names itself {:?}", g.name)));
+    }
+    Ok(g)
+}
+
+impl Gait {
+    /// Parses and checks a gait file: every name known to [`set_plant`] / [`set_controller`], the
+    /// parameters valid, the fixed point finite.
+    pub fn from_json(text: &str) -> Result<Gait, ResourceError> {
+        let g: Gait = serde_json::from_str(text).map_err(|e| ResourceError(format!("gait file: {e}")))?;
+        if !g.fixed_point.iter().all(|v| v.is_finite()) {
+            return Err(ResourceError(format!("gait {}: fixed point not finite", g.name)));
+        }
+        g.plant_params()?;
+        g.controller_params()?;
+        Ok(g)
+    }
+
+    /// The plant's parameters: [`Params::walking_preset`] with this gait's values on its slope.
+    pub fn plant_params(&self) -> Result<Params, ResourceError> {
+        let mut p = Params { phi: self.slope, ..Params::walking_preset() };
+        for (n, v) in &self.plant {
+            set_plant(&mut p, n, *v).map_err(|e| ResourceError(format!("gait {}: plant {n}: {e}", self.name)))?;
+        }
+        p.validate().map_err(|e| ResourceError(format!("gait {}: plant {}: {}", self.name, e.name, e.message)))?;
+        Ok(p)
+    }
+
+    /// The controller's parameters: the defaults with this gait's values, its slope as `phi` and
+    /// `phi0`, and the plant's spring in the model copy.
+    pub fn controller_params(&self) -> Result<ControllerParams, ResourceError> {
+        let plant = self.plant_params()?;
+        let mut c = ControllerParams { phi: self.slope, phi0: self.slope, model: plant, ..ControllerParams::default() };
+        for (n, v) in &self.controller {
+            set_controller(&mut c, n, *v)
+                .map_err(|e| ResourceError(format!("gait {}: controller {n}: {e}", self.name)))?;
+        }
+        c.validate().map_err(|e| ResourceError(format!("gait {}: controller {}: {}", self.name, e.name, e.message)))?;
+        Ok(c)
+    }
+
+    /// The plant start values of this gait (its values and its slope `phi`).
+    pub fn plant_start(&self) -> Vec<(String, f64)> {
+        let mut v = self.plant.clone();
+        v.push(("phi".into(), self.slope));
+        v
+    }
+
+    /// The controller start values of this gait (its values, its slope as `phi` and `phi0`, and the
+    /// plant's spring `K0`, `KM` for the model copy).
+    pub fn controller_start(&self) -> Vec<(String, f64)> {
+        let mut v: Vec<(String, f64)> = self.plant.iter().filter(|(n, _)| n == "K0" || n == "KM").cloned().collect();
+        v.extend(self.controller.iter().cloned());
+        v.push(("phi".into(), self.slope));
+        v.push(("phi0".into(), self.slope));
+        v
+    }
+}
+
+/// Sets the plant parameter `name` (the plant FMU's variable name) of those a gait may carry:
+/// `K0`, `KM`, `landing_tol`.
+pub fn set_plant(p: &mut Params, name: &str, v: f64) -> Result<(), String> {
+    match name {
+        "K0" => p.k0 = v,
+        "KM" => p.km = v,
+        "landing_tol" => p.landing_tol = v,
+        _ => return Err(format!("not a plant parameter a gait sets (K0, KM, landing_tol): {name:?}")),
+    }
+    Ok(())
+}
+
+/// The controller parameters of eq 15 a gait may carry (the controller FMU's variable names); the
+/// swing-leg loops' [`crate::swing::PARAMETERS`] are the others.
+pub const PD_NAMES: [&str; 6] = ["Kp4", "Kd4", "Kp6", "Kd6", "theta4d", "theta6d"];
+
+/// Every controller parameter a gait may carry.
+pub fn controller_names() -> Vec<&'static str> {
+    PD_NAMES.iter().copied().chain(crate::swing::PARAMETERS.iter().map(|p| p.0)).collect()
+}
+
+/// Sets the controller parameter `name` (one of [`controller_names`]).
+pub fn set_controller(c: &mut ControllerParams, name: &str, v: f64) -> Result<(), String> {
+    *controller_field(c, name)? = v;
+    Ok(())
+}
+
+/// The controller parameter `name` (one of [`controller_names`]).
+pub fn get_controller(c: &ControllerParams, name: &str) -> Result<f64, String> {
+    let mut c = c.clone();
+    Ok(*controller_field(&mut c, name)?)
+}
+
+fn controller_field<'a>(c: &'a mut ControllerParams, name: &str) -> Result<&'a mut f64, String> {
+    if let Some(i) = crate::swing::PARAMETERS.iter().position(|p| p.0 == name) {
+        return Ok(c.swing.value_mut(i));
+    }
+    Ok(match name {
+        "Kp4" => &mut c.kp4,
+        "Kd4" => &mut c.kd4,
+        "Kp6" => &mut c.kp6,
+        "Kd6" => &mut c.kd6,
+        "theta4d" => &mut c.torso_setpoint,
+        "theta6d" => &mut c.theta6_setpoint,
+        _ => {
+            return Err(format!("not a controller parameter a gait sets ({}): {name:?}", controller_names().join(", ")))
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_gait_loads() {
+        for n in names() {
+            let g = builtin(n).unwrap();
+            assert_eq!(g.name, n);
+            g.plant_params().unwrap();
+            g.controller_params().unwrap();
+        }
+        assert!(names().contains(&DEFAULT_GAIT));
+    }
+
+    #[test]
+    fn the_lean_back_gait_is_todays_default() {
+        let g = builtin("lean-back").unwrap();
+        assert_eq!(g.plant_params().unwrap(), Params { phi: g.slope, ..Params::walking_preset() });
+        let c = ControllerParams { phi: g.slope, phi0: g.slope, ..ControllerParams::default() };
+        assert_eq!(g.controller_params().unwrap(), c);
+        assert_eq!(g.fixed_point, plant::WALKING_GAIT_X0);
+    }
+
+    #[test]
+    fn names_are_checked() {
+        let e = builtin("no-such").unwrap_err();
+        assert!(e.0.contains("lean-back"), "{e}");
+        let mut c = ControllerParams::default();
+        for n in controller_names() {
+            set_controller(&mut c, n, 0.125).unwrap();
+            assert_eq!(get_controller(&c, n).unwrap(), 0.125);
+        }
+        assert!(set_controller(&mut c, "Kp9", 1.0).is_err());
+        let mut p = Params::default();
+        set_plant(&mut p, "K0", -3.0).unwrap();
+        assert_eq!(p.k0, -3.0);
+        assert!(set_plant(&mut p, "m[1]", 1.0).is_err());
+        let text = include_str!("../resources/gaits/lean-back.json").replace("\"lean-back\"", "\"x\"");
+        assert!(Gait::from_json(&text).is_ok());
+        let bad = text.replace("\"K0\"", "\"K9\"");
+        assert!(Gait::from_json(&bad).unwrap_err().0.contains("K9"));
+    }
+}

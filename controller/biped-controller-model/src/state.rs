@@ -302,6 +302,19 @@ mod tests {
             k0: -30.0,
             km: 45.0,
             hold: None,
+            swing: controller::swing::SwingShaping {
+                kp_hip: 100.0,
+                kd_hip: 5.0,
+                hip_h: 2.0,
+                hip_c: 0.1,
+                hip_b: 0.3,
+                kp_knee: 50.0,
+                kd_knee: 2.0,
+                knee_flex: -0.5,
+                knee_switch: 0.2,
+                knee_switch_width: 0.01,
+            }
+            .values(),
         }
     }
 

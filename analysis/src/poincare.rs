@@ -24,6 +24,7 @@
 use nalgebra::{SMatrix, SVector};
 use plant::Params;
 use serde::Serialize;
+use std::f64::consts::PI;
 
 use crate::error::StepError;
 
@@ -173,8 +174,12 @@ impl Default for NewtonOptions {
     }
 }
 
+/// `P(xr)`, the stance foot's angle `q1` taken at most `pi` (flat: a Newton step past it lands on
+/// the flat foot).
 fn eval(map: &mut dyn ReturnMap, sec: &Section, xr: &[f64; NR]) -> Result<(VecR, Crossing), String> {
-    let x = sec.rebuild(xr)?;
+    let mut xr = *xr;
+    xr[0] = xr[0].min(PI);
+    let x = sec.rebuild(&xr)?;
     let c = map.map(&x)?;
     let p = sec.reduce(&c.x);
     Ok((VecR::from_row_slice(&p), c))
@@ -189,9 +194,14 @@ pub fn jacobian(map: &mut dyn ReturnMap, xr: &[f64; NR], h: f64) -> Result<SMatr
         let mut xm = *xr;
         xp[k] += h;
         xm[k] -= h;
+        // a flat stance foot (q1 = pi) has no state above pi: a one-sided difference there
+        let one_sided = k == 0 && xp[0] > PI;
+        if one_sided {
+            xp[0] = xr[0];
+        }
         let (pp, _) = eval(map, &sec, &xp).map_err(|e| format!("Jacobian column {k} (+h): {e}"))?;
         let (pm, _) = eval(map, &sec, &xm).map_err(|e| format!("Jacobian column {k} (-h): {e}"))?;
-        j.set_column(k, &((pp - pm) / (2.0 * h)));
+        j.set_column(k, &((pp - pm) / (if one_sided { h } else { 2.0 * h })));
     }
     Ok(j)
 }
@@ -265,6 +275,7 @@ pub fn find_limit_cycle(map: &mut dyn ReturnMap, x0: [f64; 12], opts: &NewtonOpt
             for k in 0..NR {
                 xt[k] += lam * dx[k];
             }
+            xt[0] = xt[0].min(PI);
             match eval(map, &sec, &xt) {
                 Ok((pt, ct)) => {
                     let ft = pt - VecR::from_row_slice(&xt);
@@ -413,6 +424,47 @@ mod tests {
         assert!(eig_distance(&lc.eigenvalues, &ev_true) < 1e-6, "eigenvalues {:?}", lc.eigenvalues);
         assert!(lc.eigenvalue_accuracy < 1e-6);
         assert_eq!(lc.period, 1.0);
+    }
+
+    /// A map that lands every step on a flat foot (`q1 = pi`) and refuses a start past it, as
+    /// the plant does.
+    struct FlatLanding(Toy);
+
+    impl ReturnMap for FlatLanding {
+        fn map(&mut self, x: &[f64; 12]) -> Result<Crossing, StepError> {
+            if x[0] > PI {
+                return Err(StepError::Invalid(format!("q1 = {} > pi: the heel below the ground", x[0])));
+            }
+            let mut c = self.0.map(x)?;
+            c.x[0] = PI;
+            let xr = self.0.sec.reduce(&c.x);
+            c.x = self.0.sec.rebuild(&xr).map_err(StepError::Invalid)?;
+            Ok(c)
+        }
+    }
+
+    #[test]
+    fn a_fixed_point_on_the_flat_foot_is_found_with_one_sided_differences() {
+        let (mut toy, _) = toy();
+        toy.xs[0] = PI;
+        let xs = toy.xs;
+        let mut m = FlatLanding(toy);
+        let mut x0r = xs;
+        x0r[0] = PI - 0.001;
+        x0r[4] += 0.05;
+        let x0 = m.0.sec.rebuild(&x0r).unwrap();
+        let lc = find_limit_cycle(&mut m, x0, &NewtonOptions { fd_step: 1e-5, ..Default::default() }).unwrap();
+        let got = m.0.sec.reduce(&lc.fixed_point);
+        assert_eq!(got[0], PI);
+        for k in 0..NR {
+            assert!((got[k] - xs[k]).abs() < 1e-9, "fixed point entry {k}: {} vs {}", got[k], xs[k]);
+        }
+        // the q1 row is zero (every start lands flat), the q1 column the one-sided slope of the toy
+        let j = jacobian(&mut m, &got, 1e-5).unwrap();
+        assert!(j.row(0).iter().all(|v| v.abs() < 1e-12), "{j}");
+        for i in 1..NR {
+            assert!((j[(i, 0)] - m.0.a[(i, 0)]).abs() < 1e-4, "{j}");
+        }
     }
 
     #[test]

@@ -220,6 +220,97 @@ fn limit_cycle_through_the_fmus_is_stable() {
     let m = v["max_abs_eigenvalue"].as_f64().unwrap();
     assert!(m > 0.0 && m < 1.0, "not stable: {v}");
     assert_eq!(v["slope_deg"].as_f64(), Some(3.0));
+    // issue 14's fields: the default gait walks on its toe, torso back, millimetres of clearance
+    assert_eq!(v["gait"].as_str(), Some("lean-back"));
+    assert_eq!(v["flat_foot_fraction"].as_f64(), Some(0.0), "{v}");
+    let clearance = v["min_clearance"].as_f64().unwrap();
+    assert!((0.0..0.01).contains(&clearance), "{v}");
+    assert!((100.0..106.0).contains(&v["torso_mean_deg"].as_f64().unwrap()), "{v}");
+}
+
+#[test]
+fn the_upright_gait_meets_its_targets_through_the_fmus() {
+    let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    let (ok, out, err) = biped(
+        &[
+            "limit-cycle",
+            "--slope",
+            "3",
+            "--gait",
+            "upright",
+            "--json",
+            "--plant",
+            p.to_str().unwrap(),
+            "--controller",
+            c.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"));
+    assert_eq!(v["gait"].as_str(), Some("upright"));
+    // issue 14's targets, measured through the FMUs (1 ms zero-order hold)
+    assert!(v["flat_foot_fraction"].as_f64().unwrap() >= 0.30, "{v}");
+    assert!(v["min_clearance"].as_f64().unwrap() >= 0.02, "{v}");
+    let torso = v["torso_mean_deg"].as_f64().unwrap();
+    assert!((75.0..=90.0).contains(&torso), "{v}");
+    assert!(v["max_abs_eigenvalue"].as_f64().unwrap() <= 0.7, "{v}");
+    assert_eq!(v["paper_event_order"].as_bool(), Some(true), "{v}");
+    let peak = numbers(&v["peak_torque"]).into_iter().fold(0.0, f64::max);
+    assert!(peak <= 150.0, "{v}");
+    // the gait's own fixed point is where the search starts: it is one already
+    let stored = controller::gaits::builtin("upright").unwrap().fixed_point;
+    for (a, b) in numbers(&v["fixed_point"]).iter().zip(stored) {
+        assert!((a - b).abs() < 0.02, "{v}");
+    }
+}
+
+#[test]
+fn an_unknown_gait_is_refused_with_the_list() {
+    let (ok, _, err) = biped(&["simulate", "--gait", "moonwalk", "--stop", "0.1"], None);
+    assert!(!ok);
+    assert!(err.contains("moonwalk") && err.contains("upright") && err.contains("lean-back"), "{err}");
+    let (ok, out, err) = biped(&["gait-design", "--list"], None);
+    assert!(ok, "{err}");
+    for g in controller::gaits::names() {
+        assert!(out.contains(&format!("{g}: ")), "{out}");
+    }
+}
+
+#[test]
+fn gait_design_with_no_iterations_reproduces_a_stored_gait() {
+    // the search's start is the stored gait's design; with no iterations it re-converges its
+    // fixed point and writes the same parameters
+    let d = tmp("gait-design");
+    let out_file = d.join("again.json");
+    let (ok, out, err) = biped(
+        &[
+            "gait-design",
+            "--from",
+            "upright",
+            "--name",
+            "again",
+            "--max-iter",
+            "0",
+            "--json",
+            "--out",
+            out_file.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"));
+    assert_eq!(v["feasible"].as_bool(), Some(true), "{v}");
+    assert_eq!(v["iterations"].as_u64(), Some(0));
+    let g = controller::gaits::Gait::from_json(&std::fs::read_to_string(&out_file).unwrap()).unwrap();
+    let stored = controller::gaits::builtin("upright").unwrap();
+    assert_eq!(g.name, "again");
+    assert_eq!(g.controller_params().unwrap(), stored.controller_params().unwrap());
+    assert_eq!(g.plant_params().unwrap(), stored.plant_params().unwrap());
+    for (a, b) in g.fixed_point.iter().zip(stored.fixed_point) {
+        assert!((a - b).abs() < 1e-8, "{:?} vs {:?}", g.fixed_point, stored.fixed_point);
+    }
+    std::fs::remove_dir_all(&d).ok();
 }
 
 #[test]

@@ -34,10 +34,11 @@ pub struct Gait {
 }
 
 /// The compiled-in gait files: (name, text).
-const FILES: [(&str, &str); 3] = [
+const FILES: [(&str, &str); 4] = [
     ("lean-back", include_str!("../resources/gaits/lean-back.json")),
     ("probe", include_str!("../resources/gaits/probe.json")),
     ("upright", include_str!("../resources/gaits/upright.json")),
+    ("upright-continuous", include_str!("../resources/gaits/upright-continuous.json")),
 ];
 
 /// The default gait's name.

@@ -18,7 +18,8 @@
 //!   logistic switch of width `w` (0: a step). `tau5 = Kp (q5d - q5) - Kd q5'`.
 //!
 //! These are the two terms an independent probe of this model found to give stable gaits with an
-//! upright torso (`../shared/paper-notes.md`); docs/model.md section 6 documents them.
+//! upright torso (`../shared/paper-notes.md`); docs/results.md section 6 documents them and the
+//! gaits designed with them.
 
 use std::f64::consts::FRAC_PI_2;
 

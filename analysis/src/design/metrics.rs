@@ -35,6 +35,9 @@ pub struct StepMetrics {
     pub torso_mean_deg: f64,
     /// Peak |torque| of the controller on joints 1..6 over the step, N m (joint 1, the toe, is 0).
     pub peak_torque: [f64; 6],
+    /// Peak friction ratio `|F_t| / F_n` of a foot on the ground over the step (slip at the
+    /// plant's `mu`, 0.8 by default).
+    pub peak_friction: f64,
     /// Step length (the new stance toe from the old), m.
     pub step_length: f64,
     /// Why the step did not end in an exchange of the feet, if it did not.
@@ -65,13 +68,21 @@ pub struct StepTrace {
     flat_time: f64,
     torso_integral: f64,
     peak_torque: [f64; 6],
+    peak_friction: f64,
+}
+
+/// The largest `|F_t| / F_n` of the two feet's `[tangential, normal]` forces, over the feet that
+/// carry a normal force.
+pub fn friction_ratio(feet: &[[f64; 2]; 2]) -> f64 {
+    feet.iter().filter(|f| f[1] > 1e-9).map(|f| f[0].abs() / f[1]).fold(0.0, f64::max)
 }
 
 impl StepTrace {
     /// A sample at `t`: the lowest swing-foot point (m), whether the stance foot is flat (over the
     /// interval from the previous sample to this one: the state at its start is what counts), the
-    /// absolute torso angle (deg) and the torques acting.
-    pub fn sample(&mut self, t: f64, low: f64, flat: bool, torso_deg: f64, tau: &[f64; 6]) {
+    /// absolute torso angle (deg), the torques acting and the friction ratio ([`friction_ratio`]).
+    pub fn sample(&mut self, t: f64, low: f64, flat: bool, torso_deg: f64, tau: &[f64; 6], friction: f64) {
+        self.peak_friction = self.peak_friction.max(friction);
         if let Some((t0, flat0, torso0)) = self.last {
             if flat0 {
                 self.flat_time += t - t0;
@@ -103,6 +114,7 @@ impl StepTrace {
             t_min_clearance: f64::NAN,
             torso_mean_deg: if t_end > 0.0 { self.torso_integral / t_end } else { f64::NAN },
             peak_torque: self.peak_torque,
+            peak_friction: self.peak_friction,
             step_length,
             failure,
         };
@@ -131,9 +143,11 @@ impl StepTrace {
     }
 }
 
-/// Runs one continuous in-process step of `law` on `plant` from `x` (a state just after an
-/// exchange of the feet) and measures it, sampled every [`METRIC_DT`] and at every event.
-pub fn measure_step(plant: &Params, law: &Law, x: &[f64; 12], tol: f64) -> StepMetrics {
+/// Runs one in-process step of `law` on `plant` from `x` (a state just after an exchange of the
+/// feet) and measures it: with `hold = None` the continuous loop sampled every [`METRIC_DT`],
+/// with `Some(dt)` the torques held over each communication step `dt` from `t = 0` (the FMUs'
+/// zero-order hold) sampled at those points; and at every event.
+pub fn measure_step(plant: &Params, law: &Law, x: &[f64; 12], tol: f64, hold: Option<f64>) -> StepMetrics {
     let (mut q, mut qd) = ([0.0; 6], [0.0; 6]);
     q.copy_from_slice(&x[..6]);
     qd.copy_from_slice(&x[6..]);
@@ -148,13 +162,19 @@ pub fn measure_step(plant: &Params, law: &Law, x: &[f64; 12], tol: f64) -> StepM
     let sample = |tr: &mut StepTrace, b: &Biped| {
         let low = b.point_position(BodyPoint::SwingHeel)[1].min(b.point_position(BodyPoint::SwingToe)[1]);
         let tau = law.torques(&b.state.q, &b.state.qd, b.phase());
-        tr.sample(b.state.t, low, b.state.contact.stance_code() == 3, torso_deg(&b.state.q), &tau);
+        let friction = friction_ratio(&b.contact_forces(&tau, &[0.0; 6]).foot);
+        tr.sample(b.state.t, low, b.state.contact.stance_code() == 3, torso_deg(&b.state.q), &tau, friction);
     };
     sample(&mut tr, &b);
-    let mut t_next = METRIC_DT;
+    let dt = hold.unwrap_or(METRIC_DT);
+    let mut k = 1u64;
+    let mut held = law.torques(&b.state.q, &b.state.qd, b.phase());
     loop {
         let phase = b.phase();
-        let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| (law.torques(q, qd, phase), [0.0; 6]);
+        let t_next = k as f64 * dt;
+        let mut input = |_t: f64, q: &[f64; 6], qd: &[f64; 6]| {
+            (if hold.is_some() { held } else { law.torques(q, qd, phase) }, [0.0; 6])
+        };
         let r = b.advance_to_event(t_next, &mut input);
         let t = b.state.t;
         sample(&mut tr, &b);
@@ -168,7 +188,8 @@ pub fn measure_step(plant: &Params, law: &Law, x: &[f64; 12], tol: f64) -> StepM
                 continue;
             }
             Ok(AdvanceToEvent::Reached) => {
-                t_next += METRIC_DT;
+                k += 1;
+                held = law.torques(&b.state.q, &b.state.qd, b.phase());
                 if t <= MAX_STEP_TIME {
                     continue;
                 }
@@ -184,7 +205,8 @@ pub fn measure_step(plant: &Params, law: &Law, x: &[f64; 12], tol: f64) -> StepM
 /// Runs one step through the FMUs from `x` (initialising `cosim` there) and measures it on the
 /// plant's kinematics (`geometry`: its segment lengths, [`crate::plot::plant_geometry`]), sampled
 /// at every communication step. The events are read from the plant's `contact[1]`, `contact[2]`,
-/// `phase` and `step` outputs; the torques from the controller's `tau[i]`.
+/// `phase` and `step` outputs; the torques from the controller's `tau[i]` and the forces from the
+/// plant's `ft[i]`, `fn[i]` after the exchange at each point.
 pub fn measure_cosim_step(cosim: &mut CoSim, geometry: &Params, x: &[f64; 12]) -> Result<StepMetrics, String> {
     cosim.initialize(Some(x.as_slice()))?;
     let read = |c: &CoSim| -> Result<(i32, i32, i32, i32), String> {
@@ -195,7 +217,10 @@ pub fn measure_cosim_step(cosim: &mut CoSim, geometry: &Params, x: &[f64; 12]) -
             c.plant_integer("step")?,
         ))
     };
-    let sample = |c: &CoSim, tr: &mut StepTrace, stance: i32| -> Result<(), String> {
+    // the controller's torques and the plant's forces at a communication point are those after
+    // its exchange (the one the next step would make)
+    let sample = |c: &mut CoSim, tr: &mut StepTrace, stance: i32| -> Result<(), String> {
+        c.exchange()?;
         let q: [f64; 6] = std::array::from_fn(|i| c.plant_real(&format!("q[{}]", i + 1)).unwrap_or(f64::NAN));
         // the ground under the stance foot's point in contact: its toe, or its heel alone
         let base = if stance == 1 { -kinematics::position(geometry, &q, BodyPoint::StanceHeel)[1] } else { 0.0 };
@@ -207,7 +232,11 @@ pub fn measure_cosim_step(cosim: &mut CoSim, geometry: &Params, x: &[f64; 12]) -
                 *t = c.controller_real(&format!("tau[{}]", i + 1))?;
             }
         }
-        tr.sample(c.time(), low, stance == 3, torso_deg(&q), &tau);
+        let force = |i: usize| -> Result<[f64; 2], String> {
+            Ok([c.plant_real(&format!("ft[{i}]"))?, c.plant_real(&format!("fn[{i}]"))?])
+        };
+        let friction = friction_ratio(&[force(1)?, force(2)?]);
+        tr.sample(c.time(), low, stance == 3, torso_deg(&q), &tau, friction);
         Ok(())
     };
     let mut tr = StepTrace::default();

@@ -18,8 +18,8 @@ use serde::Serialize;
 
 use super::metrics::{measure_step, StepMetrics};
 use crate::gait::{gait_newton, MAP_TOL};
-use crate::inprocess::{InProcessMap, Law};
-use crate::poincare::{find_limit_cycle, LimitCycle, NewtonOptions};
+use crate::inprocess::{InProcessMap, Law, ZohMap};
+use crate::poincare::{find_limit_cycle, LimitCycle, NewtonOptions, ReturnMap};
 use controller::gaits::{self, Gait};
 use controller::ControllerParams;
 use plant::Params;
@@ -78,13 +78,20 @@ pub struct Targets {
     pub eig_max: f64,
     /// Largest |joint torque|, N m.
     pub torque_max: f64,
+    /// Largest friction ratio `|F_t| / F_n` of a foot on the ground (the plant's `mu` is 0.8).
+    pub friction_max: f64,
     /// The margin the search asks beyond each bound, as a fraction of its scale (1 = one scale).
     pub margin: f64,
+    /// The loop the targets are measured on: the torques held over this communication step (the
+    /// FMUs' zero-order hold, s), or `None` for the continuous loop.
+    pub hold: Option<f64>,
 }
 
 impl Default for Targets {
     /// Issue 14's targets: flat >= 30 %, clearance >= 2 cm, torso 75-90 deg, |eig| <= 0.7, and
-    /// the torque bound of the project, 150 N m.
+    /// the project's bounds: torques within 150 N m, friction ratio within 0.5 (a margin of 0.3
+    /// to the plant's `mu = 0.8`, for other slopes and pushes); measured on the loop of the FMUs
+    /// (the torques held over the default communication step, 1 ms).
     fn default() -> Self {
         Targets {
             flat_min: 0.30,
@@ -93,21 +100,34 @@ impl Default for Targets {
             torso_max_deg: 90.0,
             eig_max: 0.7,
             torque_max: 150.0,
+            friction_max: 0.5,
             margin: 0.5,
+            hold: Some(crate::walking::DEFAULT_STEP),
         }
     }
 }
 
 /// The names of the residuals, in order.
-pub const RESIDUALS: [&str; 7] =
-    ["flat_foot_fraction", "min_clearance", "torso_min", "torso_max", "max_abs_eigenvalue", "torque", "event_order"];
+pub const RESIDUALS: [&str; NRES] = [
+    "flat_foot_fraction",
+    "min_clearance",
+    "torso_min",
+    "torso_max",
+    "max_abs_eigenvalue",
+    "torque",
+    "friction",
+    "event_order",
+];
+
+/// Number of residuals.
+pub const NRES: usize = 8;
 
 /// Scales of [`RESIDUALS`] (one unit of violation).
-const SCALES: [f64; 7] = [0.05, 0.005, 2.0, 2.0, 0.05, 10.0, 1.0];
+const SCALES: [f64; NRES] = [0.05, 0.005, 2.0, 2.0, 0.05, 10.0, 0.05, 1.0];
 
 impl Targets {
     /// The residuals of a gait: each the violation of its bound plus margin, over its scale (0 met).
-    pub fn residuals(&self, cycle: &LimitCycle, m: &StepMetrics) -> [f64; 7] {
+    pub fn residuals(&self, cycle: &LimitCycle, m: &StepMetrics) -> [f64; NRES] {
         let g = self.margin;
         let below = |v: f64, lo: f64, s: f64| ((lo + g * s - v) / s).max(0.0);
         let above = |v: f64, hi: f64, s: f64| ((v - hi + g * s) / s).max(0.0);
@@ -120,6 +140,7 @@ impl Targets {
             above(m.torso_mean_deg, self.torso_max_deg, SCALES[3]),
             above(cycle.max_abs_eigenvalue, self.eig_max, SCALES[4]),
             above(peak, self.torque_max, SCALES[5]),
+            above(m.peak_friction, self.friction_max, SCALES[6]),
             if m.paper_event_order { 0.0 } else { 1.0 },
         ]
     }
@@ -209,7 +230,7 @@ fn params(g: &Gait) -> Result<(Params, ControllerParams), String> {
 pub struct Evaluation {
     pub cycle: LimitCycle,
     pub metrics: StepMetrics,
-    pub residuals: [f64; 7],
+    pub residuals: [f64; NRES],
     /// Sum of the squared residuals.
     pub cost: f64,
 }
@@ -223,9 +244,8 @@ pub fn evaluate(
     newton: &NewtonOptions,
 ) -> Result<Evaluation, String> {
     let (p, c) = design.params(base)?;
-    let mut map = InProcessMap::new(p.clone(), c.clone(), MAP_TOL);
-    let cycle = find_limit_cycle(&mut map, *x0, newton)?;
-    let metrics = measure_step(&p, &Law::new(c), &cycle.fixed_point, MAP_TOL);
+    let cycle = find_limit_cycle(&mut *return_map(&p, &c, targets.hold), *x0, newton)?;
+    let metrics = measure_step(&p, &Law::new(c), &cycle.fixed_point, MAP_TOL, targets.hold);
     if let Some(f) = &metrics.failure {
         return Err(format!("the gait's step fails: {f}"));
     }
@@ -259,7 +279,7 @@ impl Default for SearchOptions {
 pub struct Iterate {
     pub iteration: usize,
     pub cost: f64,
-    pub residuals: [f64; 7],
+    pub residuals: [f64; NRES],
     pub lambda: f64,
 }
 
@@ -302,7 +322,7 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
         it += 1;
         // forward-difference Jacobian, one design per variable, in parallel
         let x0 = best.cycle.fixed_point;
-        let cols: Vec<Option<[f64; 7]>> = (0..n)
+        let cols: Vec<Option<[f64; NRES]>> = (0..n)
             .into_par_iter()
             .map(|k| {
                 let mut d = design.clone();
@@ -314,9 +334,13 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
                 d.values[k] += h;
                 // the event order (the last residual) is a 0/1 test: kept by the acceptance, not the slope
                 evaluate(base, &d, &x0, targets, &newton).ok().map(|e| {
-                    std::array::from_fn(
-                        |i| if i == 6 { 0.0 } else { (e.residuals[i] - best.residuals[i]) / (h / v.scale) },
-                    )
+                    std::array::from_fn(|i| {
+                        if i == NRES - 1 {
+                            0.0
+                        } else {
+                            (e.residuals[i] - best.residuals[i]) / (h / v.scale)
+                        }
+                    })
                 })
             })
             .collect();
@@ -324,12 +348,12 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
         // the normal equations in scale units; a variable whose perturbation lost the gait is held
         let jt_j = |i: usize, j: usize| -> f64 {
             match (&cols[i], &cols[j]) {
-                (Some(a), Some(b)) => (0..7).map(|r| a[r] * b[r]).sum(),
+                (Some(a), Some(b)) => (0..NRES).map(|r| a[r] * b[r]).sum(),
                 _ => 0.0,
             }
         };
         let jt_r: Vec<f64> =
-            (0..n).map(|i| cols[i].map(|a| (0..7).map(|r| a[r] * best.residuals[r]).sum()).unwrap_or(0.0)).collect();
+            (0..n).map(|i| cols[i].map(|a| (0..NRES).map(|r| a[r] * best.residuals[r]).sum()).unwrap_or(0.0)).collect();
         let mut accepted = false;
         while !accepted && lambda < 1e8 {
             let a = nalgebra::DMatrix::from_fn(n, n, |i, j| {
@@ -378,8 +402,7 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
     }
     // the final gait with the eigenvalue accuracy check
     let (p, c) = design.params(base)?;
-    let mut map = InProcessMap::new(p, c, MAP_TOL);
-    best.cycle = find_limit_cycle(&mut map, best.cycle.fixed_point, &gait_newton())?;
+    best.cycle = find_limit_cycle(&mut *return_map(&p, &c, targets.hold), best.cycle.fixed_point, &gait_newton())?;
     evaluations += 1;
     let feasible = targets.met(&best.cycle, &best.metrics);
     let binding =
@@ -394,6 +417,14 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
         wall_time_s: clock.elapsed().as_secs_f64(),
         history,
     })
+}
+
+/// The in-process return map of the loop the targets are measured on.
+pub fn return_map(p: &Params, c: &ControllerParams, hold: Option<f64>) -> Box<dyn ReturnMap> {
+    match hold {
+        None => Box::new(InProcessMap::new(p.clone(), c.clone(), MAP_TOL)),
+        Some(dt) => Box::new(ZohMap { plant: p.clone(), ctrl: c.clone(), tol: MAP_TOL, dt }),
+    }
 }
 
 fn clamp(d: &mut Design) {

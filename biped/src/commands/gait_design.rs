@@ -7,7 +7,7 @@ use std::path::PathBuf;
 #[derive(Args, Debug)]
 pub struct GaitDesignArgs {
     /// The gait to start from: a name (`biped gait-design --list`) or a gait file (`.json`).
-    #[arg(long, default_value = "probe")]
+    #[arg(long, default_value = "upright-continuous")]
     pub from: String,
     /// The name of the designed gait.
     #[arg(long, default_value = "upright")]
@@ -25,6 +25,10 @@ pub struct GaitDesignArgs {
     /// Margin beyond each target, in units of its scale (docs/results.md).
     #[arg(long, default_value_t = 0.5)]
     pub margin: f64,
+    /// Measure the targets on the continuous loop (the torques evaluated at every right-hand side)
+    /// instead of the FMUs' loop (the torques held over each 1 ms communication step).
+    #[arg(long)]
+    pub continuous: bool,
     /// List the compiled-in gaits and exit.
     #[arg(long)]
     pub list: bool,
@@ -49,7 +53,10 @@ pub fn run(a: &GaitDesignArgs) -> Result<(), String> {
         return Err(format!("--margin must be >= 0, not {}", a.margin));
     }
     let base = load_gait(&a.from)?;
-    let targets = Targets { margin: a.margin, ..Targets::default() };
+    let mut targets = Targets { margin: a.margin, ..Targets::default() };
+    if a.continuous {
+        targets.hold = None;
+    }
     let opts = SearchOptions { max_iter: a.max_iter, verbose: a.verbose, ..SearchOptions::default() };
     let mut command = format!("biped gait-design --from {} --name {}", a.from, a.name);
     if a.max_iter != 100 {
@@ -57,6 +64,9 @@ pub fn run(a: &GaitDesignArgs) -> Result<(), String> {
     }
     if a.margin != 0.5 {
         command += &format!(" --margin {}", a.margin);
+    }
+    if a.continuous {
+        command += " --continuous";
     }
     let description = if a.description.is_empty() {
         format!("Designed by `{command}` (docs/results.md, the gait design).")
@@ -84,6 +94,7 @@ pub fn run(a: &GaitDesignArgs) -> Result<(), String> {
             "min_clearance": m.min_clearance,
             "torso_mean_deg": m.torso_mean_deg,
             "peak_torque": m.peak_torque,
+            "peak_friction": m.peak_friction,
             "paper_event_order": m.paper_event_order,
             "fixed_point": gait.fixed_point,
         });

@@ -80,6 +80,7 @@ pub fn run(a: &LimitCycleArgs) -> Result<(), String> {
             o.insert("torso_mean_deg".into(), m.torso_mean_deg.into());
             o.insert("paper_event_order".into(), m.paper_event_order.into());
             o.insert("peak_torque".into(), serde_json::json!(m.peak_torque));
+            o.insert("peak_friction".into(), m.peak_friction.into());
         }
         println!("{v}");
     } else {

@@ -349,7 +349,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
             *name,
             p.swing.values()[i],
             Some(*unit),
-            format!("{desc}; beyond the paper, see docs/model.md"),
+            format!("{desc}; beyond the paper, see docs/results.md section 6"),
         );
         let v = match *name {
             "hip_h" | "hip_c" | "knee_switch" => v,

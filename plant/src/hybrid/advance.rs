@@ -250,9 +250,20 @@ impl Biped {
                                     } else if v >= vr - eps {
                                         gs[k] = GuardState::Pending(ts, vr);
                                     } else {
-                                        // left the zero band on the wrong side: fires where it started
-                                        if fired.map_or(true, |(tf, _)| tp < tf) {
-                                            fired = Some((tp, g));
+                                        // left the zero band on the wrong side: fires where it started,
+                                        // unless the dense output shows that it was above zero in
+                                        // between and came back within the step (then it fires where
+                                        // it crossed zero, located as for an armed guard)
+                                        let mut gf = |tt: f64| {
+                                            let yy = st.eval(tt);
+                                            self.guard_values(model, input, tt, &yy)[k]
+                                        };
+                                        let tf = match missed_crossing(&mut gf, tp, ts, v, vr - eps) {
+                                            Some([ta, va, tb, vb]) => find_root(&mut gf, ta, tb, va, vb, 1e-13).t_hi,
+                                            None => tp,
+                                        };
+                                        if fired.map_or(true, |(t0, _)| tf < t0) {
+                                            fired = Some((tf, g));
                                         }
                                     }
                                 }
@@ -357,4 +368,59 @@ impl Biped {
         }
         Ok(AdvanceToEvent::Reached)
     }
+}
+
+/// Sub-samples per level of [`missed_crossing`]'s search.
+const SEARCH_SAMPLES: usize = 8;
+
+/// Levels of [`missed_crossing`]'s search (the finest spacing is the step over `8^4 = 4096`).
+const SEARCH_LEVELS: usize = 4;
+
+/// A pending guard `g`, last seen in its band at `t_lo`, is below the band at `t_hi`
+/// (`g(t_hi) = v_hi`, `vr - eps` the band's lower end): was it above zero in between, i.e. did it
+/// move to the safe side and come back within the step (an excursion the step's samples did not
+/// see, e.g. a heel that lifts by 1e-11 rad, or by less than the band, and comes back down)?
+/// Searches the dense output `g` on `(t_lo, t_hi)` up to the first sample below the band, then
+/// again in the first subinterval (where an excursion from the band starts), [`SEARCH_LEVELS`]
+/// times. `Some([ta, va, tb, vb])`: the bracket of the first crossing back (`va > 0`, `vb <= 0`);
+/// `None`: the guard went into violation from its band (it fires at `t_lo`).
+pub(super) fn missed_crossing(
+    g: &mut dyn FnMut(f64) -> f64,
+    t_lo: f64,
+    t_hi: f64,
+    v_hi: f64,
+    lower: f64,
+) -> Option<[f64; 4]> {
+    let (lo, mut hi, mut v_hi) = (t_lo, t_hi, v_hi);
+    for _ in 0..SEARCH_LEVELS {
+        let mut above: Option<(f64, f64)> = None;
+        let mut first = (hi, v_hi);
+        for j in 1..SEARCH_SAMPLES {
+            let t = lo + (hi - lo) * j as f64 / SEARCH_SAMPLES as f64;
+            if !(t > lo && t < hi) {
+                continue;
+            }
+            let v = g(t);
+            if j == 1 {
+                first = (t, v);
+            }
+            match above {
+                Some((ta, va)) if v <= 0.0 => return Some([ta, va, t, v]),
+                _ if v > 0.0 => above = Some((t, v)),
+                None if v < lower => {
+                    hi = t;
+                    v_hi = v;
+                    break;
+                }
+                _ => {}
+            }
+        }
+        if let Some((ta, va)) = above {
+            return Some([ta, va, hi, v_hi]);
+        }
+        if first.0 < hi {
+            (hi, v_hi) = first;
+        }
+    }
+    None
 }

@@ -64,7 +64,14 @@ impl Biped {
             let y = join(&self.state.q, &self.state.qd);
             let (gv, acc) = self.guard_values_and_accel(model, input, self.state.t, &y);
             let mask = active_mask(self.mode());
-            let violated = |g: Guard| mask & (1 << g as u16) != 0 && gv[g as usize] < -thresholds[g as usize];
+            // a heel held at a heel strike without motion (see `heel_contact`) does not lift at
+            // this instant's entry: its pending guard decides from the motion
+            let held = self.state.t == self.heel_held_at && self.state.contact == ContactSet::STANCE_FLAT;
+            let violated = |g: Guard| {
+                mask & (1 << g as u16) != 0
+                    && gv[g as usize] < -thresholds[g as usize]
+                    && !(held && g == Guard::LiftStanceHeel)
+            };
             let mut hit = ENTRY_PRIORITY.iter().copied().find(|&g| violated(g));
             if let Some(g) = hit {
                 if matches!(g.spec().trigger, Trigger::LiftOff(_)) {
@@ -155,8 +162,9 @@ impl Biped {
     }
 
     /// Heel strike: the stance heel reaches the ground (inelastic impact); then the foot stays flat
-    /// or, if the FRI is ahead of the toe, keeps rotating (`qd1 = 0`); a held-flat foot once the
-    /// foot events of the last millisecond pile up (Zeno guard).
+    /// or, if the FRI is ahead of the toe, keeps rotating (`qd1 = 0`), unless the heel did not move
+    /// since the rotation began (then flat, its lift-off decided by the motion); a held-flat foot
+    /// once the foot events of the last millisecond pile up (Zeno guard).
     fn heel_contact(&mut self, model: &Model, input: &mut Input<'_>) -> Result<(), Failure> {
         let s = &mut self.state;
         s.q[0] = PI;
@@ -195,7 +203,18 @@ impl Biped {
             self.log(EventKind::HeelContact, format!("{msg}; FRI behind the heel: the toe lifts"));
             return Ok(());
         }
-        if lam > eps && !self.zeno_hold {
+        if lam > eps && !self.zeno_hold && qd1 == 0.0 {
+            // the heel strikes where the toe rotation began, with no motion in between: the FRI is
+            // ahead of the toe, but the motion brought the heel straight back (a rotation too short
+            // and small to resolve). Rotating again would repeat this at the same time: the foot is
+            // flat, and its heel's lift-off guard enters pending, so that the motion decides
+            self.state.contact = ContactSet::STANCE_FLAT;
+            self.heel_held_at = self.state.t;
+            self.log(
+                EventKind::HeelContact,
+                format!("{msg}; FRI ahead of the toe, but the heel came straight back: foot flat, the motion decides its lift-off"),
+            );
+        } else if lam > eps && !self.zeno_hold {
             self.state.contact = ContactSet::STANCE_TOE;
             self.log(
                 EventKind::HeelContact,

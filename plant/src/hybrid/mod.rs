@@ -63,6 +63,11 @@ pub struct Biped {
     /// The foot is held flat at heel strikes (the Zeno guard: more than 50 foot events within a
     /// millisecond).
     zeno_hold: bool,
+    /// The time of a heel strike that found the heel where the toe rotation had begun (no motion in
+    /// between, the FRI ahead of the toe): at that instant the foot is flat and its heel's lift-off
+    /// guard enters pending instead of firing (`settle`), so the motion decides (NaN: none). Like the
+    /// Zeno guard's times it acts within one instant and is not part of the serialised state.
+    heel_held_at: f64,
 }
 
 /// Recommended integrator tolerance (relative = absolute, per state component): event times of
@@ -166,6 +171,7 @@ impl Biped {
             events: Vec::new(),
             foot_events: Vec::new(),
             zeno_hold: false,
+            heel_held_at: f64::NAN,
         };
         // the parameters were validated above: keep the model for `advance`
         let model = Arc::new(Model::new(&b.params));
@@ -302,6 +308,7 @@ impl Biped {
             events: Vec::new(),
             foot_events: Vec::new(),
             zeno_hold: false,
+            heel_held_at: f64::NAN,
         }
     }
 

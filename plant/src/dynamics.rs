@@ -43,6 +43,37 @@ pub struct Model {
     pub mtot: f64,
     /// Gravity vector in the slope frame, `g0 (sin phi, -cos phi)`.
     pub grav: [f64; 2],
+    /// The constants that change with the chain pinned at the stance heel (kept for the
+    /// multi-contact fast path: [`Model::pinned_at_heel`] without building a model per call).
+    heel: HeelPin,
+}
+
+/// Row and column 0 of the constants of [`Model::pinned_at_heel`]: `d_0j`, `b_0` and the gravity
+/// coefficients `gc_0`, `gs_0` (the others are the toe-pinned model's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct HeelPin {
+    d0: [f64; 6],
+    b0: f64,
+    gc0: f64,
+    gs0: f64,
+}
+
+impl HeelPin {
+    /// The constants from the parameters and the gravity vector `grav` (see [`Model::pinned_at_heel`]).
+    fn new(p: &Params, grav: [f64; 2]) -> Self {
+        let mut a = com_coeffs(p);
+        for r in a.iter_mut() {
+            r[0] -= p.l[0];
+        }
+        let mut d0 = [0.0; 6];
+        for (j, d) in d0.iter_mut().enumerate() {
+            *d = (0..6).fold(0.0, |s, k| s + p.m[k] * a[k][0] * a[k][j]);
+        }
+        d0[0] += p.inertia[0];
+        let b0: f64 = (0..6).map(|k| p.m[k] * a[k][0]).sum();
+        // g0 (sin phi, -cos phi) = grav
+        HeelPin { d0, b0, gc0: -b0 * grav[1], gs0: b0 * grav[0] }
+    }
 }
 
 /// Which coordinates are held by constraints.
@@ -99,19 +130,21 @@ impl StateTerms {
         f
     }
 
-    /// `M_FF^-1 b_F` on the free coordinates, 0 on the held ones (the factorisation must be valid,
-    /// `factor_ok`).
+    /// `L^-T b` of `C` right-hand sides at once, `b[i][c]` (coordinate `i`, column `c`), the first
+    /// half of `M_FF^-1 b_F` (the factorisation is `M_FF = L^T L`, so `M_FF^-1 = L^-1 L^-T`), for
+    /// the held coordinates `FOOT` (`q1`) and `KNEE` (`q5`), which must be `cons`'s: the held rows
+    /// must be zero in `b` and are left so (the factorisation must be valid, `factor_ok`).
     #[inline(always)]
-    pub(crate) fn solve_free(&self, b: &[f64; 6]) -> [f64; 6] {
-        let r: [f64; 6] = std::array::from_fn(|i| if self.cons.held(i) { 0.0 } else { b[i] });
-        self.factor.solve(&r)
+    pub(crate) fn half_solve_cols<const C: usize, const FOOT: bool, const KNEE: bool>(&self, b: &mut [[f64; C]; 6]) {
+        debug_assert_eq!((FOOT, KNEE), (self.cons.foot, self.cons.knee));
+        self.factor.up_all::<C, FOOT, KNEE>(b)
     }
 
-    /// [`StateTerms::solve_free`] of `C` right-hand sides at once, `b[i][c]` (coordinate `i`,
-    /// column `c`): the held rows must be zero in `b`.
+    /// The second half, `L^-1 y` of one column (zero on the held coordinates, left so).
     #[inline(always)]
-    pub(crate) fn solve_free_cols<const C: usize>(&self, b: &mut [[f64; C]; 6]) {
-        self.factor.solve_cols(b)
+    pub(crate) fn half_solve_back<const FOOT: bool, const KNEE: bool>(&self, y: &mut [[f64; 1]; 6]) {
+        debug_assert_eq!((FOOT, KNEE), (self.cons.foot, self.cons.knee));
+        self.factor.down_all::<1, FOOT, KNEE>(y)
     }
 }
 
@@ -157,35 +190,46 @@ impl Model {
         }
         let (sphi, cphi) = p.phi.sin_cos();
         let (gc, gs) = (b.map(|b| b * p.g0 * cphi), b.map(|b| b * p.g0 * sphi));
-        Model { params: p.clone(), d, b, gc, gs, mtot: p.total_mass(), grav: [p.g0 * sphi, -p.g0 * cphi] }
+        let grav = [p.g0 * sphi, -p.g0 * cphi];
+        Model { params: p.clone(), d, b, gc, gs, mtot: p.total_mass(), grav, heel: HeelPin::new(p, grav) }
     }
 
     /// The same chain pinned at the stance heel instead of the stance toe (the stance foot turning
     /// about its heel): every point relative to the heel is `sum_j a_j e(th_j)` with `a_0`
     /// lowered by the foot length `l1`, so the constants of row and column 0 (`d_0j`, `b_0`) change
     /// and the others (the angles, `M`'s tree sparsity, the spring) do not. The toe is then at
-    /// `-l1 e(th1)`.
+    /// `-l1 e(th1)`. (The returned model's own heel constants are this model's.)
     pub fn pinned_at_heel(&self) -> Model {
-        let p = &self.params;
-        let mut a = com_coeffs(p);
-        for r in a.iter_mut() {
-            r[0] -= p.l[0];
-        }
+        let h = &self.heel;
         let mut out = self.clone();
         for j in 0..6 {
-            let mut s = 0.0;
-            for k in 0..6 {
-                s += p.m[k] * a[k][0] * a[k][j];
-            }
-            out.d[0][j] = s;
-            out.d[j][0] = s;
+            out.d[0][j] = h.d0[j];
+            out.d[j][0] = h.d0[j];
         }
-        out.d[0][0] += p.inertia[0];
-        out.b[0] = (0..6).map(|k| p.m[k] * a[k][0]).sum();
-        // g0 (sin phi, -cos phi) = grav
-        out.gc[0] = -out.b[0] * self.grav[1];
-        out.gs[0] = out.b[0] * self.grav[0];
+        out.b[0] = h.b0;
+        out.gc[0] = h.gc0;
+        out.gs[0] = h.gs0;
         out
+    }
+
+    /// `b_0` of the chain pinned at the stance toe or, if `heel`, at the stance heel.
+    #[inline(always)]
+    pub(crate) fn b0(&self, heel: bool) -> f64 {
+        if heel {
+            self.heel.b0
+        } else {
+            self.b[0]
+        }
+    }
+
+    /// `d_ij` of the chain pinned at the stance toe or, if `HEEL`, at the stance heel.
+    #[inline(always)]
+    fn dij<const HEEL: bool>(&self, i: usize, j: usize) -> f64 {
+        if HEEL && i == 0 {
+            self.heel.d0[j]
+        } else {
+            self.d[i][j]
+        }
     }
 
     /// `D(th)` in absolute coordinates.
@@ -206,19 +250,20 @@ impl Model {
     /// The lower triangle of `M = S^T D S` into `m` (the upper one is not written), and the
     /// bias `C(q, qd) qd + g(q)` (no spring, absolute-angle form mapped by `S^T`): one pass over
     /// the coupled segment pairs.
+    /// With `HEEL`, those of the chain pinned at the stance heel ([`Model::pinned_at_heel`]).
     #[inline(always)]
-    fn mass_and_bias(&self, t: &Trig, thd: &[f64; 6], m: &mut [[f64; 6]; 6]) -> [f64; 6] {
-        let mut h = self.gravity_abs(t);
+    fn mass_and_bias<const HEEL: bool>(&self, t: &Trig, thd: &[f64; 6], m: &mut [[f64; 6]; 6]) -> [f64; 6] {
+        let mut h = self.gravity_abs::<HEEL>(t);
         let w2 = thd.map(|w| w * w);
         for i in 0..6 {
-            m[i][i] = self.d[i][i];
+            m[i][i] = self.dij::<HEEL>(i, i);
         }
         for j in 3..6 {
             m[j][2] = 0.0; // the torso and the swing leg are not coupled
         }
         for_each_pair!(|i, j| {
             let (ci, si, cj, sj) = (t.c[i], t.s[i], t.c[j], t.s[j]);
-            let dij = self.d[i][j];
+            let dij = self.dij::<HEEL>(i, j);
             // D_ij = d_ij cos(th_i - th_j)
             m[j][i] = dij * (ci * cj + si * sj);
             // C_abs thd: sum_j P_ij thd_j^2 with the antisymmetric P_ij = d_ij sin(th_i - th_j)
@@ -230,16 +275,19 @@ impl Model {
         st_mul(&h)
     }
 
-    /// Gravity forces on the absolute angles, `b_i g0 cos(th_i - phi)`.
+    /// Gravity forces on the absolute angles, `b_i g0 cos(th_i - phi)` (`HEEL`: pinned at the heel).
     #[inline(always)]
-    fn gravity_abs(&self, t: &Trig) -> [f64; 6] {
-        std::array::from_fn(|i| self.gc[i] * t.c[i] + self.gs[i] * t.s[i])
+    fn gravity_abs<const HEEL: bool>(&self, t: &Trig) -> [f64; 6] {
+        std::array::from_fn(|i| {
+            let (gc, gs) = if HEEL && i == 0 { (self.heel.gc0, self.heel.gs0) } else { (self.gc[i], self.gs[i]) };
+            gc * t.c[i] + gs * t.s[i]
+        })
     }
 
     #[inline]
     pub fn mass_matrix_t(&self, t: &Trig) -> [[f64; 6]; 6] {
         let mut m = [[0.0; 6]; 6];
-        self.mass_and_bias(t, &[0.0; 6], &mut m);
+        self.mass_and_bias::<false>(t, &[0.0; 6], &mut m);
         for i in 0..6 {
             for j in i + 1..6 {
                 m[i][j] = m[j][i];
@@ -269,7 +317,7 @@ impl Model {
 
     /// Gravity vector `g(q) = dV_g/dq` (without the spring).
     pub fn gravity_vector(&self, q: &[f64; 6]) -> [f64; 6] {
-        st_mul(&self.gravity_abs(&Trig::from_q(q)))
+        st_mul(&self.gravity_abs::<false>(&Trig::from_q(q)))
     }
 
     /// Ankle spring torque (eq. 2) on joint 2.
@@ -320,15 +368,31 @@ impl Model {
     /// [`Model::state_terms`] written into `out`.
     #[inline(always)]
     pub fn state_terms_into(&self, q: &[f64; 6], qd: &[f64; 6], cons: Constraints, out: &mut StateTerms) {
+        self.pinned_terms_into::<false, false, false>(q, qd, cons, out)
+    }
+
+    /// [`Model::state_terms_into`] of the chain pinned at the stance toe or, if `HEEL`, at the
+    /// stance heel (the state terms of [`Model::pinned_at_heel`], bit for bit, without the model),
+    /// with the held coordinates known: `FOOT` (`q1`) and `KNEE` (`q5`), which must be `cons`'s
+    /// (for finite values the same bits as with them unknown, both `false`).
+    #[inline(always)]
+    pub(crate) fn pinned_terms_into<const HEEL: bool, const FOOT: bool, const KNEE: bool>(
+        &self,
+        q: &[f64; 6],
+        qd: &[f64; 6],
+        cons: Constraints,
+        out: &mut StateTerms,
+    ) {
+        debug_assert!((!FOOT || cons.foot) && (!KNEE || cons.knee));
         let trig = Trig::from_q(q);
         let thd = abs_angles(qd);
-        out.bias = self.mass_and_bias(&trig, &thd, &mut out.factor.l);
+        out.bias = self.mass_and_bias::<HEEL>(&trig, &thd, &mut out.factor.l);
         let a = &mut out.factor.l;
         // rows 1 and 5 of the symmetric M from its lower triangle
         out.m0 = [a[0][0], a[1][0], a[2][0], a[3][0], a[4][0], a[5][0]];
         out.m4 = [a[4][0], a[4][1], a[4][2], a[4][3], a[4][4], a[5][4]];
-        mask_held(a, |i| cons.held(i));
-        out.factor_ok = out.factor.factor();
+        mask_held(a, |i| (FOOT && i == 0) || (KNEE && i == 4) || cons.held(i));
+        out.factor_ok = out.factor.factor::<FOOT, KNEE>();
         out.cons = cons;
         out.trig = trig;
         out.thd = thd;
@@ -408,21 +472,28 @@ struct Ltl6 {
 
 impl Ltl6 {
     /// Factorises `A` in place; `false` (and `self` partly overwritten) if it is not positive
-    /// definite.
+    /// definite. With `FOOT` (`KNEE`) set, row and column 0 (4) must be the identity's: they are
+    /// left out (their updates subtract exact zeros, for finite values the same bits).
     #[inline(always)]
-    fn factor(&mut self) -> bool {
-        self.eliminate::<5>()
-            && self.eliminate::<4>()
-            && self.eliminate::<3>()
-            && self.eliminate::<2>()
-            && self.eliminate::<1>()
-            && self.eliminate::<0>()
+    fn factor<const FOOT: bool, const KNEE: bool>(&mut self) -> bool {
+        self.eliminate::<5, FOOT, KNEE>()
+            && self.eliminate::<4, FOOT, KNEE>()
+            && self.eliminate::<3, FOOT, KNEE>()
+            && self.eliminate::<2, FOOT, KNEE>()
+            && self.eliminate::<1, FOOT, KNEE>()
+            && self.eliminate::<0, FOOT, KNEE>()
     }
 
     /// Eliminates segment `K` (its descendants done): `L_KK`, the row `L_Ki` over its ancestors
     /// `i`, and the update of the ancestors' block (one function per segment: constant indices).
     #[inline(always)]
-    fn eliminate<const K: usize>(&mut self) -> bool {
+    fn eliminate<const K: usize, const FOOT: bool, const KNEE: bool>(&mut self) -> bool {
+        let held = Self::held::<FOOT, KNEE>;
+        if held(K) {
+            // `L_KK = 1`, the row zero
+            self.inv[K] = 1.0;
+            return true;
+        }
         let l = &mut self.l;
         let s = l[K][K];
         if !(s > 0.0) {
@@ -434,12 +505,19 @@ impl Ltl6 {
         self.inv[K] = inv;
         let anc = const { ANCESTORS[K] };
         for &i in anc {
-            l[K][i] *= inv;
+            if !held(i) {
+                l[K][i] *= inv;
+            }
         }
         for (n, &i) in anc.iter().enumerate() {
+            if held(i) {
+                continue;
+            }
             l[i][i] -= l[K][i] * l[K][i];
             for &j in &anc[n + 1..] {
-                l[i][j] -= l[K][i] * l[K][j];
+                if !held(j) {
+                    l[i][j] -= l[K][i] * l[K][j];
+                }
             }
         }
         true
@@ -465,42 +543,66 @@ impl Ltl6 {
         x
     }
 
-    /// Solves `L^T L x = b` for `C` right-hand sides at once, `b[i][c]` (row `i`, column `c`).
+    /// `L^T y = b` for `C` right-hand sides at once, `b[i][c]` (row `i`, column `c`), from the
+    /// leaves, of a matrix whose held rows and columns (`q1` if `FOOT`, `q5` if `KNEE`) are the
+    /// identity's and with `b` zero there: the operations on the held coordinates are left out (they
+    /// add or subtract exact zeros and scale by 1: for finite values the same bits as without).
     #[inline(always)]
-    fn solve_cols<const C: usize>(&self, x: &mut [[f64; C]; 6]) {
-        self.up_cols::<5, C>(x);
-        self.up_cols::<4, C>(x);
-        self.up_cols::<3, C>(x);
-        self.up_cols::<2, C>(x);
-        self.up_cols::<1, C>(x);
-        self.up_cols::<0, C>(x);
-        self.down_cols::<0, C>(x);
-        self.down_cols::<1, C>(x);
-        self.down_cols::<2, C>(x);
-        self.down_cols::<3, C>(x);
-        self.down_cols::<4, C>(x);
-        self.down_cols::<5, C>(x);
+    fn up_all<const C: usize, const FOOT: bool, const KNEE: bool>(&self, x: &mut [[f64; C]; 6]) {
+        self.up_cols::<5, C, FOOT, KNEE>(x);
+        self.up_cols::<4, C, FOOT, KNEE>(x);
+        self.up_cols::<3, C, FOOT, KNEE>(x);
+        self.up_cols::<2, C, FOOT, KNEE>(x);
+        self.up_cols::<1, C, FOOT, KNEE>(x);
+        self.up_cols::<0, C, FOOT, KNEE>(x);
+    }
+
+    /// `L x = y` for `C` right-hand sides (from the root), as [`Ltl6::up_all`].
+    #[inline(always)]
+    fn down_all<const C: usize, const FOOT: bool, const KNEE: bool>(&self, x: &mut [[f64; C]; 6]) {
+        self.down_cols::<0, C, FOOT, KNEE>(x);
+        self.down_cols::<1, C, FOOT, KNEE>(x);
+        self.down_cols::<2, C, FOOT, KNEE>(x);
+        self.down_cols::<3, C, FOOT, KNEE>(x);
+        self.down_cols::<4, C, FOOT, KNEE>(x);
+        self.down_cols::<5, C, FOOT, KNEE>(x);
+    }
+
+    /// Whether coordinate `i` is held (`q1` if `FOOT`, `q5` if `KNEE`).
+    #[inline(always)]
+    const fn held<const FOOT: bool, const KNEE: bool>(i: usize) -> bool {
+        (FOOT && i == 0) || (KNEE && i == 4)
     }
 
     /// [`Ltl6::up`] on `C` columns.
     #[inline(always)]
-    fn up_cols<const K: usize, const C: usize>(&self, x: &mut [[f64; C]; 6]) {
+    fn up_cols<const K: usize, const C: usize, const FOOT: bool, const KNEE: bool>(&self, x: &mut [[f64; C]; 6]) {
+        if Self::held::<FOOT, KNEE>(K) {
+            return;
+        }
         let xk: [f64; C] = std::array::from_fn(|c| x[K][c] * self.inv[K]);
         x[K] = xk;
         for &i in const { ANCESTORS[K] } {
-            for c in 0..C {
-                x[i][c] -= self.l[K][i] * xk[c];
+            if !Self::held::<FOOT, KNEE>(i) {
+                for c in 0..C {
+                    x[i][c] -= self.l[K][i] * xk[c];
+                }
             }
         }
     }
 
     /// [`Ltl6::down`] on `C` columns.
     #[inline(always)]
-    fn down_cols<const K: usize, const C: usize>(&self, x: &mut [[f64; C]; 6]) {
+    fn down_cols<const K: usize, const C: usize, const FOOT: bool, const KNEE: bool>(&self, x: &mut [[f64; C]; 6]) {
+        if Self::held::<FOOT, KNEE>(K) {
+            return;
+        }
         let mut xk = x[K];
         for &j in const { ANCESTORS[K] } {
-            for c in 0..C {
-                xk[c] -= self.l[K][j] * x[j][c];
+            if !Self::held::<FOOT, KNEE>(j) {
+                for c in 0..C {
+                    xk[c] -= self.l[K][j] * x[j][c];
+                }
             }
         }
         x[K] = xk.map(|v| v * self.inv[K]);
@@ -530,7 +632,7 @@ impl Ltl6 {
 /// lower triangle is read); `None` if `A` is not positive definite.
 pub fn tree_solve6(a: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
     let mut f = Ltl6 { l: *a, inv: [0.0; 6] };
-    f.factor().then(|| f.solve(b))
+    f.factor::<false, false>().then(|| f.solve(b))
 }
 
 // ---- free-function API on &Params -------------------------------------------------------------

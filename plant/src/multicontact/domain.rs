@@ -301,7 +301,7 @@ impl ContactForces {
 }
 
 /// The constrained dynamics of a set at one state.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Dynamics {
     /// Floating-base accelerations `(ydd, zdd, qdd1..qdd6)`.
     pub xdd: [f64; NX],

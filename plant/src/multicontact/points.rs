@@ -90,17 +90,29 @@ pub fn point_kin_t(p: &Params, t: &Trig, x: &[f64; NX], xd: &[f64; NX], cp: Cont
 /// absolute angles of `t` and the absolute rates `thd`.
 #[inline(always)]
 pub(crate) fn chain_rows(a: &[f64; 6], t: &Trig, thd: &[f64; 6]) -> ([f64; 6], [f64; 6], [f64; 2]) {
-    let mut jy = [0.0; 6];
-    let mut jz = [0.0; 6];
+    let (jy, jz, acc) = chain_rows_abs::<0b11_1111>(a, t, thd);
+    (st_mul(&jy), st_mul(&jz), acc)
+}
+
+/// [`chain_rows`] on the absolute angles (before `S^T`) of the segments in `SEGS` (bit `j` for
+/// segment `j`; the others' coefficients taken as zero and left out, their entries `-0.0`, which
+/// `S^T` adds as nothing).
+#[inline(always)]
+pub(crate) fn chain_rows_abs<const SEGS: u8>(a: &[f64; 6], t: &Trig, thd: &[f64; 6]) -> ([f64; 6], [f64; 6], [f64; 2]) {
+    let mut jy = [-0.0; 6];
+    let mut jz = [-0.0; 6];
     let mut acc = [0.0; 2];
     for j in 0..6 {
+        if SEGS & (1 << j) == 0 {
+            continue;
+        }
         jy[j] = -a[j] * t.s[j];
         jz[j] = a[j] * t.c[j];
         let w2 = a[j] * thd[j] * thd[j];
         acc[0] -= w2 * t.c[j];
         acc[1] -= w2 * t.s[j];
     }
-    (st_mul(&jy), st_mul(&jz), acc)
+    (jy, jz, acc)
 }
 
 /// The absolute angle of a foot's sole from its heel to its toe (`q1 + pi` for the stance foot, whose

@@ -9,7 +9,8 @@
 //! * The paper's single-support sets ([`ContactSet::STANCE_FLAT`], [`ContactSet::STANCE_TOE`])
 //!   keep today's minimal-coordinate dynamics ([`Model::accel`], the cached terms, the same bits).
 //! * Every other set goes through [`multicontact::minimal::dynamics`] (the same results as the
-//!   floating-base reference [`multicontact::dynamics`], in the six angles with the pin at rest):
+//!   floating-base reference [`multicontact::dynamics`], in the six angles with the pin at rest;
+//!   the integrator's right-hand side [`multi_derivative`] evaluates it in place):
 //!   double support closes the chain through the other foot's points, held at acceleration level;
 //!   the flat stance foot holds `q1` exactly and the locked knee `q5`, as in single support.
 
@@ -91,8 +92,31 @@ impl ModeAccel {
 /// NaN if the accelerations are undefined).
 #[inline]
 pub fn derivative(a: &ModeAccel, qd: &[f64; 6], mode: Mode, dy: &mut [f64; 12]) {
-    let ok = a.ok();
-    let qdd = a.qdd();
+    derivative_of(a.ok(), &a.qdd(), qd, mode, dy)
+}
+
+/// [`derivative`] of [`mode_accel_of`] for a mode other than the paper's two single-support
+/// ones, the same values: the multi-contact dynamics evaluated in place
+/// ([`multicontact::minimal::dynamics_into`]; the integrator's right-hand side).
+#[inline]
+pub fn multi_derivative(
+    model: &Model,
+    mode: Mode,
+    q: &[f64; 6],
+    qd: &[f64; 6],
+    tau: &[f64; 6],
+    d: &[f64; 6],
+    dy: &mut [f64; 12],
+) {
+    let mut a = Dynamics::default();
+    let ok = multicontact::minimal::dynamics_into(model, mode.set, q, qd, tau, d, mode.knee == Knee::Locked, &mut a)
+        && a.qdd.iter().all(|v| v.is_finite());
+    derivative_of(ok, &a.qdd, qd, mode, dy)
+}
+
+/// The right-hand side `(qd, qdd)` if `ok`, else `(qd, NaN)`; zero for the held coordinates.
+#[inline(always)]
+fn derivative_of(ok: bool, qdd: &[f64; 6], qd: &[f64; 6], mode: Mode, dy: &mut [f64; 12]) {
     for i in 0..6 {
         dy[i] = qd[i];
         dy[6 + i] = if ok { qdd[i] } else { f64::NAN };

@@ -6,7 +6,7 @@ use crate::dynamics::{Accel, Constraints, Model, StateTerms};
 use crate::integrate::StepError;
 use crate::params::Params;
 
-use super::domain::{derivative, mode_accel_of, Mode};
+use super::domain::{multi_derivative, Mode};
 use super::{FootContact, Knee};
 
 /// The state vector `y = [q; qd]`.
@@ -82,8 +82,7 @@ pub(super) fn mode_derivative(
         None => {
             let (q, qd) = split(y);
             let (tau, d) = input(t, &q, &qd);
-            let a = mode_accel_of(model, mode, &q, &qd, &tau, &d);
-            derivative(&a, &qd, mode, dy);
+            multi_derivative(model, mode, &q, &qd, &tau, &d, dy);
         }
     }
 }

@@ -8,7 +8,8 @@
 //!
 //! Instructions per call = (count with `N` - count with 0) / `N`. The first argument is the case:
 //! `accel-flat-locked`, `accel-flat`, `accel-toe` (`Model::accel`: the stance foot flat with the
-//! knee locked, flat with the knee free, on the toe with the knee free), `S/O` (the contact codes of
+//! knee locked, flat with the knee free, on the toe with the knee free; the constraints known at run
+//! time, as the integrator has them; a suffix `-static`: known at compile time), `S/O` (the contact codes of
 //! the stance and the other foot, `multicontact::minimal::dynamics`, the knee locked in double
 //! support and free in single support; `S/O-free` or `S/O-locked` to choose; a suffix `-into`:
 //! `minimal::dynamics_into` into one caller-owned `Dynamics`, as the integrator calls it), `empty`
@@ -48,6 +49,17 @@ fn accel(m: &Model, cons: Constraints, n: usize) -> f64 {
     acc
 }
 
+/// [`accel`] with the constraints known at compile time.
+#[inline(never)]
+fn accel_static<const FOOT: bool, const KNEE: bool>(m: &Model, n: usize) -> f64 {
+    let mut acc = 0.0;
+    for _ in 0..n {
+        let (q, qd, tau, d) = (black_box(&POSE), black_box(&RATES), black_box(&TAU), black_box(&D));
+        acc += m.accel(q, qd, tau, d, Constraints { foot: FOOT, knee: KNEE }).qdd[2];
+    }
+    acc
+}
+
 #[inline(never)]
 fn dynamics(m: &Model, set: ContactSet, knee: bool, n: usize) -> f64 {
     let mut acc = 0.0;
@@ -80,6 +92,9 @@ fn main() {
         "accel-flat-locked" => accel(&m, Constraints { foot: true, knee: true }, n),
         "accel-flat" => accel(&m, Constraints { foot: true, knee: false }, n),
         "accel-toe" => accel(&m, Constraints::NONE, n),
+        "accel-flat-locked-static" => accel_static::<true, true>(&m, n),
+        "accel-flat-static" => accel_static::<true, false>(&m, n),
+        "accel-toe-static" => accel_static::<false, false>(&m, n),
         _ => {
             let (case, into) = match case.strip_suffix("-into") {
                 Some(c) => (c, true),

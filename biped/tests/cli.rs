@@ -266,6 +266,32 @@ fn the_upright_gait_meets_its_targets_through_the_fmus() {
 }
 
 #[test]
+fn a_fall_at_a_communication_point_is_reported_not_an_error() {
+    // the upright gait on 5 degrees slips at t = 1.513 s, the plant's own clock a rounding below
+    // the master's communication point 1.5130000000000001: a reported fall, not an fmi2Error
+    let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    let phi = 5f64.to_radians().to_string();
+    let v = simulate_json(&[
+        "--gait",
+        "upright",
+        "--set",
+        &format!("phi={phi}"),
+        "--set-controller",
+        &format!("phi={phi}"),
+        "--stop",
+        "3",
+        "--plant",
+        p.to_str().unwrap(),
+        "--controller",
+        c.to_str().unwrap(),
+    ]);
+    assert!(v["t_end"].as_f64().unwrap() > 1.0, "{v}");
+    if v["failure"].as_i64() != Some(0) {
+        assert!(v["failure_reason"].as_str().unwrap().contains("terminated"), "{v}");
+    }
+}
+
+#[test]
 fn an_unknown_gait_is_refused_with_the_list() {
     let (ok, _, err) = biped(&["simulate", "--gait", "moonwalk", "--stop", "0.1"], None);
     assert!(!ok);

@@ -91,8 +91,8 @@ impl StepTrace {
         }
         self.last = Some((t, flat, torso_deg));
         self.heights.push((t, low));
-        for i in 0..6 {
-            self.peak_torque[i] = self.peak_torque[i].max(tau[i].abs());
+        for (peak, t) in self.peak_torque.iter_mut().zip(tau) {
+            *peak = peak.max(t.abs());
         }
     }
 

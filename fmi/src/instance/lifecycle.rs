@@ -141,6 +141,15 @@ impl<M: CoSimModel> Instance<M> {
                 fmi2OK
             }
             Ok(StepOutcome::Terminated { time, reason }) => {
+                // a model whose own clock is the communication point to rounding may report a
+                // termination there a rounding before or after the step's ends
+                let time = if same_time(time, t) {
+                    t
+                } else if same_time(time, t + h) {
+                    t + h
+                } else {
+                    time
+                };
                 if !(time.is_finite() && time >= t && time <= t + h) {
                     self.core.state = State::Error;
                     return self.fail(

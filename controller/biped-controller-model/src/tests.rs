@@ -72,11 +72,17 @@ fn table_has_the_documented_variables() {
         assert_eq!(kind(&format!("tau_ff[{n}]")), (Causality::Output, VarType::Real));
     }
     assert_eq!(kind("hold_support"), (Causality::Output, VarType::Integer));
-    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1);
+    for (name, _, _) in controller::swing::PARAMETERS {
+        assert_eq!(kind(name), (Causality::Parameter, VarType::Real));
+    }
+    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10);
     // the hold law's rows come after every earlier one: the earlier value references stay
     assert_eq!(vr("hinf_phases"), 68);
     assert_eq!(vr("Kp_hold"), 69);
     assert_eq!(vr("hold_support"), 79);
+    // the swing-leg loops' rows after those
+    assert_eq!(vr("Kp_hip"), 80);
+    assert_eq!(vr("knee_switch_width"), 89);
     // the xml and documentation generate
     fmi::xml::try_model_description::<ControllerFmu>().unwrap();
 }

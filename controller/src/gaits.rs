@@ -120,13 +120,23 @@ impl Gait {
 /// Sets the plant parameter `name` (the plant FMU's variable name) of those a gait may carry:
 /// `K0`, `KM`, `landing_tol`.
 pub fn set_plant(p: &mut Params, name: &str, v: f64) -> Result<(), String> {
-    match name {
-        "K0" => p.k0 = v,
-        "KM" => p.km = v,
-        "landing_tol" => p.landing_tol = v,
-        _ => return Err(format!("not a plant parameter a gait sets (K0, KM, landing_tol): {name:?}")),
-    }
+    *plant_field(p, name)? = v;
     Ok(())
+}
+
+/// The plant parameter `name` (one of those [`set_plant`] takes).
+pub fn get_plant(p: &Params, name: &str) -> Result<f64, String> {
+    let mut p = p.clone();
+    Ok(*plant_field(&mut p, name)?)
+}
+
+fn plant_field<'a>(p: &'a mut Params, name: &str) -> Result<&'a mut f64, String> {
+    Ok(match name {
+        "K0" => &mut p.k0,
+        "KM" => &mut p.km,
+        "landing_tol" => &mut p.landing_tol,
+        _ => return Err(format!("not a plant parameter a gait sets (K0, KM, landing_tol): {name:?}")),
+    })
 }
 
 /// The controller parameters of eq 15 a gait may carry (the controller FMU's variable names); the
@@ -204,6 +214,7 @@ mod tests {
         let mut p = Params::default();
         set_plant(&mut p, "K0", -3.0).unwrap();
         assert_eq!(p.k0, -3.0);
+        assert_eq!(get_plant(&p, "K0").unwrap(), -3.0);
         assert!(set_plant(&mut p, "m[1]", 1.0).is_err());
         let text = include_str!("../resources/gaits/lean-back.json").replace("\"lean-back\"", "\"x\"");
         assert!(Gait::from_json(&text).is_ok());

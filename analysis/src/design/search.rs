@@ -164,11 +164,7 @@ impl Design {
         let values = FREEDOM
             .iter()
             .map(|v| match v.side {
-                Side::Plant => Ok(match v.name {
-                    "K0" => p.k0,
-                    "KM" => p.km,
-                    n => return Err(format!("design variable {n}: not a plant parameter")),
-                }),
+                Side::Plant => gaits::get_plant(&p, v.name),
                 Side::Controller => gaits::get_controller(&c, v.name),
             })
             .collect::<Result<Vec<_>, _>>()?;

@@ -46,7 +46,8 @@ pub struct FmuArgs {
     pub step: f64,
     /// The gait (`biped gait-design --list`): its plant and controller parameters are set before
     /// any `--set`, and its fixed point is the start of `simulate --start cycle` and of the
-    /// `limit-cycle` search.
+    /// `limit-cycle` search. The controller values go to the project's controller FMU only, not to
+    /// a third party's.
     #[arg(long, default_value = controller::gaits::DEFAULT_GAIT)]
     pub gait: String,
     /// A plant start value NAME=VALUE (repeatable; after the walking preset K0 = -35, KM = 50
@@ -62,6 +63,9 @@ pub struct FmuArgs {
     #[arg(long)]
     pub verbose: bool,
 }
+
+/// The `modelIdentifier` of the project's controller FMU, which takes the gaits' controller values.
+const OUR_CONTROLLER: &str = "biped_controller";
 
 /// Parses `NAME=VALUE` (VALUE a number, or true/false).
 pub fn parse_assignment(s: &str) -> Result<(String, f64), String> {
@@ -124,9 +128,13 @@ impl FmuArgs {
         plant_start.extend_from_slice(extra_plant);
         plant_start.extend(self.set.iter().cloned());
         let mut controller_start = Vec::new();
-        if controller.is_some() {
-            controller_start.extend(gait.controller_start());
-            controller_start.extend_from_slice(extra_controller);
+        if let Some(path) = &controller {
+            // The gait's controller values are our controller's parameters; a third party's
+            // controller FMU gets only the user's `--set-controller` values.
+            if cosim::model_identifier(path, "controller").map_err(|e| e.to_string())? == OUR_CONTROLLER {
+                controller_start.extend(gait.controller_start());
+                controller_start.extend_from_slice(extra_controller);
+            }
         }
         controller_start.extend(self.set_controller.iter().cloned());
         let opts = CoSimOptions { step: self.step, plant_start, controller_start, verbose: self.verbose, ..defaults };

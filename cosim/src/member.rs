@@ -317,3 +317,11 @@ impl Member {
         msgs.iter().rev().find(|m| m.status >= min).map(|m| m.message.clone())
     }
 }
+
+/// The co-simulation `modelIdentifier` of the FMU at `path` (read from its archive, not unpacked),
+/// so that a caller can tell the project's own FMUs from a third party's before loading them.
+pub fn model_identifier(path: &Path, role: &str) -> Result<String> {
+    let load_err = |message: String| CosimError::Load { fmu: role.to_string(), path: path.to_path_buf(), message };
+    let md = fmi::import::read_model_description(path).map_err(|e| load_err(e.to_string()))?;
+    md.model_identifier().map(str::to_string).ok_or_else(|| load_err("not a co-simulation FMU".into()))
+}

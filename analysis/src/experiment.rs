@@ -26,6 +26,8 @@ use plant::Params;
 use serde::Serialize;
 
 use crate::hybrid_loop::{run_zoh, Hybrid, LoopRun, PdOnly, ZohLaw};
+use crate::inprocess::ZohMap;
+use crate::poincare::find_limit_cycle;
 use cosim::Recording;
 
 /// Section 4.2's initial state, "the legs close to the normal to the ground surface and the feet
@@ -36,6 +38,9 @@ use cosim::Recording;
 pub const ZERO_VELOCITY_X0: [f64; 12] =
     [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
 
+/// The sample interval of cycle samples found in process, s (that of the built-in file).
+pub const CYCLE_SAMPLE_INTERVAL: f64 = 0.005;
+
 /// A post-collision state within this (max-norm, rad and rad/s) of the fixed point is on the cycle.
 pub const ON_CYCLE_TOL: f64 = 1e-2;
 
@@ -43,6 +48,8 @@ pub const ON_CYCLE_TOL: f64 = 1e-2;
 pub const BUILTIN_GAINS: &str = include_str!("../../controller/resources/hinf_gains.json");
 /// The limit-cycle samples the controller FMU carries (`controller/resources/`), built in.
 pub const BUILTIN_CYCLE: &str = include_str!("../../controller/resources/limit_cycle.json");
+/// The gait whose cycle [`BUILTIN_CYCLE`] samples.
+pub const BUILTIN_CYCLE_GAIT: &str = "lean-back";
 
 /// The disturbance torques of eq. 28 (N m) on joints 2-6: `a_i exp(-(t - t_f)^2 / (2 sigma^2))
 /// sin(w_i t)`, amplitudes `0.24, 0.18, 0.12, 0.012, 0.012`, `w = 7.2 pi, 5.4 pi, 3.6 pi, 3.6 pi,
@@ -91,6 +98,8 @@ pub struct Setup {
     pub n_steps: usize,
     /// Integrator tolerance.
     pub tol: f64,
+    /// The fixed point ([`Setup::fixed_point`]).
+    pub x_star: [f64; 12],
 }
 
 impl Setup {
@@ -103,16 +112,49 @@ impl Setup {
     /// As [`Setup::builtin`] with these gains and cycle files (JSON text).
     pub fn with(gains: &str, cycle: &str) -> Result<Setup, String> {
         let cycle = LimitCycleSamples::from_json(cycle).map_err(|e| e.to_string())?;
-        let plant = plant::Params::walking_preset();
+        Setup::of(gains, plant::Params::walking_preset(), controller::ControllerParams::default(), cycle)
+    }
+
+    /// The named gait's plant and controller parameters with these gains, at communication step
+    /// `dt`; its cycle samples from `cycle` (JSON text) or, if `None`, found in process from the
+    /// gait's fixed point (the Newton search on the section, sampled at 5 ms as `biped
+    /// limit-cycle --samples`). The fixed point `e_n` is measured against is then that of the
+    /// zero-order-hold loop at `dt` that the runs walk (the continuous cycle's differs from it by
+    /// up to 1e-2 for a gait designed on the FMUs' hold), else the file's.
+    pub fn for_gait(gains: &str, gait: &controller::gaits::Gait, cycle: Option<&str>, dt: f64) -> Result<Setup, String> {
+        let plant = gait.plant_params().map_err(|e| e.0)?;
+        let ctrl = gait.controller_params().map_err(|e| e.0)?;
+        let mut s = match cycle {
+            Some(text) => {
+                let cycle = LimitCycleSamples::from_json(text).map_err(|e| e.to_string())?;
+                Setup::of(gains, plant, ctrl, cycle)?
+            }
+            None => {
+                let cycle = crate::gait::cycle_samples_at(gait, gait.slope, &gait.fixed_point, CYCLE_SAMPLE_INTERVAL)?;
+                let mut map = ZohMap { plant: plant.clone(), ctrl: ctrl.clone(), tol: crate::gait::MAP_TOL, dt };
+                let lc = find_limit_cycle(&mut map, gait.fixed_point, &crate::gait::gait_newton())
+                    .map_err(|e| format!("the gait's cycle with a hold of {dt} s: {e}"))?;
+                let mut s = Setup::of(gains, plant, ctrl, cycle)?;
+                s.x_star = lc.fixed_point;
+                s
+            }
+        };
+        s.dt = dt;
+        Ok(s)
+    }
+
+    fn of(gains: &str, plant: Params, controller: ControllerParams, cycle: LimitCycleSamples) -> Result<Setup, String> {
         if (cycle.slope - plant.phi).abs() > 1e-12 {
             return Err(format!(
                 "the limit-cycle samples are for slope {} rad, the plant's is {}",
                 cycle.slope, plant.phi
             ));
         }
+        let x_star = std::array::from_fn(|i| cycle.fixed_point[i]);
         Ok(Setup {
+            x_star,
             plant,
-            controller: controller::ControllerParams::default(),
+            controller,
             hybrid: HybridParams::default(),
             gains: Arc::new(HinfSchedule::from_json(gains).map_err(|e| e.to_string())?),
             cycle: Arc::new(cycle),
@@ -122,9 +164,10 @@ impl Setup {
         })
     }
 
-    /// The fixed point of the cycle.
+    /// The fixed point of the runs' loop: the start of the disturbance experiment, what `e_n`
+    /// is measured against.
     pub fn fixed_point(&self) -> [f64; 12] {
-        std::array::from_fn(|i| self.cycle.fixed_point[i])
+        self.x_star
     }
 
     fn law(&self, hybrid: bool) -> Box<dyn ZohLaw> {

@@ -33,9 +33,13 @@ pub struct ExperimentArgs {
     /// H-infinity gains (JSON from `biped synth`); default: the controller FMU's built-in resource.
     #[arg(long, value_name = "FILE")]
     pub gains: Option<PathBuf>,
-    /// Limit-cycle samples (JSON from `biped limit-cycle --samples`); default: the built-in resource.
+    /// Limit-cycle samples (JSON from `biped limit-cycle --samples`); default: the built-in
+    /// resource for its gait (`lean-back`), else the gait's cycle found in process.
     #[arg(long, value_name = "FILE")]
     pub cycle: Option<PathBuf>,
+    /// The gait (`biped gait-design --list`): its plant and controller parameters, and its cycle.
+    #[arg(long, default_value = controller::gaits::DEFAULT_GAIT)]
+    pub gait: String,
     /// Steps walked per run.
     #[arg(long, default_value_t = 10)]
     pub steps: usize,
@@ -84,10 +88,16 @@ fn plots(dir: &Path, runs: &Comparison<LoopRun>, s: &Setup) -> Result<Vec<PathBu
 
 /// `biped experiment`.
 pub fn run(a: &ExperimentArgs) -> Result<(), String> {
-    let mut s = Setup::with(&read(&a.gains, experiment::BUILTIN_GAINS)?, &read(&a.cycle, experiment::BUILTIN_CYCLE)?)?;
+    let gait = controller::gaits::builtin(&a.gait).map_err(|e| format!("--gait: {e}"))?;
+    let cycle = match &a.cycle {
+        Some(_) => Some(read(&a.cycle, "")?),
+        None if gait.name == experiment::BUILTIN_CYCLE_GAIT => Some(experiment::BUILTIN_CYCLE.to_string()),
+        None => None,
+    };
     if !(a.step.is_finite() && a.step > 0.0) {
         return Err(format!("--step must be > 0, not {}", a.step));
     }
+    let mut s = Setup::for_gait(&read(&a.gains, experiment::BUILTIN_GAINS)?, &gait, cycle.as_deref(), a.step)?;
     let positive = |x: f64| x.is_finite() && x > 0.0;
     if !(positive(a.c) && positive(a.sigma) && a.scale.is_finite() && a.t_f.is_finite()) {
         return Err("--c and --sigma must be > 0, --scale and --t-f finite".into());
@@ -95,7 +105,6 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
     if a.steps == 0 {
         return Err("--steps must be >= 1".into());
     }
-    s.dt = a.step;
     s.n_steps = a.steps;
     s.hybrid.c = a.c;
     s.hybrid.reference = match a.reference {

@@ -82,6 +82,8 @@ pub struct LoopRun {
     pub records: Vec<StepRecord>,
     /// Why the run stopped early (a fall, a scuff, ...), if it did.
     pub failure: Option<String>,
+    /// How it stopped early, by kind (`None`: it did not).
+    pub stop: Option<StepError>,
     pub t_end: f64,
     /// Every communication point (if recorded).
     pub samples: Vec<LoopSample>,
@@ -112,6 +114,7 @@ pub fn run_zoh(
     let mut run = LoopRun {
         records: Vec::new(),
         failure: None,
+        stop: None,
         t_end: 0.0,
         samples: Vec::new(),
         hinf_time: 0.0,
@@ -163,21 +166,22 @@ pub fn run_zoh(
                 }
                 Ok(AdvanceToEvent::Event(kind)) => ev.note(kind, b.state.t),
                 Ok(AdvanceToEvent::Stuck { t, reason }) => {
-                    run.failure = Some(StepError::Stuck { t, reason }.to_string());
+                    run.stop = Some(StepError::Stuck { t, reason });
                     break 'outer;
                 }
                 Ok(AdvanceToEvent::Reached) => break,
                 Err(f) => {
-                    run.failure = Some(ev.failure(&b, f).to_string());
+                    run.stop = Some(ev.failure(&b, f));
                     break 'outer;
                 }
             }
         }
         if b.state.t - ev.t0 > MAX_STEP_TIME {
-            run.failure = Some(StepError::NoCollision { within: MAX_STEP_TIME }.to_string());
+            run.stop = Some(StepError::NoCollision { within: MAX_STEP_TIME });
             break;
         }
     }
+    run.failure = run.stop.as_ref().map(StepError::to_string);
     run.t_end = b.state.t;
     Ok(run)
 }

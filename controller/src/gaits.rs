@@ -117,8 +117,9 @@ impl Gait {
     }
 }
 
-/// Sets the plant parameter `name` (the plant FMU's variable name) of those a gait may carry:
-/// `K0`, `KM`, `landing_tol`.
+/// Sets the plant parameter `name`, by the plant FMU's variable name: Table 1 (`m[i]`, `l[i]`,
+/// `c[i]`, `I[i]`, `i` = 1..6), `K0`, `KM`, `phi`, `g0`, `mu`, `fall_height`, `landing_tol` (the
+/// parameters of `plant::Params`; the initial state `q0[i]`, `qd0[i]` and `tol` are not).
 pub fn set_plant(p: &mut Params, name: &str, v: f64) -> Result<(), String> {
     *plant_field(p, name)? = v;
     Ok(())
@@ -130,12 +131,48 @@ pub fn get_plant(p: &Params, name: &str) -> Result<f64, String> {
     Ok(*plant_field(&mut p, name)?)
 }
 
+/// The plant parameters [`set_plant`] takes, by name.
+pub fn plant_names() -> Vec<String> {
+    let mut v: Vec<String> = ["m", "l", "c", "I"].iter().flat_map(|n| (1..=6).map(move |i| format!("{n}[{i}]"))).collect();
+    v.extend(["K0", "KM", "phi", "g0", "mu", "fall_height", "landing_tol"].map(String::from));
+    v
+}
+
+/// `name` as `base[i]` with `i` in 1..=6: (`base`, the 0-based index).
+fn indexed(name: &str) -> Option<(&str, usize)> {
+    let (base, rest) = name.split_once('[')?;
+    let i: usize = rest.strip_suffix(']')?.parse().ok()?;
+    (1..=6).contains(&i).then_some((base, i - 1))
+}
+
+/// The Table 1 entry `name` (`m[i]`, `l[i]`, `c[i]`, `I[i]`) of `p`.
+fn table1_field<'a>(p: &'a mut Params, name: &str) -> Option<&'a mut f64> {
+    let (base, i) = indexed(name)?;
+    Some(match base {
+        "m" => &mut p.m[i],
+        "l" => &mut p.l[i],
+        "c" => &mut p.c[i],
+        "I" => &mut p.inertia[i],
+        _ => return None,
+    })
+}
+
 fn plant_field<'a>(p: &'a mut Params, name: &str) -> Result<&'a mut f64, String> {
+    let unknown = || {
+        format!("not a plant parameter (m[i], l[i], c[i], I[i], K0, KM, phi, g0, mu, fall_height, landing_tol): {name:?}")
+    };
+    if indexed(name).is_some() {
+        return table1_field(p, name).ok_or_else(unknown);
+    }
     Ok(match name {
         "K0" => &mut p.k0,
         "KM" => &mut p.km,
+        "phi" => &mut p.phi,
+        "g0" => &mut p.g0,
+        "mu" => &mut p.mu,
+        "fall_height" => &mut p.fall_height,
         "landing_tol" => &mut p.landing_tol,
-        _ => return Err(format!("not a plant parameter a gait sets (K0, KM, landing_tol): {name:?}")),
+        _ => return Err(unknown()),
     })
 }
 
@@ -148,13 +185,23 @@ pub fn controller_names() -> Vec<&'static str> {
     PD_NAMES.iter().copied().chain(crate::swing::PARAMETERS.iter().map(|p| p.0)).collect()
 }
 
-/// Sets the controller parameter `name` (one of [`controller_names`]).
+/// Every controller parameter [`set_controller`] takes: [`controller_names`], the slopes `phi`
+/// and `phi0`, and the model copy's `m[i]`, `l[i]`, `c[i]`, `I[i]`, `g0`, `K0`, `KM` (the controller
+/// FMU's variable names).
+pub fn all_controller_names() -> Vec<String> {
+    let mut v: Vec<String> = controller_names().into_iter().map(String::from).collect();
+    v.extend(["phi", "phi0"].map(String::from));
+    v.extend(plant_names().into_iter().filter(|n| indexed(n).is_some() || ["g0", "K0", "KM"].contains(&n.as_str())));
+    v
+}
+
+/// Sets the controller parameter `name` (one of [`all_controller_names`]).
 pub fn set_controller(c: &mut ControllerParams, name: &str, v: f64) -> Result<(), String> {
     *controller_field(c, name)? = v;
     Ok(())
 }
 
-/// The controller parameter `name` (one of [`controller_names`]).
+/// The controller parameter `name` (one of [`all_controller_names`]).
 pub fn get_controller(c: &ControllerParams, name: &str) -> Result<f64, String> {
     let mut c = c.clone();
     Ok(*controller_field(&mut c, name)?)
@@ -171,10 +218,28 @@ fn controller_field<'a>(c: &'a mut ControllerParams, name: &str) -> Result<&'a m
         "Kd6" => &mut c.kd6,
         "theta4d" => &mut c.torso_setpoint,
         "theta6d" => &mut c.theta6_setpoint,
-        _ => {
-            return Err(format!("not a controller parameter a gait sets ({}): {name:?}", controller_names().join(", ")))
-        }
+        "phi" => &mut c.phi,
+        "phi0" => &mut c.phi0,
+        "g0" => &mut c.model.g0,
+        "K0" => &mut c.model.k0,
+        "KM" => &mut c.model.km,
+        _ => match table1_field(&mut c.model, name) {
+            Some(f) => f,
+            None => {
+                return Err(format!("not a controller parameter ({}): {name:?}", all_controller_names().join(", ")))
+            }
+        },
     })
+}
+
+/// Sets the hybrid supervisor's parameter `name` (the controller FMU's variable name): `C`, the
+/// basin size of eq. 27.
+pub fn set_supervisor(h: &mut crate::hybrid::HybridParams, name: &str, v: f64) -> Result<(), String> {
+    match name {
+        "C" => h.c = v,
+        _ => return Err(format!("not a parameter of the hybrid supervisor (C): {name:?}")),
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -206,16 +271,25 @@ mod tests {
         let e = builtin("no-such").unwrap_err();
         assert!(e.0.contains("lean-back"), "{e}");
         let mut c = ControllerParams::default();
-        for n in controller_names() {
-            set_controller(&mut c, n, 0.125).unwrap();
-            assert_eq!(get_controller(&c, n).unwrap(), 0.125);
+        for n in all_controller_names() {
+            set_controller(&mut c, &n, 0.125).unwrap();
+            assert_eq!(get_controller(&c, &n).unwrap(), 0.125);
         }
+        assert_eq!((c.model.m[2], c.model.inertia[5], c.phi0), (0.125, 0.125, 0.125));
         assert!(set_controller(&mut c, "Kp9", 1.0).is_err());
+        assert!(set_controller(&mut c, "m[7]", 1.0).is_err());
         let mut p = Params::default();
         set_plant(&mut p, "K0", -3.0).unwrap();
         assert_eq!(p.k0, -3.0);
         assert_eq!(get_plant(&p, "K0").unwrap(), -3.0);
-        assert!(set_plant(&mut p, "m[1]", 1.0).is_err());
+        for (i, n) in plant_names().iter().enumerate() {
+            set_plant(&mut p, n, i as f64).unwrap();
+            assert_eq!(get_plant(&p, n).unwrap(), i as f64);
+        }
+        assert_eq!((p.m[0], p.l[0], p.inertia[5], p.landing_tol), (0.0, 6.0, 23.0, 30.0));
+        for bad in ["m[0]", "m[7]", "q0[1]", "x[1]", "m[1"] {
+            assert!(set_plant(&mut p, bad, 1.0).is_err(), "{bad}");
+        }
         let text = include_str!("../resources/gaits/lean-back.json").replace("\"lean-back\"", "\"x\"");
         assert!(Gait::from_json(&text).is_ok());
         let bad = text.replace("\"K0\"", "\"K9\"");

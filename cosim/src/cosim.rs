@@ -57,6 +57,8 @@ pub struct CoSimOptions {
     /// The plant's Real parameters that hold its initial state, in the order of the `x0` of
     /// [`CoSim::initialize`].
     pub initial_state: Vec<String>,
+    /// What an FMU archive may unpack to (its size, zip bombs).
+    pub unpack: fmi::import::UnpackLimits,
 }
 
 impl Default for CoSimOptions {
@@ -68,6 +70,7 @@ impl Default for CoSimOptions {
             verbose: false,
             event_outputs: Vec::new(),
             initial_state: Vec::new(),
+            unpack: fmi::import::UnpackLimits::default(),
         }
     }
 }
@@ -143,9 +146,9 @@ impl CoSim {
         if !(opts.step.is_finite() && opts.step > 0.0) {
             return Err(CosimError::Usage(format!("the communication step must be finite and > 0, not {}", opts.step)));
         }
-        let plant = Member::load(plant_fmu, "plant", &opts.plant_start, opts.verbose)?;
+        let plant = Member::load(plant_fmu, "plant", &opts.plant_start, &opts.unpack, opts.verbose)?;
         let controller = match controller_fmu {
-            Some(p) => Some(Member::load(p, "controller", &opts.controller_start, opts.verbose)?),
+            Some(p) => Some(Member::load(p, "controller", &opts.controller_start, &opts.unpack, opts.verbose)?),
             None => {
                 if let Some((n, _)) = opts.controller_start.first() {
                     return Err(CosimError::Usage(format!(
@@ -242,8 +245,30 @@ impl CoSim {
         self.controller.as_ref().map(|c| &c.md)
     }
 
+    /// Start values applied at every later [`CoSim::initialize`] after those of the options
+    /// (replacing the previous call's): the values of one run of a study, on FMUs loaded once.
+    /// A name the FMU does not have, or cannot set, is an error and changes nothing.
+    pub fn set_run_start(&mut self, plant: &[(String, f64)], controller: &[(String, f64)]) -> Result<()> {
+        let p = self.plant.resolve_start(plant)?;
+        let c = match self.controller.as_ref() {
+            Some(m) => m.resolve_start(controller)?,
+            None if controller.is_empty() => Vec::new(),
+            None => {
+                return Err(CosimError::Usage(format!(
+                    "a controller start value ({}) was given but there is no controller FMU",
+                    controller[0].0
+                )))
+            }
+        };
+        self.plant.run_start = p;
+        if let Some(m) = self.controller.as_mut() {
+            m.run_start = c;
+        }
+        Ok(())
+    }
+
     /// (Re-)initialises: `fmi2Reset` if already initialised, the start
-    /// values, then, if given, the plant's initial state `x0`: the values of the plant
+    /// values (those of the options, then those of [`CoSim::set_run_start`]), then, if given, the plant's initial state `x0`: the values of the plant
     /// parameters [`CoSimOptions::initial_state`], in that order, overriding start values of
     /// those; and the initialisation mode of both FMUs.
     pub fn initialize(&mut self, x0: Option<&[f64]>) -> Result<()> {
@@ -255,7 +280,7 @@ impl CoSim {
             }
             let st = u.inst.get_mut().setup_experiment(None, t0, None);
             u.check("fmi2SetupExperiment", st)?;
-            for &(vr, ty, x) in &u.start {
+            for &(vr, ty, x) in u.start.iter().chain(&u.run_start) {
                 let name = u.md.variables.iter().find(|v| v.vr == vr && v.ty == ty).map_or("?", |v| v.name.as_str());
                 u.set_value(vr, ty, x, name)?;
             }

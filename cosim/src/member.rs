@@ -6,7 +6,7 @@
 //! Integer and Boolean outputs are read on demand.
 
 use crate::error::{CosimError, Result};
-use fmi::import::{ExtractedFmu, Instance, LogMessage, ModelDescription, Status};
+use fmi::import::{ExtractedFmu, Instance, LogMessage, ModelDescription, Status, UnpackLimits};
 use fmi::vars::{Causality, VarType};
 use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
@@ -21,6 +21,8 @@ pub(crate) struct Member {
     pub(crate) can_state: bool,
     /// Start values, resolved: (vr, type, value).
     pub(crate) start: Vec<(u32, VarType, f64)>,
+    /// Start values of the current run ([`crate::CoSim::set_run_start`]), set after `start`.
+    pub(crate) run_start: Vec<(u32, VarType, f64)>,
     real_vrs: Vec<u32>,
     pub(crate) real_names: Vec<String>,
     /// Every Real output, as of the last on-demand read.
@@ -64,9 +66,15 @@ fn messages_text(msgs: &[LogMessage], min: Status) -> String {
 
 impl Member {
     /// Unpacks and instantiates the FMU at `path` in the role `name` and resolves its start values.
-    pub(crate) fn load(path: &Path, name: &str, start: &[(String, f64)], verbose: bool) -> Result<Member> {
+    pub(crate) fn load(
+        path: &Path,
+        name: &str,
+        start: &[(String, f64)],
+        limits: &UnpackLimits,
+        verbose: bool,
+    ) -> Result<Member> {
         let load_err = |message: String| CosimError::Load { fmu: name.to_string(), path: path.to_path_buf(), message };
-        let fmu = ExtractedFmu::open_temp(path).map_err(|e| load_err(e.to_string()))?;
+        let fmu = ExtractedFmu::open_temp_with(path, limits).map_err(|e| load_err(e.to_string()))?;
         let md = fmu.model_description.clone();
         let cs = md.co_simulation.as_ref().ok_or_else(|| load_err("not a co-simulation FMU".into()))?;
         let can_state = cs.flag("canGetAndSetFMUstate");
@@ -86,6 +94,7 @@ impl Member {
             inst: RefCell::new(inst),
             can_state,
             start: Vec::new(),
+            run_start: Vec::new(),
             real_vrs: Vec::new(),
             real_names: Vec::new(),
             reals: RefCell::new(Vec::new()),
@@ -132,21 +141,30 @@ impl Member {
         u.polled_slot = vec![None; u.real_vrs.len()];
         *u.ints.get_mut() = vec![0; u.int_vrs.len()];
         *u.bools.get_mut() = vec![false; u.bool_vrs.len()];
+        u.start = u.resolve_start(start)?;
+        Ok(u)
+    }
+
+    /// Start values by name, resolved to (vr, type, value): a name the FMU does not have or
+    /// cannot set is an error.
+    pub(crate) fn resolve_start(&self, start: &[(String, f64)]) -> Result<Vec<(u32, VarType, f64)>> {
+        let name = &self.name;
+        let mut out = Vec::with_capacity(start.len());
         for (n, x) in start {
-            let v = u.md.variable(n).ok_or_else(|| CosimError::NoVariable { fmu: name.into(), name: n.clone() })?;
+            let v = self.md.variable(n).ok_or_else(|| CosimError::NoVariable { fmu: name.clone(), name: n.clone() })?;
             if matches!(v.causality, Causality::Output | Causality::Independent | Causality::CalculatedParameter) {
                 return Err(CosimError::NotSettable {
-                    fmu: name.into(),
+                    fmu: name.clone(),
                     name: n.clone(),
                     causality: Some(v.causality),
                 });
             }
             if v.ty == VarType::String {
-                return Err(CosimError::NotSettable { fmu: name.into(), name: n.clone(), causality: None });
+                return Err(CosimError::NotSettable { fmu: name.clone(), name: n.clone(), causality: None });
             }
-            u.start.push((v.vr, v.ty, *x));
+            out.push((v.vr, v.ty, *x));
         }
-        Ok(u)
+        Ok(out)
     }
 
     /// The error of a failed call (with the member's pending log messages); only on error paths.

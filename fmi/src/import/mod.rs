@@ -35,7 +35,10 @@ mod library;
 mod logger;
 pub mod types;
 
-pub use archive::{read_model_description, unpack, ExtractedFmu};
+pub use archive::{
+    read_model_description, unpack, unpack_with, ExtractedFmu, UnpackLimits, DEFAULT_MAX_UNPACKED, ZIP_BOMB_MIN_SIZE,
+    ZIP_BOMB_RATIO,
+};
 pub use description::{parse_model_description, CoSimulation, ModelDescription, ScalarVariable};
 pub use instance::{FmuState, Instance};
 pub use library::{Functions, Library, FUNCTION_NAMES, NODELETE_ENV};
@@ -57,6 +60,10 @@ pub enum ImportError {
     Archive(String),
     /// `modelDescription.xml` is malformed.
     Xml(String),
+    /// The archive unpacks to more than the limit ([`UnpackLimits::max_total`]).
+    TooLarge(String),
+    /// An entry expands far more than real files do, or beyond its declared size.
+    ZipBomb(String),
 }
 
 impl fmt::Display for ImportError {
@@ -67,6 +74,8 @@ impl fmt::Display for ImportError {
             ImportError::Instantiate(m) => write!(f, "fmi2Instantiate failed: {m}"),
             ImportError::Archive(m) => write!(f, "cannot unpack the FMU: {m}"),
             ImportError::Xml(m) => write!(f, "invalid modelDescription.xml: {m}"),
+            ImportError::TooLarge(m) => write!(f, "refusing to unpack the FMU: {m}"),
+            ImportError::ZipBomb(m) => write!(f, "refusing to unpack the FMU, a zip bomb: {m}"),
         }
     }
 }

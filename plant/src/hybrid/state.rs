@@ -110,6 +110,19 @@ impl Failure {
     pub fn from_code(c: i32) -> Option<Self> {
         Failure::ALL.iter().copied().find(|f| f.code() == c)
     }
+    /// A short name, one word in kebab case (`fall`, `scuff`, `lift-off`, `slip`, `heel-rotation`,
+    /// `heel-first-contact`, `infeasible-impact`): the `failure` column of a sweep's table.
+    pub fn name(self) -> &'static str {
+        match self {
+            Failure::Fall => "fall",
+            Failure::Scuff => "scuff",
+            Failure::LiftOff => "lift-off",
+            Failure::Slip => "slip",
+            Failure::HeelRotation => "heel-rotation",
+            Failure::HeelFirstContact => "heel-first-contact",
+            Failure::ImpactInfeasible => "infeasible-impact",
+        }
+    }
     /// A one-line description, for logs.
     pub fn describe(self) -> &'static str {
         match self {

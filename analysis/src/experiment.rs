@@ -188,20 +188,22 @@ impl Setup {
         d: &dyn Fn(f64) -> [f64; 6],
         record: bool,
     ) -> Result<(Outcome, LoopRun), String> {
-        let mut law = self.law(hybrid);
-        let run = run_zoh(
-            &self.plant,
-            law.as_mut(),
-            x0,
-            self.n_steps,
-            f64::INFINITY,
-            self.dt,
-            self.tol,
-            d,
-            record,
-            self.hybrid.c,
-        )?;
+        let run = self.walk(hybrid, x0, d, f64::INFINITY, record)?;
         Ok((Outcome::of(&run, &self.fixed_point(), self.n_steps), run))
+    }
+
+    /// The loop of one run from `x0` with disturbance `d`: [`Setup::n_steps`] steps, up to
+    /// `t_stop`, or a failure.
+    pub fn walk(
+        &self,
+        hybrid: bool,
+        x0: &[f64; 12],
+        d: &dyn Fn(f64) -> [f64; 6],
+        t_stop: f64,
+        record: bool,
+    ) -> Result<LoopRun, String> {
+        let mut law = self.law(hybrid);
+        run_zoh(&self.plant, law.as_mut(), x0, self.n_steps, t_stop, self.dt, self.tol, d, record, self.hybrid.c)
     }
 }
 

@@ -43,6 +43,34 @@ pub fn biped_options() -> CoSimOptions {
     }
 }
 
+/// The `modelIdentifier` of the project's controller FMU, which takes the gaits' controller values.
+pub const OUR_CONTROLLER: &str = "biped_controller";
+
+/// A gait's start values for the FMUs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaitStart {
+    /// The walking preset's ([`walking_plant_start`]), then the gait's.
+    pub plant: Vec<(String, f64)>,
+    /// The gait's controller values if the controller FMU is the project's, else none.
+    pub controller: Vec<(String, f64)>,
+    /// Whether the controller FMU is the project's ([`OUR_CONTROLLER`]).
+    pub ours: bool,
+}
+
+/// The start values of `gait` for the plant FMU and the controller FMU at `controller` (a third
+/// party's controller gets none of the gait's controller values: they are our controller's
+/// parameters).
+pub fn gait_start(gait: &controller::gaits::Gait, controller: Option<&std::path::Path>) -> Result<GaitStart, String> {
+    let mut plant = walking_plant_start();
+    plant.extend(gait.plant_start());
+    let ours = match controller {
+        Some(path) => cosim::model_identifier(path, "controller").map_err(|e| e.to_string())? == OUR_CONTROLLER,
+        None => false,
+    };
+    let controller = if ours { gait.controller_start() } else { Vec::new() };
+    Ok(GaitStart { plant, controller, ours })
+}
+
 /// [`biped_options`] with the walking preset's plant start values ([`walking_plant_start`]):
 /// the options of `biped simulate` before the user's own.
 pub fn walking_options() -> CoSimOptions {

@@ -2,12 +2,12 @@
 
 use crate::commands::{
     experiment::ExperimentArgs, gait_design::GaitDesignArgs, limit_cycle::LimitCycleArgs, simulate::SimulateArgs,
-    synth::SynthArgs,
+    sweep::SweepArgs, synth::SynthArgs,
 };
-use analysis::walking::{walking_options, DEFAULT_STEP};
+use analysis::walking::{gait_start, walking_options, DEFAULT_STEP};
 use clap::{Args, Parser, Subcommand};
 use controller::gaits::Gait;
-use cosim::{CoSim, CoSimOptions, Side};
+use cosim::{CoSim, CoSimOptions, Side, UnpackLimits};
 use std::path::PathBuf;
 
 /// The biped co-simulation master (FMI 2.0 co-simulation).
@@ -30,6 +30,8 @@ pub enum Command {
     GaitDesign(GaitDesignArgs),
     /// Synthesise the nonlinear H-infinity gains (both sub-phases) and write the gains file.
     Synth(SynthArgs),
+    /// Run a sweep spec (basin maps, slope ranges, Monte Carlo): a table and plots.
+    Sweep(SweepArgs),
 }
 
 /// The FMUs and the stepping.
@@ -62,10 +64,16 @@ pub struct FmuArgs {
     /// Print every FMU log message (debug logging on) and the connections to stderr.
     #[arg(long)]
     pub verbose: bool,
+    /// The most an FMU archive may unpack to, MiB (an entry that expands more than 100:1 is
+    /// refused as a zip bomb whatever this is).
+    #[arg(long, value_name = "MIB", default_value_t = cosim::DEFAULT_MAX_UNPACKED >> 20)]
+    pub max_unpacked_mib: u64,
 }
 
-/// The `modelIdentifier` of the project's controller FMU, which takes the gaits' controller values.
-const OUR_CONTROLLER: &str = "biped_controller";
+/// The importer's limits for `--max-unpacked-mib`.
+pub fn unpack_limits(mib: u64) -> UnpackLimits {
+    UnpackLimits { max_total: mib.saturating_mul(1 << 20) }
+}
 
 /// Parses `NAME=VALUE` (VALUE a number, or true/false).
 pub fn parse_assignment(s: &str) -> Result<(String, f64), String> {
@@ -122,22 +130,26 @@ impl FmuArgs {
         self.check_plant()?;
         let gait = self.gait()?;
         let controller = self.controller_path()?;
-        let defaults = walking_options();
-        let mut plant_start = defaults.plant_start.clone();
-        plant_start.extend(gait.plant_start());
+        let start = gait_start(&gait, controller.as_deref())?;
+        let mut plant_start = start.plant;
         plant_start.extend_from_slice(extra_plant);
         plant_start.extend(self.set.iter().cloned());
-        let mut controller_start = Vec::new();
-        if let Some(path) = &controller {
-            // The gait's controller values are our controller's parameters; a third party's
-            // controller FMU gets only the user's `--set-controller` values.
-            if cosim::model_identifier(path, "controller").map_err(|e| e.to_string())? == OUR_CONTROLLER {
-                controller_start.extend(gait.controller_start());
-                controller_start.extend_from_slice(extra_controller);
-            }
+        // The gait's controller values are our controller's parameters; a third party's
+        // controller FMU gets only the user's `--set-controller` values.
+        let mut controller_start = start.controller;
+        if start.ours {
+            controller_start.extend_from_slice(extra_controller);
         }
         controller_start.extend(self.set_controller.iter().cloned());
-        let opts = CoSimOptions { step: self.step, plant_start, controller_start, verbose: self.verbose, ..defaults };
+        let defaults = walking_options();
+        let opts = CoSimOptions {
+            step: self.step,
+            plant_start,
+            controller_start,
+            verbose: self.verbose,
+            unpack: unpack_limits(self.max_unpacked_mib),
+            ..defaults
+        };
         let cosim = CoSim::new(&self.plant, controller.as_deref(), opts)?;
         if self.verbose {
             eprintln!("connections ({}):", cosim.connections().len());
@@ -161,5 +173,6 @@ pub fn run(cli: &Cli) -> Result<(), String> {
         Command::Experiment(a) => crate::commands::experiment::run(a),
         Command::GaitDesign(a) => crate::commands::gait_design::run(a),
         Command::Synth(a) => crate::commands::synth::run(a),
+        Command::Sweep(a) => crate::commands::sweep::run(a),
     }
 }

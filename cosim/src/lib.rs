@@ -23,3 +23,4 @@ pub use crate::error::{CosimError, Result};
 pub use crate::member::model_identifier;
 pub use crate::record::Recording;
 pub use crate::snapshot::{SerializedSnapshot, Snapshot};
+pub use fmi::import::{UnpackLimits, DEFAULT_MAX_UNPACKED};

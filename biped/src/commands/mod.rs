@@ -4,4 +4,5 @@ pub mod experiment;
 pub mod gait_design;
 pub mod limit_cycle;
 pub mod simulate;
+pub mod sweep;
 pub mod synth;

@@ -1,0 +1,173 @@
+//! Sweeps of closed-loop runs (basin maps, slope ranges, Monte Carlo): a TOML spec ([`spec`]), its runs' values ([`sample`]), one run interface for the in-process loops and the FMUs ([`engine`]), each run's outcome ([`classify`]), the table ([`table`]) and the plots ([`plot`]).
+//!
+//! ```no_run
+//! let text = std::fs::read_to_string("examples/sweeps/basin.toml").unwrap();
+//! let sweep = sweep::Sweep::parse(&text, Default::default()).unwrap();
+//! let rows = sweep.execute(2, &|_done| {});
+//! sweep.write(std::path::Path::new("out/basin"), &rows, 1.0, 2).unwrap();
+//! ```
+
+pub mod classify;
+pub mod engine;
+pub mod plot;
+pub mod sample;
+pub mod spec;
+pub mod table;
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use classify::{classify, Classified};
+use cosim::UnpackLimits;
+use engine::{Engine, Runner};
+use spec::{Sampling, Spec, SpecError, Target};
+use table::Summary;
+
+/// One run's row: its index, the value of each varied quantity (spec order), its outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    pub run: usize,
+    pub values: Vec<f64>,
+    pub result: Classified,
+}
+
+/// A checked spec with its engine: every name known, every range non-empty.
+pub struct Sweep {
+    pub spec: Spec,
+    pub engine: Engine,
+    nominal: Vec<f64>,
+}
+
+impl Sweep {
+    /// Parses `text` and checks it against its engine (the FMUs' variables, or the in-process
+    /// model's parameters) before any run: an error names the spec's line.
+    pub fn parse(text: &str, unpack: UnpackLimits) -> Result<Sweep, SpecError> {
+        Sweep::new(Spec::parse(text)?, unpack)
+    }
+
+    /// Checks `spec` against its engine.
+    pub fn new(spec: Spec, unpack: UnpackLimits) -> Result<Sweep, SpecError> {
+        let engine = Engine::new(&spec, unpack)?;
+        let mut nominal = Vec::new();
+        for q in &spec.quantities {
+            let at = |message| SpecError { line: Some(q.line), message };
+            for t in &q.targets[1..] {
+                engine.nominal(t).map_err(at)?;
+            }
+            nominal.push(engine.nominal(&q.targets[0]).map_err(at)?);
+        }
+        Ok(Sweep { spec, engine, nominal })
+    }
+
+    /// The number of runs.
+    pub fn runs(&self) -> usize {
+        self.spec.runs()
+    }
+
+    /// The varied values of run `i`, one per quantity.
+    pub fn values(&self, i: usize) -> Vec<f64> {
+        sample::run_values(&self.spec.quantities, &self.nominal, self.spec.sampling, i)
+    }
+
+    /// The input columns: (name, quantity index), a quantity's `also` targets after it.
+    pub fn columns(&self) -> Vec<(String, usize)> {
+        let q = &self.spec.quantities;
+        q.iter().enumerate().flat_map(|(j, q)| q.targets.iter().map(move |t| (t.column(), j))).collect()
+    }
+
+    fn assignments(&self, values: &[f64]) -> Vec<(Target, f64)> {
+        let q = &self.spec.quantities;
+        q.iter().zip(values).flat_map(|(q, &v)| q.targets.iter().map(move |t| (t.clone(), v))).collect()
+    }
+
+    /// Runs every run on `threads` threads, each with its own runner (for FMUs: loaded once per
+    /// thread), calling `progress(done)` after each. A run that errs or panics is an error row
+    /// (its runner is made anew), and the sweep goes on. The rows are in run order and do not
+    /// depend on `threads`.
+    pub fn execute(&self, threads: usize, progress: &(dyn Fn(usize) + Sync)) -> Vec<Row> {
+        let n = self.runs();
+        let (next, done) = (AtomicUsize::new(0), AtomicUsize::new(0));
+        let mut rows: Vec<Row> = std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads.clamp(1, n))
+                .map(|_| {
+                    scope.spawn(|| {
+                        let mut runner = None;
+                        let mut out = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, Ordering::Relaxed);
+                            if i >= n {
+                                break out;
+                            }
+                            let values = self.values(i);
+                            let result = self.run_one(&mut runner, &self.assignments(&values));
+                            out.push(Row { run: i, values, result });
+                            progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+                        }
+                    })
+                })
+                .collect();
+            workers.into_iter().flat_map(|w| w.join().expect("a worker catches its runs' panics")).collect()
+        });
+        rows.sort_by_key(|r| r.run);
+        rows
+    }
+
+    fn run_one<'a>(&'a self, runner: &mut Option<Box<dyn Runner + 'a>>, values: &[(Target, f64)]) -> Classified {
+        if runner.is_none() {
+            match self.engine.runner() {
+                Ok(r) => *runner = Some(r),
+                Err(m) => return classify::error(m),
+            }
+        }
+        let r = runner.as_mut().expect("made above");
+        match catch_unwind(AssertUnwindSafe(|| r.run(values))) {
+            Ok(Ok(res)) => classify(&res, &self.spec.classify, self.spec.steps, &self.engine.fixed_point()),
+            Ok(Err(m)) => {
+                *runner = None;
+                classify::error(m)
+            }
+            Err(p) => {
+                *runner = None;
+                let m = p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
+                classify::error(format!("panic: {}", m.unwrap_or_default()))
+            }
+        }
+    }
+
+    /// Writes `dir/table.csv` and the plots (a basin map for a grid of two quantities, the share
+    /// of each outcome against each quantity, a histogram of the steps for random sampling) and
+    /// returns the summary.
+    pub fn write(&self, dir: &Path, rows: &[Row], wall_time_s: f64, threads: usize) -> Result<Summary, String> {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let table = dir.join("table.csv");
+        table::write_csv(&table, &self.columns(), rows)?;
+        let plots = self.plots(dir, rows)?;
+        Ok(Summary::of(rows, wall_time_s, threads, &table, &plots))
+    }
+
+    fn plots(&self, dir: &Path, rows: &[Row]) -> Result<Vec<PathBuf>, String> {
+        let q = &self.spec.quantities;
+        let name = |j: usize| q[j].targets[0].column();
+        let mut out = Vec::new();
+        let law = match &self.spec.engine {
+            spec::EngineSpec::InProcess { hybrid: true } => "hybrid controller".to_string(),
+            spec::EngineSpec::InProcess { hybrid: false } => "PD + gravity compensation".to_string(),
+            spec::EngineSpec::Fmu { controller, .. } => {
+                controller.as_ref().map_or("no controller".into(), |c| c.display().to_string())
+            }
+        };
+        if self.spec.sampling == Sampling::Grid && q.len() == 2 {
+            let title = format!("{} steps, {law}: outcome over {} and {}", self.spec.steps, name(0), name(1));
+            out.extend(plot::basin_map(dir, rows, [&name(0), &name(1)], &title)?);
+        }
+        for j in 0..q.len() {
+            out.extend(plot::fractions(dir, rows, j, &name(j), self.spec.sampling)?);
+        }
+        if let Sampling::Random { runs, .. } = self.spec.sampling {
+            let title = format!("{runs} runs of {} steps, {law}: steps walked", self.spec.steps);
+            out.extend(plot::histogram(dir, rows, &title)?);
+        }
+        Ok(out)
+    }
+}

@@ -121,7 +121,12 @@ impl Setup {
     /// limit-cycle --samples`). The fixed point `e_n` is measured against is then that of the
     /// zero-order-hold loop at `dt` that the runs walk (the continuous cycle's differs from it by
     /// up to 1e-2 for a gait designed on the FMUs' hold), else the file's.
-    pub fn for_gait(gains: &str, gait: &controller::gaits::Gait, cycle: Option<&str>, dt: f64) -> Result<Setup, String> {
+    pub fn for_gait(
+        gains: &str,
+        gait: &controller::gaits::Gait,
+        cycle: Option<&str>,
+        dt: f64,
+    ) -> Result<Setup, String> {
         let plant = gait.plant_params().map_err(|e| e.0)?;
         let ctrl = gait.controller_params().map_err(|e| e.0)?;
         let mut s = match cycle {

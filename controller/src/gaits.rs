@@ -133,7 +133,8 @@ pub fn get_plant(p: &Params, name: &str) -> Result<f64, String> {
 
 /// The plant parameters [`set_plant`] takes, by name.
 pub fn plant_names() -> Vec<String> {
-    let mut v: Vec<String> = ["m", "l", "c", "I"].iter().flat_map(|n| (1..=6).map(move |i| format!("{n}[{i}]"))).collect();
+    let mut v: Vec<String> =
+        ["m", "l", "c", "I"].iter().flat_map(|n| (1..=6).map(move |i| format!("{n}[{i}]"))).collect();
     v.extend(["K0", "KM", "phi", "g0", "mu", "fall_height", "landing_tol"].map(String::from));
     v
 }
@@ -159,7 +160,9 @@ fn table1_field<'a>(p: &'a mut Params, name: &str) -> Option<&'a mut f64> {
 
 fn plant_field<'a>(p: &'a mut Params, name: &str) -> Result<&'a mut f64, String> {
     let unknown = || {
-        format!("not a plant parameter (m[i], l[i], c[i], I[i], K0, KM, phi, g0, mu, fall_height, landing_tol): {name:?}")
+        format!(
+            "not a plant parameter (m[i], l[i], c[i], I[i], K0, KM, phi, g0, mu, fall_height, landing_tol): {name:?}"
+        )
     };
     if indexed(name).is_some() {
         return table1_field(p, name).ok_or_else(unknown);

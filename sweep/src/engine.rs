@@ -164,7 +164,9 @@ impl InProcess {
             Target::Plant(n) => match (state_index(n), n.as_str()) {
                 (Some(i), _) => Ok(self.x0[i]),
                 (None, "tol") => Ok(s.tol),
-                _ => gaits::get_plant(&s.plant, n).map_err(|e| format!("plant.{n}: the in-process plant has no such parameter ({e}, q0[i], qd0[i], tol)")),
+                _ => gaits::get_plant(&s.plant, n).map_err(|e| {
+                    format!("plant.{n}: the in-process plant has no such parameter ({e}, q0[i], qd0[i], tol)")
+                }),
             },
             Target::Controller(n) if n == "C" => Ok(s.hybrid.c),
             Target::Controller(n) => gaits::get_controller(&s.controller, n)
@@ -186,7 +188,9 @@ fn apply(s: &mut Setup, x0: &mut [f64; 12], d: &mut Option<Eq28>, t: &Target, v:
             _ => gaits::set_plant(&mut s.plant, n, v).map_err(|e| format!("plant.{n}: {e}"))?,
         },
         Target::Controller(n) if n == "C" => gaits::set_supervisor(&mut s.hybrid, n, v)?,
-        Target::Controller(n) => gaits::set_controller(&mut s.controller, n, v).map_err(|e| format!("controller.{n}: {e}"))?,
+        Target::Controller(n) => {
+            gaits::set_controller(&mut s.controller, n, v).map_err(|e| format!("controller.{n}: {e}"))?
+        }
         Target::Disturbance(n) => *disturbance_field(d.get_or_insert_with(Eq28::default), n) = v,
     }
     Ok(())
@@ -284,9 +288,15 @@ impl FmuEngine {
     fn check<'t>(&self, t: &'t Target) -> Result<&'t str, String> {
         let (md, _, role, path) = self.side(t)?;
         let (Target::Plant(n) | Target::Controller(n) | Target::Disturbance(n)) = t;
-        let v = md.variable(n).ok_or_else(|| format!("{}: the {role} FMU {} has no variable {n:?}", t.column(), path.display()))?;
+        let v = md
+            .variable(n)
+            .ok_or_else(|| format!("{}: the {role} FMU {} has no variable {n:?}", t.column(), path.display()))?;
         if !matches!(v.causality, Causality::Parameter | Causality::Input) {
-            return Err(format!("{}: {n} of the {role} FMU is not a parameter or an input (causality {:?})", t.column(), v.causality));
+            return Err(format!(
+                "{}: {n} of the {role} FMU is not a parameter or an input (causality {:?})",
+                t.column(),
+                v.causality
+            ));
         }
         Ok(n)
     }
@@ -356,7 +366,9 @@ impl Runner for FmuRunner<'_> {
             }
             if let StepStatus::Terminated { .. } = c.step()? {
                 let code = c.plant_integer("failure")?;
-                break Stop::Failed(plant::Failure::from_code(code).map_or(format!("terminated (failure {code})"), |f| f.name().into()));
+                break Stop::Failed(
+                    plant::Failure::from_code(code).map_or(format!("terminated (failure {code})"), |f| f.name().into()),
+                );
             }
             let tc = c.plant_real("t_collision")?;
             if tc != t_coll {

@@ -1,4 +1,4 @@
-//! Sweeps of closed-loop runs (basin maps, slope ranges, Monte Carlo): a TOML spec ([`spec`]), its runs' values ([`sample`]), one run interface for the in-process loops and the FMUs ([`engine`]), each run's outcome ([`classify`]), the table ([`table`]) and the plots ([`plot`]).
+//! Sweeps of closed-loop runs (basin maps, slope ranges, Monte Carlo): a TOML spec ([`spec`]), its runs' values ([`sample`]), one run interface for the in-process loops and the FMUs ([`engine`]) run on N threads ([`exec`]), each run's outcome ([`classify`]), the table ([`table`]) and the plots ([`plot`]).
 //!
 //! ```no_run
 //! let text = std::fs::read_to_string("examples/sweeps/basin.toml").unwrap();
@@ -9,18 +9,17 @@
 
 pub mod classify;
 pub mod engine;
+pub mod exec;
 pub mod plot;
 pub mod sample;
 pub mod spec;
 pub mod table;
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use classify::{classify, Classified};
 use cosim::UnpackLimits;
-use engine::{Engine, Runner};
+use engine::Engine;
 use spec::{Sampling, Spec, SpecError, Target};
 use table::Summary;
 
@@ -81,58 +80,20 @@ impl Sweep {
         q.iter().zip(values).flat_map(|(q, &v)| q.targets.iter().map(move |t| (t.clone(), v))).collect()
     }
 
-    /// Runs every run on `threads` threads, each with its own runner (for FMUs: loaded once per
-    /// thread), calling `progress(done)` after each. A run that errs or panics is an error row
-    /// (its runner is made anew), and the sweep goes on. The rows are in run order and do not
-    /// depend on `threads`.
+    /// Runs every run on `threads` threads ([`exec::execute`]), calling `progress(done)` after
+    /// each: a run that errs or panics is an error row and the sweep goes on. The rows are in run
+    /// order and do not depend on `threads`.
     pub fn execute(&self, threads: usize, progress: &(dyn Fn(usize) + Sync)) -> Vec<Row> {
-        let n = self.runs();
-        let (next, done) = (AtomicUsize::new(0), AtomicUsize::new(0));
-        let mut rows: Vec<Row> = std::thread::scope(|scope| {
-            let workers: Vec<_> = (0..threads.clamp(1, n))
-                .map(|_| {
-                    scope.spawn(|| {
-                        let mut runner = None;
-                        let mut out = Vec::new();
-                        loop {
-                            let i = next.fetch_add(1, Ordering::Relaxed);
-                            if i >= n {
-                                break out;
-                            }
-                            let values = self.values(i);
-                            let result = self.run_one(&mut runner, &self.assignments(&values));
-                            out.push(Row { run: i, values, result });
-                            progress(done.fetch_add(1, Ordering::Relaxed) + 1);
-                        }
-                    })
-                })
-                .collect();
-            workers.into_iter().flat_map(|w| w.join().expect("a worker catches its runs' panics")).collect()
-        });
-        rows.sort_by_key(|r| r.run);
-        rows
-    }
-
-    fn run_one<'a>(&'a self, runner: &mut Option<Box<dyn Runner + 'a>>, values: &[(Target, f64)]) -> Classified {
-        if runner.is_none() {
-            match self.engine.runner() {
-                Ok(r) => *runner = Some(r),
-                Err(m) => return classify::error(m),
-            }
-        }
-        let r = runner.as_mut().expect("made above");
-        match catch_unwind(AssertUnwindSafe(|| r.run(values))) {
-            Ok(Ok(res)) => classify(&res, &self.spec.classify, self.spec.steps, &self.engine.fixed_point()),
-            Ok(Err(m)) => {
-                *runner = None;
-                classify::error(m)
-            }
-            Err(p) => {
-                *runner = None;
-                let m = p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
-                classify::error(format!("panic: {}", m.unwrap_or_default()))
-            }
-        }
+        let values = |i: usize| {
+            let v = self.values(i);
+            let set = self.assignments(&v);
+            (v, set)
+        };
+        let runner = || self.engine.runner();
+        let fixed_point = self.engine.fixed_point();
+        let classify = |r: &engine::RunResult| classify(r, &self.spec.classify, self.spec.steps, &fixed_point);
+        let job = exec::Job { runs: self.runs(), values: &values, runner: &runner, classify: &classify };
+        exec::execute(&job, threads, progress)
     }
 
     /// Writes `dir/table.csv` and the plots (a basin map for a grid of two quantities, the share

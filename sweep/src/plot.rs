@@ -14,7 +14,8 @@ use crate::spec::Sampling;
 use crate::Row;
 
 /// The colour of each outcome ([`Outcome::ALL`] order): green, blue, red, grey.
-const COLOURS: [RGBColor; 4] = [RGBColor(44, 160, 44), RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(140, 140, 140)];
+const COLOURS: [RGBColor; 4] =
+    [RGBColor(44, 160, 44), RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(140, 140, 140)];
 
 /// Bins of a fraction curve over randomly drawn values.
 pub const RANDOM_BINS: usize = 20;
@@ -30,7 +31,12 @@ fn e<E: std::fmt::Display>(x: E) -> String {
 type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 
 /// Draws into an SVG of `size` and writes `dir/name.svg` and `dir/name.png`.
-fn write(dir: &Path, name: &str, size: (u32, u32), draw: impl FnOnce(&Area) -> Result<(), String>) -> Result<Vec<PathBuf>, String> {
+fn write(
+    dir: &Path,
+    name: &str,
+    size: (u32, u32),
+    draw: impl FnOnce(&Area) -> Result<(), String>,
+) -> Result<Vec<PathBuf>, String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
@@ -101,11 +107,21 @@ pub fn basin_map(dir: &Path, rows: &[Row], names: [&str; 2], title: &str) -> Res
             .y_label_area_size(70)
             .build_cartesian_2d(xr, yr)
             .map_err(e)?;
-        chart.configure_mesh().disable_mesh().x_desc(names[0]).y_desc(names[1]).draw().map_err(e)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(names[0])
+            .y_desc(names[1])
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(e)?;
         chart
             .draw_series(rows.iter().map(|r| {
                 let (x, y) = (r.values[0], r.values[1]);
-                Rectangle::new([(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)], colour(r.result.outcome).filled())
+                Rectangle::new(
+                    [(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)],
+                    colour(r.result.outcome).filled(),
+                )
             }))
             .map_err(e)?;
         legend(&mut chart, rows)?;
@@ -172,7 +188,13 @@ pub fn fractions(dir: &Path, rows: &[Row], j: usize, name: &str, sampling: Sampl
             .y_label_area_size(60)
             .build_cartesian_2d(lo - pad..hi + pad, 0.0..1.05)
             .map_err(e)?;
-        chart.configure_mesh().x_desc(name).y_desc("share of the runs").draw().map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(name)
+            .y_desc("share of the runs")
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(e)?;
         for (k, o) in Outcome::ALL.iter().enumerate() {
             if groups.values().all(|g| g.1[k] == 0) {
                 continue;
@@ -214,7 +236,13 @@ pub fn histogram(dir: &Path, rows: &[Row], title: &str) -> Result<Vec<PathBuf>, 
             .y_label_area_size(60)
             .build_cartesian_2d(-0.5..max as f64 + 0.5, 0.0..top as f64 * 1.1)
             .map_err(e)?;
-        chart.configure_mesh().x_desc("steps walked").y_desc("runs").draw().map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("steps walked")
+            .y_desc("runs")
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(e)?;
         let mut bars = Vec::new();
         for (s, c) in counts.iter().enumerate() {
             let mut base = 0.0;
@@ -233,5 +261,8 @@ pub fn histogram(dir: &Path, rows: &[Row], title: &str) -> Result<Vec<PathBuf>, 
 
 /// A file-name part for a quantity: `plant.qd0[2]` -> `plant.qd0_2`.
 pub fn file_name(name: &str) -> String {
-    name.chars().filter(|&c| c != ']').map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' }).collect()
+    name.chars()
+        .filter(|&c| c != ']')
+        .map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' })
+        .collect()
 }

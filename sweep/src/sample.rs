@@ -74,7 +74,8 @@ mod tests {
     fn the_grid_puts_the_first_quantity_slowest_and_hits_both_ends() {
         let a = q(Values::List(vec![1.0, 2.0]));
         let b = q(Values::Range { lo: -0.3, hi: 0.7, points: Some(3), relative: Relative::Offset });
-        let all: Vec<Vec<f64>> = (0..6).map(|i| run_values(&[a.clone(), b.clone()], &[0.0, 10.0], Sampling::Grid, i)).collect();
+        let all: Vec<Vec<f64>> =
+            (0..6).map(|i| run_values(&[a.clone(), b.clone()], &[0.0, 10.0], Sampling::Grid, i)).collect();
         assert_eq!(all[0], vec![1.0, 9.7]);
         assert_eq!(all[1], vec![1.0, 10.0 + 0.2]);
         assert_eq!(all[2], vec![1.0, 10.7]);

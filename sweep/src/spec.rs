@@ -62,9 +62,7 @@ impl Target {
                 "unknown quantity {s:?}: the disturbance (eq. 28) has {}",
                 DISTURBANCE_FIELDS.map(|f| format!("disturbance.{f}")).join(", ")
             )),
-            _ => Err(format!(
-                "unknown quantity {s:?}: a quantity is plant.NAME, controller.NAME or disturbance.NAME"
-            )),
+            _ => Err(format!("unknown quantity {s:?}: a quantity is plant.NAME, controller.NAME or disturbance.NAME")),
         }
     }
 
@@ -291,12 +289,16 @@ impl Spec {
             Some(s) => match s.method.get_ref().as_str() {
                 "grid" => {
                     if let Some(x) = &s.runs {
-                        return Err(at(x.span(), "runs is for method = \"random\" (a grid has every combination)".into()));
+                        return Err(at(
+                            x.span(),
+                            "runs is for method = \"random\" (a grid has every combination)".into(),
+                        ));
                     }
                     Sampling::Grid
                 }
                 "random" => {
-                    let runs = s.runs.as_ref().ok_or_else(|| at(s.method.span(), "method = \"random\" needs runs".into()))?;
+                    let runs =
+                        s.runs.as_ref().ok_or_else(|| at(s.method.span(), "method = \"random\" needs runs".into()))?;
                     let n = *runs.get_ref();
                     if n < 1 || n as u64 > MAX_RUNS as u64 {
                         return Err(at(runs.span(), format!("runs must be 1 to {MAX_RUNS}, not {n}")));
@@ -329,7 +331,10 @@ impl Spec {
             let line = line_of(text, k.span().start);
             let t = Target::parse(k.get_ref()).map_err(|m| SpecError { line: Some(line), message: m })?;
             if let Some(l) = seen.get(&t) {
-                return Err(SpecError { line: Some(line), message: format!("{} is set and varied (line {l})", t.column()) });
+                return Err(SpecError {
+                    line: Some(line),
+                    message: format!("{} is set and varied (line {l})", t.column()),
+                });
             }
             if !v.get_ref().is_finite() {
                 return Err(at(v.span(), format!("{} must be finite", t.column())));
@@ -343,7 +348,10 @@ impl Spec {
                     "successive" => Reference::Successive,
                     "fixed-point" => Reference::FixedPoint,
                     other => {
-                        return Err(at(r.span(), format!("unknown reference {other:?}: \"successive\" or \"fixed-point\"")))
+                        return Err(at(
+                            r.span(),
+                            format!("unknown reference {other:?}: \"successive\" or \"fixed-point\""),
+                        ))
                     }
                 };
             }
@@ -365,10 +373,9 @@ impl Spec {
             set,
             classify,
         };
-        let n = spec.checked_runs().ok_or_else(|| SpecError {
-            line: None,
-            message: format!("the grid has more than {MAX_RUNS} runs"),
-        })?;
+        let n = spec
+            .checked_runs()
+            .ok_or_else(|| SpecError { line: None, message: format!("the grid has more than {MAX_RUNS} runs") })?;
         if n == 0 {
             return Err(SpecError { line: None, message: "the sweep has no runs".into() });
         }
@@ -428,7 +435,12 @@ fn quantity(text: &str, q: &RawQuantity, sampling: Sampling) -> Result<Quantity,
     .collect();
     let (v, rel) = match given.as_slice() {
         [one] => *one,
-        [] => return Err(SpecError { line: Some(line), message: format!("{name}: give one of values, range, offset, scale") }),
+        [] => {
+            return Err(SpecError {
+                line: Some(line),
+                message: format!("{name}: give one of values, range, offset, scale"),
+            })
+        }
         [_, second, ..] => {
             return Err(at(second.0.span(), format!("{name}: give only one of values, range, offset, scale")));
         }
@@ -455,7 +467,10 @@ fn quantity(text: &str, q: &RawQuantity, sampling: Sampling) -> Result<Quantity,
             }
             let points = match (&q.points, sampling) {
                 (Some(p), Sampling::Random { .. }) => {
-                    return Err(at(p.span(), format!("{name}: points is for method = \"grid\" (random draws are uniform)")))
+                    return Err(at(
+                        p.span(),
+                        format!("{name}: points is for method = \"grid\" (random draws are uniform)"),
+                    ))
                 }
                 (Some(p), Sampling::Grid) => {
                     let n = *p.get_ref();

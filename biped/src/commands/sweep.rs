@@ -37,8 +37,8 @@ pub struct SweepArgs {
 /// `biped sweep`.
 pub fn run(a: &SweepArgs) -> Result<(), String> {
     let text = std::fs::read_to_string(&a.spec).map_err(|e| format!("{}: {e}", a.spec.display()))?;
-    let sweep = Sweep::parse(&text, unpack_limits(a.max_unpacked_mib))
-        .map_err(|e| format!("{}: {e}", a.spec.display()))?;
+    let sweep =
+        Sweep::parse(&text, unpack_limits(a.max_unpacked_mib)).map_err(|e| format!("{}: {e}", a.spec.display()))?;
     let runs = sweep.runs();
     if a.check {
         println!("{}: {runs} runs", a.spec.display());
@@ -50,7 +50,8 @@ pub fn run(a: &SweepArgs) -> Result<(), String> {
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from("out/sweeps").join(a.spec.file_stem().map_or("sweep".into(), |s| s.to_string_lossy().into_owned()))
+        PathBuf::from("out/sweeps")
+            .join(a.spec.file_stem().map_or("sweep".into(), |s| s.to_string_lossy().into_owned()))
     });
     let bar = Bar::new(runs, a.quiet);
     let clock = Instant::now();

@@ -124,7 +124,11 @@ pub fn read_model_description(fmu: &Path) -> Result<ModelDescription, ImportErro
     let mut s = String::new();
     entry.take(cap + 1).read_to_string(&mut s).map_err(|e| archive(e.to_string()))?;
     if s.len() as u64 > cap {
-        return Err(ImportError::TooLarge(format!("{}: modelDescription.xml is larger than {}", fmu.display(), mib(cap))));
+        return Err(ImportError::TooLarge(format!(
+            "{}: modelDescription.xml is larger than {}",
+            fmu.display(),
+            mib(cap)
+        )));
     }
     parse_model_description(&s)
 }

@@ -58,7 +58,7 @@ impl fmt::Display for StepError {
             StepError::Terminated { t, reason } => {
                 write!(f, "the robot failed before the next collision, at t = {t:.6} s: {reason}")
             }
-            StepError::Stuck { t, .. } => write!(f, "integration stopped at t = {t} s"),
+            StepError::Stuck { t, reason } => write!(f, "integration stopped at t = {t} s: {}", reason.describe()),
             StepError::NoCollision { within } => write!(f, "no ground collision within {within} s"),
             StepError::Engine(e) => write!(f, "{e}"),
             StepError::Invalid(m) => f.write_str(m),

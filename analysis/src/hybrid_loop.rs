@@ -13,7 +13,7 @@ use std::sync::Arc;
 use controller::cycle::{CycleSample, LimitCycleSamples, CYCLE_VERSION};
 use controller::hybrid::{HybridController, SupervisorState};
 use controller::{modes, ControllerParams, WalkingController};
-use plant::{AdvanceToEvent, Biped, EventKind, Params};
+use plant::{AdvanceToEvent, Biped, EventKind, Params, StuckReason};
 use serde::Serialize;
 
 use crate::error::StepError;
@@ -156,8 +156,19 @@ pub fn run_zoh(
         k += 1;
         let t_next = k as f64 * dt;
         let mut input = |t: f64, _q: &[f64; 6], _qd: &[f64; 6]| (ctl.tau, disturbance(t));
+        // events at one time, bounded as the plant FMU bounds them
+        let mut same_time = (f64::NAN, 0u32);
         loop {
-            match b.advance_to_event(t_next, &mut input) {
+            let r = b.advance_to_event(t_next, &mut input);
+            if let Ok(AdvanceToEvent::Event(_)) = r {
+                let te = b.state.t;
+                same_time = if te == same_time.0 { (te, same_time.1 + 1) } else { (te, 0) };
+                if same_time.1 > plant::hybrid::MAX_EVENTS_AT_ONE_TIME {
+                    run.stop = Some(StepError::Stuck { t: te, reason: StuckReason::NoProgress });
+                    break 'outer;
+                }
+            }
+            match r {
                 Ok(AdvanceToEvent::Event(EventKind::GroundCollision | EventKind::LegSwap)) => {
                     run.records.push(ev.record(&b));
                     ev = StepEvents::start(&b);

@@ -450,3 +450,46 @@ fn stands_ten_seconds_from_rest_with_the_hold_law() {
     }
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn a_tiny_sweep_writes_its_table_and_prints_the_summary() {
+    let d = tmp("sweep");
+    let spec = d.join("tiny.toml");
+    std::fs::write(
+        &spec,
+        "[run]\nengine = \"in-process\"\nlaw = \"pd\"\nsteps = 2\n\n[[vary]]\nname = \"plant.qd0[2]\"\noffset = [-1.5, 0.0]\npoints = 2\n\n[[vary]]\nname = \"controller.Kp4\"\nvalues = [150.0]\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    let (ok, stdout, err) = biped(
+        &["sweep", spec.to_str().unwrap(), "--json", "--quiet", "--threads", "2", "--out", out.to_str().unwrap()],
+        None,
+    );
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"));
+    assert_eq!(v["runs"], 2);
+    assert_eq!(v["converged"].as_u64().unwrap() + v["fell"].as_u64().unwrap(), 2, "{v}");
+    assert_eq!(v["fell"], 1, "{v}");
+    assert_eq!((v["walking"].as_u64(), v["error"].as_u64(), v["threads"].as_u64()), (Some(0), Some(0), Some(2)));
+    assert!(v["wall_time_s"].as_f64().unwrap() > 0.0 && v["runs_per_second"].as_f64().unwrap() > 0.0);
+    let table = std::fs::read_to_string(v["table"].as_str().unwrap()).unwrap();
+    let mut lines = table.lines();
+    assert_eq!(lines.next().unwrap(), "run,plant.qd0[2],controller.Kp4,outcome,steps,steps_to_converge,t_end,failure");
+    assert!(lines.next().unwrap().contains(",150,fell,"), "{table}");
+    assert!(lines.next().unwrap().contains(",150,converged,2,"), "{table}");
+    for p in v["plots"].as_array().unwrap() {
+        assert!(Path::new(p.as_str().unwrap()).exists(), "{p}");
+    }
+    assert!(out.join("fractions_plant.qd0_2.png").exists());
+}
+
+#[test]
+fn a_bad_sweep_spec_is_refused_naming_the_line() {
+    let d = tmp("sweep-bad");
+    let spec = d.join("bad.toml");
+    std::fs::write(&spec, "[run]\nengine = \"in-process\"\nlaw = \"pd\"\nsteps = 2\n\n[[vary]]\nname = \"plant.mass[3]\"\nvalues = [1.0]\n").unwrap();
+    let (ok, stdout, err) = biped(&["sweep", spec.to_str().unwrap(), "--out", d.join("out").to_str().unwrap()], None);
+    assert!(!ok && stdout.is_empty(), "{stdout}");
+    assert!(err.contains("bad.toml: line 7: plant.mass[3]"), "{err}");
+    assert!(!d.join("out").exists());
+}

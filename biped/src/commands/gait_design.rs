@@ -1,5 +1,6 @@
 //! `biped gait-design`: the search for a gait with margins (`analysis::design`) from a named gait, written as a named gait file.
 
+use crate::progress::Spinner;
 use analysis::design::{design_gait, load_gait, SearchOptions, Targets};
 use clap::Args;
 use std::path::PathBuf;
@@ -38,6 +39,9 @@ pub struct GaitDesignArgs {
     /// Print each iteration to stderr.
     #[arg(long)]
     pub verbose: bool,
+    /// No progress spinner (it is off anyway when stdout is not a terminal, and with --verbose).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// `biped gait-design`.
@@ -73,7 +77,12 @@ pub fn run(a: &GaitDesignArgs) -> Result<(), String> {
     } else {
         a.description.clone()
     };
+    let spinner = Spinner::start(
+        &format!("gait design from {} (Levenberg-Marquardt, at most {} iterations)", a.from, a.max_iter),
+        a.quiet || a.verbose,
+    );
     let (gait, r) = design_gait(&base, &a.name, &description, &targets, &opts, &command)?;
+    drop(spinner);
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("controller/resources/gaits/{}.json", a.name)));
     let text = serde_json::to_string_pretty(&gait).map_err(|e| e.to_string())?;
     std::fs::write(&out, text + "\n").map_err(|e| format!("{}: {e}", out.display()))?;

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use crate::progress::Spinner;
 use analysis::synthesis::{gain_size, gains_file, phase_json, reference_state};
 use clap::{Args, ValueEnum};
 use controller::lpv::Phase;
@@ -102,6 +103,9 @@ pub struct SynthArgs {
     /// Print the result as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+    /// No progress spinner (it is off anyway when stdout is not a terminal, and with --verbose).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 fn config(a: &SynthArgs, phase: Phase, q: [f64; 6], qd: [f64; 6]) -> BipedSynthConfig {
@@ -128,12 +132,20 @@ fn config(a: &SynthArgs, phase: Phase, q: [f64; 6], qd: [f64; 6]) -> BipedSynthC
 }
 
 /// `biped synth --compare`.
-fn compare(a: &SynthArgs, model: &Model, phases: &[Phase], q: [f64; 6], qd: [f64; 6]) -> Result<(), String> {
+fn compare(
+    a: &SynthArgs,
+    model: &Model,
+    phases: &[Phase],
+    q: [f64; 6],
+    qd: [f64; 6],
+    spinner: &Spinner,
+) -> Result<(), String> {
     let mut out = serde_json::Map::new();
     for &p in phases {
         let mut per = serde_json::Map::new();
         let mut gammas = Vec::new();
         for (name, f) in [("structured", Formulation::Structured), ("naive", Formulation::Naive)] {
+            spinner.say(&format!("H-infinity synthesis: the {} design, {name} formulation", phase_name(p)));
             let mut c = config(a, p, q, qd);
             c.formulation = f;
             let r = synthesize_phase(model, &c, None)?;
@@ -187,11 +199,16 @@ pub fn run(a: &SynthArgs) -> Result<(), String> {
         PhaseArg::Toe => &[Phase::Toe],
         PhaseArg::Both => &[Phase::Flat, Phase::Toe],
     };
+    let spinner = Spinner::start("H-infinity synthesis", a.quiet || a.verbose);
     if a.compare {
-        return compare(a, &model, phases, q, qd);
+        return compare(a, &model, phases, q, qd, &spinner);
     }
     let mut results = Vec::new();
     for &p in phases {
+        spinner.say(&format!(
+            "H-infinity synthesis: the {} design (gamma_min, then the design at fixed gamma)",
+            phase_name(p)
+        ));
         let r = synthesize_phase(&model, &config(a, p, q, qd), a.export_sdpa.as_deref())?;
         if !a.json {
             let d = &r.design;

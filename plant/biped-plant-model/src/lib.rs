@@ -329,7 +329,7 @@ impl CoSimModel for PlantFmu {
                     }
                     let te = s.t;
                     same_time = if te == same_time.0 { (te, same_time.1 + 1) } else { (te, 0) };
-                    if same_time.1 > 1000 {
+                    if same_time.1 > plant::hybrid::MAX_EVENTS_AT_ONE_TIME {
                         log_events(sim, log);
                         return Err(ModelError::error(format!(
                             "more than 1000 events at t = {te} s: the contact events do not settle; the state is kept"

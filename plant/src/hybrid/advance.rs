@@ -41,6 +41,10 @@ pub enum AdvanceToEvent {
     },
 }
 
+/// The most events at one instant before the contact events count as not settling (the
+/// automaton within one call to `advance_to_event`, its callers across calls).
+pub const MAX_EVENTS_AT_ONE_TIME: u32 = 1000;
+
 /// Why [`Biped::advance`] could not proceed. The first three are checked before anything is done
 /// (the state is unchanged); the others arise on the way, with the state kept at the last good
 /// time `state.t < t_end` (`<=` for [`StuckReason::NoProgress`]).
@@ -58,8 +62,10 @@ pub enum StuckReason {
     /// The integrator's step size fell below its minimum (a non-finite right-hand side on the way,
     /// e.g. from non-finite inputs, or extreme stiffness).
     StepTooSmall,
-    /// Not produced any more (kept for its code): more than 1000 events in a row at one time are
-    /// now the failure [`Failure::ImpactInfeasible`] (no consistent contact set).
+    /// Not produced by the automaton (more than [`MAX_EVENTS_AT_ONE_TIME`] events in a row at one
+    /// time within one call are the failure [`Failure::ImpactInfeasible`]); a caller that steps event
+    /// by event reports it when as many come at one time across its calls (`analysis`'
+    /// zero-order-hold loop; the plant FMU returns fmi2Error then).
     NoProgress,
 }
 
@@ -325,7 +331,7 @@ impl Biped {
                     self.h = h_next.min(self.h.max(1e-6));
                     if te == last_event_t {
                         same_time += 1;
-                        if same_time > 1000 {
+                        if same_time > MAX_EVENTS_AT_ONE_TIME {
                             // the contact events cycle: no contact set is consistent with the
                             // state and the inputs under rigid no-slip contacts
                             let set = self.state.contact;

@@ -31,7 +31,7 @@ use crate::kinematics::{self, coeffs, point_pos, BodyPoint, Trig};
 use crate::multicontact::{self, ContactPoint, ContactSet};
 use crate::params::{ParamError, Params};
 
-pub use advance::{Advance, AdvanceToEvent, StuckReason};
+pub use advance::{Advance, AdvanceToEvent, StuckReason, MAX_EVENTS_AT_ONE_TIME};
 pub use domain::Mode;
 pub use guards::{Guard, GuardSpec, Trigger, GUARDS, GUARD_COUNT};
 use ode::Stage;

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Installs what the project needs on a fresh Debian machine of this kind:
 # Debian packages (C compiler, BLAS/LAPACK, valgrind for the memcheck of tests/c, the CSDP solver `biped synth --solver csdp`
-# can use, libclang and its builtin headers for the bindgen build of the published `fmi` crate in tests/fmi-crate-check)
+# can use, libclang and its builtin headers for the bindgen build of the published `fmi` crate in tests/fmi-crate-check,
+# DejaVu fonts for the text of the PNG plots of `biped sweep`)
 # and a Python venv (.venv) with
 # fmpy, pytest, numpy and matplotlib. Idempotent: quick when all is there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-apt_packages=(gcc libc6-dev make pkg-config libopenblas-dev coinor-csdp valgrind libclang1-14 libclang-common-14-dev)
+apt_packages=(gcc libc6-dev make pkg-config libopenblas-dev coinor-csdp valgrind libclang1-14 libclang-common-14-dev fonts-dejavu-core)
 missing=()
 for p in "${apt_packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")

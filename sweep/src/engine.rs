@@ -269,12 +269,16 @@ impl FmuEngine {
         })
     }
 
-    /// The description of the FMU that `t` names and its start values.
-    fn side(&self, t: &Target) -> Result<(&ModelDescription, &Vec<(String, f64)>, &str, &PathBuf), String> {
+    /// The FMU that `t` names.
+    fn side(&self, t: &Target) -> Result<FmuSide<'_>, String> {
         match t {
-            Target::Plant(_) => Ok((&self.plant_md, &self.opts.plant_start, "plant", &self.plant)),
+            Target::Plant(_) => {
+                Ok(FmuSide { md: &self.plant_md, start: &self.opts.plant_start, role: "plant", path: &self.plant })
+            }
             Target::Controller(_) => match (&self.controller_md, &self.controller) {
-                (Some(md), Some(p)) => Ok((md, &self.opts.controller_start, "controller", p)),
+                (Some(md), Some(path)) => {
+                    Ok(FmuSide { md, start: &self.opts.controller_start, role: "controller", path })
+                }
                 _ => Err(format!("{}: there is no controller FMU (set controller_fmu)", t.column())),
             },
             Target::Disturbance(_) => Err(format!(
@@ -286,7 +290,7 @@ impl FmuEngine {
 
     /// The variable `t` names: it must exist and be settable (a parameter or an input).
     fn check<'t>(&self, t: &'t Target) -> Result<&'t str, String> {
-        let (md, _, role, path) = self.side(t)?;
+        let FmuSide { md, role, path, .. } = self.side(t)?;
         let (Target::Plant(n) | Target::Controller(n) | Target::Disturbance(n)) = t;
         let v = md
             .variable(n)
@@ -306,7 +310,7 @@ impl FmuEngine {
         if let (Target::Plant(_), Some(i)) = (t, state_index(n)) {
             return Ok(self.x0[i]);
         }
-        let (md, start, role, _) = self.side(t)?;
+        let FmuSide { md, start, role, .. } = self.side(t)?;
         if let Some((_, v)) = start.iter().rev().find(|(k, _)| k == n) {
             return Ok(*v);
         }
@@ -334,6 +338,14 @@ impl FmuEngine {
     fn load(&self) -> Result<CoSim, String> {
         Ok(CoSim::new(&self.plant, self.controller.as_deref(), self.opts.clone())?)
     }
+}
+
+/// One FMU of an [`FmuEngine`]: its description, start values, role and path.
+struct FmuSide<'a> {
+    md: &'a ModelDescription,
+    start: &'a [(String, f64)],
+    role: &'a str,
+    path: &'a PathBuf,
 }
 
 struct FmuRunner<'a> {

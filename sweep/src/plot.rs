@@ -100,21 +100,7 @@ pub fn basin_map(dir: &Path, rows: &[Row], names: [&str; 2], title: &str) -> Res
     let xr = xs[0] - dx / 2.0..xs[xs.len() - 1] + dx / 2.0;
     let yr = ys[0] - dy / 2.0..ys[ys.len() - 1] + dy / 2.0;
     write(dir, "basin", (900, 760), |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(xr, yr)
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc(names[0])
-            .y_desc(names[1])
-            .label_style(("sans-serif", 15))
-            .draw()
-            .map_err(e)?;
+        let mut chart = frame(root, title, (xr, yr), (names[0], names[1]), false)?;
         chart
             .draw_series(rows.iter().map(|r| {
                 let (x, y) = (r.values[0], r.values[1]);
@@ -130,10 +116,7 @@ pub fn basin_map(dir: &Path, rows: &[Row], names: [&str; 2], title: &str) -> Res
 }
 
 /// Adds a legend entry for each outcome present.
-fn legend<'a, 'b: 'a>(
-    chart: &mut ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
-    rows: &[Row],
-) -> Result<(), String> {
+fn legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, rows: &[Row]) -> Result<(), String> {
     for o in Outcome::ALL {
         let n = rows.iter().filter(|r| r.result.outcome == o).count();
         if n == 0 {
@@ -146,6 +129,13 @@ fn legend<'a, 'b: 'a>(
             .label(format!("{} ({n})", o.name()))
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], c.filled()));
     }
+    draw_labels(chart)
+}
+
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The series' labels, upper right.
+fn draw_labels<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>) -> Result<(), String> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
@@ -153,6 +143,29 @@ fn legend<'a, 'b: 'a>(
         .position(SeriesLabelPosition::UpperRight)
         .draw()
         .map_err(e)
+}
+
+/// A chart over `x` and `y` with its title and axis names (a mesh unless `mesh` is false).
+fn frame<'a, 'b>(
+    root: &'a Area<'b>,
+    title: &str,
+    (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
+    (x_desc, y_desc): (&str, &str),
+    mesh: bool,
+) -> Result<Chart<'a, 'b>, String> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x, y)
+        .map_err(e)?;
+    let mut m = chart.configure_mesh();
+    if !mesh {
+        m.disable_mesh();
+    }
+    m.x_desc(x_desc).y_desc(y_desc).label_style(("sans-serif", 15)).draw().map_err(e)?;
+    Ok(chart)
 }
 
 /// The share of each outcome against quantity `j`: per grid value, or over [`RANDOM_BINS`] bins.
@@ -181,20 +194,8 @@ pub fn fractions(dir: &Path, rows: &[Row], j: usize, name: &str, sampling: Sampl
     let pad = if hi > lo { 0.02 * (hi - lo) } else { 0.5 };
     let file = format!("fractions_{}", file_name(name));
     write(dir, &file, (900, 560), |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(format!("share of each outcome against {name}"), ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(lo - pad..hi + pad, 0.0..1.05)
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc(name)
-            .y_desc("share of the runs")
-            .label_style(("sans-serif", 15))
-            .draw()
-            .map_err(e)?;
+        let title = format!("share of each outcome against {name}");
+        let mut chart = frame(root, &title, (lo - pad..hi + pad, 0.0..1.05), (name, "share of the runs"), true)?;
         for (k, o) in Outcome::ALL.iter().enumerate() {
             if groups.values().all(|g| g.1[k] == 0) {
                 continue;
@@ -209,13 +210,7 @@ pub fn fractions(dir: &Path, rows: &[Row], j: usize, name: &str, sampling: Sampl
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
             chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, c.filled()))).map_err(e)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(e)
+        draw_labels(&mut chart)
     })
 }
 
@@ -229,20 +224,8 @@ pub fn histogram(dir: &Path, rows: &[Row], title: &str) -> Result<Vec<PathBuf>, 
     }
     let top = counts.iter().map(|c| c.iter().sum::<usize>()).max().unwrap_or(1).max(1);
     write(dir, "histogram", (900, 560), |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(-0.5..max as f64 + 0.5, 0.0..top as f64 * 1.1)
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("steps walked")
-            .y_desc("runs")
-            .label_style(("sans-serif", 15))
-            .draw()
-            .map_err(e)?;
+        let range = (-0.5..max as f64 + 0.5, 0.0..top as f64 * 1.1);
+        let mut chart = frame(root, title, range, ("steps walked", "runs"), true)?;
         let mut bars = Vec::new();
         for (s, c) in counts.iter().enumerate() {
             let mut base = 0.0;

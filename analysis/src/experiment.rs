@@ -175,13 +175,15 @@ impl Setup {
         self.x_star
     }
 
-    fn law(&self, hybrid: bool) -> Box<dyn ZohLaw> {
+    /// The law; PD alone measures eq. 27's distance only if `distance`.
+    fn law(&self, hybrid: bool, distance: bool) -> Box<dyn ZohLaw> {
         if hybrid {
             let law =
                 HybridController::new(self.controller.clone(), self.hybrid, self.gains.clone(), self.cycle.clone());
             Box::new(Hybrid { law, state: SupervisorState::default() })
         } else {
-            Box::new(PdOnly { law: WalkingController::new(self.controller.clone()), cycle: self.cycle.clone() })
+            let cycle = distance.then(|| self.cycle.clone());
+            Box::new(PdOnly { law: WalkingController::new(self.controller.clone()), cycle })
         }
     }
 
@@ -193,12 +195,14 @@ impl Setup {
         d: &dyn Fn(f64) -> [f64; 6],
         record: bool,
     ) -> Result<(Outcome, LoopRun), String> {
-        let run = self.walk(hybrid, x0, d, f64::INFINITY, record)?;
+        let mut law = self.law(hybrid, true);
+        let run = self.walk_with(law.as_mut(), x0, d, f64::INFINITY, record)?;
         Ok((Outcome::of(&run, &self.fixed_point(), self.n_steps), run))
     }
 
     /// The loop of one run from `x0` with disturbance `d`: [`Setup::n_steps`] steps, up to
-    /// `t_stop`, or a failure.
+    /// `t_stop`, or a failure. PD alone does not measure eq. 27's distance here (the run's
+    /// `left_basin_at` is `None`, its samples' `distance` NaN).
     pub fn walk(
         &self,
         hybrid: bool,
@@ -207,8 +211,19 @@ impl Setup {
         t_stop: f64,
         record: bool,
     ) -> Result<LoopRun, String> {
-        let mut law = self.law(hybrid);
-        run_zoh(&self.plant, law.as_mut(), x0, self.n_steps, t_stop, self.dt, self.tol, d, record, self.hybrid.c)
+        let mut law = self.law(hybrid, false);
+        self.walk_with(law.as_mut(), x0, d, t_stop, record)
+    }
+
+    fn walk_with(
+        &self,
+        law: &mut dyn ZohLaw,
+        x0: &[f64; 12],
+        d: &dyn Fn(f64) -> [f64; 6],
+        t_stop: f64,
+        record: bool,
+    ) -> Result<LoopRun, String> {
+        run_zoh(&self.plant, law, x0, self.n_steps, t_stop, self.dt, self.tol, d, record, self.hybrid.c)
     }
 }
 

@@ -35,15 +35,18 @@ pub trait ZohLaw {
     fn control(&mut self, t: f64, q: &[f64; 6], qd: &[f64; 6], phase: i32, step: i32) -> Control;
 }
 
-/// PD + gravity compensation alone, with eq. 27's distance measured (not used) for the record.
+/// PD + gravity compensation alone, with eq. 27's distance to `cycle` measured (not used) for the
+/// record; without a cycle the distance is NaN (and costs nothing: a search over the samples at
+/// every communication point is most of a sweep's run).
 pub struct PdOnly {
     pub law: WalkingController,
-    pub cycle: Arc<LimitCycleSamples>,
+    pub cycle: Option<Arc<LimitCycleSamples>>,
 }
 
 impl ZohLaw for PdOnly {
     fn control(&mut self, _t: f64, q: &[f64; 6], qd: &[f64; 6], phase: i32, _step: i32) -> Control {
-        Control { tau: self.law.torques(q, qd, phase), mode: modes::PD_GRAVITY, distance: self.cycle.nearest(q).1 }
+        let distance = self.cycle.as_ref().map_or(f64::NAN, |c| c.nearest(q).1);
+        Control { tau: self.law.torques(q, qd, phase), mode: modes::PD_GRAVITY, distance }
     }
 }
 

@@ -119,3 +119,37 @@ fn the_hybrid_controller_enlarges_the_basin() {
     let (h, p) = (b.fraction_hybrid, b.fraction_pd_only);
     assert!(h >= p + 0.1, "hybrid {h}, PD alone {p}");
 }
+
+/// The designed gait `upright` (docs/results.md, section 6): its cycle found in process, `e_n`
+/// against the 1 ms hold's fixed point.
+fn upright() -> Setup {
+    let g = controller::gaits::builtin("upright").unwrap();
+    Setup::for_gait(analysis::experiment::BUILTIN_GAINS, &g, None, analysis::walking::DEFAULT_STEP).unwrap()
+}
+
+#[test]
+fn on_the_upright_gait_the_paper_disturbance_is_recovered_from_in_one_step_by_both() {
+    let mut s = upright();
+    s.n_steps = 4;
+    // Undisturbed, the hold loop starts on its own fixed point.
+    let (o, _) = disturbance(&s, &Eq28 { scale: 0.0, ..Eq28::default() }).unwrap();
+    assert!(o.hybrid.step_errors.iter().all(|e| *e < 5e-3), "{:?}", o.hybrid.step_errors);
+    let (o, _) = disturbance(&s, &Eq28::default()).unwrap();
+    for side in [&o.hybrid, &o.pd_only] {
+        assert!(side.converged && side.steps_to_converge == Some(1), "{side:?}");
+    }
+    // It never leaves the basin of C = 0.15: the supervisor does not switch, the runs are one.
+    assert_eq!(o.hybrid.hinf_phases, 0);
+    assert_eq!(o.hybrid.step_errors, o.pd_only.step_errors);
+}
+
+#[test]
+fn on_the_upright_gait_pd_from_rest_slips() {
+    let mut s = upright();
+    s.n_steps = 2;
+    let (o, _) = zero_velocity(&s).unwrap();
+    for side in [&o.hybrid, &o.pd_only] {
+        assert!(!side.converged && side.fallen && side.steps == 0, "{side:?}");
+        assert!(side.failure.as_deref().is_some_and(|f| f.starts_with("slip")), "{side:?}");
+    }
+}

@@ -24,7 +24,7 @@ pub struct ExperimentArgs {
     /// The experiment.
     #[arg(value_enum)]
     pub which: Which,
-    /// Print the result as one JSON object `{"hybrid": {...}, "pd_only": {...}}` on stdout.
+    /// Print the result as one JSON object `{"hybrid": {...}, "pd_only": {...}, "gait": NAME}` on stdout.
     #[arg(long)]
     pub json: bool,
     /// Write the plots of both runs into DIR/hybrid and DIR/pd_only.
@@ -139,6 +139,8 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
             (v, None)
         }
     };
+    let mut value = value;
+    value["gait"] = serde_json::Value::from(gait.name.as_str());
     let written = match (&a.plot, &runs) {
         (Some(dir), Some(r)) => plots(dir, r, &s)?,
         (Some(_), None) => return Err("--plot is not available for the basin study".into()),

@@ -48,8 +48,6 @@ pub const ON_CYCLE_TOL: f64 = 1e-2;
 pub const BUILTIN_GAINS: &str = include_str!("../../controller/resources/hinf_gains.json");
 /// The limit-cycle samples the controller FMU carries (`controller/resources/`), built in.
 pub const BUILTIN_CYCLE: &str = include_str!("../../controller/resources/limit_cycle.json");
-/// The gait whose cycle [`BUILTIN_CYCLE`] samples.
-pub const BUILTIN_CYCLE_GAIT: &str = "lean-back";
 
 /// The disturbance torques of eq. 28 (N m) on joints 2-6: `a_i exp(-(t - t_f)^2 / (2 sigma^2))
 /// sin(w_i t)`, amplitudes `0.24, 0.18, 0.12, 0.012, 0.012`, `w = 7.2 pi, 5.4 pi, 3.6 pi, 3.6 pi,
@@ -116,12 +114,18 @@ impl Setup {
     }
 
     /// The named gait's plant and controller parameters with these gains, at communication step
-    /// `dt`; its cycle samples from `cycle` (JSON text) or, if `None`, found in process from the
+    /// `dt`; its cycle samples from `cycle` (JSON text: [`BUILTIN_CYCLE`] if it was made with the
+    /// gait's controller parameters, `lean-back`'s) or, if `None`, found in process from the
     /// gait's fixed point (the Newton search on the section, sampled at 5 ms as `biped
     /// limit-cycle --samples`). The fixed point `e_n` is measured against is then that of the
     /// zero-order-hold loop at `dt` that the runs walk (the continuous cycle's differs from it by
     /// up to 1e-2 for a gait designed on the FMUs' hold), else the file's.
-    pub fn for_gait(gains: &str, gait: &controller::gaits::Gait, cycle: Option<&str>, dt: f64) -> Result<Setup, String> {
+    pub fn for_gait(
+        gains: &str,
+        gait: &controller::gaits::Gait,
+        cycle: Option<&str>,
+        dt: f64,
+    ) -> Result<Setup, String> {
         let plant = gait.plant_params().map_err(|e| e.0)?;
         let ctrl = gait.controller_params().map_err(|e| e.0)?;
         let mut s = match cycle {

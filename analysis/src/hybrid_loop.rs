@@ -254,6 +254,7 @@ pub fn cycle_samples(
         step_length: record.step_length,
         knee_strike,
         samples,
+        controller: controller::cycle::made_with(ctrl),
     };
     c.validate().map_err(|e| e.to_string())?;
     Ok(c)

@@ -7,6 +7,7 @@ use analysis::experiment::{
 };
 use analysis::gait::MAP_TOL;
 use analysis::hybrid_loop::cycle_samples;
+use controller::cycle::LimitCycleSamples;
 use controller::hybrid::ReferenceKind;
 use controller::ControllerParams;
 use plant::Params;
@@ -23,6 +24,20 @@ fn committed_cycle_samples_are_those_of_the_gait() {
     for (a, b) in c.samples.iter().zip(&fresh.samples).chain(std::iter::once((&c.knee_strike, &fresh.knee_strike))) {
         for k in 0..6 {
             assert!((a.q[k] - b.q[k]).abs() < 1e-8 && (a.qd[k] - b.qd[k]).abs() < 1e-7, "sample at {}: regenerate with `biped limit-cycle --slope 3 --samples controller/resources/limit_cycle.json`", a.t);
+        }
+    }
+}
+
+#[test]
+fn committed_upright_cycle_samples_are_those_of_the_gait() {
+    let g = controller::gaits::builtin("upright").unwrap();
+    let c = LimitCycleSamples::from_json(include_str!("../../controller/resources/cycles/upright.json")).unwrap();
+    c.check_made_with(&g.controller_params().unwrap()).unwrap();
+    let fresh = analysis::gait::cycle_samples_at(&g, g.slope, &g.fixed_point, 0.005).unwrap();
+    assert_eq!(c.samples.len(), fresh.samples.len());
+    for (a, b) in c.samples.iter().zip(&fresh.samples).chain(std::iter::once((&c.knee_strike, &fresh.knee_strike))) {
+        for k in 0..6 {
+            assert!((a.q[k] - b.q[k]).abs() < 1e-8 && (a.qd[k] - b.qd[k]).abs() < 1e-7, "sample at {}: regenerate with `biped limit-cycle --slope 3 --gait upright --samples controller/resources/cycles/upright.json`", a.t);
         }
     }
 }

@@ -8,6 +8,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::params::ControllerParams;
+
 /// File name of the samples in the controller FMU's `resources/`.
 pub const CYCLE_FILE: &str = "limit_cycle.json";
 /// Format version of [`LimitCycleSamples`].
@@ -47,6 +49,30 @@ pub struct LimitCycleSamples {
     pub knee_strike: CycleSample,
     /// Samples in time order over `[0, period)`.
     pub samples: Vec<CycleSample>,
+    /// The controller parameters the cycle was made with, by FMU variable name
+    /// ([`made_with`]): the hybrid law refuses the samples for other values, for which they are
+    /// not the cycle. Empty in files written before it existed (then nothing is checked).
+    #[serde(default)]
+    pub controller: Vec<(String, f64)>,
+}
+
+/// The controller parameters a cycle depends on, by controller FMU variable name: every
+/// parameter a gait may carry ([`crate::gaits::controller_names`]), the slopes `phi`, `phi0`, the
+/// gravity compensation switch (1 on, 0 off) and the model copy (`m[i]`, `l[i]`, `c[i]`, `I[i]`,
+/// `g0`, the ankle spring `K0`, `KM`).
+pub fn made_with(c: &ControllerParams) -> Vec<(String, f64)> {
+    let mut v: Vec<(String, f64)> = crate::gaits::controller_names()
+        .into_iter()
+        .map(|n| (n.to_string(), crate::gaits::get_controller(c, n).expect("a name of controller_names")))
+        .collect();
+    let m = &c.model;
+    let flag = if c.gravity_compensation { 1.0 } else { 0.0 };
+    v.extend([("phi", c.phi), ("phi0", c.phi0), ("gravity_compensation", flag)].map(|(n, x)| (n.to_string(), x)));
+    for (name, values) in [("m", m.m), ("l", m.l), ("c", m.c), ("I", m.inertia)] {
+        v.extend(values.iter().enumerate().map(|(i, x)| (format!("{name}[{}]", i + 1), *x)));
+    }
+    v.extend([("g0", m.g0), ("K0", m.k0), ("KM", m.km)].map(|(n, x)| (n.to_string(), x)));
+    v
 }
 
 /// The phase variable of the phase-indexed H-infinity reference
@@ -100,6 +126,23 @@ impl LimitCycleSamples {
             }
             if i > 0 && s.t <= self.samples[i - 1].t {
                 return err(format!("sample {i}: times do not increase"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether these are the samples of `c`'s cycle: `Err` names the first parameter of
+    /// [`LimitCycleSamples::controller`] whose value differs (beyond 1e-12 relative) from `c`'s.
+    pub fn check_made_with(&self, c: &ControllerParams) -> Result<(), CycleError> {
+        let now = made_with(c);
+        for (name, v) in &self.controller {
+            let Some((_, x)) = now.iter().find(|(n, _)| n == name) else {
+                return Err(CycleError(format!(
+                    "the samples were made with a parameter {name:?} this controller does not have"
+                )));
+            };
+            if (x - v).abs() > 1e-12 * (1.0 + v.abs()) {
+                return Err(CycleError(format!("the samples were made with {name} = {v}, the controller has {x}")));
             }
         }
         Ok(())
@@ -235,7 +278,23 @@ pub(crate) mod tests {
             step_length: 0.4,
             knee_strike: sample(0.9),
             samples: (0..100).map(|k| sample(k as f64 * 0.01)).collect(),
+            controller: Vec::new(),
         }
+    }
+
+    #[test]
+    fn samples_name_the_parameter_they_were_not_made_with() {
+        let c = ControllerParams::default();
+        let mut s = synthetic();
+        assert!(s.check_made_with(&c).is_ok(), "an old file without parameters is not checked");
+        s.controller = made_with(&c);
+        assert!(s.check_made_with(&c).is_ok());
+        let mut other = c.clone();
+        crate::gaits::set_controller(&mut other, "Kp_hip", 100.0).unwrap();
+        let e = s.check_made_with(&other).unwrap_err().0;
+        assert!(e.contains("Kp_hip = 0") && e.contains("has 100"), "{e}");
+        let slope = ControllerParams { phi: 0.0, ..c };
+        assert!(s.check_made_with(&slope).unwrap_err().0.contains("phi ="));
     }
 
     #[test]

@@ -5,6 +5,7 @@ use analysis::experiment::{self, basin_directions, recording, Comparison, Eq28, 
 use analysis::hybrid_loop::LoopRun;
 use analysis::plot::write_plots;
 use clap::{Args, ValueEnum};
+use controller::cycle::LimitCycleSamples;
 use controller::hybrid::ReferenceKind;
 use std::path::{Path, PathBuf};
 
@@ -34,7 +35,8 @@ pub struct ExperimentArgs {
     #[arg(long, value_name = "FILE")]
     pub gains: Option<PathBuf>,
     /// Limit-cycle samples (JSON from `biped limit-cycle --samples`); default: the built-in
-    /// resource for its gait (`lean-back`), else the gait's cycle found in process.
+    /// resource `limit_cycle.json` if made with the gait's controller parameters, else the gait's
+    /// cycle found in process.
     #[arg(long, value_name = "FILE")]
     pub cycle: Option<PathBuf>,
     /// The gait (`biped gait-design --list`): its plant and controller parameters, and its cycle.
@@ -91,8 +93,11 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
     let gait = controller::gaits::builtin(&a.gait).map_err(|e| format!("--gait: {e}"))?;
     let cycle = match &a.cycle {
         Some(_) => Some(read(&a.cycle, "")?),
-        None if gait.name == experiment::BUILTIN_CYCLE_GAIT => Some(experiment::BUILTIN_CYCLE.to_string()),
-        None => None,
+        None => {
+            let ctrl = gait.controller_params().map_err(|e| e.0)?;
+            let builtin = LimitCycleSamples::from_json(experiment::BUILTIN_CYCLE).map_err(|e| e.0)?;
+            builtin.check_made_with(&ctrl).is_ok().then(|| experiment::BUILTIN_CYCLE.to_string())
+        }
     };
     if !(a.step.is_finite() && a.step > 0.0) {
         return Err(format!("--step must be > 0, not {}", a.step));

@@ -56,7 +56,29 @@ pub const LAW_HOLD: i32 = 3;
 #[derive(Debug)]
 pub struct Resources {
     pub gains: Arc<HinfSchedule>,
-    pub cycle: Arc<LimitCycleSamples>,
+    /// The limit cycles, each with its file (relative to `resources/`): [`CYCLE_FILE`], then
+    /// `cycles/*.json` in name order. The hybrid law takes the first made with its parameters.
+    pub cycles: Vec<(String, Arc<LimitCycleSamples>)>,
+}
+
+/// The folder of `resources/` with the named gaits' limit cycles besides [`CYCLE_FILE`].
+pub const CYCLES_DIR: &str = "cycles";
+
+impl Resources {
+    /// The first cycle made with the parameters `c` (`Err`: why each one is not).
+    pub fn cycle_for(&self, c: &ControllerParams) -> Result<(&str, Arc<LimitCycleSamples>), String> {
+        let mut why = Vec::new();
+        for (file, cycle) in &self.cycles {
+            match cycle.check_made_with(c) {
+                Ok(()) => return Ok((file, cycle.clone())),
+                Err(e) => why.push(format!("{file}: {}", e.0)),
+            }
+        }
+        Err(format!(
+            "no limit cycle in the resources was made with these controller parameters ({}); make one with `biped limit-cycle --samples` and add it to resources/{CYCLES_DIR}/",
+            why.join("; ")
+        ))
+    }
 }
 
 fn load_resources(dir: &Path) -> Result<Arc<Resources>, String> {
@@ -68,9 +90,25 @@ fn load_resources(dir: &Path) -> Result<Arc<Resources>, String> {
     let read = |f: &str| std::fs::read_to_string(dir.join(f)).map_err(|e| format!("{}: {e}", dir.join(f).display()));
     let gains =
         HinfSchedule::from_json(&read(GAINS_FILE)?).map_err(|e| format!("{}: {e}", dir.join(GAINS_FILE).display()))?;
-    let cycle = LimitCycleSamples::from_json(&read(CYCLE_FILE)?)
-        .map_err(|e| format!("{}: {e}", dir.join(CYCLE_FILE).display()))?;
-    let r = Arc::new(Resources { gains: Arc::new(gains), cycle: Arc::new(cycle) });
+    let mut files = vec![CYCLE_FILE.to_string()];
+    if let Ok(entries) = std::fs::read_dir(dir.join(CYCLES_DIR)) {
+        let mut more: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .filter_map(|e| e.file_name().into_string().ok())
+            .filter(|n| n.ends_with(".json"))
+            .map(|n| format!("{CYCLES_DIR}/{n}"))
+            .collect();
+        more.sort();
+        files.extend(more);
+    }
+    let cycles = files
+        .into_iter()
+        .map(|f| {
+            let c = LimitCycleSamples::from_json(&read(&f)?).map_err(|e| format!("{}: {e}", dir.join(&f).display()))?;
+            Ok((f, Arc::new(c)))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let r = Arc::new(Resources { gains: Arc::new(gains), cycles });
     cache.lock().map_err(|_| "resource cache poisoned".to_string())?.insert(dir.to_path_buf(), r.clone());
     Ok(r)
 }
@@ -237,15 +275,14 @@ impl ControllerFmu {
                 .resources
                 .as_ref()
                 .map_err(|e| ModelError::error(format!("law = 2 (hybrid) needs the FMU's resources: {e}")))?;
-            if self.settings.reference == ReferenceKind::Phase && !r.cycle.phase_monotone() {
-                return Err(ModelError::error(format!("reference = 3 (phase-indexed) needs a limit cycle whose stance-leg angle q1+q2 is monotone before the knee strike; {CYCLE_FILE}'s is not")));
+            let (file, cycle) = r
+                .cycle_for(&self.controller.params)
+                .map_err(|e| ModelError::error(format!("law = 2 (hybrid): {e}")))?;
+            if self.settings.reference == ReferenceKind::Phase && !cycle.phase_monotone() {
+                return Err(ModelError::error(format!("reference = 3 (phase-indexed) needs a limit cycle whose stance-leg angle q1+q2 is monotone before the knee strike; {file}'s is not")));
             }
-            self.hybrid = Some(HybridController::new(
-                self.controller.params.clone(),
-                self.settings,
-                r.gains.clone(),
-                r.cycle.clone(),
-            ));
+            self.hybrid =
+                Some(HybridController::new(self.controller.params.clone(), self.settings, r.gains.clone(), cycle));
         }
         Ok(())
     }

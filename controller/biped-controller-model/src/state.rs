@@ -263,11 +263,33 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
+    /// A `resources/` folder for [`changed`]'s parameters: the project's gains and its cycle
+    /// relabelled as made with those parameters (the serialisation does not care what cycle it is).
+    fn changed_resources() -> PathBuf {
+        static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+        DIR.get_or_init(|| {
+            let ours = Path::new(env!("CARGO_MANIFEST_DIR")).join("../resources");
+            let dir = std::env::temp_dir().join(format!("biped-controller-state-test-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::copy(ours.join(GAINS_FILE), dir.join(GAINS_FILE)).unwrap();
+            let text = std::fs::read_to_string(ours.join(CYCLE_FILE)).unwrap();
+            let mut cycle = LimitCycleSamples::from_json(&text).unwrap();
+            let pd = ControllerRecord { law: LAW_PD, hinf: None, resource_dir: String::new(), ..changed_on(&dir) };
+            cycle.controller = controller::cycle::made_with(&pd.into_model().unwrap().controller.params);
+            std::fs::write(dir.join(CYCLE_FILE), serde_json::to_string(&cycle).unwrap()).unwrap();
+            dir
+        })
+        .clone()
+    }
+
     /// A state in which every serialised field but `hold` differs from the default's: law 2 in an
-    /// H-infinity phase, on the project's resources.
+    /// H-infinity phase, on [`changed_resources`].
     fn changed() -> ControllerRecord {
+        changed_on(&changed_resources())
+    }
+
+    fn changed_on(resources: &Path) -> ControllerRecord {
         let p = ControllerParams::default();
-        let resources = Path::new(env!("CARGO_MANIFEST_DIR")).join("../resources");
         let x = plant::params::WALKING_GAIT_X0;
         let (q, qd): ([f64; 6], [f64; 6]) =
             (std::array::from_fn(|i| x[i] + 0.01), std::array::from_fn(|i| x[6 + i] - 0.01));

@@ -489,3 +489,29 @@ fn double_support_phases_are_accepted_and_read_as_single_support() {
     b.set_integer(vr("phase"), 3);
     assert_eq!(taus(&a, "tau"), taus(&b, "tau"), "4 is read as 3");
 }
+
+#[test]
+fn hybrid_law_takes_the_cycle_made_with_its_parameters_and_refuses_others() {
+    let r = super::load_resources(&resources()).unwrap();
+    let files: Vec<&str> = r.cycles.iter().map(|(f, _)| f.as_str()).collect();
+    assert_eq!(files, ["limit_cycle.json", "cycles/upright.json"]);
+    // The FMU's defaults are lean-back's controller: limit_cycle.json.
+    assert_eq!(r.cycle_for(&ControllerParams::default()).unwrap().0, "limit_cycle.json");
+    // The upright gait's values select its cycle.
+    let upright = controller::gaits::builtin("upright").unwrap();
+    let mut m = ControllerFmu::instantiate(Some(&resources())).unwrap();
+    m.set_integer(vr("law"), LAW_HYBRID);
+    for (n, v) in upright.controller_start() {
+        m.set_real(vr(&n), v);
+    }
+    m.setup_experiment(None, 0.0, None).unwrap();
+    m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
+    assert_eq!(r.cycle_for(&upright.controller_params().unwrap()).unwrap().0, "cycles/upright.json");
+    // Values of no cycle: refused at initialisation, naming the parameter that differs in each.
+    let mut m = ControllerFmu::instantiate(Some(&resources())).unwrap();
+    m.set_integer(vr("law"), LAW_HYBRID);
+    m.set_real(vr("theta4d"), 1.6);
+    let e = m.exit_initialization(&mut Quiet(Vec::new())).unwrap_err().message;
+    assert!(e.contains("limit_cycle.json: the samples were made with theta4d = 1.75"), "{e}");
+    assert!(e.contains("cycles/upright.json"), "{e}");
+}

@@ -258,7 +258,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         Variable::integer_parameter(
             "law",
             LAW_PD,
-            "Control law: 1 PD + gravity compensation (eq 15-18); 2 hybrid (eq 27 supervisor, nonlinear H-infinity tracking before the knee strike; needs the resources hinf_gains.json and limit_cycle.json); 3 hold (standing: PD with Kp_hold, Kd_hold on every actuated joint toward the pose latched at the first fmi2DoStep, plus that pose's static torques, tau_ff; ignores phase and step)",
+            "Control law: 1 PD + gravity compensation (eq 15-18); 2 hybrid (eq 27 supervisor, nonlinear H-infinity tracking before the knee strike; needs the resources hinf_gains.json and a limit cycle made with the controller's parameters: limit_cycle.json, the default gait's, or cycles/NAME.json, a named gait's); 3 hold (standing: PD with Kp_hold, Kd_hold on every actuated joint toward the pose latched at the first fmi2DoStep, plus that pose's static torques, tau_ff; ignores phase and step)",
         ),
     );
     t.push(

@@ -9,8 +9,12 @@
 //! potential is `V = sum_j b_j g0 sin(th_j - phi) + V_s`, `b_j = sum_k m_k a_kj`,
 //! `V_s = -K0 q2 + KM q2^2 / 2`.
 
-use crate::kinematics::{abs_angles, com_coeffs, st_mul, st_x_s, st_x_s_lower, Trig, ANCESTORS};
+use crate::kinematics::{abs_angles, com_coeffs, st_mul, st_x_s, st_x_s_lower, Trig};
 use crate::params::Params;
+
+mod tree;
+use tree::Ltl6;
+pub use tree::{mask_held, tree_solve6};
 
 /// Runs `body` for each segment pair `(i, j)`, `i < j`, with a coupling `d_ij`, the indices
 /// constants (unrolled): all pairs but the torso with the swing leg (no segment's COM depends on
@@ -133,11 +137,19 @@ impl StateTerms {
     /// `L^-T b` of `C` right-hand sides at once, `b[i][c]` (coordinate `i`, column `c`), the first
     /// half of `M_FF^-1 b_F` (the factorisation is `M_FF = L^T L`, so `M_FF^-1 = L^-1 L^-T`), for
     /// the held coordinates `FOOT` (`q1`) and `KNEE` (`q5`), which must be `cons`'s: the held rows
-    /// must be zero in `b` and are left so (the factorisation must be valid, `factor_ok`).
+    /// must be zero in `b` and are left so (the factorisation must be valid, `factor_ok`). The
+    /// columns of the bit mask `zero2` (`zero5`) must be zero in the leaf row 2 (5): they are left
+    /// out there (and stay zero, a leaf's row having no descendants); the masks are meant to be
+    /// constants (the function is inlined).
     #[inline(always)]
-    pub(crate) fn half_solve_cols<const C: usize, const FOOT: bool, const KNEE: bool>(&self, b: &mut [[f64; C]; 6]) {
+    pub(crate) fn half_solve_cols<const C: usize, const FOOT: bool, const KNEE: bool>(
+        &self,
+        b: &mut [[f64; C]; 6],
+        zero2: u8,
+        zero5: u8,
+    ) {
         debug_assert_eq!((FOOT, KNEE), (self.cons.foot, self.cons.knee));
-        self.factor.up_all::<C, FOOT, KNEE>(b)
+        self.factor.up_all::<C, FOOT, KNEE>(b, zero2, zero5)
     }
 
     /// The second half, `L^-1 y` of one column (zero on the held coordinates, left so).
@@ -443,198 +455,6 @@ pub fn dot6(a: &[f64; 6], b: &[f64; 6]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
 }
 
-/// Replaces the held rows and columns of the lower triangle `a` by the identity (the tree
-/// sparsity is kept).
-#[inline(always)]
-pub fn mask_held(a: &mut [[f64; 6]; 6], held: impl Fn(usize) -> bool) {
-    for i in 0..6 {
-        if held(i) {
-            for j in 0..6 {
-                a[i][j] = 0.0;
-                a[j][i] = 0.0;
-            }
-            a[i][i] = 1.0;
-        }
-    }
-}
-
-/// Featherstone's `L^T L` factorisation of a symmetric positive definite 6x6 `A` with the
-/// sparsity of the kinematic tree (`A_ij = 0` unless one of `i`, `j` is an ancestor of the other,
-/// as for the mass matrix): `L` is lower triangular with `L_ij != 0` only for `j = i` or `j` an
-/// ancestor of `i`. Eliminating from the leaves, there is no fill-in.
-#[derive(Clone, Copy, Debug, Default)]
-struct Ltl6 {
-    /// `A`'s lower triangle before [`Ltl6::factor`], `L` after.
-    l: [[f64; 6]; 6],
-    /// The reciprocals of `L`'s diagonal.
-    inv: [f64; 6],
-}
-
-impl Ltl6 {
-    /// Factorises `A` in place; `false` (and `self` partly overwritten) if it is not positive
-    /// definite. With `FOOT` (`KNEE`) set, row and column 0 (4) must be the identity's: they are
-    /// left out (their updates subtract exact zeros, for finite values the same bits).
-    #[inline(always)]
-    fn factor<const FOOT: bool, const KNEE: bool>(&mut self) -> bool {
-        self.eliminate::<5, FOOT, KNEE>()
-            && self.eliminate::<4, FOOT, KNEE>()
-            && self.eliminate::<3, FOOT, KNEE>()
-            && self.eliminate::<2, FOOT, KNEE>()
-            && self.eliminate::<1, FOOT, KNEE>()
-            && self.eliminate::<0, FOOT, KNEE>()
-    }
-
-    /// Eliminates segment `K` (its descendants done): `L_KK`, the row `L_Ki` over its ancestors
-    /// `i`, and the update of the ancestors' block (one function per segment: constant indices).
-    #[inline(always)]
-    fn eliminate<const K: usize, const FOOT: bool, const KNEE: bool>(&mut self) -> bool {
-        let held = Self::held::<FOOT, KNEE>;
-        if held(K) {
-            // `L_KK = 1`, the row zero
-            self.inv[K] = 1.0;
-            return true;
-        }
-        let l = &mut self.l;
-        let s = l[K][K];
-        if !(s > 0.0) {
-            return false;
-        }
-        let lkk = s.sqrt();
-        let inv = 1.0 / lkk;
-        l[K][K] = lkk;
-        self.inv[K] = inv;
-        let anc = const { ANCESTORS[K] };
-        for &i in anc {
-            if !held(i) {
-                l[K][i] *= inv;
-            }
-        }
-        for (n, &i) in anc.iter().enumerate() {
-            if held(i) {
-                continue;
-            }
-            l[i][i] -= l[K][i] * l[K][i];
-            for &j in &anc[n + 1..] {
-                if !held(j) {
-                    l[i][j] -= l[K][i] * l[K][j];
-                }
-            }
-        }
-        true
-    }
-
-    /// Solves `L^T L x = b`.
-    #[inline(always)]
-    fn solve(&self, b: &[f64; 6]) -> [f64; 6] {
-        let mut x = *b;
-        // L^T y = b from the leaves, then L x = y from the root
-        self.up::<5>(&mut x);
-        self.up::<4>(&mut x);
-        self.up::<3>(&mut x);
-        self.up::<2>(&mut x);
-        self.up::<1>(&mut x);
-        self.up::<0>(&mut x);
-        self.down::<0>(&mut x);
-        self.down::<1>(&mut x);
-        self.down::<2>(&mut x);
-        self.down::<3>(&mut x);
-        self.down::<4>(&mut x);
-        self.down::<5>(&mut x);
-        x
-    }
-
-    /// `L^T y = b` for `C` right-hand sides at once, `b[i][c]` (row `i`, column `c`), from the
-    /// leaves, of a matrix whose held rows and columns (`q1` if `FOOT`, `q5` if `KNEE`) are the
-    /// identity's and with `b` zero there: the operations on the held coordinates are left out (they
-    /// add or subtract exact zeros and scale by 1: for finite values the same bits as without).
-    #[inline(always)]
-    fn up_all<const C: usize, const FOOT: bool, const KNEE: bool>(&self, x: &mut [[f64; C]; 6]) {
-        self.up_cols::<5, C, FOOT, KNEE>(x);
-        self.up_cols::<4, C, FOOT, KNEE>(x);
-        self.up_cols::<3, C, FOOT, KNEE>(x);
-        self.up_cols::<2, C, FOOT, KNEE>(x);
-        self.up_cols::<1, C, FOOT, KNEE>(x);
-        self.up_cols::<0, C, FOOT, KNEE>(x);
-    }
-
-    /// `L x = y` for `C` right-hand sides (from the root), as [`Ltl6::up_all`].
-    #[inline(always)]
-    fn down_all<const C: usize, const FOOT: bool, const KNEE: bool>(&self, x: &mut [[f64; C]; 6]) {
-        self.down_cols::<0, C, FOOT, KNEE>(x);
-        self.down_cols::<1, C, FOOT, KNEE>(x);
-        self.down_cols::<2, C, FOOT, KNEE>(x);
-        self.down_cols::<3, C, FOOT, KNEE>(x);
-        self.down_cols::<4, C, FOOT, KNEE>(x);
-        self.down_cols::<5, C, FOOT, KNEE>(x);
-    }
-
-    /// Whether coordinate `i` is held (`q1` if `FOOT`, `q5` if `KNEE`).
-    #[inline(always)]
-    const fn held<const FOOT: bool, const KNEE: bool>(i: usize) -> bool {
-        (FOOT && i == 0) || (KNEE && i == 4)
-    }
-
-    /// [`Ltl6::up`] on `C` columns.
-    #[inline(always)]
-    fn up_cols<const K: usize, const C: usize, const FOOT: bool, const KNEE: bool>(&self, x: &mut [[f64; C]; 6]) {
-        if Self::held::<FOOT, KNEE>(K) {
-            return;
-        }
-        let xk: [f64; C] = std::array::from_fn(|c| x[K][c] * self.inv[K]);
-        x[K] = xk;
-        for &i in const { ANCESTORS[K] } {
-            if !Self::held::<FOOT, KNEE>(i) {
-                for c in 0..C {
-                    x[i][c] -= self.l[K][i] * xk[c];
-                }
-            }
-        }
-    }
-
-    /// [`Ltl6::down`] on `C` columns.
-    #[inline(always)]
-    fn down_cols<const K: usize, const C: usize, const FOOT: bool, const KNEE: bool>(&self, x: &mut [[f64; C]; 6]) {
-        if Self::held::<FOOT, KNEE>(K) {
-            return;
-        }
-        let mut xk = x[K];
-        for &j in const { ANCESTORS[K] } {
-            if !Self::held::<FOOT, KNEE>(j) {
-                for c in 0..C {
-                    xk[c] -= self.l[K][j] * x[j][c];
-                }
-            }
-        }
-        x[K] = xk.map(|v| v * self.inv[K]);
-    }
-
-    /// Row `K` of `L^T y = b`: `y_K`, and its share taken off the ancestors' right-hand sides.
-    #[inline(always)]
-    fn up<const K: usize>(&self, x: &mut [f64; 6]) {
-        x[K] *= self.inv[K];
-        for &i in const { ANCESTORS[K] } {
-            x[i] -= self.l[K][i] * x[K];
-        }
-    }
-
-    /// Row `K` of `L x = y` (the ancestors' `x` known).
-    #[inline(always)]
-    fn down<const K: usize>(&self, x: &mut [f64; 6]) {
-        for &j in const { ANCESTORS[K] } {
-            x[K] -= self.l[K][j] * x[j];
-        }
-        x[K] *= self.inv[K];
-    }
-}
-
-/// Solves `A x = b` for a symmetric positive definite 6x6 `A` with the sparsity of the kinematic
-/// tree (a mass matrix, possibly with held rows and columns replaced by the identity; only the
-/// lower triangle is read); `None` if `A` is not positive definite.
-pub fn tree_solve6(a: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
-    let mut f = Ltl6 { l: *a, inv: [0.0; 6] };
-    f.factor::<false, false>().then(|| f.solve(b))
-}
-
 // ---- free-function API on &Params -------------------------------------------------------------
 
 pub fn mass_matrix(p: &Params, q: &[f64; 6]) -> [[f64; 6]; 6] {
@@ -663,35 +483,4 @@ pub fn energy(p: &Params, q: &[f64; 6], qd: &[f64; 6]) -> f64 {
 /// Unconstrained forward dynamics `qdd = M^-1 (tau' + d + tau_s - C qd - g)` (`tau[0]` ignored).
 pub fn forward_dynamics(p: &Params, q: &[f64; 6], qd: &[f64; 6], tau: &[f64; 6], d: &[f64; 6]) -> [f64; 6] {
     Model::new(p).accel(q, qd, tau, d, Constraints::NONE).qdd
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn tree_solve_solves_and_rejects_indefinite_matrices() {
-        let m = Model::new(&Params::default());
-        let q = [3.0, -1.4, 0.1, -3.6, -0.3, 1.4];
-        let b = [0.3, -1.0, 2.0, 0.5, -0.7, 1.1];
-        let a = m.mass_matrix(&q);
-        for held in [[false; 6], [true, false, false, false, true, false]] {
-            let mut am = a;
-            mask_held(&mut am, |i| held[i]);
-            let bm: [f64; 6] = std::array::from_fn(|i| if held[i] { 0.0 } else { b[i] });
-            let x = tree_solve6(&am, &bm).unwrap();
-            for i in 0..6 {
-                let r = dot6(&am[i], &x) - bm[i];
-                assert!(r.abs() < 1e-13, "row {i}: residual {r}");
-                if held[i] {
-                    assert_eq!(x[i], 0.0);
-                }
-            }
-        }
-        let mut bad = a;
-        bad[5][5] = -1.0;
-        assert!(tree_solve6(&bad, &b).is_none());
-        bad[5][5] = f64::NAN;
-        assert!(tree_solve6(&bad, &b).is_none());
-    }
 }

@@ -14,9 +14,10 @@
 //! ratio below [`REFINE_BELOW`]) one step of iterative refinement on the constraint residual
 //! `c - Y^T (g + Y lambda)`. Pinned at the heel the same equations hold with every point taken from
 //! the heel ([`Model::pinned_at_heel`], its constants kept in the model). Each combination of the
-//! pin, the held coordinates and the other foot's number of rows is a function of its own, the
-//! held coordinates left out of the factorisation and the solves at compile time (they only add
-//! exact zeros); with no other foot the result is [`Model::accel`]'s bit for bit.
+//! pin, the held coordinates and the other foot's code is a function of its own, the held
+//! coordinates left out of the factorisation and the solves at compile time (they only add exact
+//! zeros), and so are the rows' structural zeros (no row has the torso, a heel's not the other
+//! foot); with no other foot the result is [`Model::accel`]'s bit for bit.
 //!
 //! The forces: the other foot's from the multipliers; the stance foot carries the rest of the
 //! robot's momentum balance (`sum_k m_k a_k - m g`, [`crate::contact::reaction_force`]), its
@@ -62,26 +63,55 @@ pub fn dynamics_into(
     out: &mut Dynamics,
 ) -> bool {
     let e = Eval { model, set, q, qd, tau, d, knee_locked };
-    // one function per pin, held coordinates and number of rows
-    macro_rules! by_rows {
-        ($heel:literal, $foot:literal, $knee:literal) => {
-            match set.other_code() {
-                0 => e.pinned::<$heel, 0, 1, $foot, $knee>(out),
-                1 | 2 => e.pinned::<$heel, 2, 3, $foot, $knee>(out),
-                _ => e.pinned::<$heel, 3, 4, $foot, $knee>(out),
-            }
-        };
-    }
-    match (set.stance_code(), knee_locked) {
-        (3, false) => by_rows!(false, true, false),
-        (3, true) => by_rows!(false, true, true),
-        (2, false) => by_rows!(false, false, false),
-        (2, true) => by_rows!(false, false, true),
-        (1, false) => by_rows!(true, false, false),
-        (1, true) => by_rows!(true, false, true),
+    // one function per pin, held coordinates and number of rows, indexed by the set and the knee
+    CASES[usize::from(set.0 & 15) * 2 + usize::from(knee_locked)](&e, out)
+}
+
+/// One case of [`dynamics_into`].
+type Case = for<'a, 'b, 'c> fn(&'a Eval<'b>, &'c mut Dynamics) -> bool;
+
+/// The set pinned and solved as [`Eval::pinned`] with the pin and held coordinates of the stance
+/// code `STANCE` (1 heel, 2 toe, 3 flat) and the knee (`KNEE`), the other foot's code `OTHER`
+/// on `N = C - 1` rows; the reference for a stance foot in the air (`STANCE = 0`).
+#[inline(never)]
+fn case<const STANCE: u8, const OTHER: u8, const N: usize, const C: usize, const KNEE: bool>(
+    e: &Eval<'_>,
+    out: &mut Dynamics,
+) -> bool {
+    match STANCE {
+        1 => e.pinned::<true, N, C, OTHER, false, KNEE>(out),
+        2 => e.pinned::<false, N, C, OTHER, false, KNEE>(out),
+        3 => e.pinned::<false, N, C, OTHER, true, KNEE>(out),
         _ => e.reference_into(out),
     }
 }
+
+/// [`case`] of each index `2 set + knee` ([`ContactSet`]'s bits: stance code `set & 3`, other
+/// code `set >> 2`).
+const CASES: [Case; 32] = {
+    macro_rules! by_other {
+        ($o:literal, $n:literal, $c:literal) => {
+            [
+                case::<0, $o, $n, $c, false>,
+                case::<0, $o, $n, $c, true>,
+                case::<1, $o, $n, $c, false>,
+                case::<1, $o, $n, $c, true>,
+                case::<2, $o, $n, $c, false>,
+                case::<2, $o, $n, $c, true>,
+                case::<3, $o, $n, $c, false>,
+                case::<3, $o, $n, $c, true>,
+            ]
+        };
+    }
+    let rows: [[Case; 8]; 4] = [by_other!(0, 0, 1), by_other!(1, 2, 3), by_other!(2, 2, 3), by_other!(3, 3, 4)];
+    let mut all: [Case; 32] = [rows[0][0]; 32];
+    let mut i = 0;
+    while i < 32 {
+        all[i] = rows[i / 8][i % 8];
+        i += 1;
+    }
+    all
+};
 
 /// One evaluation's arguments.
 #[derive(Clone, Copy)]
@@ -105,10 +135,11 @@ struct Rows<const N: usize> {
 
 impl Eval<'_> {
     /// The set pinned at the stance toe, or at the stance heel if `HEEL`, `q1` held if `FOOT` (a
-    /// flat stance foot) and `q5` if `KNEE`, the other foot on `N` rows (`C = N + 1`): the state
-    /// terms, the other foot's rows relative to the pin (see [`Rows`]) and the solve.
-    #[inline(never)]
-    fn pinned<const HEEL: bool, const N: usize, const C: usize, const FOOT: bool, const KNEE: bool>(
+    /// flat stance foot) and `q5` if `KNEE`, the other foot's code `OTHER` (the set's) on `N` rows
+    /// (`C = N + 1`): the state terms, the other foot's rows relative to the pin (see [`Rows`]) and
+    /// the solve.
+    #[inline(always)]
+    fn pinned<const HEEL: bool, const N: usize, const C: usize, const OTHER: u8, const FOOT: bool, const KNEE: bool>(
         &self,
         out: &mut Dynamics,
     ) -> bool {
@@ -123,7 +154,7 @@ impl Eval<'_> {
         match N {
             0 => {}
             2 => {
-                let (jy, jz, a) = if self.set.other_code() == 1 { heel } else { toe };
+                let (jy, jz, a) = if OTHER == 1 { heel } else { toe };
                 rows.jac[..2].copy_from_slice(&[jy, jz]);
                 rows.c[..2].copy_from_slice(&[-a[0], -a[1]]);
             }
@@ -133,7 +164,8 @@ impl Eval<'_> {
                 rows.c.copy_from_slice(&[-ha[1], -ta[0], -ta[1]]);
             }
         }
-        match self.solve::<HEEL, N, C, FOOT, KNEE>(&s, &rows, out) {
+        debug_assert_eq!(OTHER, self.set.other_code());
+        match self.solve::<HEEL, N, C, OTHER, FOOT, KNEE>(&s, &rows, out) {
             Some(finite) => finite,
             None => self.reference_into(out),
         }
@@ -143,9 +175,10 @@ impl Eval<'_> {
     /// and `q5` if `KNEE` (left out of the half solves and of the sums), then the constraint forces
     /// and the contact forces, into `out`. `None` if the Schur complement fails the reference's
     /// condition test (`lo^2 > 1e-10 hi^2` on its Cholesky diagonal), else whether every value is
-    /// finite.
+    /// finite. The rows' structural zeros are left out of the half solve and the sums: no row has
+    /// the torso (`q3`, the tree's leaf 2), a heel's not the other foot (`q6`, the leaf 5).
     #[inline(always)]
-    fn solve<const HEEL: bool, const N: usize, const C: usize, const FOOT: bool, const KNEE: bool>(
+    fn solve<const HEEL: bool, const N: usize, const C: usize, const OTHER: u8, const FOOT: bool, const KNEE: bool>(
         &self,
         s: &StateTerms,
         rows: &Rows<N>,
@@ -162,22 +195,44 @@ impl Eval<'_> {
                 (false, k) => rows.jac[k - 1][i],
             })
         });
-        s.half_solve_cols::<C, FOOT, KNEE>(&mut y);
+        // row `k` is zero on coordinate `i` (held, or not on the point's path)
+        let heel_row = |k: usize| (N == 3 && k == 0) || (N == 2 && OTHER == 1);
+        let zero = |i: usize, k: usize| held(i) || i == 2 || (i == 5 && heel_row(k));
+        debug_assert!((0..N).all(|k| (0..6).all(|i| !zero(i, k) || held(i) || rows.jac[k][i] == 0.0)));
+        let zero5 = (0..N).filter(|&k| heel_row(k)).fold(0u8, |m, k| m | 1 << (k + 1));
+        s.half_solve_cols::<C, FOOT, KNEE>(&mut y, ((1u8 << C) - 1) & !1, zero5);
         // `z = g + Y lambda`, `qdd = L^-1 z`
         let mut z: [[f64; 1]; 6] = std::array::from_fn(|i| [y[i][0]]);
         let mut lam = [0.0; N];
         if N > 0 {
-            // `Y^T v` of column `1 + k` (the held coordinates are zero in both)
+            // `Y^T v` of column `1 + k` (its rows' structural zeros left out)
             let ydot = |k: usize, v: &dyn Fn(usize) -> f64| {
-                (0..6).filter(|&i| !held(i)).map(|i| y[i][k + 1] * v(i)).sum::<f64>()
+                let mut acc = -0.0;
+                for i in 0..6 {
+                    if !zero(i, k) {
+                        acc += y[i][k + 1] * v(i);
+                    }
+                }
+                acc
             };
+            // the Schur complement's lower triangle, `(Y^T Y)_ij`
             let chol = Chol::<N>::factor(&std::array::from_fn(|i| {
-                std::array::from_fn(|j| if i >= j { ydot(j, &|r| y[r][i + 1]) } else { 0.0 })
+                std::array::from_fn(|j| {
+                    let mut acc = -0.0;
+                    for r in 0..6 {
+                        if i >= j && !zero(r, i) && !zero(r, j) {
+                            acc += y[r][j + 1] * y[r][i + 1];
+                        }
+                    }
+                    acc
+                })
             }))?;
             let add = |z: &mut [[f64; 1]; 6], l: &[f64; N]| {
-                for i in (0..6).filter(|&i| !held(i)) {
+                for i in 0..6 {
                     for k in 0..N {
-                        z[i][0] += y[i][k + 1] * l[k];
+                        if !zero(i, k) {
+                            z[i][0] += y[i][k + 1] * l[k];
+                        }
                     }
                 }
             };
@@ -206,7 +261,7 @@ impl Eval<'_> {
             (false, true) => 3,
             (false, false) => 2,
         };
-        let pt = self.points::<N>(stance, &lam, total, lambda_foot, &s.trig);
+        let (pt, foot) = self.points::<N, OTHER>(stance, &lam, total, lambda_foot, &s.trig);
         let base = if HEEL {
             // the stance toe at -l1 e(th1) from the heel at rest
             let (l, t, qd) = (self.model.params.l[0], &s.trig, self.qd);
@@ -215,13 +270,15 @@ impl Eval<'_> {
         } else {
             [0.0; 2]
         };
-        let sum = base.iter().chain(&qdd).chain(pt.iter().flatten()).fold(knee, |a, v| a + v);
+        // every value is finite if the sum of the accelerations, the feet's totals (sums of the
+        // points' forces) and the knee's is (a non-finite term makes the sum so)
+        let sum = base.iter().chain(&qdd).chain(foot.iter().flatten()).fold(knee, |a, v| a + v);
         out.xdd[..2].copy_from_slice(&base);
         out.xdd[2..].copy_from_slice(&qdd);
         out.qdd = qdd;
-        self.feet::<N>(stance, &pt, knee, &mut out.forces);
+        self.feet::<N, OTHER>(stance, &pt, foot, knee, &mut out.forces);
         out.rank_deficient = false;
-        // every value is finite if their sum is (else look at each: the sum may have overflowed)
+        // (else look at each: the sum may have overflowed)
         Some(sum.is_finite() || all_finite(out))
     }
 
@@ -236,24 +293,27 @@ impl Eval<'_> {
         for j in 0..6 {
             let b = if j == 0 { m.b0(HEEL) } else { m.b[j] };
             let w2 = thd[j] * thd[j];
-            f[0] += b * (-thdd[j] * t.s[j] - w2 * t.c[j]);
-            f[1] += b * (thdd[j] * t.c[j] - w2 * t.s[j]);
+            // the two components as one pair: `b (thdd (-s, c) - w2 (c, s))`
+            let (u, v) = ([-t.s[j], t.c[j]], [t.c[j], t.s[j]]);
+            let term: [f64; 2] = std::array::from_fn(|k| b * (thdd[j] * u[k] - w2 * v[k]));
+            f = [f[0] + term[0], f[1] + term[1]];
         }
         [f[0] - m.mtot * m.grav[0], f[1] - m.mtot * m.grav[1]]
     }
 
     /// Every point's contact force from the other foot's multipliers `lam` (see [`Rows`]),
     /// the robot's total ground force `total` and the moment on `q1` of a flat stance foot (see the
-    /// module documentation), for the stance foot's code `stance_code`.
+    /// module documentation), for the stance foot's code `stance_code`; and the feet's totals (a
+    /// foot on one point: that point's force).
     #[inline(always)]
-    fn points<const N: usize>(
+    fn points<const N: usize, const OTHER: u8>(
         &self,
         stance_code: u8,
         lam: &[f64; N],
         total: [f64; 2],
         lambda_foot: f64,
         t: &Trig,
-    ) -> [[f64; 2]; 4] {
+    ) -> ([[f64; 2]; 4], [[f64; 2]; 2]) {
         let (sh, st, oh, ot) = POINTS;
         let mut pt = [[0.0; 2]; 4];
         // a flat foot's tangential force is known as a total (on its toe's row): split by the normals
@@ -267,7 +327,7 @@ impl Eval<'_> {
             0 => {}
             2 => {
                 // the other foot on its heel (code 1) or its toe (code 2)
-                let (on_heel, l) = (self.set.other_code() == 1, [lam[0], lam[1]]);
+                let (on_heel, l) = (OTHER == 1, [lam[0], lam[1]]);
                 pt[oh] = if on_heel { l } else { [0.0; 2] };
                 pt[ot] = if on_heel { [0.0; 2] } else { l };
             }
@@ -277,29 +337,48 @@ impl Eval<'_> {
                 split(&mut pt, oh, ot, lam[1]);
             }
         }
-        let other = [pt[oh][0] + pt[ot][0], pt[oh][1] + pt[ot][1]];
+        let sum = |pt: &[[f64; 2]; 4], h: usize, to: usize| [pt[h][0] + pt[to][0], pt[h][1] + pt[to][1]];
+        let other = match N {
+            0 => [0.0; 2],
+            2 => [lam[0], lam[1]],
+            _ => sum(&pt, oh, ot),
+        };
         let stance = [total[0] - other[0], total[1] - other[1]];
-        match stance_code {
-            1 => pt[sh] = stance,
-            2 => pt[st] = stance,
+        let stance_total = match stance_code {
+            1 => {
+                pt[sh] = stance;
+                stance
+            }
+            2 => {
+                pt[st] = stance;
+                stance
+            }
             _ => {
                 let n_heel = lambda_foot / (self.model.params.l[0] * t.c[0]);
                 pt[sh][1] = n_heel;
                 pt[st][1] = stance[1] - n_heel;
                 split(&mut pt, sh, st, stance[0]);
+                sum(&pt, sh, st)
             }
-        }
-        pt
+        };
+        (pt, [stance_total, other])
     }
 
-    /// The contact forces of the points `pt`, the feet's totals and centres of pressure and the
-    /// knee multiplier, into `out`, for the stance foot's code `stance_code` and `N` rows of the other.
+    /// The contact forces of the points `pt`, the feet's totals `foot` and centres of pressure and
+    /// the knee multiplier, into `out`, for the stance foot's code `stance_code` and `N` rows of the
+    /// other.
     #[inline(always)]
-    fn feet<const N: usize>(&self, stance_code: u8, pt: &[[f64; 2]; 4], knee: f64, out: &mut ContactForces) {
+    fn feet<const N: usize, const OTHER: u8>(
+        &self,
+        stance_code: u8,
+        pt: &[[f64; 2]; 4],
+        foot: [[f64; 2]; 2],
+        knee: f64,
+        out: &mut ContactForces,
+    ) {
         let l = &self.model.params.l;
-        let (sh, st, oh, ot) = POINTS;
+        let (st, ot) = (POINTS.1, POINTS.3);
         out.point = *pt;
-        let foot = [[pt[sh][0] + pt[st][0], pt[sh][1] + pt[st][1]], [pt[oh][0] + pt[ot][0], pt[oh][1] + pt[ot][1]]];
         out.cop[0] = match stance_code {
             1 => 0.0,
             2 => l[0],
@@ -307,7 +386,7 @@ impl Eval<'_> {
         };
         out.cop[1] = match N {
             0 => 0.0,
-            2 if self.set.other_code() == 1 => 0.0,
+            2 if OTHER == 1 => 0.0,
             2 => l[5],
             _ => l[5] * pt[ot][1] / foot[1][1],
         };

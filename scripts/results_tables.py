@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Re-measures the tables of docs/results.md section 5.1 with `biped experiment`.
 
-Usage: python3 scripts/results_tables.py [path/to/biped]   (default target/release/biped)
+Usage: python3 scripts/results_tables.py [path/to/biped [GAIT]]   (default target/release/biped, lean-back:
+section 5.1 is the lean-back gait's; `upright` gives the designed gait's, section 6)
 
 Prints, as Markdown: the eq. 28 scale x C table with the phase-indexed reference (and the PD row),
 the same outcomes with the time-indexed references, and the basin fractions. Every cell is one
@@ -12,12 +13,13 @@ import subprocess
 import sys
 
 BIPED = sys.argv[1] if len(sys.argv) > 1 else "target/release/biped"
+GAIT = sys.argv[2] if len(sys.argv) > 2 else "lean-back"
 CS = [0.15, 0.05, 0.03, 0.02]
 SCALES = [1, 1.5, 2, 3, 4, 5]
 
 
 def run(which, **flags):
-    args = [BIPED, "experiment", which, "--json"]
+    args = [BIPED, "experiment", which, "--json", "--gait", GAIT]
     for k, v in flags.items():
         args += ["--" + k.replace("_", "-"), str(v)]
     out = subprocess.run(args, check=True, capture_output=True, text=True).stdout

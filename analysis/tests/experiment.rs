@@ -23,7 +23,7 @@ fn committed_cycle_samples_are_those_of_the_gait() {
     assert!((c.knee_strike.t - fresh.knee_strike.t).abs() < 1e-9);
     for (a, b) in c.samples.iter().zip(&fresh.samples).chain(std::iter::once((&c.knee_strike, &fresh.knee_strike))) {
         for k in 0..6 {
-            assert!((a.q[k] - b.q[k]).abs() < 1e-8 && (a.qd[k] - b.qd[k]).abs() < 1e-7, "sample at {}: regenerate with `biped limit-cycle --slope 3 --samples controller/resources/limit_cycle.json`", a.t);
+            assert!((a.q[k] - b.q[k]).abs() < 1e-8 && (a.qd[k] - b.qd[k]).abs() < 1e-7, "sample at {}: regenerate with `biped limit-cycle --slope 3 --gait lean-back --samples controller/resources/limit_cycle.json`", a.t);
         }
     }
 }

@@ -58,21 +58,22 @@ fn numbers(v: &Value) -> Vec<f64> {
 #[test]
 fn closed_loop_walks_ten_seconds() {
     let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    // the default gait, upright: a step every 0.79 s, 0.68 m long
     let v = simulate_json(&["--stop", "10", "--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()]);
     assert_eq!(v["fallen"], Value::Bool(false), "{v}");
     assert_eq!(v["failure"].as_i64(), Some(0), "{v}");
     let steps = v["steps"].as_i64().expect("steps is an integer");
-    assert!(steps >= 7, "only {steps} steps: {v}");
+    assert!(steps >= 11, "only {steps} steps: {v}");
     let times = numbers(&v["step_times"]);
     let lengths = numbers(&v["step_lengths"]);
     assert_eq!(times.len() as i64, steps);
     assert_eq!(lengths.len() as i64, steps);
     let diffs: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
     let period = diffs.iter().sum::<f64>() / diffs.len() as f64;
-    assert!((1.0..=1.25).contains(&period), "mean step period {period} s: {v}");
+    assert!((0.75..=0.85).contains(&period), "mean step period {period} s: {v}");
     assert!((v["period_mean"].as_f64().unwrap() - period).abs() < 1e-12);
     for l in &lengths {
-        assert!((0.38..=0.48).contains(l), "step length {l} m: {v}");
+        assert!((0.63..=0.73).contains(l), "step length {l} m: {v}");
     }
     assert!((v["t_end"].as_f64().unwrap() - 10.0).abs() < 1e-9);
     assert!(v["mean_speed"].as_f64().unwrap() > 0.2, "{v}");
@@ -201,7 +202,18 @@ fn missing_default_controller_is_a_clear_error() {
 fn limit_cycle_through_the_fmus_is_stable() {
     let (Some(p), Some(c)) = (plant(), controller()) else { return };
     let (ok, out, err) = biped(
-        &["limit-cycle", "--slope", "3", "--json", "--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()],
+        &[
+            "limit-cycle",
+            "--slope",
+            "3",
+            "--gait",
+            "lean-back",
+            "--json",
+            "--plant",
+            p.to_str().unwrap(),
+            "--controller",
+            c.to_str().unwrap(),
+        ],
         None,
     );
     assert!(ok, "{err}");
@@ -220,7 +232,7 @@ fn limit_cycle_through_the_fmus_is_stable() {
     let m = v["max_abs_eigenvalue"].as_f64().unwrap();
     assert!(m > 0.0 && m < 1.0, "not stable: {v}");
     assert_eq!(v["slope_deg"].as_f64(), Some(3.0));
-    // issue 14's fields: the default gait walks on its toe, torso back, millimetres of clearance
+    // issue 14's fields: the first gait walks on its toe, torso back, millimetres of clearance
     assert_eq!(v["gait"].as_str(), Some("lean-back"));
     assert_eq!(v["flat_foot_fraction"].as_f64(), Some(0.0), "{v}");
     let clearance = v["min_clearance"].as_f64().unwrap();
@@ -392,7 +404,8 @@ fn start_rest_sets_the_zero_velocity_pose_and_the_hold_law_runs() {
     let (Some(_), Some(_)) = (plant(), controller()) else { return };
     let d = tmp("rest");
     let x0 = analysis::experiment::ZERO_VELOCITY_X0;
-    let (_, header, rows) = simulate_from_rest(&d, &["--stop", "0.01"]);
+    // the lean-back gait's ankle spring (K0 = -35, KM = 50) sets the feedforward below
+    let (_, header, rows) = simulate_from_rest(&d, &["--stop", "0.01", "--gait", "lean-back"]);
     let col = |n: &str| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("{n} not in {header:?}"));
     let first = &rows[0];
     assert_eq!(first[col("time")], 0.0);
@@ -410,13 +423,14 @@ fn start_rest_sets_the_zero_velocity_pose_and_the_hold_law_runs() {
     let col = |n: &str| header.iter().position(|h| h == n).unwrap();
     assert_eq!(rows[0][col("q[3]")], -0.5);
     assert_eq!(rows[0][col("q[2]")], x0[1]);
-    // the default is the walking cycle
+    // the default is the default gait's cycle
     let csv = d.join("cycle.csv");
     let (p, c) = (plant().unwrap(), controller().unwrap());
     let plant_args = ["--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()];
     simulate_json(&[&plant_args[..], &["--stop", "0.01", "--out", csv.to_str().unwrap()]].concat());
     let (header, rows) = read_csv(&csv);
-    assert_eq!(rows[0][header.iter().position(|h| h == "q[2]").unwrap()], plant::WALKING_GAIT_X0[1]);
+    let upright = controller::gaits::builtin("upright").unwrap();
+    assert_eq!(rows[0][header.iter().position(|h| h == "q[2]").unwrap()], upright.fixed_point[1]);
     let (ok, _, err) = biped(&[&["simulate", "--start", "sitting"], &plant_args[..]].concat(), None);
     assert!(!ok && err.contains("rest") && err.contains("cycle"), "{err}");
     std::fs::remove_dir_all(&d).ok();

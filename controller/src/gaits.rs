@@ -41,8 +41,9 @@ const FILES: [(&str, &str); 4] = [
     ("upright-continuous", include_str!("../resources/gaits/upright-continuous.json")),
 ];
 
-/// The default gait's name.
-pub const DEFAULT_GAIT: &str = "lean-back";
+/// The default gait's name (of the command line and the analyses; the FMUs' own parameter
+/// defaults are `lean-back`'s controller).
+pub const DEFAULT_GAIT: &str = "upright";
 
 /// The names of the compiled-in gaits.
 pub fn names() -> Vec<&'static str> {

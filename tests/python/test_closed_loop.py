@@ -13,7 +13,7 @@ import pytest
 from conftest import ROOT, fmu_path
 
 STOP, H = 3.0, 1e-3
-# the walking preset that `biped simulate` sets on the plant (plant::Params::walking_preset())
+# the walking preset that `biped simulate --gait lean-back` sets on the plant (plant::Params::walking_preset())
 PRESET = {"K0": -35.0, "KM": 50.0}
 
 
@@ -21,7 +21,7 @@ PRESET = {"K0": -35.0, "KM": 50.0}
 def master_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("master") / "run.csv"
     subprocess.run(
-        ["cargo", "run", "--quiet", "--release", "-p", "biped", "--", "simulate",
+        ["cargo", "run", "--quiet", "--release", "-p", "biped", "--", "simulate", "--gait", "lean-back",
          "--plant", str(fmu_path("biped_plant")), "--controller", str(fmu_path("biped_controller")),
          "--stop", str(STOP), "--step", str(H), "--out", str(out)],
         cwd=ROOT, check=True, stdout=subprocess.DEVNULL)

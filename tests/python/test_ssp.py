@@ -172,7 +172,7 @@ def collisions(step, t_collision, section):
 def deviation_from_the_rust_master(ssp, tmp_path, h):
     res = fmpy_ssp.simulate_ssp(str(ssp["path"]), stop_time=STOP, step_size=h)
     out = tmp_path / f"rust_{h}.csv"
-    run_biped("simulate", "--plant", str(ssp["dir"] / "resources" / "biped_plant.fmu"),
+    run_biped("simulate", "--gait", "lean-back", "--plant", str(ssp["dir"] / "resources" / "biped_plant.fmu"),
               "--controller", str(ssp["dir"] / "resources" / "biped_controller.fmu"),
               "--stop", str(STOP), "--step", repr(h), "--out", str(out))
     ref = read_csv_columns(out)

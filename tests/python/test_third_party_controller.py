@@ -82,7 +82,8 @@ def test_the_c_controller_is_a_valid_fmi2_cs_fmu_and_computes_eq_15(pd_fmu, slav
 
 
 def simulate(controller, out):
-    r = run_biped("simulate", "--plant", str(fmu_path("biped_plant")), "--controller", str(controller),
+    # the PD is tuned for the lean-back gait (its plant values and fixed point)
+    r = run_biped("simulate", "--gait", "lean-back", "--plant", str(fmu_path("biped_plant")), "--controller", str(controller),
                   "--stop", str(STOP), "--json", "--out", str(out))
     return json.loads(r.stdout), read_csv_columns(out)
 

@@ -3,8 +3,8 @@
 
 use cosim::CoSimOptions;
 
-/// Default communication step (s).
-pub const DEFAULT_STEP: f64 = 1e-3;
+/// Default communication step (s): the plant's ([`plant::hybrid::DEFAULT_STEP`]).
+pub const DEFAULT_STEP: f64 = plant::hybrid::DEFAULT_STEP;
 
 /// Default slope of the controller's reference (`phi0`), degrees.
 pub const DEFAULT_PHI0_DEG: f64 = 3.0;

@@ -47,7 +47,8 @@ pub struct FmuArgs {
     /// The gait (`biped gait-design --list`): its plant and controller parameters are set before
     /// any `--set`, and its fixed point is the start of `simulate --start cycle` and of the
     /// `limit-cycle` search. The controller values go to the project's controller FMU only, not to
-    /// a third party's.
+    /// a third party's (which gets a command's own controller values, such as `limit-cycle
+    /// --slope`'s `phi`, where it has the variable, and a note on stderr where it has not).
     #[arg(long, default_value = controller::gaits::DEFAULT_GAIT)]
     pub gait: String,
     /// A plant start value NAME=VALUE (repeatable; after the walking preset K0 = -35, KM = 50
@@ -130,10 +131,23 @@ impl FmuArgs {
         let mut controller_start = Vec::new();
         if let Some(path) = &controller {
             // The gait's controller values are our controller's parameters; a third party's
-            // controller FMU gets only the user's `--set-controller` values.
-            if cosim::model_identifier(path, "controller").map_err(|e| e.to_string())? == OUR_CONTROLLER {
+            // controller FMU gets the command's values (`extra_controller`, e.g. the slope `phi`)
+            // that it has a variable for, and the user's `--set-controller` values.
+            let (id, names) = cosim::model_identifier_and_names(path, "controller").map_err(|e| e.to_string())?;
+            if id == OUR_CONTROLLER {
                 controller_start.extend(gait.controller_start());
                 controller_start.extend_from_slice(extra_controller);
+            } else {
+                for (n, v) in extra_controller {
+                    if names.contains(n) {
+                        controller_start.push((n.clone(), *v));
+                    } else {
+                        eprintln!(
+                            "note: the controller FMU {} ({id}) has no variable {n:?}: {n} = {v} is not set there",
+                            path.display()
+                        );
+                    }
+                }
             }
         }
         controller_start.extend(self.set_controller.iter().cloned());

@@ -450,3 +450,63 @@ fn stands_ten_seconds_from_rest_with_the_hold_law() {
     }
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// The third-party PD controller FMU of `tests/c/third_party_pd` (only the connections `q`, `qd` in,
+/// `tau` out, and its own gains), built into `dir` with gcc as `tests/c/run.sh` does; `None` (the
+/// caller skips) without gcc or python3.
+fn third_party_pd(dir: &Path) -> Option<PathBuf> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/c/third_party_pd");
+    let xml = std::fs::read_to_string(src.join("modelDescription.xml")).unwrap();
+    let guid = xml.split("guid=\"").nth(1).and_then(|s| s.split('"').next()).expect("guid");
+    let fmu = dir.join("fmu");
+    std::fs::create_dir_all(fmu.join("binaries/linux64")).unwrap();
+    std::fs::copy(src.join("modelDescription.xml"), fmu.join("modelDescription.xml")).unwrap();
+    let gcc = Command::new("gcc")
+        .args(["-std=c11", "-O2", "-shared", "-fPIC", &format!("-DPD_GUID=\"{guid}\"")])
+        .arg(src.join("third_party_pd.c"))
+        .args(["-o", "binaries/linux64/third_party_pd.so", "-lm"])
+        .current_dir(&fmu)
+        .status();
+    let zip = |_| {
+        Command::new("python3")
+            .args(["-m", "zipfile", "-c", "../third_party_pd.fmu", "modelDescription.xml", "binaries"])
+            .current_dir(&fmu)
+            .status()
+    };
+    match gcc.and_then(|s| if s.success() { zip(()) } else { Ok(s) }) {
+        Ok(s) if s.success() => Some(dir.join("third_party_pd.fmu")),
+        r => {
+            eprintln!("SKIPPED: cannot build the third-party PD FMU with gcc and python3 ({r:?})");
+            None
+        }
+    }
+}
+
+/// Every command that takes `--controller` runs with a controller FMU that has only the
+/// connections: the gait's controller values are not sent to it, and a command's own controller
+/// value that it has no variable for (`limit-cycle --slope`'s `phi`) is noted on stderr.
+#[test]
+fn every_command_with_a_controller_runs_a_third_party_one() {
+    let Some(p) = plant() else { return };
+    let d = tmp("third-party");
+    let Some(pd) = third_party_pd(&d) else { return };
+    let (p, pd) = (p.to_str().unwrap(), pd.to_str().unwrap());
+    let (ok, out, err) = biped(&["simulate", "--json", "--stop", "3", "--plant", p, "--controller", pd], None);
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!((v["fallen"].as_bool(), v["steps"].as_u64()), (Some(false), Some(2)), "{v}");
+    assert!(!err.contains("note:"), "simulate sets no controller value of its own: {err}");
+    let (ok, out, err) = biped(&["limit-cycle", "--slope", "3", "--json", "--plant", p, "--controller", pd], None);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("(third_party_pd) has no variable \"phi\": phi = 0.0523") && err.contains("not set there"),
+        "{err}"
+    );
+    let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"));
+    let m = v["max_abs_eigenvalue"].as_f64().unwrap();
+    assert!(m > 0.0 && m < 1.0, "the PD's cycle, as ours without compensation, is stable: {v}");
+    for (a, b) in numbers(&v["fixed_point"]).iter().zip(plant::WALKING_GAIT_X0) {
+        assert!((a - b).abs() < 0.02, "{v}");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}

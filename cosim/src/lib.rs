@@ -20,6 +20,6 @@ mod snapshot;
 pub use crate::cosim::{CoSim, CoSimOptions, Connection, Side, StepStatus};
 pub use crate::csv::write_csv;
 pub use crate::error::{CosimError, Result};
-pub use crate::member::model_identifier;
+pub use crate::member::{model_identifier, model_identifier_and_names};
 pub use crate::record::Recording;
 pub use crate::snapshot::{SerializedSnapshot, Snapshot};

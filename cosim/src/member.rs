@@ -318,10 +318,17 @@ impl Member {
     }
 }
 
-/// The co-simulation `modelIdentifier` of the FMU at `path` (read from its archive, not unpacked),
-/// so that a caller can tell the project's own FMUs from a third party's before loading them.
-pub fn model_identifier(path: &Path, role: &str) -> Result<String> {
+/// What a caller can tell of the FMU at `path` before loading it (read from its archive, not
+/// unpacked): its co-simulation `modelIdentifier`, so that the project's own FMUs are told from a
+/// third party's, and the names of its variables.
+pub fn model_identifier_and_names(path: &Path, role: &str) -> Result<(String, Vec<String>)> {
     let load_err = |message: String| CosimError::Load { fmu: role.to_string(), path: path.to_path_buf(), message };
     let md = fmi::import::read_model_description(path).map_err(|e| load_err(e.to_string()))?;
-    md.model_identifier().map(str::to_string).ok_or_else(|| load_err("not a co-simulation FMU".into()))
+    let id = md.model_identifier().map(str::to_string).ok_or_else(|| load_err("not a co-simulation FMU".into()))?;
+    Ok((id, md.variables.into_iter().map(|v| v.name).collect()))
+}
+
+/// The co-simulation `modelIdentifier` of the FMU at `path` ([`model_identifier_and_names`]).
+pub fn model_identifier(path: &Path, role: &str) -> Result<String> {
+    model_identifier_and_names(path, role).map(|(id, _)| id)
 }

@@ -84,6 +84,15 @@ pub struct Variable {
     pub min: Option<f64>,
     pub max: Option<f64>,
     pub description: String,
+    /// `ModelStructure/Outputs` `dependencies` of an output: the value references of the inputs it
+    /// depends on at a communication point (the knowns of Co-Simulation without `Derivatives`);
+    /// `None` writes no attribute, which the standard reads as "every input". A [`TableBuilder`]
+    /// sets it from slots ([`TableBuilder::declare_dependencies`]).
+    pub dependencies: Option<Vec<u32>>,
+    /// `ModelStructure/InitialUnknowns` `dependencies` of an initial unknown: the value references
+    /// of the knowns of Initialization Mode it depends on there (inputs and `initial="exact"`
+    /// variables, FMI 2.0 section 2.2.8); `None`: every known.
+    pub initial_dependencies: Option<Vec<u32>>,
 }
 
 impl Variable {
@@ -100,6 +109,8 @@ impl Variable {
             min: None,
             max: None,
             description: description.into(),
+            dependencies: None,
+            initial_dependencies: None,
         }
     }
 
@@ -243,6 +254,20 @@ impl Variable {
         self
     }
 
+    /// Is it an initial unknown (`ModelStructure/InitialUnknowns`, FMI 2.0 section 2.2.8: an
+    /// output with `initial` approx or calculated, or a calculated parameter)?
+    pub fn is_initial_unknown(&self) -> bool {
+        (self.causality == Causality::Output
+            && matches!(self.initial, Some(Initial::Approx) | Some(Initial::Calculated)))
+            || self.causality == Causality::CalculatedParameter
+    }
+
+    /// Is it a known of Initialization Mode (an input, an `initial="exact"` variable or the
+    /// independent variable)?
+    pub fn is_initial_known(&self) -> bool {
+        matches!(self.causality, Causality::Input | Causality::Independent) || self.initial == Some(Initial::Exact)
+    }
+
     /// May this variable be written in initialisation mode or before it?
     #[inline]
     pub fn settable_before_step_mode(&self) -> bool {
@@ -272,7 +297,7 @@ impl<S> Default for TableBuilder<S> {
     }
 }
 
-impl<S> TableBuilder<S> {
+impl<S: PartialEq + std::fmt::Debug> TableBuilder<S> {
     /// An empty table.
     pub fn new() -> Self {
         Self::default()
@@ -283,6 +308,28 @@ impl<S> TableBuilder<S> {
     pub fn push(&mut self, slot: S, variable: Variable) -> &mut Self {
         let vr = u32::try_from(self.entries.len()).expect("fewer than 2^32 variables");
         self.entries.push((slot, variable.with_vr(vr)));
+        self
+    }
+
+    /// Declares the dependencies of the unknowns pushed so far, by slot: `of(slot)` gives `(step,
+    /// initial)`, the knowns the unknown depends on at a communication point (inputs) and in
+    /// Initialization Mode (inputs and `initial="exact"` variables), or `None` (the attribute is
+    /// left out: every known). Call it once every row is pushed.
+    ///
+    /// # Panics
+    /// If a dependency names a slot that is not in the table (a programming error of the model).
+    pub fn declare_dependencies(&mut self, of: impl Fn(&S) -> Option<(Vec<S>, Vec<S>)>) -> &mut Self {
+        let vrs = |entries: &[(S, Variable)], slots: Vec<S>| -> Vec<u32> {
+            let vr = |s: &S| entries.iter().find(|(e, _)| e == s).map(|(_, v)| v.vr);
+            slots.iter().map(|s| vr(s).unwrap_or_else(|| panic!("dependency on {s:?}, not in the table"))).collect()
+        };
+        for i in 0..self.entries.len() {
+            if let Some((step, initial)) = of(&self.entries[i].0) {
+                let (step, initial) = (vrs(&self.entries, step), vrs(&self.entries, initial));
+                let v = &mut self.entries[i].1;
+                (v.dependencies, v.initial_dependencies) = (Some(step), Some(initial));
+            }
+        }
         self
     }
 
@@ -462,6 +509,43 @@ impl VariableTable {
                 return Err(format!("{} has no description", v.name));
             }
         }
+        Self::check_dependencies(vars)
+    }
+
+    /// Dependencies only of outputs and initial unknowns, each on a known of its kind, once.
+    fn check_dependencies(vars: &[Variable]) -> Result<(), String> {
+        let by_vr: std::collections::HashMap<u32, &Variable> = vars.iter().map(|v| (v.vr, v)).collect();
+        for v in vars {
+            let is_input: fn(&Variable) -> bool = |k| k.causality == Causality::Input;
+            let lists = [
+                ("dependencies", &v.dependencies, v.causality == Causality::Output, is_input, "an input"),
+                (
+                    "initial dependencies",
+                    &v.initial_dependencies,
+                    v.is_initial_unknown(),
+                    Variable::is_initial_known as fn(&Variable) -> bool,
+                    "a known of Initialization Mode",
+                ),
+            ];
+            for (what, list, allowed, is_known, known) in lists {
+                let Some(list) = list else { continue };
+                if !allowed {
+                    return Err(format!("{} has {what} but is not an unknown of that kind", v.name));
+                }
+                let mut seen = std::collections::HashSet::new();
+                for vr in list {
+                    let Some(k) = by_vr.get(vr) else {
+                        return Err(format!("{}: {what} name value reference {vr}, which no variable has", v.name));
+                    };
+                    if !is_known(k) {
+                        return Err(format!("{}: {what} name {}, which is not {known}", v.name, k.name));
+                    }
+                    if !seen.insert(*vr) {
+                        return Err(format!("{}: {what} name {} twice", v.name, k.name));
+                    }
+                }
+            }
+        }
         Ok(())
     }
 
@@ -544,6 +628,41 @@ mod tests {
         let entries = b.into_entries();
         let got: Vec<(char, &str, u32)> = entries.iter().map(|(s, v)| (*s, v.name.as_str(), v.vr)).collect();
         assert_eq!(got, [('u', "u", 0), ('y', "y", 1), ('n', "n", 2)]);
+    }
+
+    #[test]
+    fn dependencies_are_declared_by_slot_and_checked() {
+        let mut b = TableBuilder::new();
+        b.push('y', Variable::real_output("y", None, "an output"));
+        b.push('u', Variable::real_input("u", 0.0, None, "an input"));
+        b.push('p', Variable::real_parameter("p", 1.0, None, "a parameter"));
+        b.push('z', Variable::real_output("z", None, "an output"));
+        b.declare_dependencies(|s| (*s == 'y').then(|| (vec!['u'], vec!['p', 'u'])));
+        let vars: Vec<Variable> = b.into_entries().into_iter().map(|(_, v)| v).collect();
+        assert_eq!(
+            (vars[0].dependencies.clone(), vars[0].initial_dependencies.clone()),
+            (Some(vec![1]), Some(vec![2, 1]))
+        );
+        assert_eq!((vars[3].dependencies.clone(), vars[3].initial_dependencies.clone()), (None, None));
+        assert!(VariableTable::check(&vars).is_ok());
+        let refused = |f: fn(&mut Vec<Variable>)| {
+            let mut v = vars.clone();
+            f(&mut v);
+            VariableTable::check(&v).unwrap_err()
+        };
+        assert!(refused(|v| v[0].dependencies = Some(vec![2])).contains("not an input"), "a parameter at a step");
+        assert!(refused(|v| v[0].dependencies = Some(vec![1, 1])).contains("twice"));
+        assert!(refused(|v| v[0].initial_dependencies = Some(vec![3])).contains("not a known"), "an output");
+        assert!(refused(|v| v[0].dependencies = Some(vec![9])).contains("no variable"));
+        assert!(refused(|v| v[1].dependencies = Some(vec![])).contains("not an unknown"), "an input");
+    }
+
+    #[test]
+    #[should_panic(expected = "not in the table")]
+    fn a_dependency_on_a_missing_slot_is_a_programming_error() {
+        let mut b = TableBuilder::new();
+        b.push('y', Variable::real_output("y", None, "an output"));
+        b.declare_dependencies(|_| Some((vec!['u'], vec![])));
     }
 
     #[test]

@@ -6,8 +6,15 @@
 //! * `ModelStructure/Outputs` lists every output; `InitialUnknowns` every
 //!   output with `initial` approx/calculated and every calculated
 //!   parameter (FMI 2.0, section 2.2.8; there are no `Derivatives` in CS
-//!   here), in ascending index order. No `dependencies` attribute is
-//!   written: each unknown may then depend on every known.
+//!   here), in ascending index order. Each unknown's `dependencies` are the
+//!   table's ([`Variable::dependencies`] for `Outputs`, the inputs at a
+//!   communication point; [`Variable::initial_dependencies`] for
+//!   `InitialUnknowns`, the inputs and `initial="exact"` variables), as
+//!   ascending indices; where the table has none the attribute is left out
+//!   ("depends on every known"). No `dependenciesKind` is written: its
+//!   default, "dependent" (no particular structure), is always right, and
+//!   the finer kinds claim a linear dependency, which the models here do not
+//!   have in every law and contact.
 //! * Reals are written in Rust's shortest round-trip form; a non-finite
 //!   start, min or max is an error (XML Schema would read "inf" as text).
 //! * The capability flags match what the layer implements.
@@ -102,16 +109,23 @@ pub fn initial_allowed(v: &Variable) -> bool {
 pub fn structure_indices(vars: &[Variable]) -> (Vec<usize>, Vec<usize>) {
     let outputs =
         vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, _)| i + 1).collect();
-    let initial = vars
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| {
-            (v.causality == Causality::Output && matches!(v.initial, Some(Initial::Approx) | Some(Initial::Calculated)))
-                || v.causality == Causality::CalculatedParameter
-        })
-        .map(|(i, _)| i + 1)
-        .collect();
+    let initial = vars.iter().enumerate().filter(|(_, v)| v.is_initial_unknown()).map(|(i, _)| i + 1).collect();
     (outputs, initial)
+}
+
+/// The ` dependencies="..."` attribute of an unknown: the 1-based indices of the value
+/// references `deps`, ascending (nothing for `None`, "depends on every known").
+fn dependencies_attribute(vars: &[Variable], deps: Option<&Vec<u32>>) -> Result<String, String> {
+    let Some(deps) = deps else { return Ok(String::new()) };
+    let mut idx = deps
+        .iter()
+        .map(|vr| {
+            vars.iter().position(|v| v.vr == *vr).map(|i| i + 1).ok_or(format!("no variable has value reference {vr}"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    idx.sort_unstable();
+    let list: Vec<String> = idx.iter().map(usize::to_string).collect();
+    Ok(format!(" dependencies=\"{}\"", list.join(" ")))
 }
 
 fn bound(v: &Variable, x: f64) -> Result<String, String> {
@@ -216,13 +230,17 @@ pub fn try_model_description<M: CoSimModel>() -> Result<String, String> {
     }
     o.push_str("  </ModelVariables>\n  <ModelStructure>\n");
     let (outputs, initial) = structure_indices(vars);
-    for (tag, list) in [("Outputs", &outputs), ("InitialUnknowns", &initial)] {
+    let step: fn(&Variable) -> Option<&Vec<u32>> = |v| v.dependencies.as_ref();
+    let init: fn(&Variable) -> Option<&Vec<u32>> = |v| v.initial_dependencies.as_ref();
+    for (tag, list, deps) in [("Outputs", &outputs, step), ("InitialUnknowns", &initial, init)] {
         if list.is_empty() {
             continue;
         }
         let _ = writeln!(o, "    <{tag}>");
-        for i in list {
-            let _ = writeln!(o, "      <Unknown index=\"{i}\"/>");
+        for &i in list {
+            let d =
+                dependencies_attribute(vars, deps(&vars[i - 1])).map_err(|e| format!("{}: {e}", vars[i - 1].name))?;
+            let _ = writeln!(o, "      <Unknown index=\"{i}\"{d}/>");
         }
         let _ = writeln!(o, "    </{tag}>");
     }
@@ -238,4 +256,22 @@ pub fn try_model_description<M: CoSimModel>() -> Result<String, String> {
 /// fmu`; never called through the C ABI).
 pub fn model_description<M: CoSimModel>() -> String {
     try_model_description::<M>().unwrap_or_else(|e| panic!("cannot write modelDescription.xml: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dependencies_are_ascending_indices_of_the_value_references() {
+        let vars = [
+            Variable::real_input("u", 0.0, None, "an input").with_vr(7),
+            Variable::real_input("w", 0.0, None, "an input").with_vr(3),
+            Variable::real_output("y", None, "an output").with_vr(1),
+        ];
+        assert_eq!(dependencies_attribute(&vars, None).unwrap(), "", "absent: every known");
+        assert_eq!(dependencies_attribute(&vars, Some(&vec![])).unwrap(), " dependencies=\"\"", "empty: none");
+        assert_eq!(dependencies_attribute(&vars, Some(&vec![3, 7])).unwrap(), " dependencies=\"1 2\"");
+        assert!(dependencies_attribute(&vars, Some(&vec![9])).is_err());
+    }
 }

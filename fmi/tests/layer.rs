@@ -450,11 +450,13 @@ mod xml {
         // 1-based indices into ModelVariables, every output, in order.
         let outputs: Vec<usize> =
             table.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, _)| i + 1).collect();
-        assert_eq!(md.outputs, outputs);
-        for &i in &md.outputs {
-            assert_eq!(md.variables[i - 1].causality, Causality::Output);
+        let indices = |u: &[fmi::import::Unknown]| u.iter().map(|u| u.index).collect::<Vec<_>>();
+        assert_eq!(indices(&md.outputs), outputs);
+        for u in &md.outputs {
+            assert_eq!(md.variables[u.index - 1].causality, Causality::Output);
+            assert_eq!(u.dependencies, None, "the oscillator's table declares none: every known");
         }
-        assert_eq!(md.initial_unknowns, outputs, "every output is initial=calculated here");
+        assert_eq!(indices(&md.initial_unknowns), outputs, "every output is initial=calculated here");
         let start = md.variable("t_terminate").unwrap().start.as_deref().unwrap();
         assert_eq!(start.parse::<f64>().unwrap(), 1e9, "round-trips");
         assert_eq!(md.variable("panic_on_step").unwrap().start.as_deref(), Some("false"));

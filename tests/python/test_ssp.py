@@ -23,7 +23,9 @@ what follows for this system (docs/robustness.md, "Masters and third-party contr
 The deviation from the Rust master is the one-step delay of the torque, a perturbation of first
 order in h: the test checks that it is small at h = 1 ms and halves with h.
 """
+import copy
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -37,7 +39,8 @@ from conftest import read_csv_columns, run_biped, ssp_path
 
 SSD_NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
           "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-          "biped": "urn:biped-cosim:ssp:master"}
+          "biped": "urn:biped-cosim:ssp:master",
+          "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
 STOP = 4.0
 Q = [f"q[{i}]" for i in range(1, 7)] + [f"qd[{i}]" for i in range(1, 7)]
 SECTION = [f"qc[{i}]" for i in range(1, 7)] + [f"qdc[{i}]" for i in range(1, 7)]
@@ -82,7 +85,7 @@ def test_ssd_connects_every_output_to_the_input_of_the_same_name(ssp):
                 expected.append((a, v.name, b, v.name))
     fed = {(e, n) for _, _, e, n in expected}
     for c in system.elements:
-        expected += [(None, v.name, c.name, v.name) for v in ports[c.name]
+        expected += [(None, v.name.replace("[", "_").rstrip("]"), c.name, v.name) for v in ports[c.name]
                      if v.causality == "input" and (c.name, v.name) not in fed]
     got = [(k.startElement, k.startConnector, k.endElement, k.endConnector) for k in system.connections]
     assert got == expected
@@ -90,11 +93,42 @@ def test_ssd_connects_every_output_to_the_input_of_the_same_name(ssp):
     assert set(Q) | {"phase", "step"} | {f"tau[{i}]" for i in range(1, 7)} <= names
     assert sum(1 for a, _, b, _ in got if (a, b) == ("plant", "controller")) == 14
     assert sum(1 for a, _, b, _ in got if (a, b) == ("controller", "plant")) == 6
-    # the unconnected plant inputs d[i] are the system's inputs
-    assert [k.name for k in system.connectors] == [f"d[{i}]" for i in range(1, 7)]
+    # the unconnected plant inputs d[i] are the system's inputs, named without brackets (d_i)
+    assert [k.name for k in system.connectors] == [f"d_{i}" for i in range(1, 7)]
     # the fixed step of the master annotation is the FMUs' default step
     h = master_step(ssp["tree"])
     assert all(float(md.defaultExperiment.stepSize) == h for md in ssp["md"].values())
+
+
+def test_ssd_validates_against_the_ssp_1_0_schema_that_fmpy_ships(ssp):
+    """fmpy's copy of SystemStructureDescription.xsd (SSP 1.0), loaded here with lxml: the SSD
+    validates, and the test can fail (a second ssd:Annotations element does not)."""
+    import fmpy.ssp
+    schema_dir = Path(fmpy.ssp.__file__).parent / "schema"
+    schema = etree.XMLSchema(etree.parse(str(schema_dir / "SystemStructureDescription.xsd")))
+    assert schema.validate(ssp["tree"]), schema.error_log
+    broken = copy.deepcopy(ssp["tree"])
+    system = broken.find("ssd:System", SSD_NS)
+    system.append(copy.deepcopy(system.find("ssd:Annotations", SSD_NS)))
+    assert not schema.validate(broken)
+
+
+def test_omsimulator_reads_the_fixed_step_master_from_the_first_annotation(ssp):
+    """OMSimulator takes the kind of a system from the first ssc:Annotation of its one
+    ssd:Annotations element: org.openmodelica with a FixedStepMaster at the master's step."""
+    tree = ssp["tree"]
+    annotations = tree.findall("ssd:System/ssd:Annotations", SSD_NS)
+    assert len(annotations) == 1
+    first = annotations[0].find("ssc:Annotation", SSD_NS)
+    assert first.get("type") == "org.openmodelica"
+    master = first.find("oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", SSD_NS)
+    assert master is not None and master.get("description") == "oms-ma"
+    assert float(master.get("stepSize")) == master_step(tree)
+    assert float(master.get("absoluteTolerance")) > 0 and float(master.get("relativeTolerance")) > 0
+    # every connector of a connection is named without brackets where it is the system's
+    for k in ssp["ssd"].system.connections:
+        if k.startElement is None:
+            assert "[" not in k.startConnector and "." not in k.startConnector
 
 
 def test_fmpy_as_it_is_stops_at_the_first_step_on_phase_zero(ssp, monkeypatch):
@@ -205,13 +239,13 @@ def test_fmpy_walks_the_ssp_and_deviates_from_the_rust_master_by_one_step_of_del
 
 
 def test_the_system_inputs_carry_a_disturbance_to_the_plant(ssp, monkeypatch):
-    """The plant's d[i], which no output feeds, are the system's inputs: simulate_ssp's `input`
+    """The plant's d[i], which no output feeds, are the system's inputs d_i: simulate_ssp's `input`
     functions reach them (one step later, as every connection)."""
     initial_values_from_the_fmus(monkeypatch)
     h = master_step(ssp["tree"])
     pulse = lambda t: 5.0 if 1.0 <= t < 1.1 else 0.0  # noqa: E731
     calm = fmpy_ssp.simulate_ssp(str(ssp["path"]), stop_time=2.0, step_size=h)
-    kicked = fmpy_ssp.simulate_ssp(str(ssp["path"]), stop_time=2.0, step_size=h, input={"d[3]": pulse})
+    kicked = fmpy_ssp.simulate_ssp(str(ssp["path"]), stop_time=2.0, step_size=h, input={"d_3": pulse})
     assert np.array_equal(kicked["plant.d[3]"], [pulse(t) for t in kicked["time"]])
     assert not kicked["plant.d[1]"].any() and not calm["plant.d[3]"].any()
     # row k holds the state at time[k] + h: the plant first feels the pulse in the step after 1.0

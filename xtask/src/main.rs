@@ -224,8 +224,9 @@ fn cmd_fmu(args: &[String]) -> Result<(), String> {
 const SSP_NAME: &str = "biped_walk";
 
 /// Writes the SSP of these (element name, FMU, packed `.fmu`), connected by
-/// name from their variable tables; the communication step is the first
-/// one's default step.
+/// name from their variable tables; the communication step and the tolerance
+/// are the first one's default experiment's (the plant's `plant::hybrid::DEFAULT_STEP`,
+/// the step of the `biped` master).
 fn write_ssp(parts: &[(&str, &FmuSpec, &PathBuf)], out: &Path) -> Result<(), String> {
     let comps: Vec<ssp::Component> = parts
         .iter()
@@ -236,8 +237,8 @@ fn write_ssp(parts: &[(&str, &FmuSpec, &PathBuf)], out: &Path) -> Result<(), Str
             vars: (s.vars)(),
         })
         .collect();
-    let step = comps[0].info.default_experiment.step_size;
-    let text = ssp::ssd(SSP_NAME, &comps, step)?;
+    let de = &comps[0].info.default_experiment;
+    let text = ssp::ssd(SSP_NAME, &comps, de.step_size, de.tolerance)?;
     let files: Vec<(String, &Path)> =
         comps.iter().zip(parts).map(|(c, (_, _, p))| (c.source.clone(), p.as_path())).collect();
     ssp::pack(out, &text, &files)

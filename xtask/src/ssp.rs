@@ -9,14 +9,18 @@
 //!   (and type) of another; the connections are listed component by
 //!   component, the plant's outputs first, as the Rust master makes them;
 //! * an input that no output feeds (the plant's disturbances `d[i]`) is
-//!   connected from an input connector of the system with the same name
-//!   (`<component>.<name>` if two components have it), so that every
-//!   component input has a connection. (This also keeps fmpy 0.3.32 away from
+//!   connected from an input connector of the system named after it without
+//!   brackets (`d_1`; `<component>_<name>` if two components have it), so that
+//!   every component input has a connection. (This keeps fmpy 0.3.32 away from
 //!   a bug: its `get_connections` gives an input without a connection the
-//!   source of the input before it.)
+//!   source of the input before it. OMSimulator reads a system connector
+//!   named `d[1]` as an element's and refuses the connection.)
 //! * `Units` holds the units the connectors use, with their SI exponents;
 //! * `DefaultExperiment` is the plant's, and the master algorithm (SSP 1.0
-//!   has no element for it) is an annotation of the system:
+//!   has no element for it) is in the system's one `ssd:Annotations`, as two
+//!   vendor annotations: first OMSimulator's (`type="org.openmodelica"`,
+//!   `oms:FixedStepMaster` with the step; OMSimulator reads only the first
+//!   annotation and takes the kind of the system from it), then ours,
 //!   `<biped:Master algorithm="gauss-seidel" stepSize="0.001" order="plant controller"/>`.
 
 use fmi::vars::{Causality, ModelInfo, UnitDef, VarType, Variable};
@@ -33,6 +37,17 @@ pub const SSC_NS: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
 pub const MASTER_NS: &str = "urn:biped-cosim:ssp:master";
 /// `type` of the annotation that carries the master algorithm.
 pub const MASTER_ANNOTATION: &str = "org.biped-cosim.master";
+/// Namespace of OMSimulator's annotations.
+pub const OMS_NS: &str = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd";
+/// `type` of OMSimulator's annotation.
+pub const OMS_ANNOTATION: &str = "org.openmodelica";
+
+/// The name of a system connector for `name`: every character but a letter, digit or `_` made `_`,
+/// trailing ones dropped (`d[1]` -> `d_1`, `plant.d[1]` -> `plant_d_1`).
+pub fn system_connector_name(name: &str) -> String {
+    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
+    s.trim_end_matches('_').to_string()
+}
 
 /// One component of the system: an FMU stored at `source` inside the SSP.
 pub struct Component<'a> {
@@ -105,7 +120,10 @@ pub fn connections(components: &[Component]) -> Result<Vec<Connection>, String> 
                 .filter(|c| c.vars.iter().any(|v| v.name == d.name && v.causality == Causality::Input))
                 .count()
                 > 1;
-            let name = if shared { format!("{}.{}", b.name, d.name) } else { d.name.clone() };
+            let name = system_connector_name(&if shared { format!("{}_{}", b.name, d.name) } else { d.name.clone() });
+            if external.iter().any(|k: &Connection| k.start_connector == name) {
+                return Err(format!("{}.{}: a second system connector named {name}", b.name, d.name));
+            }
             external.push(Connection {
                 start_element: String::new(),
                 start_connector: name,
@@ -148,8 +166,9 @@ fn unit_xml(s: &mut String, u: &UnitDef) {
     s.push_str("/>\n    </ssc:Unit>\n");
 }
 
-/// `SystemStructure.ssd` of the system `name` with the master's fixed `step`.
-pub fn ssd(name: &str, components: &[Component], step: f64) -> Result<String, String> {
+/// `SystemStructure.ssd` of the system `name` with the master's fixed `step` (and `tolerance`, for
+/// OMSimulator's annotation).
+pub fn ssd(name: &str, components: &[Component], step: f64, tolerance: f64) -> Result<String, String> {
     let conns = connections(components)?;
     let mut s = String::new();
     s.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
@@ -225,10 +244,14 @@ pub fn ssd(name: &str, components: &[Component], step: f64) -> Result<String, St
         );
     }
     s.push_str("    </ssd:Connections>\n");
+    let (step, tolerance) = (real(step)?, real(tolerance)?);
     let _ = writeln!(
         s,
-        "    <ssd:Annotations>\n      <ssc:Annotation type=\"{MASTER_ANNOTATION}\">\n        <biped:Master xmlns:biped=\"{MASTER_NS}\" algorithm=\"gauss-seidel\" stepSize=\"{}\" order=\"{}\"/>\n      </ssc:Annotation>\n    </ssd:Annotations>",
-        real(step)?,
+        "    <ssd:Annotations>\n      <ssc:Annotation type=\"{OMS_ANNOTATION}\">\n        <oms:Annotations xmlns:oms=\"{OMS_NS}\"><oms:SimulationInformation><oms:FixedStepMaster description=\"oms-ma\" stepSize=\"{step}\" absoluteTolerance=\"{tolerance}\" relativeTolerance=\"{tolerance}\"/></oms:SimulationInformation></oms:Annotations>\n      </ssc:Annotation>"
+    );
+    let _ = writeln!(
+        s,
+        "      <ssc:Annotation type=\"{MASTER_ANNOTATION}\">\n        <biped:Master xmlns:biped=\"{MASTER_NS}\" algorithm=\"gauss-seidel\" stepSize=\"{step}\" order=\"{}\"/>\n      </ssc:Annotation>\n    </ssd:Annotations>",
         escape(&order.join(" "))
     );
     s.push_str("  </ssd:System>\n");
@@ -330,17 +353,38 @@ mod tests {
             .map(|k| format!("{}.{}->{}.{}", k.start_element, k.start_connector, k.end_element, k.end_connector))
             .collect();
         assert_eq!(names2, ["a.x->b.x", ".u->a.u", ".w->b.w"]);
-        let text2 = ssd("s", &comps2, 1e-3).unwrap();
+        let text2 = ssd("s", &comps2, 1e-3, 1e-6).unwrap();
         assert!(
             text2.contains("<ssd:Connection startConnector=\"w\" endElement=\"b\" endConnector=\"w\"/>"),
             "{text2}"
         );
         assert!(text2.contains("    <ssd:Connectors>\n      <ssd:Connector name=\"u\" kind=\"input\""), "{text2}");
-        let text = ssd("s", &comps, 1e-3).unwrap();
+        let text = ssd("s", &comps, 1e-3, 1e-6).unwrap();
         assert!(text.contains("<ssd:Connector name=\"unused\" kind=\"output\""));
         assert!(!text.contains("name=\"p\""));
         assert!(text.contains("<ssc:Unit name=\"rad\">\n      <ssc:BaseUnit rad=\"1\"/>"));
         assert!(text.contains("stepSize=\"0.001\" order=\"a b\""));
+        // one Annotations element, OMSimulator's annotation first, with the step
+        assert_eq!(text.matches("<ssd:Annotations>").count(), 1);
+        let oms = text.find("<ssc:Annotation type=\"org.openmodelica\">").unwrap();
+        assert!(oms < text.find("<ssc:Annotation type=\"org.biped-cosim.master\">").unwrap());
+        assert!(text[oms..]
+            .contains("<oms:FixedStepMaster description=\"oms-ma\" stepSize=\"0.001\" absoluteTolerance=\"1e-6\""));
+        // system connectors are named without brackets, after the component where two share a name
+        assert_eq!(system_connector_name("d[1]"), "d_1");
+        let (c, d) = (vec![Variable::real_input("d[1]", 0.0, None, "d").with_vr(0)], info("c"));
+        let shared = [
+            Component { name: "a", source: "a".into(), info: d.clone(), vars: &c },
+            Component { name: "b", source: "b".into(), info: d, vars: &c },
+        ];
+        let starts: Vec<_> = connections(&shared).unwrap().into_iter().map(|k| k.start_connector).collect();
+        assert_eq!(starts, ["a_d_1", "b_d_1"]);
+        let two = vec![
+            Variable::real_input("d[1]", 0.0, None, "d").with_vr(0),
+            Variable::real_input("d_1", 0.0, None, "d").with_vr(1),
+        ];
+        let comps3 = [Component { name: "a", source: "a".into(), info: info("a"), vars: &two }];
+        assert!(connections(&comps3).unwrap_err().contains("a second system connector named d_1"));
         let clash = vec![Variable::integer_input("x", 0, "x").with_vr(20)];
         let comps = [
             Component { name: "a", source: "a".into(), info: info("a"), vars: &a },

@@ -358,7 +358,110 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         };
         t.push(Slot::Swing(i), v);
     }
+    t.declare_dependencies(dependencies);
     t.into_entries()
+}
+
+/// What an output depends on, `(at a communication point, in Initialization Mode)`, for
+/// `ModelStructure` (`None` for the knowns). Every law is direct feedthrough: the torques depend
+/// on the current `q`, `qd`, `phase` (the gravity-compensated joints, the swing loops, the
+/// supervisor) and `step` (the hybrid supervisor's new step); `tau[1]` and its parts are always 0.
+/// The angles depend on the coordinates they add up. In Initialization Mode the hybrid law does not
+/// exist yet (it is built at `fmi2ExitInitializationMode`, law 2 acts as law 1 until then), so
+/// `step` does not act; of the parameters, each output lists those its law reads (all of a law's,
+/// not each one's reach per joint).
+fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
+    let q = |idx: &[usize]| idx.iter().map(|&i| Slot::Q(i)).collect::<Vec<_>>();
+    let all_q = || q(&[0, 1, 2, 3, 4, 5]);
+    let state = || all_q().into_iter().chain((0..6).map(Slot::Qd)).collect::<Vec<_>>();
+    let model = || {
+        let bodies = (0..6).flat_map(|i| [Slot::Mass(i), Slot::Length(i), Slot::Com(i)]);
+        bodies.chain([Slot::G0, Slot::Phi, Slot::Law]).collect::<Vec<_>>()
+    };
+    // the union of the parts, each slot once
+    let cat = |parts: &[Vec<Slot>]| {
+        let mut u: Vec<Slot> = Vec::new();
+        for s in parts.concat() {
+            if !u.contains(&s) {
+                u.push(s);
+            }
+        }
+        u
+    };
+    let gravity = || cat(&[model(), vec![Slot::Phi0, Slot::GravityCompensation]]);
+    // the hold law's statics solve with the mass matrix: the inertias enter its rounding
+    let hold = || cat(&[model(), (0..6).map(Slot::Inertia).collect(), vec![Slot::K0, Slot::KM]]);
+    let laws = || {
+        let pd = [Slot::Kp4, Slot::Kd4, Slot::Kp6, Slot::Kd6, Slot::Theta4d, Slot::Theta6d, Slot::KpHold, Slot::KdHold];
+        let swing = (0..controller::swing::PARAMETERS.len()).map(Slot::Swing);
+        cat(&[gravity(), hold(), pd.to_vec(), swing.collect()])
+    };
+    let torso = [0, 1, 2];
+    let swing_foot = [0, 1, 3, 4, 5];
+    Some(match *s {
+        Slot::Tau(0) | Slot::TauGc(0) | Slot::TauFf(0) | Slot::HinfPhases => (vec![], vec![]),
+        Slot::Tau(i) => {
+            // laws 1 and 3 in Initialization Mode: the rates of the PD loops on each joint (the hold
+            // law's own rate; the torso's, the swing thigh's, the swing foot's absolute rates), the
+            // phase of the knee (its compensation and its swing loop)
+            let rates: &[usize] = match i {
+                1 => &[1],
+                2 => &torso,
+                3 => &[0, 1, 3],
+                4 => &[4],
+                _ => &swing_foot,
+            };
+            let phase = if i == 4 { vec![Slot::Phase] } else { vec![] };
+            let initial = cat(&[all_q(), rates.iter().map(|&j| Slot::Qd(j)).collect(), phase, laws()]);
+            (cat(&[state(), vec![Slot::Phase, Slot::Step]]), initial)
+        }
+        Slot::Mode => (cat(&[all_q(), vec![Slot::Phase, Slot::Step]]), vec![Slot::Law]),
+        Slot::ThetaTorso => (q(&torso), q(&torso)),
+        Slot::ThetaSwingFoot => (q(&swing_foot), q(&swing_foot)),
+        Slot::ETorso => (q(&torso), cat(&[q(&torso), vec![Slot::Theta4d]])),
+        // the gravity torque of a joint: of the bodies beyond it (the torso's alone at the hip's torso
+        // joint, the swing leg's at its joints); the knee is compensated in some phases only
+        Slot::TauGc(i) => {
+            let reach = match i {
+                1 => all_q(),
+                2 => q(&torso),
+                _ => q(&swing_foot),
+            };
+            let phase = if i == 4 { vec![Slot::Phase] } else { vec![] };
+            (cat(&[reach.clone(), phase.clone()]), cat(&[reach, phase, gravity()]))
+        }
+        Slot::Distance => (all_q(), vec![]),
+        Slot::TauFf(_) => (all_q(), cat(&[all_q(), hold()])),
+        // which statics: the feet's places (not the torso's angle, which moves no contact point and
+        // only loads the joints; no torso angle changes the support of the rest pose)
+        Slot::HoldSupport => (q(&swing_foot), cat(&[q(&swing_foot), hold()])),
+        Slot::Q(_)
+        | Slot::Qd(_)
+        | Slot::Phase
+        | Slot::Step
+        | Slot::Kp4
+        | Slot::Kd4
+        | Slot::Kp6
+        | Slot::Kd6
+        | Slot::Theta4d
+        | Slot::Theta6d
+        | Slot::Phi
+        | Slot::Phi0
+        | Slot::GravityCompensation
+        | Slot::Mass(_)
+        | Slot::Length(_)
+        | Slot::Com(_)
+        | Slot::Inertia(_)
+        | Slot::G0
+        | Slot::Law
+        | Slot::BasinC
+        | Slot::Reference
+        | Slot::KpHold
+        | Slot::KdHold
+        | Slot::K0
+        | Slot::KM
+        | Slot::Swing(_) => return None,
+    })
 }
 
 pub(crate) fn table() -> &'static VariableTable {

@@ -46,6 +46,15 @@ pub struct ScalarVariable {
     pub description: String,
 }
 
+/// An `Unknown` of `ModelStructure/Outputs` or `InitialUnknowns`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unknown {
+    /// `index`: 1-based position in `ModelVariables`.
+    pub index: usize,
+    /// `dependencies` (1-based indices), `None` where the attribute is absent (every known).
+    pub dependencies: Option<Vec<usize>>,
+}
+
 /// The parts of `modelDescription.xml` a master needs.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ModelDescription {
@@ -63,10 +72,10 @@ pub struct ModelDescription {
     pub co_simulation: Option<CoSimulation>,
     /// `ModelVariables`, in document order.
     pub variables: Vec<ScalarVariable>,
-    /// `ModelStructure/Outputs` indices (1-based).
-    pub outputs: Vec<usize>,
-    /// `ModelStructure/InitialUnknowns` indices (1-based).
-    pub initial_unknowns: Vec<usize>,
+    /// `ModelStructure/Outputs`.
+    pub outputs: Vec<Unknown>,
+    /// `ModelStructure/InitialUnknowns`.
+    pub initial_unknowns: Vec<Unknown>,
     /// `LogCategories` names.
     pub log_categories: Vec<String>,
     /// `UnitDefinitions` names.
@@ -239,9 +248,14 @@ pub fn parse_model_description(xml: &str) -> Result<ModelDescription, ImportErro
                 let i = get(&attrs, "index")
                     .and_then(|s| s.parse::<usize>().ok())
                     .ok_or_else(|| invalid("Unknown without a valid index".into()))?;
+                let dependencies = get(&attrs, "dependencies")
+                    .map(|d| d.split_whitespace().map(str::parse::<usize>).collect::<Result<Vec<_>, _>>())
+                    .transpose()
+                    .map_err(|e| invalid(format!("Unknown {i}: dependencies: {e}")))?;
+                let u = Unknown { index: i, dependencies };
                 match section.as_str() {
-                    "Outputs" => md.outputs.push(i),
-                    "InitialUnknowns" => md.initial_unknowns.push(i),
+                    "Outputs" => md.outputs.push(u),
+                    "InitialUnknowns" => md.initial_unknowns.push(u),
                     _ => {}
                 }
             }

@@ -36,7 +36,7 @@ mod logger;
 pub mod types;
 
 pub use archive::{read_model_description, unpack, ExtractedFmu};
-pub use description::{parse_model_description, CoSimulation, ModelDescription, ScalarVariable};
+pub use description::{parse_model_description, CoSimulation, ModelDescription, ScalarVariable, Unknown};
 pub use instance::{FmuState, Instance};
 pub use library::{Functions, Library, FUNCTION_NAMES, NODELETE_ENV};
 pub use logger::LogMessage;

@@ -10,7 +10,7 @@ use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
 use fmi::serial::{Field, Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, VariableTable};
 use plant::contact::GroundReaction;
-use plant::hybrid::{Advance, AdvanceToEvent, Biped, EventKind, Failure, DEFAULT_TOL};
+use plant::hybrid::{Advance, AdvanceToEvent, Biped, EventKind, Failure, DEFAULT_STEP, DEFAULT_TOL};
 use plant::multicontact::{ContactForces, ContactSet};
 use plant::params::{Params, WALKING_GAIT_X0};
 use std::cell::OnceCell;
@@ -191,7 +191,7 @@ impl CoSimModel for PlantFmu {
             version: env!("CARGO_PKG_VERSION"),
             author: "biped co-simulation kit contributors",
             units: si_units(),
-            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 2.0, tolerance: DEFAULT_TOL, step_size: 1e-3 },
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 2.0, tolerance: DEFAULT_TOL, step_size: DEFAULT_STEP },
             needs_resources: false,
         }
     }

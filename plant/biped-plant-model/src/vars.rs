@@ -375,7 +375,62 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         )
         .with_min(0.0),
     );
+    t.declare_dependencies(dependencies);
     t.into_entries()
+}
+
+/// What an output depends on, `(at a communication point, in Initialization Mode)`, for
+/// `ModelStructure` (`None` for the knowns). At a communication point the state outputs (`q`,
+/// `qd`, the event records, the energy and the positions) depend on no input: the inputs act
+/// through the integration of the next step. The ground forces are the constrained dynamics'
+/// at the current inputs: they depend on every torque that acts, `tau[2..6]` and `d[1..6]`
+/// (`tau[1]`, the toe's, is ignored). In Initialization Mode the simulation does not exist
+/// yet: `q`, `qd`, `qc`, `qdc` are the initial state's parameters and the other outputs constants
+/// (0, phase 1), until `fmi2ExitInitializationMode` builds it.
+fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
+    let acting = || (1..6).map(Slot::Tau).chain((0..6).map(Slot::D)).collect();
+    Some(match *s {
+        Slot::Q(i) | Slot::Qc(i) => (vec![], vec![Slot::Q0(i)]),
+        Slot::Qd(i) | Slot::Qdc(i) => (vec![], vec![Slot::Qd0(i)]),
+        Slot::Fri
+        | Slot::GrfT
+        | Slot::GrfN
+        | Slot::GrMoment
+        | Slot::NormalForce(_)
+        | Slot::TangentialForce(_)
+        | Slot::CentreOfPressure(_) => (acting(), vec![]),
+        Slot::Phase
+        | Slot::Step
+        | Slot::Fallen
+        | Slot::Failure
+        | Slot::Energy
+        | Slot::HipY
+        | Slot::HipZ
+        | Slot::ComY
+        | Slot::ComZ
+        | Slot::ToeY
+        | Slot::LastEvent
+        | Slot::CollisionTime
+        | Slot::StepLength
+        | Slot::Contact(_) => (vec![], vec![]),
+        Slot::Tau(_)
+        | Slot::D(_)
+        | Slot::Mass(_)
+        | Slot::Length(_)
+        | Slot::Com(_)
+        | Slot::Inertia(_)
+        | Slot::K0
+        | Slot::KM
+        | Slot::Phi
+        | Slot::G0
+        | Slot::Mu
+        | Slot::FallHeight
+        | Slot::Q0(_)
+        | Slot::Qd0(_)
+        | Slot::Tol
+        | Slot::Contact0(_)
+        | Slot::LandingTol => return None,
+    })
 }
 
 pub(crate) fn table() -> &'static VariableTable {

@@ -74,6 +74,10 @@ pub struct Biped {
 /// the reference gait are then within ~1e-11 s of a 1e-13 reference.
 pub const DEFAULT_TOL: f64 = 1e-9;
 
+/// The communication step the plant is run at by default (s): its FMU's `DefaultExperiment`, the
+/// `biped` master's step and the SSP's fixed-step master annotations.
+pub const DEFAULT_STEP: f64 = 1e-3;
+
 /// Tolerance of the initial-state checks for body points below the ground (accepts rounded
 /// printed states), m. Geometric guards violated by less than this at a mode entry are treated as
 /// being at zero (they fire only if they get worse).

@@ -505,12 +505,18 @@ fn every_command_with_a_controller_runs_a_third_party_one() {
     let d = tmp("third-party");
     let Some(pd) = third_party_pd(&d) else { return };
     let (p, pd) = (p.to_str().unwrap(), pd.to_str().unwrap());
-    let (ok, out, err) = biped(&["simulate", "--json", "--stop", "3", "--plant", p, "--controller", pd], None);
+    // the third-party PD is tuned for the lean-back gait (its plant values and fixed point)
+    let lean = ["--gait", "lean-back"];
+    let (ok, out, err) =
+        biped(&[&["simulate", "--json", "--stop", "3", "--plant", p, "--controller", pd], &lean[..]].concat(), None);
     assert!(ok, "{err}");
     let v: Value = serde_json::from_str(out.trim()).unwrap();
     assert_eq!((v["fallen"].as_bool(), v["steps"].as_u64()), (Some(false), Some(2)), "{v}");
     assert!(!err.contains("note:"), "simulate sets no controller value of its own: {err}");
-    let (ok, out, err) = biped(&["limit-cycle", "--slope", "3", "--json", "--plant", p, "--controller", pd], None);
+    let (ok, out, err) = biped(
+        &[&["limit-cycle", "--slope", "3", "--json", "--plant", p, "--controller", pd], &lean[..]].concat(),
+        None,
+    );
     assert!(ok, "{err}");
     assert!(
         err.contains("(third_party_pd) has no variable \"phi\": phi = 0.0523") && err.contains("not set there"),

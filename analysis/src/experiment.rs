@@ -38,6 +38,14 @@ use cosim::Recording;
 pub const ZERO_VELOCITY_X0: [f64; 12] =
     [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
 
+/// [`BUILTIN_CYCLE`] if it was made with the gait's controller parameters (`lean-back`'s), for
+/// [`Setup::for_gait`]; `None` for another gait (its cycle is then found in process).
+pub fn builtin_cycle_for(gait: &controller::gaits::Gait) -> Result<Option<&'static str>, String> {
+    let ctrl = gait.controller_params().map_err(|e| e.0)?;
+    let builtin = LimitCycleSamples::from_json(BUILTIN_CYCLE).map_err(|e| e.0)?;
+    Ok(builtin.check_made_with(&ctrl).is_ok().then_some(BUILTIN_CYCLE))
+}
+
 /// The sample interval of cycle samples found in process, s (that of the built-in file).
 pub const CYCLE_SAMPLE_INTERVAL: f64 = 0.005;
 
@@ -192,20 +200,22 @@ impl Setup {
         d: &dyn Fn(f64) -> [f64; 6],
         record: bool,
     ) -> Result<(Outcome, LoopRun), String> {
-        let mut law = self.law(hybrid);
-        let run = run_zoh(
-            &self.plant,
-            law.as_mut(),
-            x0,
-            self.n_steps,
-            f64::INFINITY,
-            self.dt,
-            self.tol,
-            d,
-            record,
-            self.hybrid.c,
-        )?;
+        let run = self.walk(hybrid, x0, d, f64::INFINITY, record)?;
         Ok((Outcome::of(&run, &self.fixed_point(), self.n_steps), run))
+    }
+
+    /// The loop of one run from `x0` with disturbance `d`: [`Setup::n_steps`] steps, up to
+    /// `t_stop`, or a failure.
+    pub fn walk(
+        &self,
+        hybrid: bool,
+        x0: &[f64; 12],
+        d: &dyn Fn(f64) -> [f64; 6],
+        t_stop: f64,
+        record: bool,
+    ) -> Result<LoopRun, String> {
+        let mut law = self.law(hybrid);
+        run_zoh(&self.plant, law.as_mut(), x0, self.n_steps, t_stop, self.dt, self.tol, d, record, self.hybrid.c)
     }
 }
 

@@ -13,7 +13,7 @@ use std::sync::Arc;
 use controller::cycle::{CycleSample, LimitCycleSamples, CYCLE_VERSION};
 use controller::hybrid::{HybridController, SupervisorState};
 use controller::{modes, ControllerParams, WalkingController};
-use plant::{AdvanceToEvent, Biped, EventKind, Params};
+use plant::{AdvanceToEvent, Biped, EventKind, Params, StuckReason};
 use serde::Serialize;
 
 use crate::error::StepError;
@@ -82,6 +82,8 @@ pub struct LoopRun {
     pub records: Vec<StepRecord>,
     /// Why the run stopped early (a fall, a scuff, ...), if it did.
     pub failure: Option<String>,
+    /// How it stopped early, by kind (`None`: it did not).
+    pub stop: Option<StepError>,
     pub t_end: f64,
     /// Every communication point (if recorded).
     pub samples: Vec<LoopSample>,
@@ -112,6 +114,7 @@ pub fn run_zoh(
     let mut run = LoopRun {
         records: Vec::new(),
         failure: None,
+        stop: None,
         t_end: 0.0,
         samples: Vec::new(),
         hinf_time: 0.0,
@@ -153,8 +156,19 @@ pub fn run_zoh(
         k += 1;
         let t_next = k as f64 * dt;
         let mut input = |t: f64, _q: &[f64; 6], _qd: &[f64; 6]| (ctl.tau, disturbance(t));
+        // events at one time, bounded as the plant FMU bounds them
+        let mut same_time = (f64::NAN, 0u32);
         loop {
-            match b.advance_to_event(t_next, &mut input) {
+            let r = b.advance_to_event(t_next, &mut input);
+            if let Ok(AdvanceToEvent::Event(_)) = r {
+                let te = b.state.t;
+                same_time = if te == same_time.0 { (te, same_time.1 + 1) } else { (te, 0) };
+                if same_time.1 > plant::hybrid::MAX_EVENTS_AT_ONE_TIME {
+                    run.stop = Some(StepError::Stuck { t: te, reason: StuckReason::NoProgress });
+                    break 'outer;
+                }
+            }
+            match r {
                 Ok(AdvanceToEvent::Event(EventKind::GroundCollision | EventKind::LegSwap)) => {
                     run.records.push(ev.record(&b));
                     ev = StepEvents::start(&b);
@@ -163,21 +177,22 @@ pub fn run_zoh(
                 }
                 Ok(AdvanceToEvent::Event(kind)) => ev.note(kind, b.state.t),
                 Ok(AdvanceToEvent::Stuck { t, reason }) => {
-                    run.failure = Some(StepError::Stuck { t, reason }.to_string());
+                    run.stop = Some(StepError::Stuck { t, reason });
                     break 'outer;
                 }
                 Ok(AdvanceToEvent::Reached) => break,
                 Err(f) => {
-                    run.failure = Some(ev.failure(&b, f).to_string());
+                    run.stop = Some(ev.failure(&b, f));
                     break 'outer;
                 }
             }
         }
         if b.state.t - ev.t0 > MAX_STEP_TIME {
-            run.failure = Some(StepError::NoCollision { within: MAX_STEP_TIME }.to_string());
+            run.stop = Some(StepError::NoCollision { within: MAX_STEP_TIME });
             break;
         }
     }
+    run.failure = run.stop.as_ref().map(StepError::to_string);
     run.t_end = b.state.t;
     Ok(run)
 }

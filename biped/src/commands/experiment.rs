@@ -5,7 +5,6 @@ use analysis::experiment::{self, basin_directions, recording, Comparison, Eq28, 
 use analysis::hybrid_loop::LoopRun;
 use analysis::plot::write_plots;
 use clap::{Args, ValueEnum};
-use controller::cycle::LimitCycleSamples;
 use controller::hybrid::ReferenceKind;
 use std::path::{Path, PathBuf};
 
@@ -93,11 +92,7 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
     let gait = controller::gaits::builtin(&a.gait).map_err(|e| format!("--gait: {e}"))?;
     let cycle = match &a.cycle {
         Some(_) => Some(read(&a.cycle, "")?),
-        None => {
-            let ctrl = gait.controller_params().map_err(|e| e.0)?;
-            let builtin = LimitCycleSamples::from_json(experiment::BUILTIN_CYCLE).map_err(|e| e.0)?;
-            builtin.check_made_with(&ctrl).is_ok().then(|| experiment::BUILTIN_CYCLE.to_string())
-        }
+        None => experiment::builtin_cycle_for(&gait)?.map(str::to_string),
     };
     if !(a.step.is_finite() && a.step > 0.0) {
         return Err(format!("--step must be > 0, not {}", a.step));

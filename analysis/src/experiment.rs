@@ -38,6 +38,14 @@ use cosim::Recording;
 pub const ZERO_VELOCITY_X0: [f64; 12] =
     [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
 
+/// [`BUILTIN_CYCLE`] if it was made with the gait's controller parameters (`lean-back`'s), for
+/// [`Setup::for_gait`]; `None` for another gait (its cycle is then found in process).
+pub fn builtin_cycle_for(gait: &controller::gaits::Gait) -> Result<Option<&'static str>, String> {
+    let ctrl = gait.controller_params().map_err(|e| e.0)?;
+    let builtin = LimitCycleSamples::from_json(BUILTIN_CYCLE).map_err(|e| e.0)?;
+    Ok(builtin.check_made_with(&ctrl).is_ok().then_some(BUILTIN_CYCLE))
+}
+
 /// The sample interval of cycle samples found in process, s (that of the built-in file).
 pub const CYCLE_SAMPLE_INTERVAL: f64 = 0.005;
 
@@ -48,8 +56,6 @@ pub const ON_CYCLE_TOL: f64 = 1e-2;
 pub const BUILTIN_GAINS: &str = include_str!("../../controller/resources/hinf_gains.json");
 /// The limit-cycle samples the controller FMU carries (`controller/resources/`), built in.
 pub const BUILTIN_CYCLE: &str = include_str!("../../controller/resources/limit_cycle.json");
-/// The gait whose cycle [`BUILTIN_CYCLE`] samples.
-pub const BUILTIN_CYCLE_GAIT: &str = "lean-back";
 
 /// The disturbance torques of eq. 28 (N m) on joints 2-6: `a_i exp(-(t - t_f)^2 / (2 sigma^2))
 /// sin(w_i t)`, amplitudes `0.24, 0.18, 0.12, 0.012, 0.012`, `w = 7.2 pi, 5.4 pi, 3.6 pi, 3.6 pi,
@@ -116,7 +122,8 @@ impl Setup {
     }
 
     /// The named gait's plant and controller parameters with these gains, at communication step
-    /// `dt`; its cycle samples from `cycle` (JSON text) or, if `None`, found in process from the
+    /// `dt`; its cycle samples from `cycle` (JSON text: [`BUILTIN_CYCLE`] if it was made with the
+    /// gait's controller parameters, `lean-back`'s) or, if `None`, found in process from the
     /// gait's fixed point (the Newton search on the section, sampled at 5 ms as `biped
     /// limit-cycle --samples`). The fixed point `e_n` is measured against is then that of the
     /// zero-order-hold loop at `dt` that the runs walk (the continuous cycle's differs from it by

@@ -7,6 +7,7 @@ use analysis::experiment::{
 };
 use analysis::gait::MAP_TOL;
 use analysis::hybrid_loop::cycle_samples;
+use controller::cycle::LimitCycleSamples;
 use controller::hybrid::ReferenceKind;
 use controller::ControllerParams;
 use plant::Params;
@@ -22,7 +23,21 @@ fn committed_cycle_samples_are_those_of_the_gait() {
     assert!((c.knee_strike.t - fresh.knee_strike.t).abs() < 1e-9);
     for (a, b) in c.samples.iter().zip(&fresh.samples).chain(std::iter::once((&c.knee_strike, &fresh.knee_strike))) {
         for k in 0..6 {
-            assert!((a.q[k] - b.q[k]).abs() < 1e-8 && (a.qd[k] - b.qd[k]).abs() < 1e-7, "sample at {}: regenerate with `biped limit-cycle --slope 3 --samples controller/resources/limit_cycle.json`", a.t);
+            assert!((a.q[k] - b.q[k]).abs() < 1e-8 && (a.qd[k] - b.qd[k]).abs() < 1e-7, "sample at {}: regenerate with `biped limit-cycle --slope 3 --gait lean-back --samples controller/resources/limit_cycle.json`", a.t);
+        }
+    }
+}
+
+#[test]
+fn committed_upright_cycle_samples_are_those_of_the_gait() {
+    let g = controller::gaits::builtin("upright").unwrap();
+    let c = LimitCycleSamples::from_json(include_str!("../../controller/resources/cycles/upright.json")).unwrap();
+    c.check_made_with(&g.controller_params().unwrap()).unwrap();
+    let fresh = analysis::gait::cycle_samples_at(&g, g.slope, &g.fixed_point, 0.005).unwrap();
+    assert_eq!(c.samples.len(), fresh.samples.len());
+    for (a, b) in c.samples.iter().zip(&fresh.samples).chain(std::iter::once((&c.knee_strike, &fresh.knee_strike))) {
+        for k in 0..6 {
+            assert!((a.q[k] - b.q[k]).abs() < 1e-8 && (a.qd[k] - b.qd[k]).abs() < 1e-7, "sample at {}: regenerate with `biped limit-cycle --slope 3 --gait upright --samples controller/resources/cycles/upright.json`", a.t);
         }
     }
 }
@@ -118,4 +133,38 @@ fn the_hybrid_controller_enlarges_the_basin() {
     let b = basin(&s, &BASIN_AMPLITUDES, &basin_directions()).unwrap();
     let (h, p) = (b.fraction_hybrid, b.fraction_pd_only);
     assert!(h >= p + 0.1, "hybrid {h}, PD alone {p}");
+}
+
+/// The designed gait `upright` (docs/results.md, section 6): its cycle found in process, `e_n`
+/// against the 1 ms hold's fixed point.
+fn upright() -> Setup {
+    let g = controller::gaits::builtin("upright").unwrap();
+    Setup::for_gait(analysis::experiment::BUILTIN_GAINS, &g, None, analysis::walking::DEFAULT_STEP).unwrap()
+}
+
+#[test]
+fn on_the_upright_gait_the_paper_disturbance_is_recovered_from_in_one_step_by_both() {
+    let mut s = upright();
+    s.n_steps = 4;
+    // Undisturbed, the hold loop starts on its own fixed point.
+    let (o, _) = disturbance(&s, &Eq28 { scale: 0.0, ..Eq28::default() }).unwrap();
+    assert!(o.hybrid.step_errors.iter().all(|e| *e < 5e-3), "{:?}", o.hybrid.step_errors);
+    let (o, _) = disturbance(&s, &Eq28::default()).unwrap();
+    for side in [&o.hybrid, &o.pd_only] {
+        assert!(side.converged && side.steps_to_converge == Some(1), "{side:?}");
+    }
+    // It never leaves the basin of C = 0.15: the supervisor does not switch, the runs are one.
+    assert_eq!(o.hybrid.hinf_phases, 0);
+    assert_eq!(o.hybrid.step_errors, o.pd_only.step_errors);
+}
+
+#[test]
+fn on_the_upright_gait_pd_from_rest_slips() {
+    let mut s = upright();
+    s.n_steps = 2;
+    let (o, _) = zero_velocity(&s).unwrap();
+    for side in [&o.hybrid, &o.pd_only] {
+        assert!(!side.converged && side.fallen && side.steps == 0, "{side:?}");
+        assert!(side.failure.as_deref().is_some_and(|f| f.starts_with("slip")), "{side:?}");
+    }
 }

@@ -58,21 +58,22 @@ fn numbers(v: &Value) -> Vec<f64> {
 #[test]
 fn closed_loop_walks_ten_seconds() {
     let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    // the default gait, upright: a step every 0.79 s, 0.68 m long
     let v = simulate_json(&["--stop", "10", "--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()]);
     assert_eq!(v["fallen"], Value::Bool(false), "{v}");
     assert_eq!(v["failure"].as_i64(), Some(0), "{v}");
     let steps = v["steps"].as_i64().expect("steps is an integer");
-    assert!(steps >= 7, "only {steps} steps: {v}");
+    assert!(steps >= 11, "only {steps} steps: {v}");
     let times = numbers(&v["step_times"]);
     let lengths = numbers(&v["step_lengths"]);
     assert_eq!(times.len() as i64, steps);
     assert_eq!(lengths.len() as i64, steps);
     let diffs: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
     let period = diffs.iter().sum::<f64>() / diffs.len() as f64;
-    assert!((1.0..=1.25).contains(&period), "mean step period {period} s: {v}");
+    assert!((0.75..=0.85).contains(&period), "mean step period {period} s: {v}");
     assert!((v["period_mean"].as_f64().unwrap() - period).abs() < 1e-12);
     for l in &lengths {
-        assert!((0.38..=0.48).contains(l), "step length {l} m: {v}");
+        assert!((0.63..=0.73).contains(l), "step length {l} m: {v}");
     }
     assert!((v["t_end"].as_f64().unwrap() - 10.0).abs() < 1e-9);
     assert!(v["mean_speed"].as_f64().unwrap() > 0.2, "{v}");
@@ -201,7 +202,18 @@ fn missing_default_controller_is_a_clear_error() {
 fn limit_cycle_through_the_fmus_is_stable() {
     let (Some(p), Some(c)) = (plant(), controller()) else { return };
     let (ok, out, err) = biped(
-        &["limit-cycle", "--slope", "3", "--json", "--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()],
+        &[
+            "limit-cycle",
+            "--slope",
+            "3",
+            "--gait",
+            "lean-back",
+            "--json",
+            "--plant",
+            p.to_str().unwrap(),
+            "--controller",
+            c.to_str().unwrap(),
+        ],
         None,
     );
     assert!(ok, "{err}");
@@ -220,7 +232,7 @@ fn limit_cycle_through_the_fmus_is_stable() {
     let m = v["max_abs_eigenvalue"].as_f64().unwrap();
     assert!(m > 0.0 && m < 1.0, "not stable: {v}");
     assert_eq!(v["slope_deg"].as_f64(), Some(3.0));
-    // issue 14's fields: the default gait walks on its toe, torso back, millimetres of clearance
+    // issue 14's fields: the first gait walks on its toe, torso back, millimetres of clearance
     assert_eq!(v["gait"].as_str(), Some("lean-back"));
     assert_eq!(v["flat_foot_fraction"].as_f64(), Some(0.0), "{v}");
     let clearance = v["min_clearance"].as_f64().unwrap();
@@ -392,7 +404,8 @@ fn start_rest_sets_the_zero_velocity_pose_and_the_hold_law_runs() {
     let (Some(_), Some(_)) = (plant(), controller()) else { return };
     let d = tmp("rest");
     let x0 = analysis::experiment::ZERO_VELOCITY_X0;
-    let (_, header, rows) = simulate_from_rest(&d, &["--stop", "0.01"]);
+    // the lean-back gait's ankle spring (K0 = -35, KM = 50) sets the feedforward below
+    let (_, header, rows) = simulate_from_rest(&d, &["--stop", "0.01", "--gait", "lean-back"]);
     let col = |n: &str| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("{n} not in {header:?}"));
     let first = &rows[0];
     assert_eq!(first[col("time")], 0.0);
@@ -410,13 +423,14 @@ fn start_rest_sets_the_zero_velocity_pose_and_the_hold_law_runs() {
     let col = |n: &str| header.iter().position(|h| h == n).unwrap();
     assert_eq!(rows[0][col("q[3]")], -0.5);
     assert_eq!(rows[0][col("q[2]")], x0[1]);
-    // the default is the walking cycle
+    // the default is the default gait's cycle
     let csv = d.join("cycle.csv");
     let (p, c) = (plant().unwrap(), controller().unwrap());
     let plant_args = ["--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()];
     simulate_json(&[&plant_args[..], &["--stop", "0.01", "--out", csv.to_str().unwrap()]].concat());
     let (header, rows) = read_csv(&csv);
-    assert_eq!(rows[0][header.iter().position(|h| h == "q[2]").unwrap()], plant::WALKING_GAIT_X0[1]);
+    let upright = controller::gaits::builtin("upright").unwrap();
+    assert_eq!(rows[0][header.iter().position(|h| h == "q[2]").unwrap()], upright.fixed_point[1]);
     let (ok, _, err) = biped(&[&["simulate", "--start", "sitting"], &plant_args[..]].concat(), None);
     assert!(!ok && err.contains("rest") && err.contains("cycle"), "{err}");
     std::fs::remove_dir_all(&d).ok();
@@ -447,6 +461,72 @@ fn stands_ten_seconds_from_rest_with_the_hold_law() {
         for i in 0..6 {
             assert!((r[col(&format!("q[{}]", i + 1))] - x0[i]).abs() < 1e-6, "t = {t}: q[{}] moved", i + 1);
         }
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// The third-party PD controller FMU of `tests/c/third_party_pd` (only the connections `q`, `qd` in,
+/// `tau` out, and its own gains), built into `dir` with gcc as `tests/c/run.sh` does; `None` (the
+/// caller skips) without gcc or python3.
+fn third_party_pd(dir: &Path) -> Option<PathBuf> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/c/third_party_pd");
+    let xml = std::fs::read_to_string(src.join("modelDescription.xml")).unwrap();
+    let guid = xml.split("guid=\"").nth(1).and_then(|s| s.split('"').next()).expect("guid");
+    let fmu = dir.join("fmu");
+    std::fs::create_dir_all(fmu.join("binaries/linux64")).unwrap();
+    std::fs::copy(src.join("modelDescription.xml"), fmu.join("modelDescription.xml")).unwrap();
+    let gcc = Command::new("gcc")
+        .args(["-std=c11", "-O2", "-shared", "-fPIC", &format!("-DPD_GUID=\"{guid}\"")])
+        .arg(src.join("third_party_pd.c"))
+        .args(["-o", "binaries/linux64/third_party_pd.so", "-lm"])
+        .current_dir(&fmu)
+        .status();
+    let zip = |_| {
+        Command::new("python3")
+            .args(["-m", "zipfile", "-c", "../third_party_pd.fmu", "modelDescription.xml", "binaries"])
+            .current_dir(&fmu)
+            .status()
+    };
+    match gcc.and_then(|s| if s.success() { zip(()) } else { Ok(s) }) {
+        Ok(s) if s.success() => Some(dir.join("third_party_pd.fmu")),
+        r => {
+            eprintln!("SKIPPED: cannot build the third-party PD FMU with gcc and python3 ({r:?})");
+            None
+        }
+    }
+}
+
+/// Every command that takes `--controller` runs with a controller FMU that has only the
+/// connections: the gait's controller values are not sent to it, and a command's own controller
+/// value that it has no variable for (`limit-cycle --slope`'s `phi`) is noted on stderr.
+#[test]
+fn every_command_with_a_controller_runs_a_third_party_one() {
+    let Some(p) = plant() else { return };
+    let d = tmp("third-party");
+    let Some(pd) = third_party_pd(&d) else { return };
+    let (p, pd) = (p.to_str().unwrap(), pd.to_str().unwrap());
+    // the third-party PD is tuned for the lean-back gait (its plant values and fixed point)
+    let lean = ["--gait", "lean-back"];
+    let (ok, out, err) =
+        biped(&[&["simulate", "--json", "--stop", "3", "--plant", p, "--controller", pd], &lean[..]].concat(), None);
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!((v["fallen"].as_bool(), v["steps"].as_u64()), (Some(false), Some(2)), "{v}");
+    assert!(!err.contains("note:"), "simulate sets no controller value of its own: {err}");
+    let (ok, out, err) = biped(
+        &[&["limit-cycle", "--slope", "3", "--json", "--plant", p, "--controller", pd], &lean[..]].concat(),
+        None,
+    );
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("(third_party_pd) has no variable \"phi\": phi = 0.0523") && err.contains("not set there"),
+        "{err}"
+    );
+    let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"));
+    let m = v["max_abs_eigenvalue"].as_f64().unwrap();
+    assert!(m > 0.0 && m < 1.0, "the PD's cycle, as ours without compensation, is stable: {v}");
+    for (a, b) in numbers(&v["fixed_point"]).iter().zip(plant::WALKING_GAIT_X0) {
+        assert!((a - b).abs() < 0.02, "{v}");
     }
     std::fs::remove_dir_all(&d).ok();
 }

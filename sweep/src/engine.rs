@@ -16,7 +16,7 @@
 
 use std::path::PathBuf;
 
-use analysis::experiment::{Eq28, Setup, BUILTIN_CYCLE, BUILTIN_CYCLE_GAIT, BUILTIN_GAINS};
+use analysis::experiment::{builtin_cycle_for, Eq28, Setup, BUILTIN_GAINS};
 use analysis::inprocess::MAX_STEP_TIME;
 use analysis::walking::{biped_options, gait_start};
 use analysis::StepError;
@@ -152,7 +152,7 @@ pub struct InProcess {
 
 impl InProcess {
     fn new(spec: &Spec, gait: &Gait, hybrid: bool) -> Result<InProcess, String> {
-        let cycle = (gait.name == BUILTIN_CYCLE_GAIT).then_some(BUILTIN_CYCLE);
+        let cycle = builtin_cycle_for(gait)?;
         let mut setup = Setup::for_gait(BUILTIN_GAINS, gait, cycle, spec.step)?;
         setup.n_steps = spec.steps;
         Ok(InProcess { x0: setup.fixed_point(), setup, hybrid, t_max: spec.t_max, disturbance: None })

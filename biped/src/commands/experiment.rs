@@ -24,7 +24,7 @@ pub struct ExperimentArgs {
     /// The experiment.
     #[arg(value_enum)]
     pub which: Which,
-    /// Print the result as one JSON object `{"hybrid": {...}, "pd_only": {...}}` on stdout.
+    /// Print the result as one JSON object `{"hybrid": {...}, "pd_only": {...}, "gait": NAME}` on stdout.
     #[arg(long)]
     pub json: bool,
     /// Write the plots of both runs into DIR/hybrid and DIR/pd_only.
@@ -34,7 +34,8 @@ pub struct ExperimentArgs {
     #[arg(long, value_name = "FILE")]
     pub gains: Option<PathBuf>,
     /// Limit-cycle samples (JSON from `biped limit-cycle --samples`); default: the built-in
-    /// resource for its gait (`lean-back`), else the gait's cycle found in process.
+    /// resource `limit_cycle.json` if made with the gait's controller parameters, else the gait's
+    /// cycle found in process.
     #[arg(long, value_name = "FILE")]
     pub cycle: Option<PathBuf>,
     /// The gait (`biped gait-design --list`): its plant and controller parameters, and its cycle.
@@ -91,8 +92,7 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
     let gait = controller::gaits::builtin(&a.gait).map_err(|e| format!("--gait: {e}"))?;
     let cycle = match &a.cycle {
         Some(_) => Some(read(&a.cycle, "")?),
-        None if gait.name == experiment::BUILTIN_CYCLE_GAIT => Some(experiment::BUILTIN_CYCLE.to_string()),
-        None => None,
+        None => experiment::builtin_cycle_for(&gait)?.map(str::to_string),
     };
     if !(a.step.is_finite() && a.step > 0.0) {
         return Err(format!("--step must be > 0, not {}", a.step));
@@ -139,6 +139,8 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
             (v, None)
         }
     };
+    let mut value = value;
+    value["gait"] = serde_json::Value::from(gait.name.as_str());
     let written = match (&a.plot, &runs) {
         (Some(dir), Some(r)) => plots(dir, r, &s)?,
         (Some(_), None) => return Err("--plot is not available for the basin study".into()),

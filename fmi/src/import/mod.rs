@@ -39,7 +39,7 @@ pub use archive::{
     read_model_description, unpack, unpack_with, ExtractedFmu, UnpackLimits, DEFAULT_MAX_UNPACKED, ZIP_BOMB_MIN_SIZE,
     ZIP_BOMB_RATIO,
 };
-pub use description::{parse_model_description, CoSimulation, ModelDescription, ScalarVariable};
+pub use description::{parse_model_description, CoSimulation, ModelDescription, ScalarVariable, Unknown};
 pub use instance::{FmuState, Instance};
 pub use library::{Functions, Library, FUNCTION_NAMES, NODELETE_ENV};
 pub use logger::LogMessage;

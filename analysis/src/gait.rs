@@ -379,20 +379,31 @@ pub struct ZohResult {
 
 /// The in-process ZOH loop against the continuous loop, for each communication step in `dts`.
 pub fn zoh_study(dts: &[f64]) -> Result<(Crossing, Vec<ZohResult>), String> {
-    let mut cont = InProcessMap::new(Params::walking_preset(), ControllerParams::default(), MAP_TOL);
-    let c = cont.map(&WALKING_GAIT_X0)?;
+    zoh_study_of(&Params::walking_preset(), &ControllerParams::default(), &WALKING_GAIT_X0, dts)
+}
+
+/// [`zoh_study`] for any loop: one step from `x0` (the continuous loop's fixed point) with the
+/// continuous loop and with the hold of each `dt`, and each hold loop's fixed point from `x0`.
+pub fn zoh_study_of(
+    plant: &Params,
+    ctrl: &ControllerParams,
+    x0: &[f64; 12],
+    dts: &[f64],
+) -> Result<(Crossing, Vec<ZohResult>), String> {
+    let mut cont = InProcessMap::new(plant.clone(), ctrl.clone(), MAP_TOL);
+    let c = cont.map(x0)?;
     let mut out = Vec::new();
     for &dt in dts {
-        let mut m = ZohMap { plant: Params::walking_preset(), ctrl: ControllerParams::default(), tol: MAP_TOL, dt };
-        let z = m.map(&WALKING_GAIT_X0)?;
+        let mut m = ZohMap { plant: plant.clone(), ctrl: ctrl.clone(), tol: MAP_TOL, dt };
+        let z = m.map(x0)?;
         let d_state = (0..12).map(|i| (z.x[i] - c.x[i]).abs()).fold(0.0, f64::max);
         let (fpd, me, fe) = match find_limit_cycle(
             &mut m,
-            WALKING_GAIT_X0,
+            *x0,
             &NewtonOptions { accuracy_check: false, fd_step: 1e-6, tol: 1e-9, ..Default::default() },
         ) {
             Ok(lc) => (
-                Some((0..12).map(|i| (lc.fixed_point[i] - WALKING_GAIT_X0[i]).abs()).fold(0.0, f64::max)),
+                Some((0..12).map(|i| (lc.fixed_point[i] - x0[i]).abs()).fold(0.0, f64::max)),
                 Some(lc.max_abs_eigenvalue),
                 None,
             ),

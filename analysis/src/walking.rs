@@ -55,6 +55,8 @@ pub struct GaitStart {
     pub controller: Vec<(String, f64)>,
     /// Whether the controller FMU is the project's ([`OUR_CONTROLLER`]).
     pub ours: bool,
+    /// The controller FMU's `modelIdentifier` and variable names (none without a controller).
+    pub identifier: Option<(String, Vec<String>)>,
 }
 
 /// The start values of `gait` for the plant FMU and the controller FMU at `controller` (a third
@@ -63,12 +65,13 @@ pub struct GaitStart {
 pub fn gait_start(gait: &controller::gaits::Gait, controller: Option<&std::path::Path>) -> Result<GaitStart, String> {
     let mut plant = walking_plant_start();
     plant.extend(gait.plant_start());
-    let ours = match controller {
-        Some(path) => cosim::model_identifier(path, "controller").map_err(|e| e.to_string())? == OUR_CONTROLLER,
-        None => false,
+    let identifier = match controller {
+        Some(path) => Some(cosim::model_identifier_and_names(path, "controller").map_err(|e| e.to_string())?),
+        None => None,
     };
+    let ours = identifier.as_ref().is_some_and(|(id, _)| id == OUR_CONTROLLER);
     let controller = if ours { gait.controller_start() } else { Vec::new() };
-    Ok(GaitStart { plant, controller, ours })
+    Ok(GaitStart { plant, controller, ours, identifier })
 }
 
 /// [`biped_options`] with the walking preset's plant start values ([`walking_plant_start`]):

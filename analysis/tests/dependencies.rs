@@ -251,6 +251,8 @@ fn controller_dependencies_are_exact() {
     let law = |l: i32| vec![("law".to_string(), Value::Integer(l))];
     // phi0 != phi: the gravity compensation acts
     let compensated = reals([("phi0".to_string(), 0.0)]);
+    // and its toe term beyond the paper (on the toe at the walking fixed point)
+    let toe = reals([("gc_toe".to_string(), 1.0)]);
     let probe_gait = reals(controller::gaits::builtin("probe").unwrap().controller_start());
     // off the cycle (q[3] 0.2 rad from it) with a basin of 20 mrad: H-infinity (time-indexed, so that
     // a new plan differs)
@@ -268,13 +270,20 @@ fn controller_dependencies_are_exact() {
         "biped_controller",
         &[
             Base::new("initialisation, law 1", with(compensated.clone()), None),
+            Base::new("initialisation, the toe term", with([compensated.clone(), toe.clone()].concat()), None),
             Base::new("initialisation, gait probe", with(probe_gait.clone()), None),
             Base::new("initialisation, law 3", with(law(3)), None),
             Base::new("initialisation, law 3 at rest", rest.clone(), None),
             Base::new("law 1", with(compensated.clone()), Some(0)),
             Base::new(
                 "law 1, phase 3",
-                [with(compensated), vec![("phase".into(), Value::Integer(3))]].concat(),
+                [with(compensated.clone()), vec![("phase".into(), Value::Integer(3))]].concat(),
+                Some(0),
+            ),
+            Base::new("law 1, the toe term", with([compensated.clone(), toe.clone()].concat()), Some(0)),
+            Base::new(
+                "law 1, the toe term, phase 3",
+                [with([compensated.clone(), toe].concat()), vec![("phase".into(), Value::Integer(3))]].concat(),
                 Some(0),
             ),
             Base::new("gait probe", with(probe_gait), Some(0)),

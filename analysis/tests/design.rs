@@ -121,3 +121,23 @@ fn report_gaits() {
         );
     }
 }
+
+#[test]
+fn the_search_measures_the_gait_on_its_other_slopes() {
+    // the default gait carries the toe term; on 2 deg it walks a slower periodic gait
+    let g = builtin("upright").unwrap();
+    assert_eq!(g.controller_params().unwrap().gc_toe, 1.0);
+    let targets = Targets { slopes: vec![2f64.to_radians()], ..Targets::default() };
+    let r =
+        search(&g, &Design::of(&g).unwrap(), &targets, &SearchOptions { max_iter: 0, ..Default::default() }).unwrap();
+    assert_eq!(r.best.others.len(), 1);
+    let other = &r.best.others[0];
+    assert!(other.metrics.failure.is_none());
+    assert!(other.cycle.period > r.best.cycle.period + 0.05, "{} {}", other.cycle.period, r.best.cycle.period);
+    assert!(other.cycle.max_abs_eigenvalue < 1.0);
+    let names = targets.residual_names();
+    assert_eq!(names.len(), r.best.residuals.len());
+    assert_eq!(names[8..], ["max_abs_eigenvalue@2.0", "torque@2.0", "friction@2.0", "min_clearance@2.0"]);
+    assert!(r.binding.iter().all(|b| names.contains(b)));
+    assert_eq!(r.feasible, targets.met_everywhere(&r.best));
+}

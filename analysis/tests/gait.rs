@@ -162,3 +162,22 @@ fn report_zoh() {
         println!("{}", serde_json::to_string(&r).unwrap());
     }
 }
+
+/// The same table for the default gait (`upright`), from its continuous loop's fixed point:
+/// `cargo test --release -p analysis --test gait -- --ignored --nocapture report_zoh_upright`.
+#[test]
+#[ignore]
+fn report_zoh_upright() {
+    let g = controller::gaits::builtin("upright").unwrap();
+    let (p, c) = (g.plant_params().unwrap(), g.controller_params().unwrap());
+    let lc = analysis::gait::find_gait(&p, &c, g.fixed_point, &analysis::gait::gait_newton()).unwrap();
+    println!("continuous fixed point: {:?}, max |eig| {:.4}", lc.fixed_point, lc.max_abs_eigenvalue);
+    let (cr, z) = analysis::gait::zoh_study_of(&p, &c, &lc.fixed_point, &[1e-3, 5e-4, 1e-4, 5e-5, 1e-5]).unwrap();
+    println!(
+        "continuous: T {:.9} tk {:?} tf {:?} L {:.9}",
+        cr.period, cr.t_knee_strike, cr.t_foot_rotation, cr.step_length
+    );
+    for r in z {
+        println!("{}", serde_json::to_string(&r).unwrap());
+    }
+}

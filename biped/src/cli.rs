@@ -139,11 +139,10 @@ impl FmuArgs {
         // controller FMU gets the command's values (`extra_controller`, e.g. the slope `phi`)
         // that it has a variable for, and the user's `--set-controller` values.
         let mut controller_start = start.controller;
-        if let Some(path) = &controller {
+        if let (Some(path), Some((id, names))) = (&controller, &start.identifier) {
             if start.ours {
                 controller_start.extend_from_slice(extra_controller);
             } else {
-                let (id, names) = cosim::model_identifier_and_names(path, "controller").map_err(|e| e.to_string())?;
                 for (n, v) in extra_controller {
                     if names.contains(n) {
                         controller_start.push((n.clone(), *v));

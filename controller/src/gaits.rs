@@ -184,9 +184,13 @@ fn plant_field<'a>(p: &'a mut Params, name: &str) -> Result<&'a mut f64, String>
 /// swing-leg loops' [`crate::swing::PARAMETERS`] are the others.
 pub const PD_NAMES: [&str; 6] = ["Kp4", "Kd4", "Kp6", "Kd6", "theta4d", "theta6d"];
 
+/// The gravity compensation's parameters a gait may carry: the toe term's gain
+/// ([`crate::gravity_comp::toe_compensation`]).
+pub const COMPENSATION_NAMES: [&str; 1] = ["gc_toe"];
+
 /// Every controller parameter a gait may carry.
 pub fn controller_names() -> Vec<&'static str> {
-    PD_NAMES.iter().copied().chain(crate::swing::PARAMETERS.iter().map(|p| p.0)).collect()
+    PD_NAMES.iter().copied().chain(crate::swing::PARAMETERS.iter().map(|p| p.0)).chain(COMPENSATION_NAMES).collect()
 }
 
 /// Every controller parameter [`set_controller`] takes: [`controller_names`], the slopes `phi`
@@ -224,6 +228,7 @@ fn controller_field<'a>(c: &'a mut ControllerParams, name: &str) -> Result<&'a m
         "theta6d" => &mut c.theta6_setpoint,
         "phi" => &mut c.phi,
         "phi0" => &mut c.phi0,
+        "gc_toe" => &mut c.gc_toe,
         "g0" => &mut c.model.g0,
         "K0" => &mut c.model.k0,
         "KM" => &mut c.model.km,

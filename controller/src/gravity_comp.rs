@@ -35,6 +35,18 @@
 //!
 //! The reference gait rotates about the toe for the whole step (phases 2 and 3), so on that gait
 //! the compensation is inexact throughout, by the missing `q1` term.
+//!
+//! **Beyond the paper: the toe term** ([`toe_compensation`], the controller FMU's `gc_toe`, a
+//! gain from 0, the paper's eq. 18 alone and the default, to 1). While the stance foot rotates
+//! about its toe, the missing generalized force `e1 d1` (`d1 = g_1(q; phi) - g_1(q; phi0)`) moves
+//! the accelerations by `M^-1 e1 d1` away from those on slope `phi0`. No torque can cancel it (the
+//! toe has no actuator), but the actuated joints can cancel as much of its effect on the
+//! accelerations as they reach: `tau_t = argmin |M^-1 (B tau_t - e1 d1)|^2` over the actuated,
+//! free coordinates (`q2..q6`, without `q5` while the knee is locked), with `M` the mass matrix of
+//! the free coordinates (the toe pinned). The residual is the part of `M^-1 e1 d1` outside the
+//! range of `M^-1 B`: one direction of six (five with the knee locked). It acts only on the toe
+//! (phases 2 and 3 with the heel above the ground); on the flat foot eq. 18 is already exact, and
+//! in double support it is left out (as eq. 18's argument is).
 
 use crate::params::ControllerParams;
 use plant::params::Params;
@@ -69,4 +81,34 @@ pub fn gravity_compensation(p: &ControllerParams, q: &[f64; 6], phase: i32) -> [
     let d = gravity_difference(p, q);
     let on = compensated(phase);
     std::array::from_fn(|i| if on[i] { d[i] } else { 0.0 })
+}
+
+/// The least-squares toe term (see the module documentation) for the state `q` in `phase`, before
+/// its gain `gc_toe`: zero unless the stance foot rotates about its toe (`phase` 2 or 3 and the
+/// stance heel above the toe's line, `sin q1 > 0`) and `phi != phi0`.
+pub fn toe_compensation(p: &ControllerParams, q: &[f64; 6], phase: i32) -> [f64; 6] {
+    use crate::phase::{KNEE_LOCKED, ROTATING};
+    if p.phi == p.phi0 || !matches!(phase, ROTATING | KNEE_LOCKED) || q[0].sin() <= 1e-9 {
+        return [0.0; 6];
+    }
+    let d1 = gravity_difference(p, q)[0];
+    let m = plant::dynamics::mass_matrix(&p.model, q);
+    // the free coordinates: all but the locked knee; q1 first
+    let free: Vec<usize> = (0..6).filter(|&i| !(i == 4 && crate::phase::knee_locked(phase))).collect();
+    let n = free.len();
+    let Some(minv) = nalgebra::DMatrix::from_fn(n, n, |i, j| m[free[i]][free[j]]).cholesky().map(|c| c.inverse())
+    else {
+        return [0.0; 6];
+    };
+    // G = M^-1 B (the actuated free coordinates: all free but q1), y = M^-1 e1 d1
+    let g = minv.columns(1, n - 1).into_owned();
+    let y = minv.column(0) * d1;
+    let Some(tau) = (g.transpose() * &g).cholesky().map(|c| c.solve(&(g.transpose() * y))) else {
+        return [0.0; 6];
+    };
+    let mut out = [0.0; 6];
+    for (k, &i) in free[1..].iter().enumerate() {
+        out[i] = tau[k];
+    }
+    out
 }

@@ -87,7 +87,18 @@ impl WalkingController {
         for i in 3..5 {
             pd[i] += sw[i];
         }
-        let gc = if self.params.gravity_compensation { gravity_compensation(&self.params, q, phase) } else { [0.0; 6] };
+        let gc = if self.params.gravity_compensation {
+            let mut gc = gravity_compensation(&self.params, q, phase);
+            if self.params.gc_toe != 0.0 {
+                let t = gravity_comp::toe_compensation(&self.params, q, phase);
+                for i in 0..6 {
+                    gc[i] += self.params.gc_toe * t[i];
+                }
+            }
+            gc
+        } else {
+            [0.0; 6]
+        };
         let mut total: [f64; 6] = std::array::from_fn(|i| pd[i] + gc[i]);
         total[0] = 0.0;
         TorqueParts { pd, gc, total }

@@ -31,6 +31,9 @@ pub struct ControllerParams {
     pub phi0: f64,
     /// Apply the gravity compensation of eq. 18 (`gravity_compensation`).
     pub gravity_compensation: bool,
+    /// Gain of the toe term of the gravity compensation, beyond the paper (`gc_toe`, 0 to 1;
+    /// 0, the default, is eq. 18 alone; [`crate::gravity_comp::toe_compensation`]).
+    pub gc_toe: f64,
     /// The controller's own copy of the model parameters (`m[i]`, `l[i]`, `c[i]`, `I[i]`, `g0`,
     /// `K0`, `KM`), used by the gravity compensation; it may differ from the plant's (model mismatch).
     /// `model.phi` is **not** used: the compensation evaluates the gravity vector with
@@ -59,6 +62,7 @@ impl Default for ControllerParams {
             phi: THREE_DEG,
             phi0: THREE_DEG,
             gravity_compensation: true,
+            gc_toe: 0.0,
             model: Params::walking_preset(),
             swing: SwingShaping::default(),
         }
@@ -94,6 +98,9 @@ impl ControllerParams {
             if !(v.is_finite() && v.abs() < FRAC_PI_4) {
                 return Err(ParamError::new(name, &format!("slope must be finite and |{name}| < pi/4 rad (got {v})")));
             }
+        }
+        if !(self.gc_toe.is_finite() && (0.0..=1.0).contains(&self.gc_toe)) {
+            return Err(ParamError::new("gc_toe", &format!("gain must be within 0 and 1 (got {})", self.gc_toe)));
         }
         self.swing.validate()?;
         // The model copy's own slope is not used; check it with the actual one so that a stale

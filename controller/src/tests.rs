@@ -267,3 +267,51 @@ fn other_slopes_report() {
         }
     }
 }
+
+#[test]
+fn the_toe_term_cancels_what_the_actuators_can_of_the_missing_q1_term() {
+    let base = slopes(0.0, 3f64.to_radians());
+    let paper = WalkingController::new(base.clone());
+    let toe = WalkingController::new(ControllerParams { gc_toe: 1.0, ..base.clone() });
+    let (q, qd) = split(&FIXED_POINT);
+    assert!(q[0].sin() > 0.0, "the fixed point stands on its toe");
+    let norm = |a: &[f64; 6], b: &[f64; 6]| a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+    for (phase, knee) in [(2, Knee::Free), (3, Knee::Locked)] {
+        let (mut q, mut qd) = (q, qd);
+        if knee == Knee::Locked {
+            q[4] = 0.0;
+            qd[4] = 0.0;
+        }
+        let pd = pd_torques(&base, &q, &qd);
+        let design = accel(&base, base.phi0, FootContact::Toe, knee, &q, &qd, &pd, &[0.0; 6]).qdd;
+        let run = |tau: &[f64; 6]| accel(&base, base.phi, FootContact::Toe, knee, &q, &qd, tau, &[0.0; 6]).qdd;
+        let tau = toe.torques(&q, &qd, phase);
+        let (e_paper, e_toe) = (norm(&run(&paper.torques(&q, &qd, phase)), &design), norm(&run(&tau), &design));
+        assert!(e_toe < 0.5 * e_paper, "phase {phase}: {e_toe} vs {e_paper}");
+        assert_eq!(tau[0], 0.0);
+        if knee == Knee::Locked {
+            assert_eq!(tau[4], 0.0, "the lock is not loaded");
+        }
+        // least squares: what is left is orthogonal to what each actuated, free joint can do
+        let r: Vec<f64> = run(&tau).iter().zip(&design).map(|(a, b)| a - b).collect();
+        for j in (1..6).filter(|&j| !(j == 4 && knee == Knee::Locked)) {
+            let mut t = tau;
+            t[j] += 1.0;
+            let col: Vec<f64> = run(&t).iter().zip(run(&tau)).map(|(a, b)| a - b).collect();
+            let dot: f64 = r.iter().zip(&col).map(|(a, b)| a * b).sum();
+            let scale = r.iter().map(|v| v * v).sum::<f64>().sqrt() * col.iter().map(|v| v * v).sum::<f64>().sqrt();
+            assert!(dot.abs() < 1e-6 * scale, "phase {phase}, joint {}: {dot} of {scale}", j + 1);
+        }
+    }
+    // nothing where eq. 18 is exact or not argued, nor on the design slope
+    let flat = toe.torques(&Q_FLAT, &QD, 1);
+    assert_eq!(flat, paper.torques(&Q_FLAT, &QD, 1));
+    for phase in [4, 5] {
+        assert_eq!(toe.torques(&q, &qd, phase), paper.torques(&q, &qd, phase));
+    }
+    let on_design = ControllerParams { gc_toe: 1.0, ..slopes(0.05, 0.05) };
+    assert_eq!(gravity_comp::toe_compensation(&on_design, &q, 2), [0.0; 6]);
+    // the paper's eq. 18 alone is the default
+    assert_eq!(ControllerParams::default().gc_toe, 0.0);
+    assert!(ControllerParams { gc_toe: 1.5, ..ControllerParams::default() }.validate().is_err());
+}

@@ -45,6 +45,14 @@ pub fn design_gait(
         "max_abs_eigenvalue": r.best.cycle.max_abs_eigenvalue,
         "eigenvalues": r.best.cycle.eigenvalues,
         "metrics": r.best.metrics,
+        "slopes": r.best.others.iter().map(|o| serde_json::json!({
+            "slope_deg": o.slope.to_degrees(),
+            "period": o.cycle.period,
+            "step_length": o.cycle.step_length,
+            "max_abs_eigenvalue": o.cycle.max_abs_eigenvalue,
+            "fixed_point": o.cycle.fixed_point,
+            "metrics": o.metrics,
+        })).collect::<Vec<_>>(),
     });
     // the file must load as it is written
     Gait::from_json(&serde_json::to_string(&g).map_err(|e| e.to_string())?).map_err(|e| e.0)?;

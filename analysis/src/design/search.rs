@@ -48,7 +48,7 @@ const fn var(name: &'static str, side: Side, lo: f64, hi: f64, scale: f64) -> De
 
 /// The design freedom: the ankle spring of the plant (eq 2), the torso and swing-foot set points
 /// of eq 15, and the swing-leg loops of [`controller::swing`].
-pub const FREEDOM: [DesignVar; 13] = [
+pub const FREEDOM: [DesignVar; 14] = [
     var("K0", Side::Plant, -60.0, 0.0, 5.0),
     var("KM", Side::Plant, 0.0, 100.0, 5.0),
     var("theta4d", Side::Controller, 1.31, 1.57, 0.02),
@@ -62,10 +62,11 @@ pub const FREEDOM: [DesignVar; 13] = [
     var("Kd_knee", Side::Controller, 0.5, 50.0, 1.5),
     var("knee_flex", Side::Controller, -1.5, -0.1, 0.05),
     var("knee_switch", Side::Controller, 0.0, 0.8, 0.03),
+    var("gc_toe", Side::Controller, 0.0, 1.0, 0.2),
 ];
 
 /// The targets of a gait, each met with a margin by the search.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct Targets {
     /// Least share of the step with the stance foot flat.
     pub flat_min: f64,
@@ -85,6 +86,10 @@ pub struct Targets {
     /// The loop the targets are measured on: the torques held over this communication step (the
     /// FMUs' zero-order hold, s), or `None` for the continuous loop.
     pub hold: Option<f64>,
+    /// Other slopes the gait must walk (rad), with the gravity compensation set to each (the
+    /// controller's `phi`; `phi0` stays the gait's slope): on each, a periodic gait with
+    /// [`SLOPE_RESIDUALS`] met. Empty: the gait's own slope only.
+    pub slopes: Vec<f64>,
 }
 
 impl Default for Targets {
@@ -103,6 +108,7 @@ impl Default for Targets {
             friction_max: 0.5,
             margin: 0.5,
             hold: Some(crate::walking::DEFAULT_STEP),
+            slopes: Vec::new(),
         }
     }
 }
@@ -119,14 +125,28 @@ pub const RESIDUALS: [&str; NRES] = [
     "event_order",
 ];
 
-/// Number of residuals.
+/// Number of residuals on the gait's own slope.
 pub const NRES: usize = 8;
+
+/// The residuals on each of [`Targets::slopes`], named `NAME@DEG` in [`SearchResult::binding`]:
+/// what walking there needs, with the margin of the gait's own slope: the stability and torque
+/// bounds of the gait's slope, a friction ratio within [`SLOPE_FRICTION_MAX`] and a clearance of
+/// at least [`SLOPE_CLEARANCE_MIN`] (the flat-foot fraction, torso range and event order are asked
+/// on the gait's own slope only).
+pub const SLOPE_RESIDUALS: [&str; 4] = ["max_abs_eigenvalue", "torque", "friction", "min_clearance"];
 
 /// Scales of [`RESIDUALS`] (one unit of violation).
 const SCALES: [f64; NRES] = [0.05, 0.005, 2.0, 2.0, 0.05, 10.0, 0.05, 1.0];
 
+/// The friction ratio asked on the other slopes (0.1 below the plant's `mu`).
+pub const SLOPE_FRICTION_MAX: f64 = 0.7;
+
+/// The clearance asked on the other slopes, m (the swing foot must not scuff).
+pub const SLOPE_CLEARANCE_MIN: f64 = 0.005;
+
 impl Targets {
-    /// The residuals of a gait: each the violation of its bound plus margin, over its scale (0 met).
+    /// The residuals of a gait on its own slope: each the violation of its bound plus margin, over
+    /// its scale (0 met).
     pub fn residuals(&self, cycle: &LimitCycle, m: &StepMetrics) -> [f64; NRES] {
         let g = self.margin;
         let below = |v: f64, lo: f64, s: f64| ((lo + g * s - v) / s).max(0.0);
@@ -145,9 +165,32 @@ impl Targets {
         ]
     }
 
-    /// Whether a gait meets every bound (without the margin).
+    /// The residuals of [`SLOPE_RESIDUALS`] of a gait on another slope.
+    pub fn slope_residuals(&self, cycle: &LimitCycle, m: &StepMetrics) -> [f64; 4] {
+        let t = Targets { friction_max: SLOPE_FRICTION_MAX, clearance_min: SLOPE_CLEARANCE_MIN, ..self.clone() };
+        let r = t.residuals(cycle, m);
+        [r[4], r[5], r[6], r[1]]
+    }
+
+    /// The names of [`Evaluation::residuals`]: [`RESIDUALS`], then [`SLOPE_RESIDUALS`] for each
+    /// of [`Targets::slopes`] as `NAME@DEG`.
+    pub fn residual_names(&self) -> Vec<String> {
+        let mut v: Vec<String> = RESIDUALS.iter().map(|s| s.to_string()).collect();
+        for s in &self.slopes {
+            v.extend(SLOPE_RESIDUALS.iter().map(|n| format!("{n}@{:.1}", s.to_degrees())));
+        }
+        v
+    }
+
+    /// Whether a gait meets every bound on its own slope (without the margin).
     pub fn met(&self, cycle: &LimitCycle, m: &StepMetrics) -> bool {
-        Targets { margin: 0.0, ..*self }.residuals(cycle, m).iter().all(|r| *r == 0.0) && m.failure.is_none()
+        Targets { margin: 0.0, ..self.clone() }.residuals(cycle, m).iter().all(|r| *r == 0.0) && m.failure.is_none()
+    }
+
+    /// Whether an evaluation meets every bound on every slope (without the margin).
+    pub fn met_everywhere(&self, e: &Evaluation) -> bool {
+        let t = Targets { margin: 0.0, ..self.clone() };
+        t.met(&e.cycle, &e.metrics) && e.others.iter().all(|o| t.slope_residuals(&o.cycle, &o.metrics) == [0.0; 4])
     }
 }
 
@@ -221,17 +264,37 @@ fn params(g: &Gait) -> Result<(Params, ControllerParams), String> {
     Ok((g.plant_params().map_err(|e| e.0)?, g.controller_params().map_err(|e| e.0)?))
 }
 
+/// A design's periodic gait on one of [`Targets::slopes`].
+#[derive(Clone, Debug, Serialize)]
+pub struct SlopeEvaluation {
+    /// The slope, rad.
+    pub slope: f64,
+    pub cycle: LimitCycle,
+    pub metrics: StepMetrics,
+}
+
 /// A design's periodic gait and its measures.
 #[derive(Clone, Debug, Serialize)]
 pub struct Evaluation {
     pub cycle: LimitCycle,
     pub metrics: StepMetrics,
-    pub residuals: [f64; NRES],
+    /// [`Targets::residual_names`], in order.
+    pub residuals: Vec<f64>,
     /// Sum of the squared residuals.
     pub cost: f64,
+    /// The gait on each of [`Targets::slopes`], in order.
+    pub others: Vec<SlopeEvaluation>,
 }
 
-/// Finds the periodic gait of `design` from `x0` and measures it.
+impl Evaluation {
+    /// The fixed points, the gait's slope first, then [`Targets::slopes`]: the warm starts of the
+    /// next evaluation.
+    pub fn starts(&self) -> Vec<[f64; 12]> {
+        std::iter::once(self.cycle.fixed_point).chain(self.others.iter().map(|o| o.cycle.fixed_point)).collect()
+    }
+}
+
+/// Finds the periodic gait of `design` from `x0` (on every slope of the targets) and measures it.
 pub fn evaluate(
     base: &Gait,
     design: &Design,
@@ -239,15 +302,38 @@ pub fn evaluate(
     targets: &Targets,
     newton: &NewtonOptions,
 ) -> Result<Evaluation, String> {
+    evaluate_from(base, design, &vec![*x0; 1 + targets.slopes.len()], targets, newton)
+}
+
+/// [`evaluate`] with one start per slope (the gait's own, then [`Targets::slopes`]).
+pub fn evaluate_from(
+    base: &Gait,
+    design: &Design,
+    starts: &[[f64; 12]],
+    targets: &Targets,
+    newton: &NewtonOptions,
+) -> Result<Evaluation, String> {
     let (p, c) = design.params(base)?;
-    let cycle = find_limit_cycle(&mut *return_map(&p, &c, targets.hold), *x0, newton)?;
-    let metrics = measure_step(&p, &Law::new(c), &cycle.fixed_point, MAP_TOL, targets.hold);
-    if let Some(f) = &metrics.failure {
-        return Err(format!("the gait's step fails: {f}"));
+    let one = |p: &Params, c: &ControllerParams, x0: &[f64; 12]| -> Result<(LimitCycle, StepMetrics), String> {
+        let cycle = find_limit_cycle(&mut *return_map(p, c, targets.hold), *x0, newton)?;
+        let metrics = measure_step(p, &Law::new(c.clone()), &cycle.fixed_point, MAP_TOL, targets.hold);
+        if let Some(f) = &metrics.failure {
+            return Err(format!("the gait's step fails: {f}"));
+        }
+        Ok((cycle, metrics))
+    };
+    let (cycle, metrics) = one(&p, &c, &starts[0])?;
+    let mut residuals = targets.residuals(&cycle, &metrics).to_vec();
+    let mut others = Vec::new();
+    for (k, &slope) in targets.slopes.iter().enumerate() {
+        let ps = Params { phi: slope, ..p.clone() };
+        let cs = ControllerParams { phi: slope, ..c.clone() };
+        let (cy, m) = one(&ps, &cs, &starts[1 + k]).map_err(|e| format!("on {:.2} deg: {e}", slope.to_degrees()))?;
+        residuals.extend(targets.slope_residuals(&cy, &m));
+        others.push(SlopeEvaluation { slope, cycle: cy, metrics: m });
     }
-    let residuals = targets.residuals(&cycle, &metrics);
     let cost = residuals.iter().map(|r| r * r).sum();
-    Ok(Evaluation { cycle, metrics, residuals, cost })
+    Ok(Evaluation { cycle, metrics, residuals, cost, others })
 }
 
 /// Options of [`search`].
@@ -275,7 +361,7 @@ impl Default for SearchOptions {
 pub struct Iterate {
     pub iteration: usize,
     pub cost: f64,
-    pub residuals: [f64; NRES],
+    pub residuals: Vec<f64>,
     pub lambda: f64,
 }
 
@@ -305,11 +391,13 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
     let mut evaluations = 0;
     let mut design = start.clone();
     clamp(&mut design);
-    let mut best = evaluate(base, &design, &base.fixed_point, targets, &newton)
+    let starts = settled_starts(base, &design, targets)?;
+    let mut best = evaluate_from(base, &design, &starts, targets, &newton)
         .map_err(|e| format!("the start design has no periodic gait: {e}"))?;
     evaluations += 1;
+    let nres = best.residuals.len();
     let mut lambda = opts.lambda;
-    let mut history = vec![Iterate { iteration: 0, cost: best.cost, residuals: best.residuals, lambda }];
+    let mut history = vec![Iterate { iteration: 0, cost: best.cost, residuals: best.residuals.clone(), lambda }];
     let mut it = 0;
     if opts.verbose {
         eprintln!("design it 0: cost {:.4e} {:?}", best.cost, best.residuals);
@@ -317,8 +405,8 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
     while best.cost > 0.0 && it < opts.max_iter && lambda < 1e8 {
         it += 1;
         // forward-difference Jacobian, one design per variable, in parallel
-        let x0 = best.cycle.fixed_point;
-        let cols: Vec<Option<[f64; NRES]>> = (0..n)
+        let x0 = best.starts();
+        let cols: Vec<Option<Vec<f64>>> = (0..n)
             .into_par_iter()
             .map(|k| {
                 let mut d = design.clone();
@@ -329,14 +417,10 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
                 }
                 d.values[k] += h;
                 // the event order (the last residual) is a 0/1 test: kept by the acceptance, not the slope
-                evaluate(base, &d, &x0, targets, &newton).ok().map(|e| {
-                    std::array::from_fn(|i| {
-                        if i == NRES - 1 {
-                            0.0
-                        } else {
-                            (e.residuals[i] - best.residuals[i]) / (h / v.scale)
-                        }
-                    })
+                evaluate_from(base, &d, &x0, targets, &newton).ok().map(|e| {
+                    (0..nres)
+                        .map(|i| if i == NRES - 1 { 0.0 } else { (e.residuals[i] - best.residuals[i]) / (h / v.scale) })
+                        .collect()
                 })
             })
             .collect();
@@ -344,12 +428,13 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
         // the normal equations in scale units; a variable whose perturbation lost the gait is held
         let jt_j = |i: usize, j: usize| -> f64 {
             match (&cols[i], &cols[j]) {
-                (Some(a), Some(b)) => (0..NRES).map(|r| a[r] * b[r]).sum(),
+                (Some(a), Some(b)) => (0..nres).map(|r| a[r] * b[r]).sum(),
                 _ => 0.0,
             }
         };
-        let jt_r: Vec<f64> =
-            (0..n).map(|i| cols[i].map(|a| (0..NRES).map(|r| a[r] * best.residuals[r]).sum()).unwrap_or(0.0)).collect();
+        let jt_r: Vec<f64> = (0..n)
+            .map(|i| cols[i].as_ref().map(|a| (0..nres).map(|r| a[r] * best.residuals[r]).sum()).unwrap_or(0.0))
+            .collect();
         let mut accepted = false;
         while !accepted && lambda < 1e8 {
             let a = nalgebra::DMatrix::from_fn(n, n, |i, j| {
@@ -373,7 +458,7 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
             }
             clamp(&mut trial);
             evaluations += 1;
-            match evaluate(base, &trial, &x0, targets, &newton) {
+            match evaluate_from(base, &trial, &x0, targets, &newton) {
                 Ok(e) if e.cost < best.cost => {
                     design = trial;
                     best = e;
@@ -383,7 +468,7 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
                 _ => lambda *= 4.0,
             }
         }
-        history.push(Iterate { iteration: it, cost: best.cost, residuals: best.residuals, lambda });
+        history.push(Iterate { iteration: it, cost: best.cost, residuals: best.residuals.clone(), lambda });
         if opts.verbose {
             eprintln!(
                 "design it {it}: cost {:.4e}, lambda {lambda:.1e}, {:?} (flat {:.3}, clearance {:.4} m, torso {:.1} deg, |eig| {:.3})",
@@ -400,9 +485,15 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
     let (p, c) = design.params(base)?;
     best.cycle = find_limit_cycle(&mut *return_map(&p, &c, targets.hold), best.cycle.fixed_point, &gait_newton())?;
     evaluations += 1;
-    let feasible = targets.met(&best.cycle, &best.metrics);
+    for o in best.others.iter_mut() {
+        let ps = Params { phi: o.slope, ..p.clone() };
+        let cs = ControllerParams { phi: o.slope, ..c.clone() };
+        o.cycle = find_limit_cycle(&mut *return_map(&ps, &cs, targets.hold), o.cycle.fixed_point, &gait_newton())?;
+    }
+    evaluations += 1;
+    let feasible = targets.met_everywhere(&best);
     let binding =
-        RESIDUALS.iter().zip(&best.residuals).filter(|(_, r)| **r > 0.0).map(|(n, _)| n.to_string()).collect();
+        targets.residual_names().into_iter().zip(&best.residuals).filter(|(_, r)| **r > 0.0).map(|(n, _)| n).collect();
     Ok(SearchResult {
         design,
         best,
@@ -413,6 +504,27 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
         wall_time_s: clock.elapsed().as_secs_f64(),
         history,
     })
+}
+
+/// Steps walked from the gait's fixed point on each other slope before its Newton search starts.
+pub const SETTLE_STEPS: usize = 40;
+
+/// The starts of the first evaluation: the base gait's fixed point on its slope, and on each of
+/// [`Targets::slopes`] the state after [`SETTLE_STEPS`] steps walked from it there (the fixed
+/// point itself if the walk falls).
+fn settled_starts(base: &Gait, design: &Design, targets: &Targets) -> Result<Vec<[f64; 12]>, String> {
+    let (p, c) = design.params(base)?;
+    let mut v = vec![base.fixed_point];
+    for &slope in &targets.slopes {
+        let ps = Params { phi: slope, ..p.clone() };
+        let cs = ControllerParams { phi: slope, ..c.clone() };
+        let walk = match targets.hold {
+            None => crate::inprocess::simulate_inprocess(&ps, &cs, &base.fixed_point, SETTLE_STEPS, MAP_TOL),
+            Some(dt) => crate::inprocess::simulate_zoh(&ps, &cs, &base.fixed_point, SETTLE_STEPS, MAP_TOL, dt),
+        };
+        v.push(walk.ok().and_then(|w| w.records.last().map(|r| r.x)).unwrap_or(base.fixed_point));
+    }
+    Ok(v)
 }
 
 /// The in-process return map of the loop the targets are measured on.

@@ -30,6 +30,15 @@ pub struct GaitDesignArgs {
     /// instead of the FMUs' loop (the torques held over each 1 ms communication step).
     #[arg(long)]
     pub continuous: bool,
+    /// Other slopes (degrees, comma-separated) the gait must walk with the gravity compensation
+    /// set to each: on each a periodic gait within the stability, torque and friction bounds and
+    /// half the clearance (`analysis::design::search::SLOPE_RESIDUALS`).
+    #[arg(long, value_delimiter = ',', value_name = "DEG")]
+    pub slopes: Vec<f64>,
+    /// A controller value of the start gait NAME=VALUE, set before the search (repeatable; a
+    /// controller parameter a gait may carry, `biped gait-design --list`'s gaits' names).
+    #[arg(long = "set-controller", value_name = "NAME=VALUE")]
+    pub set_controller: Vec<String>,
     /// List the compiled-in gaits and exit.
     #[arg(long)]
     pub list: bool,
@@ -56,8 +65,20 @@ pub fn run(a: &GaitDesignArgs) -> Result<(), String> {
     if !(a.margin.is_finite() && a.margin >= 0.0) {
         return Err(format!("--margin must be >= 0, not {}", a.margin));
     }
-    let base = load_gait(&a.from)?;
-    let mut targets = Targets { margin: a.margin, ..Targets::default() };
+    let mut base = load_gait(&a.from)?;
+    for kv in &a.set_controller {
+        let (n, v) = kv.split_once('=').ok_or_else(|| format!("--set-controller {kv}: expected NAME=VALUE"))?;
+        let v: f64 = v.trim().parse().map_err(|e| format!("--set-controller {kv}: {e}"))?;
+        let mut c = base.controller_params().map_err(|e| e.0)?;
+        controller::gaits::set_controller(&mut c, n.trim(), v).map_err(|e| format!("--set-controller {kv}: {e}"))?;
+        base.controller.retain(|(m, _)| m != n.trim());
+        base.controller.push((n.trim().to_string(), v));
+    }
+    if let Some(s) = a.slopes.iter().find(|s| !(s.is_finite() && s.abs() < 45.0)) {
+        return Err(format!("--slopes: {s} is not a slope in degrees within +-45"));
+    }
+    let mut targets =
+        Targets { margin: a.margin, slopes: a.slopes.iter().map(|d| d.to_radians()).collect(), ..Targets::default() };
     if a.continuous {
         targets.hold = None;
     }
@@ -71,6 +92,12 @@ pub fn run(a: &GaitDesignArgs) -> Result<(), String> {
     }
     if a.continuous {
         command += " --continuous";
+    }
+    if !a.slopes.is_empty() {
+        command += &format!(" --slopes {}", a.slopes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(","));
+    }
+    for kv in &a.set_controller {
+        command += &format!(" --set-controller {kv}");
     }
     let description = if a.description.is_empty() {
         format!("Designed by `{command}` (docs/results.md, the gait design).")
@@ -106,6 +133,7 @@ pub fn run(a: &GaitDesignArgs) -> Result<(), String> {
             "peak_friction": m.peak_friction,
             "paper_event_order": m.paper_event_order,
             "fixed_point": gait.fixed_point,
+            "slopes": gait.design["slopes"],
         });
         println!("{v}");
     } else {

@@ -251,6 +251,7 @@ impl ControllerFmu {
             Slot::Theta6d => p.theta6_setpoint,
             Slot::Phi => p.phi,
             Slot::Phi0 => p.phi0,
+            Slot::GcToe => p.gc_toe,
             Slot::Mass(i) => p.model.m[i],
             Slot::Length(i) => p.model.l[i],
             Slot::Com(i) => p.model.c[i],
@@ -358,6 +359,7 @@ impl CoSimModel for ControllerFmu {
                     p.model.phi = value;
                 }
                 Slot::Phi0 => p.phi0 = value,
+                Slot::GcToe => p.gc_toe = value,
                 Slot::Mass(i) => p.model.m[i] = value,
                 Slot::Length(i) => p.model.l[i] = value,
                 Slot::Com(i) => p.model.c[i] = value,
@@ -510,7 +512,7 @@ impl CoSimModel for ControllerFmu {
         Ok(())
     }
 
-    const STATE_VERSION: u32 = 4;
+    const STATE_VERSION: u32 = 5;
 
     fn serialize(&self, w: &mut Writer) {
         ControllerRecord::of(self).write(w);

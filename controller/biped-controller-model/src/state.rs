@@ -6,7 +6,7 @@ use fmi::serial::Codec;
 use plant::params::Params;
 
 fmi::serial_record! {
-    /// The serialised controller FMU (`STATE_VERSION` 4): these fields, in this order, are the
+    /// The serialised controller FMU (`STATE_VERSION` 5): these fields, in this order, are the
     /// bytes. The resources are not in it: they are read again from `resource_dir`; nor is the hold
     /// law's feedforward: it is computed again from the latched pose and the model copy.
     #[derive(Clone, Debug, PartialEq)]
@@ -49,6 +49,8 @@ fmi::serial_record! {
         hold: Option<[f64; 6]>,
         /// The swing-leg loops (`controller::swing::PARAMETERS` order).
         swing: [f64; 10],
+        /// The gravity compensation's toe term gain.
+        gc_toe: f64,
     }
 }
 
@@ -132,6 +134,7 @@ impl ControllerRecord {
             phi,
             phi0,
             gravity_compensation,
+            gc_toe,
             model,
             swing,
         } = controller.params.clone();
@@ -174,6 +177,7 @@ impl ControllerRecord {
             km,
             hold: hold.as_ref().map(|h| h.pose),
             swing: swing.values(),
+            gc_toe,
         }
     }
 
@@ -212,12 +216,13 @@ impl ControllerRecord {
             km,
             hold,
             swing,
+            gc_toe,
         } = self;
         let mut fmu = ControllerFmu { q, qd, phase, step, law, t, ..ControllerFmu::default() };
         let p = &mut fmu.controller.params;
         (p.kp4, p.kd4, p.kp6, p.kd6, p.torso_setpoint, p.theta6_setpoint, p.phi, p.phi0) =
             (kp4, kd4, kp6, kd6, torso_setpoint, theta6_setpoint, phi, phi0);
-        p.gravity_compensation = gravity_compensation;
+        (p.gravity_compensation, p.gc_toe) = (gravity_compensation, gc_toe);
         (p.model.m, p.model.l, p.model.c, p.model.inertia, p.model.g0, p.model.phi) = (m, l, c, inertia, g0, phi);
         (p.model.k0, p.model.km) = (k0, km);
         p.swing = controller::swing::SwingShaping::from_values(swing);
@@ -337,6 +342,7 @@ mod tests {
                 knee_switch_width: 0.01,
             }
             .values(),
+            gc_toe: 0.5,
         }
     }
 

@@ -75,7 +75,7 @@ fn table_has_the_documented_variables() {
     for (name, _, _) in controller::swing::PARAMETERS {
         assert_eq!(kind(name), (Causality::Parameter, VarType::Real));
     }
-    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10);
+    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10 + 1);
     // the hold law's rows come after every earlier one: the earlier value references stay
     assert_eq!(vr("hinf_phases"), 68);
     assert_eq!(vr("Kp_hold"), 69);
@@ -83,6 +83,9 @@ fn table_has_the_documented_variables() {
     // the swing-leg loops' rows after those
     assert_eq!(vr("Kp_hip"), 80);
     assert_eq!(vr("knee_switch_width"), 89);
+    // the toe term of the gravity compensation after those
+    assert_eq!(kind("gc_toe"), (Causality::Parameter, VarType::Real));
+    assert_eq!(vr("gc_toe"), 90);
     // the xml and documentation generate
     fmi::xml::try_model_description::<ControllerFmu>().unwrap();
 }

@@ -30,6 +30,7 @@ pub enum Slot {
     Phi,
     Phi0,
     GravityCompensation,
+    GcToe,
     Mass(usize),
     Length(usize),
     Com(usize),
@@ -358,6 +359,18 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         };
         t.push(Slot::Swing(i), v);
     }
+    // after every earlier row: their value references stay
+    t.push(
+        Slot::GcToe,
+        Variable::real_parameter(
+            "gc_toe",
+            p.gc_toe,
+            Some("1"),
+            "Gain (0 to 1) of the toe term beyond the paper: while the stance foot rotates about its toe, the joint torques that cancel, in least squares, the accelerations the missing toe term of eq 18 causes (0: eq 18 alone)",
+        )
+        .with_min(0.0)
+        .with_max(1.0),
+    );
     t.declare_dependencies(dependencies);
     t.into_entries()
 }
@@ -388,7 +401,10 @@ fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
         }
         u
     };
-    let gravity = || cat(&[model(), vec![Slot::Phi0, Slot::GravityCompensation]]);
+    // the toe term solves with the mass matrix: the inertias too
+    let gravity = || {
+        cat(&[model(), (0..6).map(Slot::Inertia).collect(), vec![Slot::Phi0, Slot::GravityCompensation, Slot::GcToe]])
+    };
     // the hold law's statics solve with the mass matrix: the inertias enter its rounding
     let hold = || cat(&[model(), (0..6).map(Slot::Inertia).collect(), vec![Slot::K0, Slot::KM]]);
     let laws = || {
@@ -411,8 +427,8 @@ fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
                 4 => &[4],
                 _ => &swing_foot,
             };
-            let phase = if i == 4 { vec![Slot::Phase] } else { vec![] };
-            let initial = cat(&[all_q(), rates.iter().map(|&j| Slot::Qd(j)).collect(), phase, laws()]);
+            // the phase: the knee's compensation and swing loop, and the toe term on every joint
+            let initial = cat(&[all_q(), rates.iter().map(|&j| Slot::Qd(j)).collect(), vec![Slot::Phase], laws()]);
             (cat(&[state(), vec![Slot::Phase, Slot::Step]]), initial)
         }
         Slot::Mode => (cat(&[all_q(), vec![Slot::Phase, Slot::Step]]), vec![Slot::Law]),
@@ -420,16 +436,10 @@ fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
         Slot::ThetaSwingFoot => (q(&swing_foot), q(&swing_foot)),
         Slot::ETorso => (q(&torso), cat(&[q(&torso), vec![Slot::Theta4d]])),
         // the gravity torque of a joint: of the bodies beyond it (the torso's alone at the hip's torso
-        // joint, the swing leg's at its joints); the knee is compensated in some phases only
-        Slot::TauGc(i) => {
-            let reach = match i {
-                1 => all_q(),
-                2 => q(&torso),
-                _ => q(&swing_foot),
-            };
-            let phase = if i == 4 { vec![Slot::Phase] } else { vec![] };
-            (cat(&[reach.clone(), phase.clone()]), cat(&[reach, phase, gravity()]))
-        }
+        // joint, the swing leg's at its joints); the knee is compensated in some phases only; the
+        // toe term (`gc_toe`, phases 2 and 3) moves every actuated joint with every angle (the mass
+        // matrix) and the phase
+        Slot::TauGc(_) => (cat(&[all_q(), vec![Slot::Phase]]), cat(&[all_q(), vec![Slot::Phase], gravity()])),
         Slot::Distance => (all_q(), vec![]),
         Slot::TauFf(_) => (all_q(), cat(&[all_q(), hold()])),
         // which statics: the feet's places (not the torso's angle, which moves no contact point and
@@ -448,6 +458,7 @@ fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
         | Slot::Phi
         | Slot::Phi0
         | Slot::GravityCompensation
+        | Slot::GcToe
         | Slot::Mass(_)
         | Slot::Length(_)
         | Slot::Com(_)

@@ -4,7 +4,8 @@
 # can use, libclang and its builtin headers for the bindgen build of the published `fmi` crate in tests/fmi-crate-check,
 # DejaVu fonts for the text of the PNG plots of `biped sweep`)
 # and a Python venv (.venv) with
-# fmpy, pytest, numpy and matplotlib. Idempotent: quick when all is there.
+# fmpy, pytest, numpy, matplotlib and dask.distributed, with the repo's python/ folder on its path (a .pth file) so that
+# `.venv/bin/python -m biped_sweep` works from anywhere, dask workers included. Idempotent: quick when all is there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -24,7 +25,13 @@ if [ ! -x .venv/bin/python ]; then
   echo "setup: creating the Python venv .venv"
   python3 -m venv .venv
 fi
-if ! .venv/bin/python -c "import fmpy, pytest, numpy, matplotlib" 2>/dev/null; then
+if ! .venv/bin/python -c "import fmpy, pytest, numpy, matplotlib, dask.distributed" 2>/dev/null; then
   echo "setup: installing Python packages into .venv"
   .venv/bin/pip install -q -r tests/python/requirements.txt
+fi
+# python/biped_sweep (the dask front end of `biped sweep`) on the venv's path, no build step: a .pth file
+site=$(.venv/bin/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
+pth="$PWD/python"
+if [ "$(cat "$site/biped_sweep.pth" 2>/dev/null)" != "$pth" ]; then
+  echo "$pth" >"$site/biped_sweep.pth"
 fi

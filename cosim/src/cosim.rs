@@ -141,7 +141,9 @@ pub struct CoSim {
 }
 
 impl CoSim {
-    /// Loads the FMUs, resolves the start values and builds the connections.
+    /// Loads the FMUs, resolves the start values and builds the connections. Each path is a
+    /// `.fmu` (unpacked into a temporary folder, removed when the `CoSim` is dropped) or a folder
+    /// holding an FMU unpacked before (loaded from there, left in place).
     pub fn new(plant_fmu: &Path, controller_fmu: Option<&Path>, opts: CoSimOptions) -> Result<Self> {
         if !(opts.step.is_finite() && opts.step > 0.0) {
             return Err(CosimError::Usage(format!("the communication step must be finite and > 0, not {}", opts.step)));

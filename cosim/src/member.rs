@@ -66,6 +66,7 @@ fn messages_text(msgs: &[LogMessage], min: Status) -> String {
 
 impl Member {
     /// Unpacks and instantiates the FMU at `path` in the role `name` and resolves its start values.
+    /// A `path` that is a folder is an FMU unpacked before (e.g. into a cache): loaded from there.
     pub(crate) fn load(
         path: &Path,
         name: &str,
@@ -74,7 +75,8 @@ impl Member {
         verbose: bool,
     ) -> Result<Member> {
         let load_err = |message: String| CosimError::Load { fmu: name.to_string(), path: path.to_path_buf(), message };
-        let fmu = ExtractedFmu::open_temp_with(path, limits).map_err(|e| load_err(e.to_string()))?;
+        let fmu = if path.is_dir() { ExtractedFmu::open_dir(path) } else { ExtractedFmu::open_temp_with(path, limits) }
+            .map_err(|e| load_err(e.to_string()))?;
         let md = fmu.model_description.clone();
         let cs = md.co_simulation.as_ref().ok_or_else(|| load_err("not a co-simulation FMU".into()))?;
         let can_state = cs.flag("canGetAndSetFMUstate");

@@ -23,6 +23,11 @@ impl Outcome {
     /// Every outcome, in the order of the summary.
     pub const ALL: [Outcome; 4] = [Outcome::Converged, Outcome::Walking, Outcome::Fell, Outcome::Error];
 
+    /// The outcome of that name in the table.
+    pub fn from_name(name: &str) -> Option<Outcome> {
+        Outcome::ALL.into_iter().find(|o| o.name() == name)
+    }
+
     /// Its name in the table.
     pub fn name(self) -> &'static str {
         match self {

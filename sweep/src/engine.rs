@@ -234,6 +234,9 @@ pub struct FmuEngine {
     steps: usize,
     t_max: f64,
     x0: [f64; 12],
+    /// Where the FMUs are unpacked once, by content ([`crate::fmu_cache`]); `None`: a
+    /// temporary folder per runner.
+    pub(crate) cache: Option<PathBuf>,
 }
 
 impl FmuEngine {
@@ -266,6 +269,7 @@ impl FmuEngine {
             steps: spec.steps,
             t_max: spec.t_max,
             x0: gait.fixed_point,
+            cache: None,
         })
     }
 
@@ -336,7 +340,13 @@ impl FmuEngine {
     }
 
     fn load(&self) -> Result<CoSim, String> {
-        Ok(CoSim::new(&self.plant, self.controller.as_deref(), self.opts.clone())?)
+        let Some(cache) = &self.cache else {
+            return Ok(CoSim::new(&self.plant, self.controller.as_deref(), self.opts.clone())?);
+        };
+        let plant = crate::fmu_cache::unpacked(&self.plant, cache, &self.opts.unpack)?;
+        let controller =
+            self.controller.as_ref().map(|c| crate::fmu_cache::unpacked(c, cache, &self.opts.unpack)).transpose()?;
+        Ok(CoSim::new(&plant, controller.as_deref(), self.opts.clone())?)
     }
 }
 

@@ -1,5 +1,6 @@
 //! Runs a sweep's runs on N threads: each thread takes the next run index, keeps its own runner (FMUs loaded once per thread), and turns a run that errs or panics into an error row, making its runner anew.
 
+use std::ops::Range;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -10,8 +11,8 @@ use crate::Row;
 
 /// What [`execute`] needs of a sweep.
 pub struct Job<'a> {
-    /// The number of runs.
-    pub runs: usize,
+    /// The indices of the runs to do (all of a sweep, or a chunk of it).
+    pub runs: Range<usize>,
     /// The varied values of run `i` (one per quantity) and what they set.
     pub values: &'a (dyn Fn(usize) -> (Vec<f64>, Vec<(Target, f64)>) + Sync),
     /// A new runner (called on each thread, again after a failed run).
@@ -23,10 +24,10 @@ pub struct Job<'a> {
 /// Runs every run of `job` on `threads` threads, calling `progress(done)` after each; the rows
 /// in run order, the same for any `threads`.
 pub fn execute(job: &Job<'_>, threads: usize, progress: &(dyn Fn(usize) + Sync)) -> Vec<Row> {
-    let n = job.runs;
-    let (next, done) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let n = job.runs.end;
+    let (next, done) = (AtomicUsize::new(job.runs.start), AtomicUsize::new(0));
     let mut rows: Vec<Row> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads.clamp(1, n.max(1)))
+        let workers: Vec<_> = (0..threads.clamp(1, job.runs.len().max(1)))
             .map(|_| {
                 scope.spawn(|| {
                     let mut runner = None;
@@ -108,7 +109,7 @@ mod tests {
             t_end: r.t_end,
             failure: String::new(),
         };
-        let job = Job { runs: 8, values: &values, runner: &runner, classify: &classify };
+        let job = Job { runs: 0..8, values: &values, runner: &runner, classify: &classify };
         let rows = execute(&job, 1, &|_| {});
         assert_eq!(rows.len(), 8);
         assert_eq!(rows[3].result.outcome, Outcome::Error);
@@ -120,5 +121,8 @@ mod tests {
         assert_eq!(made.load(Ordering::Relaxed), 3);
         let two = execute(&job, 2, &|_| {});
         assert_eq!(rows, two);
+        // a chunk is the same rows as in the whole sweep
+        let chunk = execute(&Job { runs: 2..6, ..job }, 2, &|_| {});
+        assert_eq!(chunk, rows[2..6]);
     }
 }

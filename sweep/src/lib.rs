@@ -10,11 +10,13 @@
 pub mod classify;
 pub mod engine;
 pub mod exec;
+pub mod fmu_cache;
 pub mod plot;
 pub mod sample;
 pub mod spec;
 pub mod table;
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use classify::{classify, Classified};
@@ -84,6 +86,13 @@ impl Sweep {
     /// each: a run that errs or panics is an error row and the sweep goes on. The rows are in run
     /// order and do not depend on `threads`.
     pub fn execute(&self, threads: usize, progress: &(dyn Fn(usize) + Sync)) -> Vec<Row> {
+        self.execute_runs(0..self.runs(), threads, progress)
+    }
+
+    /// Runs the runs `runs` only (a chunk of the sweep, e.g. on one dask worker): the same rows
+    /// as those of [`Sweep::execute`] with these indices, since a run's values depend on its
+    /// index alone. An error if the range is empty or goes past the last run.
+    pub fn execute_runs(&self, runs: Range<usize>, threads: usize, progress: &(dyn Fn(usize) + Sync)) -> Vec<Row> {
         let values = |i: usize| {
             let v = self.values(i);
             let set = self.assignments(&v);
@@ -92,19 +101,71 @@ impl Sweep {
         let runner = || self.engine.runner();
         let fixed_point = self.engine.fixed_point();
         let classify = |r: &engine::RunResult| classify(r, &self.spec.classify, self.spec.steps, &fixed_point);
-        let job = exec::Job { runs: self.runs(), values: &values, runner: &runner, classify: &classify };
+        let job = exec::Job { runs, values: &values, runner: &runner, classify: &classify };
         exec::execute(&job, threads, progress)
+    }
+
+    /// Checks that `runs` is a non-empty range of this sweep's run indices.
+    pub fn check_runs(&self, runs: &Range<usize>) -> Result<(), String> {
+        if runs.is_empty() || runs.end > self.runs() {
+            return Err(format!("runs {}..{}: not a non-empty range within 0..{}", runs.start, runs.end, self.runs()));
+        }
+        Ok(())
+    }
+
+    /// Loads FMUs from `dir/<SHA-256 of the archive>/`, unpacking each there once
+    /// ([`fmu_cache::unpacked`]) instead of into a temporary folder per runner. No effect in
+    /// process.
+    pub fn use_fmu_cache(&mut self, dir: &Path) {
+        if let Engine::Fmu(e) = &mut self.engine {
+            e.cache = Some(dir.to_path_buf());
+        }
     }
 
     /// Writes `dir/table.csv` and the plots (a basin map for a grid of two quantities, the share
     /// of each outcome against each quantity, a histogram of the steps for random sampling) and
     /// returns the summary.
     pub fn write(&self, dir: &Path, rows: &[Row], wall_time_s: f64, threads: usize) -> Result<Summary, String> {
+        let table = self.write_table(dir, rows)?;
+        let plots = self.plots(dir, rows)?;
+        Ok(Summary::of(rows, wall_time_s, threads, &table, &plots))
+    }
+
+    /// Writes `dir/table.csv` alone (rows of a chunk: the same header and formatting) and
+    /// returns its path.
+    pub fn write_table(&self, dir: &Path, rows: &[Row]) -> Result<PathBuf, String> {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         let table = dir.join("table.csv");
         table::write_csv(&table, &self.columns(), rows)?;
+        Ok(table)
+    }
+
+    /// Reads a table this sweep wrote (or one assembled from its chunks, in run order), checking
+    /// its header and each row's inputs against the spec.
+    pub fn read_table(&self, path: &Path) -> Result<Vec<Row>, String> {
+        let rows = table::read_csv(path, &self.columns())?;
+        for r in &rows {
+            let expected = (r.run < self.runs()).then(|| self.values(r.run));
+            if expected.as_ref() != Some(&r.values) {
+                return Err(format!("{}: run {}: its inputs are not this spec's", path.display(), r.run));
+            }
+        }
+        Ok(rows)
+    }
+
+    /// Writes the plots of `rows` (e.g. read back with [`Sweep::read_table`]) into `dir` and
+    /// returns the summary, with `table` the table they came from.
+    pub fn write_plots(
+        &self,
+        dir: &Path,
+        rows: &[Row],
+        table: &Path,
+        wall_time_s: f64,
+        threads: usize,
+    ) -> Result<Summary, String> {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         let plots = self.plots(dir, rows)?;
-        Ok(Summary::of(rows, wall_time_s, threads, &table, &plots))
+        Ok(Summary::of(rows, wall_time_s, threads, table, &plots))
     }
 
     fn plots(&self, dir: &Path, rows: &[Row]) -> Result<Vec<PathBuf>, String> {

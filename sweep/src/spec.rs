@@ -224,6 +224,26 @@ pub const MAX_RUNS: usize = 100_000_000;
 pub const T_MAX_PER_STEP: f64 = 5.0;
 
 impl Spec {
+    /// Loads the FMUs from other paths than the spec's `plant_fmu` and `controller_fmu` (copies
+    /// of the same archives elsewhere, e.g. on a dask worker), where given. An error for an
+    /// in-process spec, or for a controller where the spec has none.
+    pub fn replace_fmus(&mut self, plant: Option<PathBuf>, controller: Option<PathBuf>) -> Result<(), String> {
+        if plant.is_none() && controller.is_none() {
+            return Ok(());
+        }
+        let EngineSpec::Fmu { plant: p, controller: c } = &mut self.engine else {
+            return Err("--plant-fmu and --controller-fmu need engine = \"fmu\"".into());
+        };
+        if let Some(new) = plant {
+            *p = new;
+        }
+        if let Some(new) = controller {
+            let c = c.as_mut().ok_or("--controller-fmu: the spec has no controller_fmu")?;
+            *c = new;
+        }
+        Ok(())
+    }
+
     /// Parses and checks `text`.
     pub fn parse(text: &str) -> Result<Spec, SpecError> {
         let raw: RawSpec = toml::from_str(text).map_err(|e| {

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::classify::Outcome;
+use crate::classify::{Classified, Outcome};
 use crate::Row;
 
 /// The outcome columns, after the inputs.
@@ -32,6 +32,55 @@ pub fn write_csv(path: &Path, columns: &[(String, usize)], rows: &[Row]) -> Resu
         w.write_record(&rec).map_err(err)?;
     }
     w.flush().map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Reads a table written by [`write_csv`] with these input `columns`: an error names the line
+/// that does not parse or a header that is not this one. A quantity's `also` columns repeat its
+/// value and are checked to.
+pub fn read_csv(path: &Path, columns: &[(String, usize)]) -> Result<Vec<Row>, String> {
+    let err = |e: csv::Error| format!("{}: {e}", path.display());
+    let mut r = csv::ReaderBuilder::new().has_headers(false).from_path(path).map_err(err)?;
+    let mut records = r.records();
+    let header = records.next().ok_or_else(|| format!("{}: empty", path.display()))?.map_err(err)?;
+    let mut expected = vec!["run".to_string()];
+    expected.extend(columns.iter().map(|c| c.0.clone()));
+    expected.extend(OUTCOME_COLUMNS.map(String::from));
+    if header.iter().ne(expected.iter().map(String::as_str)) {
+        return Err(format!("{}: the header is not {}", path.display(), expected.join(",")));
+    }
+    let quantities = columns.iter().map(|c| c.1 + 1).max().unwrap_or(0);
+    let mut rows = Vec::new();
+    for (k, rec) in records.enumerate() {
+        let rec = rec.map_err(err)?;
+        let line = k + 2;
+        let bad = |what: &str| format!("{}: line {line}: {what}", path.display());
+        if rec.len() != expected.len() {
+            return Err(bad(&format!("{} fields, not {}", rec.len(), expected.len())));
+        }
+        let num = |i: usize| rec[i].parse::<f64>().map_err(|_| bad(&format!("{}: not a number", expected[i])));
+        let int = |i: usize| rec[i].parse::<usize>().map_err(|_| bad(&format!("{}: not a count", expected[i])));
+        let mut values = vec![f64::NAN; quantities];
+        for (c, &(_, j)) in columns.iter().enumerate() {
+            let v = num(c + 1)?;
+            if values[j].is_nan() {
+                values[j] = v;
+            } else if values[j].to_bits() != v.to_bits() {
+                return Err(bad(&format!("{}: not the value of its quantity", expected[c + 1])));
+            }
+        }
+        let o = columns.len() + 1;
+        let outcome = Outcome::from_name(&rec[o]).ok_or_else(|| bad(&format!("outcome: {:?}", &rec[o])))?;
+        let steps_to_converge = if rec[o + 2].is_empty() { None } else { Some(int(o + 2)?) };
+        let result = Classified {
+            outcome,
+            steps: int(o + 1)?,
+            steps_to_converge,
+            t_end: num(o + 3)?,
+            failure: rec[o + 4].to_string(),
+        };
+        rows.push(Row { run: int(0)?, values, result });
+    }
+    Ok(rows)
 }
 
 /// The JSON summary of `biped sweep --json`.

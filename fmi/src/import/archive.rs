@@ -160,6 +160,18 @@ impl ExtractedFmu {
         })
     }
 
+    /// An FMU unpacked before (by [`unpack_with`]) into `dir`: reads its model description and
+    /// leaves the folder in place on drop.
+    pub fn open_dir(dir: &Path) -> Result<ExtractedFmu, ImportError> {
+        let xml = std::fs::read_to_string(dir.join("modelDescription.xml"))
+            .map_err(|e| ImportError::Archive(format!("{}/modelDescription.xml: {e}", dir.display())))?;
+        Ok(ExtractedFmu {
+            dir: dir.to_path_buf(),
+            model_description: parse_model_description(&xml)?,
+            remove_on_drop: false,
+        })
+    }
+
     /// Unpacks `fmu` into a fresh temporary directory, removed on drop (default [`UnpackLimits`]).
     pub fn open_temp(fmu: &Path) -> Result<ExtractedFmu, ImportError> {
         Self::open_temp_with(fmu, &UnpackLimits::default())

@@ -1,0 +1,35 @@
+"""How the runs of a sweep are cut into chunks of consecutive run indices."""
+
+import math
+
+# Rough cost of one simulated step of one run on one core of the 2-core machine the project is
+# measured on (docs/benchmarks.md): the in-process loop and the FMU path. A run that falls costs
+# less, so these make chunks longer rather than shorter than planned.
+SECONDS_PER_STEP = {"in-process": 0.2e-3, "fmu": 1.0e-3}
+
+# Each chunk is at least this much work: a chunk costs one `biped` process start (about 10 ms,
+# more where the gait's fixed point is found first) and a scheduler round trip.
+MIN_CHUNK_SECONDS = 0.5
+
+# Chunks per worker thread: enough that the last chunks, which end at different times, leave
+# little idle time; few enough that each is long next to its overhead.
+CHUNKS_PER_THREAD = 8
+
+
+def estimated_run_seconds(engine: str, steps: int) -> float:
+    """The estimated cost of one run of `steps` steps on `engine` ("in-process" or "fmu")."""
+    return SECONDS_PER_STEP.get(engine, SECONDS_PER_STEP["fmu"]) * max(1, steps)
+
+
+def plan_chunks(runs: int, threads: int, run_seconds: float, chunk_runs: int | None = None):
+    """The chunks of `runs` runs for `threads` worker threads, as (start, end) pairs covering
+    0..runs in order: CHUNKS_PER_THREAD per thread, each at least MIN_CHUNK_SECONDS of work by
+    the estimate `run_seconds`, or `chunk_runs` runs each when given."""
+    if runs <= 0:
+        return []
+    if chunk_runs is None:
+        by_count = math.ceil(runs / (max(1, threads) * CHUNKS_PER_THREAD))
+        by_time = math.ceil(MIN_CHUNK_SECONDS / max(run_seconds, 1e-9))
+        chunk_runs = max(by_count, by_time)
+    chunk_runs = max(1, min(chunk_runs, runs))
+    return [(a, min(a + chunk_runs, runs)) for a in range(0, runs, chunk_runs)]

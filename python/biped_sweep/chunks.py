@@ -2,10 +2,11 @@
 
 import math
 
-# Rough cost of one simulated step of one run on one core of the 2-core machine the project is
-# measured on (docs/benchmarks.md): the in-process loop and the FMU path. A run that falls costs
-# less, so these make chunks longer rather than shorter than planned.
-SECONDS_PER_STEP = {"in-process": 0.2e-3, "fmu": 1.0e-3}
+# The cost of one run per step it is asked to walk, on one core of the 2-core machine of
+# docs/benchmarks.md, in process and through the FMUs: below the measured averages of the
+# example basins (0.47 and 0.7 ms; most of their runs fall within 1-3 s, a run that walks all
+# its steps costs about 2 ms per step), so that chunks come out longer, not shorter, than planned.
+SECONDS_PER_STEP = {"in-process": 0.3e-3, "fmu": 0.6e-3}
 
 # Each chunk is at least this much work: a chunk costs one `biped` process start (about 10 ms,
 # more where the gait's fixed point is found first) and a scheduler round trip.

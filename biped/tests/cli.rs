@@ -573,3 +573,53 @@ fn a_bad_sweep_spec_is_refused_naming_the_line() {
     assert!(err.contains("bad.toml: line 7: plant.mass[3]"), "{err}");
     assert!(!d.join("out").exists());
 }
+
+#[test]
+fn a_sweeps_chunks_are_its_tables_rows_and_its_plots_can_be_drawn_from_the_table() {
+    let d = tmp("sweep-chunks");
+    let spec = d.join("grid.toml");
+    std::fs::write(
+        &spec,
+        "[run]\nlaw = \"pd\"\nsteps = 2\n\n[[vary]]\nname = \"plant.qd0[2]\"\noffset = [-1.5, 0.0]\npoints = 3\n\n[[vary]]\nname = \"plant.phi\"\nvalues = [0.0, 0.01]\n",
+    )
+    .unwrap();
+    let s = spec.to_str().unwrap();
+    let sweep = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["sweep", s, "--quiet", "--json", "--threads", "1", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let (ok, stdout, err) = biped(&args, None);
+        assert!(ok, "{err}");
+        let v: Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"));
+        v
+    };
+    let (ok, stdout, _) = biped(&["sweep", s, "--check", "--json"], None);
+    assert!(ok);
+    assert_eq!(serde_json::from_str::<Value>(stdout.trim()).unwrap()["runs"], 6);
+    let whole = sweep(&d.join("whole"), &[]);
+    let table = std::fs::read_to_string(d.join("whole/table.csv")).unwrap();
+    // chunks 0..4 and 4..6: the same header, the rows of the whole table
+    let mut joined = String::new();
+    for (k, runs) in ["0..4", "4..6"].into_iter().enumerate() {
+        let out = d.join(format!("chunk{k}"));
+        let v = sweep(&out, &["--runs", runs, "--no-plots"]);
+        assert_eq!(v["plots"].as_array().unwrap().len(), 0, "{v}");
+        let t = std::fs::read_to_string(out.join("table.csv")).unwrap();
+        joined += if k == 0 { &t } else { t.split_once('\n').unwrap().1 };
+    }
+    assert_eq!(joined, table);
+    // the plots of the assembled table are the whole sweep's
+    std::fs::write(d.join("joined.csv"), &joined).unwrap();
+    let drawn = sweep(&d.join("drawn"), &["--plots-from", d.join("joined.csv").to_str().unwrap()]);
+    assert_eq!(
+        (drawn["runs"].clone(), drawn["converged"].clone()),
+        (whole["runs"].clone(), whole["converged"].clone())
+    );
+    assert_eq!(std::fs::read(d.join("drawn/basin.svg")).unwrap(), std::fs::read(d.join("whole/basin.svg")).unwrap());
+    // a range past the end, and a table of another spec, are refused
+    let (ok, _, err) = biped(&["sweep", s, "--runs", "4..7", "--out", d.join("x").to_str().unwrap()], None);
+    assert!(!ok && err.contains("4..7"), "{err}");
+    std::fs::write(d.join("other.csv"), table.replace("plant.phi", "controller.phi")).unwrap();
+    let (ok, _, err) = biped(&["sweep", s, "--plots-from", d.join("other.csv").to_str().unwrap()], None);
+    assert!(!ok && err.contains("header"), "{err}");
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -23,7 +23,8 @@ def _biped(*args: str) -> dict:
     """`biped ARGS` (its last stdout line is JSON); a SweepError with biped's message if it fails."""
     p = subprocess.run([biped_binary(), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     if p.returncode != 0:
-        raise SweepError(p.stderr.strip() or f"biped {' '.join(args)} exited with {p.returncode}")
+        message = p.stderr.strip().removeprefix("biped: error: ")
+        raise SweepError(message or f"biped {' '.join(args)} exited with {p.returncode}")
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 

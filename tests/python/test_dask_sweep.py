@@ -99,6 +99,7 @@ def random_spec(tmp: pathlib.Path) -> pathlib.Path:
     spec = tmp / "mc.toml"
     spec.write_text("""
 [run]
+engine = "in-process"
 law = "pd"
 steps = 10
 
@@ -124,7 +125,7 @@ def reference(spec: pathlib.Path, out: pathlib.Path, threads: int = 2) -> dict:
     return json.loads(p.stdout)
 
 
-def biped_sweep(spec, out, *args, **popen):
+def biped_sweep(spec, out, *args):
     return [sys.executable, "-m", "biped_sweep", str(spec), "--out", str(out), "--json", *args]
 
 
@@ -214,11 +215,12 @@ def test_the_table_does_not_depend_on_the_chunks_or_the_workers(cluster, tmp_pat
     assert got["scheduler"].startswith("LocalCluster at tcp://127.0.0.1:")
 
 
-def test_a_bad_spec_is_refused_before_any_run_naming_the_line(cluster, tmp_path):
+def test_a_bad_spec_is_refused_before_any_run_naming_the_line(tmp_path):
     spec = tmp_path / "bad.toml"
-    spec.write_text('[run]\nsteps = 5\n\n[[vary]]\nname = "robot.m[3]"\nvalues = [1.0]\n')
-    p = subprocess.run(biped_sweep(spec, tmp_path / "out", "--scheduler", cluster.address), cwd=ROOT,
+    spec.write_text('[run]\nengine = "in-process"\nlaw = "pd"\nsteps = 5\n\n[[vary]]\nname = "robot.m[3]"\nvalues = [1.0]\n')
+    # refused before the client connects: there is no scheduler at this address
+    p = subprocess.run(biped_sweep(spec, tmp_path / "out", "--scheduler", f"tcp://127.0.0.1:{free_port()}"), cwd=ROOT,
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
     assert p.returncode == 1
-    assert "line 5" in p.stderr and "robot.m[3]" in p.stderr, p.stderr
+    assert "line 7" in p.stderr and "robot.m[3]" in p.stderr, p.stderr
     assert not (tmp_path / "out").exists()

@@ -580,7 +580,7 @@ fn a_sweeps_chunks_are_its_tables_rows_and_its_plots_can_be_drawn_from_the_table
     let spec = d.join("grid.toml");
     std::fs::write(
         &spec,
-        "[run]\nlaw = \"pd\"\nsteps = 2\n\n[[vary]]\nname = \"plant.qd0[2]\"\noffset = [-1.5, 0.0]\npoints = 3\n\n[[vary]]\nname = \"plant.phi\"\nvalues = [0.0, 0.01]\n",
+        "[run]\nengine = \"in-process\"\nlaw = \"pd\"\nsteps = 2\n\n[[vary]]\nname = \"plant.qd0[2]\"\noffset = [-1.5, 0.0]\npoints = 3\n\n[[vary]]\nname = \"plant.phi\"\nvalues = [0.0, 0.01]\n",
     )
     .unwrap();
     let s = spec.to_str().unwrap();
@@ -592,8 +592,8 @@ fn a_sweeps_chunks_are_its_tables_rows_and_its_plots_can_be_drawn_from_the_table
         let v: Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"));
         v
     };
-    let (ok, stdout, _) = biped(&["sweep", s, "--check", "--json"], None);
-    assert!(ok);
+    let (ok, stdout, err) = biped(&["sweep", s, "--check", "--json"], None);
+    assert!(ok, "{err}");
     assert_eq!(serde_json::from_str::<Value>(stdout.trim()).unwrap()["runs"], 6);
     let whole = sweep(&d.join("whole"), &[]);
     let table = std::fs::read_to_string(d.join("whole/table.csv")).unwrap();

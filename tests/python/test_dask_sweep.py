@@ -31,7 +31,7 @@ class Cluster:
     def __init__(self, tmp: pathlib.Path, workers: int = 2):
         self.tmp = tmp
         self.address = f"tcp://127.0.0.1:{free_port()}"
-        self.procs = []
+        self.procs, self.workers = [], []
         port = self.address.rsplit(":", 1)[1]
         self.scheduler = self._start([DASK, "scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"])
         self.workers = [self._start([DASK, "worker", self.address, "--host", "127.0.0.1", "--nthreads", "1",
@@ -47,15 +47,17 @@ class Cluster:
         return p
 
     def close(self):
-        for p in self.procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in self.procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        # the workers first: one whose scheduler is gone waits for it before it exits
+        for group in (self.workers, [self.scheduler]):
+            for p in group:
+                if p.poll() is None:
+                    p.terminate()
+            for p in group:
+                try:
+                    p.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
 
 
 @pytest.fixture

@@ -85,12 +85,17 @@ def run_sweep(spec, out=None, scheduler: str | None = None, *, n_workers: int | 
         futures = [client.submit(run_chunk, text, shipped, a, b, max_unpacked_mib,
                                  key=f"biped-chunk-{key.hexdigest()[:16]}-{a}-{b}", pure=True, retries=2)
                    for a, b in chunks]
+        # each chunk's rows are fetched as it finishes, so that a worker that dies later loses
+        # only its running and queued chunks, not finished ones
         from distributed import as_completed
-        for done, _ in enumerate(as_completed(futures), 1):
-            if progress:
-                progress(done, len(futures))
+        index = {f.key: i for i, f in enumerate(futures)}
+        parts = [None] * len(futures)
         try:
-            parts = client.gather(futures)
+            for done, (f, part) in enumerate(as_completed(futures, with_results=True), 1):
+                parts[index[f.key]] = part
+                f.release()
+                if progress:
+                    progress(done, len(futures))
         except Exception as e:  # a chunk failed on every try: say which
             raise SweepError(f"{spec}: {e}") from e
         address = client.scheduler.address

@@ -34,7 +34,8 @@ class Cluster:
         self.procs, self.workers = [], []
         port = self.address.rsplit(":", 1)[1]
         self.scheduler = self._start([DASK, "scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"])
-        self.workers = [self._start([DASK, "worker", self.address, "--host", "127.0.0.1", "--nthreads", "1",
+        self.workers = [self._start([DASK, "worker", self.address, "--name", f"w{i}", "--host", "127.0.0.1",
+                                     "--nthreads", "1",
                                      "--no-nanny", "--no-dashboard", "--local-directory", str(tmp / f"w{i}")])
                         for i in range(workers)]
         with distributed.Client(self.address, timeout=60) as c:
@@ -189,6 +190,13 @@ def test_a_worker_killed_in_the_middle_loses_nothing(cluster, tmp_path, plant_fm
                 break
         done, total = map(int, seen[-1].split()[1].split("/"))
         assert p.poll() is None and done < total, "".join(seen)
+        # kill w0 while it runs a chunk
+        with distributed.Client(cluster.address, timeout=30) as c:
+            w0 = next(a for a, w in c.scheduler_info()["workers"].items() if w["name"] == "w0")
+            deadline = time.monotonic() + 60
+            while not c.processing().get(w0) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert c.processing().get(w0), "w0 never ran a chunk"
         victim = cluster.workers[0]
         victim.send_signal(signal.SIGKILL)
         victim.wait(timeout=10)

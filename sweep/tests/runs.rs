@@ -1,6 +1,6 @@
 //! Sweeps that run: the outcome of known starts, the table the same bit for bit on 1 and 2
 //! threads (grid and seeded random), a refused value as an error row among good ones, the FMU
-//! engine with the project's controller and a third-party one.
+//! engine with the project's controller and a third-party one, and with its FMUs from the cache.
 
 use sweep::classify::Outcome;
 use sweep::Sweep;
@@ -105,4 +105,34 @@ fn fmus_run_with_our_controller_and_a_third_partys() {
     } else {
         eprintln!("third-party controller not built (tests/c/run.sh): skipped");
     }
+}
+
+#[test]
+fn fmus_loaded_from_the_cache_give_the_same_rows() {
+    let (Some(plant), Some(ctrl)) = (cosim::built_fmus::fmu("biped_plant"), cosim::built_fmus::fmu("biped_controller"))
+    else {
+        eprintln!("skipped: build the FMUs with `cargo xtask fmu`");
+        return;
+    };
+    let text = format!(
+        "[run]\nengine = \"fmu\"\nplant_fmu = {:?}\ncontroller_fmu = {:?}\nsteps = 2\n\n[[vary]]\nname = \"plant.qd0[2]\"\noffset = [-1.5, 0.0]\npoints = 2\n",
+        plant.display().to_string(),
+        ctrl.display().to_string()
+    );
+    let cache = std::env::temp_dir().join(format!("sweep-fmu-cache-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&cache);
+    let mut cached = sweep(&text);
+    cached.use_fmu_cache(&cache);
+    let rows = cached.execute(2, &|_| {});
+    assert_eq!(rows, sweep(&text).execute(1, &|_| {}));
+    assert_eq!(rows[1].result.outcome, Outcome::Converged, "{:?}", rows[1]);
+    // each archive unpacked once, under its content hash (two threads, one folder each)
+    let mut names: Vec<String> =
+        std::fs::read_dir(&cache).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    let mut hashes =
+        vec![sweep::fmu_cache::content_hash(&plant).unwrap(), sweep::fmu_cache::content_hash(&ctrl).unwrap()];
+    hashes.sort();
+    assert_eq!(names, hashes);
+    std::fs::remove_dir_all(&cache).unwrap();
 }

@@ -119,7 +119,7 @@ impl Biped {
 
     /// The model of the current `params` for `advance`: the cached one, or, if `params` changed,
     /// a new one (`None` if they are not valid).
-    fn advance_model(&mut self) -> Option<Arc<Model>> {
+    pub(super) fn advance_model(&mut self) -> Option<Arc<Model>> {
         match &self.model {
             Some(m) if m.params == self.params => Some(m.clone()),
             _ => {

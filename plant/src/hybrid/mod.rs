@@ -10,12 +10,14 @@
 //! * `guards`: the guard list as data, which ones a mode watches, their values and zero bands;
 //! * `events`: applying events (failures, the single-support foot rotation, heel and knee strikes);
 //! * `contacts`: lift-offs, touchdowns (impacts onto a selected set) and the legs' swap;
-//! * `advance`: the integrate-locate-apply loop ([`Biped::advance`], [`Biped::advance_to_event`]).
+//! * `advance`: the integrate-locate-apply loop ([`Biped::advance`], [`Biped::advance_to_event`]);
+//! * `exchange`: the same automaton driven by an outside integrator (FMI Model Exchange).
 
 mod advance;
 mod contacts;
 mod domain;
 mod events;
+mod exchange;
 mod guards;
 mod ode;
 mod state;
@@ -33,6 +35,7 @@ use crate::params::{ParamError, Params};
 
 pub use advance::{Advance, AdvanceToEvent, StuckReason, MAX_EVENTS_AT_ONE_TIME};
 pub use domain::Mode;
+pub use exchange::{EventUpdate, GuardArming, UNWATCHED_INDICATOR};
 pub use guards::{Guard, GuardSpec, Trigger, GUARDS, GUARD_COUNT};
 use ode::Stage;
 pub use ode::{integrate_mode, mode_accel, Input};

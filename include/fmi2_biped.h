@@ -130,6 +130,36 @@ typedef char fmi2Byte;
 typedef unsigned int fmi2StatusKind;
 
 /*
+ What `fmi2NewDiscreteStates` reports (Model Exchange).
+ */
+typedef struct {
+  /*
+   Another `fmi2NewDiscreteStates` is needed before `fmi2EnterContinuousTimeMode`.
+   */
+  fmi2Boolean newDiscreteStatesNeeded;
+  /*
+   The model asks to end the simulation (the logger said why).
+   */
+  fmi2Boolean terminateSimulation;
+  /*
+   The nominal values of the continuous states changed.
+   */
+  fmi2Boolean nominalsOfContinuousStatesChanged;
+  /*
+   The continuous states jumped (re-read them, restart the integrator).
+   */
+  fmi2Boolean valuesOfContinuousStatesChanged;
+  /*
+   `nextEventTime` is defined.
+   */
+  fmi2Boolean nextEventTimeDefined;
+  /*
+   The time of the next time event (if `nextEventTimeDefined`).
+   */
+  fmi2Real nextEventTime;
+} fmi2EventInfo;
+
+/*
  `fmi2True`.
  */
 #define fmi2True 1
@@ -170,7 +200,7 @@ typedef unsigned int fmi2StatusKind;
 #define fmi2Pending 5
 
 /*
- Model Exchange (not provided by this layer).
+ Model Exchange (provided by FMUs exported with `export_fmu!(Type, model_exchange)`).
  */
 #define fmi2ModelExchange 0
 
@@ -372,6 +402,56 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, fmi2StatusKind s, fmi2Boolean *
  fmi2PendingStatus: fmi2Discard (steps are synchronous).
  */
 fmi2Status fmi2GetStringStatus(fmi2Component c, fmi2StatusKind s, fmi2String *value);
+
+/*
+ Sets the independent variable time (Event and Continuous-Time Mode).
+ */
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time);
+
+/*
+ Sets the continuous states (Continuous-Time Mode; nx values, finite).
+ */
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real *x, size_t nx);
+
+/*
+ Reads the continuous states (nx values).
+ */
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real *x, size_t nx);
+
+/*
+ Reads the state derivatives (nx values); fmi2Discard if the dynamics are undefined there.
+ */
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real *derivatives, size_t nx);
+
+/*
+ Reads the event indicators (ni values, one per guard of the hybrid model).
+ */
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real *eventIndicators, size_t ni);
+
+/*
+ Reads the nominal values of the continuous states (nx values).
+ */
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real *x_nominal, size_t nx);
+
+/*
+ Enters Event Mode.
+ */
+fmi2Status fmi2EnterEventMode(fmi2Component c);
+
+/*
+ The event iteration: impacts, contact changes, relabelling; reports state jumps and termination.
+ */
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *fmi2eventInfo);
+
+/*
+ Enters Continuous-Time Mode.
+ */
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c);
+
+/*
+ The integrator accepted a step; says whether an event is due and whether to terminate.
+ */
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint, fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -65,7 +65,7 @@ pub const fmi2Pending: fmi2Status = 5;
 
 /// Kind of FMU requested in `fmi2Instantiate` (C enum `fmi2Type`).
 pub type fmi2Type = c_uint;
-/// Model Exchange (not provided by this layer).
+/// Model Exchange (provided by FMUs exported with `export_fmu!(Type, model_exchange)`).
 pub const fmi2ModelExchange: fmi2Type = 0;
 /// Co-Simulation.
 pub const fmi2CoSimulation: fmi2Type = 1;
@@ -116,6 +116,24 @@ pub struct fmi2CallbackFunctions {
     pub stepFinished: fmi2StepFinished,
     /// Passed back as the first argument of `logger`.
     pub componentEnvironment: fmi2ComponentEnvironment,
+}
+
+/// What `fmi2NewDiscreteStates` reports (Model Exchange).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct fmi2EventInfo {
+    /// Another `fmi2NewDiscreteStates` is needed before `fmi2EnterContinuousTimeMode`.
+    pub newDiscreteStatesNeeded: fmi2Boolean,
+    /// The model asks to end the simulation (the logger said why).
+    pub terminateSimulation: fmi2Boolean,
+    /// The nominal values of the continuous states changed.
+    pub nominalsOfContinuousStatesChanged: fmi2Boolean,
+    /// The continuous states jumped (re-read them, restart the integrator).
+    pub valuesOfContinuousStatesChanged: fmi2Boolean,
+    /// `nextEventTime` is defined.
+    pub nextEventTimeDefined: fmi2Boolean,
+    /// The time of the next time event (if `nextEventTimeDefined`).
+    pub nextEventTime: fmi2Real,
 }
 
 /// `fmi2TypesPlatform` of this ABI.

@@ -603,7 +603,14 @@ status_getter!(
 /// ```
 ///
 /// Invoke it once per cdylib. The type must implement
-/// [`CoSimModel`](crate::model::CoSimModel).
+/// [`CoSimModel`](crate::model::CoSimModel). With `, model_exchange` the Model
+/// Exchange entry points are exported too (the type then implements
+/// [`ModelExchange`](crate::model::ModelExchange) and returns `Some` from
+/// [`CoSimModel::model_exchange`](crate::model::CoSimModel::model_exchange)):
+///
+/// ```ignore
+/// fmi::export_fmu!(biped_plant_model::PlantFmu, model_exchange);
+/// ```
 #[macro_export]
 macro_rules! export_fmu {
     ($model:ty) => {
@@ -616,6 +623,16 @@ macro_rules! export_fmu {
             $crate::__fmi2_entry_point_definitions!();
         }
     };
+    ($model:ty, model_exchange) => {
+        $crate::export_fmu!($model);
+        #[doc(hidden)]
+        #[allow(non_snake_case, clippy::missing_safety_doc)]
+        pub mod __fmi2_me_entry_points {
+            use super::__Fmi2ExportedModel as Model;
+            $crate::__fmi2_me_entry_point_definitions!();
+        }
+    };
 }
 
 include!(concat!(env!("OUT_DIR"), "/entry_points_macro.rs"));
+include!(concat!(env!("OUT_DIR"), "/entry_points_me_macro.rs"));

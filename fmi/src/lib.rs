@@ -1,4 +1,4 @@
-//! FMI 2.0 Co-Simulation, both sides of the C ABI.
+//! FMI 2.0 Co-Simulation (and Model Exchange, export side), both sides of the C ABI.
 //!
 //! The export side: a model implements [`model::CoSimModel`] over a
 //! [`vars::VariableTable`]; [`export_fmu!`] in a thin cdylib crate turns it
@@ -17,6 +17,7 @@ extern crate self as fmi;
 pub mod abi;
 pub mod docs;
 pub mod export;
+pub mod export_me;
 pub mod import;
 pub mod instance;
 pub mod logging;

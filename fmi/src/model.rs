@@ -181,6 +181,80 @@ pub trait CoSimModel: Clone + Send + 'static {
 
     /// Read what `serialize` wrote (same `STATE_VERSION`); reject anything else.
     fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError>;
+
+    /// Model Exchange: `Some` for a model that also implements [`ModelExchange`] and is exported
+    /// with `export_fmu!(Type, model_exchange)` (modelDescription.xml then has a `<ModelExchange>`
+    /// element and `fmi2Instantiate` accepts `fmi2ModelExchange`). Default: co-simulation only.
+    fn model_exchange() -> Option<ModelExchangeInfo> {
+        None
+    }
+}
+
+/// What a Model Exchange model declares beyond its variable table (whose `derivative` attributes
+/// give the continuous states).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelExchangeInfo {
+    /// The event indicators, in order: `(name, what it is)` for the documentation; their number
+    /// is `numberOfEventIndicators`.
+    pub event_indicators: Vec<(String, String)>,
+}
+
+/// What `fmi2NewDiscreteStates` reports (the fields of `fmi2EventInfo`).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EventInfo {
+    /// Another `fmi2NewDiscreteStates` is needed (the event iteration did not converge yet).
+    pub new_discrete_states_needed: bool,
+    /// The model asks to end the simulation, for this reason (logged by the instance, always).
+    pub terminate: Option<String>,
+    /// The nominal values of the continuous states changed.
+    pub nominals_changed: bool,
+    /// The continuous states jumped: the integrator must restart from the new values.
+    pub values_changed: bool,
+    /// The time of the next time event, if there is one.
+    pub next_event_time: Option<f64>,
+}
+
+/// A model that also runs under a Model Exchange master (FMI 2.0, chapter 3): the master
+/// integrates the continuous states (the variables named by the `derivative` attributes of the
+/// table, in table order of the derivatives) and locates the zeros of the event indicators; the
+/// model computes derivatives and indicators and handles the events.
+///
+/// The instance enforces the call sequence (section 3.2.3) and checks the arrays' lengths and
+/// that states and time are finite before the model sees them. Initialisation is the
+/// co-simulation one ([`CoSimModel::exit_initialization`]); `fmi2DoStep` is never called.
+pub trait ModelExchange: CoSimModel {
+    /// `fmi2SetTime` (finite).
+    fn set_time(&mut self, t: f64);
+    /// `fmi2SetContinuousStates` (as many finite values as there are states).
+    fn set_continuous_states(&mut self, x: &[f64]);
+    /// `fmi2GetContinuousStates`. The default reads the state variables.
+    fn get_continuous_states(&self, x: &mut [f64]) {
+        let vrs: Vec<u32> = Self::variables().derivatives().iter().map(|&(_, s)| s).collect();
+        self.get_reals(&vrs, x);
+    }
+    /// `fmi2GetDerivatives`. The default reads the derivative variables. A non-finite value is
+    /// refused by the instance (fmi2Error, with the index).
+    fn get_derivatives(&self, dx: &mut [f64]) {
+        let vrs: Vec<u32> = Self::variables().derivatives().iter().map(|&(d, _)| d).collect();
+        self.get_reals(&vrs, dx);
+    }
+    /// `fmi2GetEventIndicators` (as many as [`ModelExchangeInfo::event_indicators`]).
+    fn get_event_indicators(&self, z: &mut [f64]);
+    /// `fmi2GetNominalsOfContinuousStates`. Default: 1 for every state.
+    fn get_nominals(&self, x_nominal: &mut [f64]) {
+        x_nominal.fill(1.0);
+    }
+    /// `fmi2EnterEventMode`.
+    fn enter_event_mode(&mut self) {}
+    /// `fmi2NewDiscreteStates`: the event iteration at the current time and state.
+    fn new_discrete_states(&mut self, log: &mut dyn Log) -> ModelResult<EventInfo>;
+    /// `fmi2EnterContinuousTimeMode`.
+    fn enter_continuous_time_mode(&mut self) {}
+    /// `fmi2CompletedIntegratorStep`: the master accepted a step; `Ok(true)` asks for an event
+    /// (`enterEventMode`). Default: nothing to do.
+    fn completed_integrator_step(&mut self, _log: &mut dyn Log) -> ModelResult<bool> {
+        Ok(false)
+    }
 }
 
 /// `out[i] = get(vrs[i])`: a get call read value by value (the getters' default, and the loop of

@@ -93,6 +93,12 @@ pub struct Variable {
     /// of the knowns of Initialization Mode it depends on there (inputs and `initial="exact"`
     /// variables, FMI 2.0 section 2.2.8); `None`: every known.
     pub initial_dependencies: Option<Vec<u32>>,
+    /// Model Exchange: the value reference of the continuous state this Real is the time
+    /// derivative of (the `derivative` attribute; the variable is listed in
+    /// `ModelStructure/Derivatives`, and the continuous state vector is the states of the
+    /// derivatives in table order). A [`TableBuilder`] sets it from slots
+    /// ([`TableBuilder::declare_derivatives`]).
+    pub derivative: Option<u32>,
 }
 
 impl Variable {
@@ -111,6 +117,7 @@ impl Variable {
             description: description.into(),
             dependencies: None,
             initial_dependencies: None,
+            derivative: None,
         }
     }
 
@@ -201,6 +208,12 @@ impl Variable {
         }
     }
 
+    /// A continuous Real local variable, `initial="calculated"` (e.g. a state derivative that is
+    /// not an output).
+    pub fn real_local(name: impl Into<String>, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+        Variable { causality: Causality::Local, ..Self::real_output(name, unit, description) }
+    }
+
     /// A discrete Real output (piecewise constant, e.g. an event time).
     pub fn real_discrete_output(
         name: impl Into<String>,
@@ -256,9 +269,11 @@ impl Variable {
 
     /// Is it an initial unknown (`ModelStructure/InitialUnknowns`, FMI 2.0 section 2.2.8: an
     /// output with `initial` approx or calculated, or a calculated parameter)?
+    /// A state derivative ([`Variable::derivative`]) with `initial` approx or calculated is one too
+    /// (a state of that kind is as well: [`VariableTable::is_initial_unknown`] knows the states).
     pub fn is_initial_unknown(&self) -> bool {
-        (self.causality == Causality::Output
-            && matches!(self.initial, Some(Initial::Approx) | Some(Initial::Calculated)))
+        let computed = matches!(self.initial, Some(Initial::Approx) | Some(Initial::Calculated));
+        (computed && (self.causality == Causality::Output || self.derivative.is_some()))
             || self.causality == Causality::CalculatedParameter
     }
 
@@ -333,6 +348,23 @@ impl<S: PartialEq + std::fmt::Debug> TableBuilder<S> {
         self
     }
 
+    /// Declares the state derivatives of Model Exchange by slot: `of(slot)` gives the slot of the
+    /// continuous state the variable is the derivative of (`None`: not a derivative). The
+    /// continuous state vector is the states of the derivatives in table order.
+    ///
+    /// # Panics
+    /// If a state names a slot that is not in the table (a programming error of the model).
+    pub fn declare_derivatives(&mut self, of: impl Fn(&S) -> Option<S>) -> &mut Self {
+        for i in 0..self.entries.len() {
+            if let Some(state) = of(&self.entries[i].0) {
+                let vr = self.entries.iter().find(|(e, _)| *e == state).map(|(_, v)| v.vr);
+                let vr = vr.unwrap_or_else(|| panic!("derivative of {state:?}, not in the table"));
+                self.entries[i].1.derivative = Some(vr);
+            }
+        }
+        self
+    }
+
     /// The slots and variables, in value-reference order (`entries[vr]`).
     pub fn into_entries(self) -> Vec<(S, Variable)> {
         self.entries
@@ -364,6 +396,7 @@ pub fn si_units() -> Vec<UnitDef> {
         UnitDef::new("kg.m2", 1, 2, 0, 0),
         UnitDef::new("rad", 0, 0, 0, 1),
         UnitDef::new("rad/s", 0, 0, -1, 1),
+        UnitDef::new("rad/s2", 0, 0, -2, 1),
         UnitDef::new("m/s", 0, 1, -1, 0),
         UnitDef::new("m/s2", 0, 1, -2, 0),
         UnitDef::new("N", 1, 1, -2, 0),
@@ -512,18 +545,34 @@ impl VariableTable {
         Self::check_dependencies(vars)
     }
 
-    /// Dependencies only of outputs and initial unknowns, each on a known of its kind, once.
+    /// Dependencies only of outputs, state derivatives and initial unknowns, each on a known of its
+    /// kind (an input or a continuous state; a known of Initialization Mode), once; derivatives of
+    /// distinct Real variables.
     fn check_dependencies(vars: &[Variable]) -> Result<(), String> {
         let by_vr: std::collections::HashMap<u32, &Variable> = vars.iter().map(|v| (v.vr, v)).collect();
+        let mut states = std::collections::HashSet::new();
         for v in vars {
-            let is_input: fn(&Variable) -> bool = |k| k.causality == Causality::Input;
-            let lists = [
-                ("dependencies", &v.dependencies, v.causality == Causality::Output, is_input, "an input"),
+            let Some(x) = v.derivative else { continue };
+            match by_vr.get(&x) {
+                Some(s) if s.ty == VarType::Real && v.ty == VarType::Real && x != v.vr => {}
+                _ => return Err(format!("{}: derivative of value reference {x}, which is not another Real", v.name)),
+            }
+            if !states.insert(x) {
+                return Err(format!("{}: a second derivative of value reference {x}", v.name));
+            }
+        }
+        let states = &states;
+        for v in vars {
+            let is_known = |k: &Variable| k.causality == Causality::Input || states.contains(&k.vr);
+            let is_unknown = v.causality == Causality::Output || v.derivative.is_some();
+            let initial_known = |k: &Variable| k.is_initial_known();
+            let lists: [(&str, &Option<Vec<u32>>, bool, &dyn Fn(&Variable) -> bool, &str); 2] = [
+                ("dependencies", &v.dependencies, is_unknown, &is_known, "an input or a continuous state"),
                 (
                     "initial dependencies",
                     &v.initial_dependencies,
-                    v.is_initial_unknown(),
-                    Variable::is_initial_known as fn(&Variable) -> bool,
+                    v.is_initial_unknown() || (states.contains(&v.vr) && v.initial != Some(Initial::Exact)),
+                    &initial_known,
                     "a known of Initialization Mode",
                 ),
             ];
@@ -585,6 +634,20 @@ impl VariableTable {
     /// If the name is not in the table (a programming error).
     pub fn vr(&self, name: &str) -> u32 {
         self.by_name(name).unwrap_or_else(|| panic!("no variable named {name}")).vr
+    }
+
+    /// Model Exchange: `(derivative, state)` value references of the continuous states, in table
+    /// order of the derivatives (the order of `ModelStructure/Derivatives` and of the state vector).
+    pub fn derivatives(&self) -> Vec<(u32, u32)> {
+        self.vars.iter().filter_map(|v| v.derivative.map(|x| (v.vr, x))).collect()
+    }
+
+    /// Whether `v` is an initial unknown of the table: [`Variable::is_initial_unknown`], or a
+    /// continuous state with `initial` approx or calculated.
+    pub fn is_initial_unknown(&self, v: &Variable) -> bool {
+        v.is_initial_unknown()
+            || (matches!(v.initial, Some(Initial::Approx) | Some(Initial::Calculated))
+                && self.vars.iter().any(|d| d.derivative == Some(v.vr)))
     }
 
     /// The outputs, in table order (for `ModelStructure/Outputs`).

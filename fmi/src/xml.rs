@@ -1,15 +1,18 @@
-//! `modelDescription.xml` (FMI 2.0, Co-Simulation) from a model's
+//! `modelDescription.xml` (FMI 2.0, Co-Simulation, and Model Exchange where the model has it) from a model's
 //! [`ModelInfo`](crate::vars::ModelInfo) and [`VariableTable`](crate::vars::VariableTable).
 //!
 //! * `ModelVariables` are written in table order; the `index` attributes of
 //!   `ModelStructure` are 1-based positions in that list.
-//! * `ModelStructure/Outputs` lists every output; `InitialUnknowns` every
-//!   output with `initial` approx/calculated and every calculated
-//!   parameter (FMI 2.0, section 2.2.8; there are no `Derivatives` in CS
-//!   here), in ascending index order. Each unknown's `dependencies` are the
-//!   table's ([`Variable::dependencies`] for `Outputs`, the inputs at a
-//!   communication point; [`Variable::initial_dependencies`] for
-//!   `InitialUnknowns`, the inputs and `initial="exact"` variables), as
+//! * `ModelStructure/Outputs` lists every output; `Derivatives` (Model
+//!   Exchange) every variable with a `derivative` attribute, in table order
+//!   (the order of the continuous state vector); `InitialUnknowns` every
+//!   output or derivative with `initial` approx/calculated, every such state
+//!   and every calculated parameter (FMI 2.0, section 2.2.8), in ascending
+//!   index order. Each unknown's `dependencies` are the table's
+//!   ([`Variable::dependencies`] for `Outputs` and `Derivatives`, the inputs
+//!   and continuous states at a communication point or in Continuous-Time
+//!   Mode; [`Variable::initial_dependencies`] for `InitialUnknowns`, the
+//!   inputs and `initial="exact"` variables), as
 //!   ascending indices; where the table has none the attribute is left out
 //!   ("depends on every known"). No `dependenciesKind` is written: its
 //!   default, "dependent" (no particular structure), is always right, and
@@ -105,24 +108,36 @@ pub fn initial_allowed(v: &Variable) -> bool {
     !matches!(v.causality, Causality::Input | Causality::Independent) && v.variability != Variability::Constant
 }
 
-/// 1-based indices of the outputs and of the initial unknowns.
+/// 1-based indices of the outputs and of the initial unknowns (an output or state derivative
+/// with `initial` approx or calculated, a calculated parameter, or a continuous state of that
+/// kind).
 pub fn structure_indices(vars: &[Variable]) -> (Vec<usize>, Vec<usize>) {
     let outputs =
         vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, _)| i + 1).collect();
-    let initial = vars.iter().enumerate().filter(|(_, v)| v.is_initial_unknown()).map(|(i, _)| i + 1).collect();
+    let state = |v: &Variable| {
+        matches!(v.initial, Some(Initial::Approx) | Some(Initial::Calculated))
+            && vars.iter().any(|d| d.derivative == Some(v.vr))
+    };
+    let initial =
+        vars.iter().enumerate().filter(|(_, v)| v.is_initial_unknown() || state(v)).map(|(i, _)| i + 1).collect();
     (outputs, initial)
+}
+
+/// 1-based indices of the state derivatives (Model Exchange), in table order.
+pub fn derivative_indices(vars: &[Variable]) -> Vec<usize> {
+    vars.iter().enumerate().filter(|(_, v)| v.derivative.is_some()).map(|(i, _)| i + 1).collect()
+}
+
+/// 1-based index of the variable with value reference `vr`.
+fn index_of(vars: &[Variable], vr: u32) -> Result<usize, String> {
+    vars.iter().position(|v| v.vr == vr).map(|i| i + 1).ok_or(format!("no variable has value reference {vr}"))
 }
 
 /// The ` dependencies="..."` attribute of an unknown: the 1-based indices of the value
 /// references `deps`, ascending (nothing for `None`, "depends on every known").
 fn dependencies_attribute(vars: &[Variable], deps: Option<&Vec<u32>>) -> Result<String, String> {
     let Some(deps) = deps else { return Ok(String::new()) };
-    let mut idx = deps
-        .iter()
-        .map(|vr| {
-            vars.iter().position(|v| v.vr == *vr).map(|i| i + 1).ok_or(format!("no variable has value reference {vr}"))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut idx = deps.iter().map(|vr| index_of(vars, *vr)).collect::<Result<Vec<_>, _>>()?;
     idx.sort_unstable();
     let list: Vec<String> = idx.iter().map(usize::to_string).collect();
     Ok(format!(" dependencies=\"{}\"", list.join(" ")))
@@ -139,7 +154,7 @@ fn bound(v: &Variable, x: f64) -> Result<String, String> {
     }
 }
 
-fn scalar_variable(o: &mut String, v: &Variable) -> Result<(), String> {
+fn scalar_variable(o: &mut String, v: &Variable, vars: &[Variable]) -> Result<(), String> {
     let _ = write!(
         o,
         "    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
@@ -160,6 +175,9 @@ fn scalar_variable(o: &mut String, v: &Variable) -> Result<(), String> {
         if let Some(u) = v.unit.filter(|_| v.ty == VarType::Real) {
             let _ = write!(o, " unit=\"{}\"", escape(u));
         }
+        if let Some(x) = v.derivative {
+            let _ = write!(o, " derivative=\"{}\"", index_of(vars, x).map_err(|e| format!("{}: {e}", v.name))?);
+        }
         if let Some(x) = v.min {
             let _ = write!(o, " min=\"{}\"", bound(v, x)?);
         }
@@ -175,6 +193,7 @@ fn scalar_variable(o: &mut String, v: &Variable) -> Result<(), String> {
 /// number, a unit used but not defined).
 pub fn try_model_description<M: CoSimModel>() -> Result<String, String> {
     let info = M::info();
+    let me = M::model_exchange();
     let vars = M::variables().as_slice();
     for v in vars {
         if let Some(u) = v.unit {
@@ -187,14 +206,24 @@ pub fn try_model_description<M: CoSimModel>() -> Result<String, String> {
     o.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(
         o,
-        "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"{}\" guid=\"{}\" description=\"{}\" author=\"{}\" version=\"{}\" generationTool=\"{}\" variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">",
+        "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"{}\" guid=\"{}\" description=\"{}\" author=\"{}\" version=\"{}\" generationTool=\"{}\" variableNamingConvention=\"structured\" numberOfEventIndicators=\"{}\">",
         escape(info.model_name),
         escape(info.guid),
         escape(info.description),
         escape(info.author),
         escape(info.version),
-        escape(GENERATION_TOOL)
+        escape(GENERATION_TOOL),
+        me.as_ref().map_or(0, |m| m.event_indicators.len())
     );
+    if me.is_some() {
+        // the same capabilities as co-simulation where they apply; fmi2CompletedIntegratorStep
+        // arms the guards that entered a mode at zero (see the model)
+        let _ = writeln!(
+            o,
+            "  <ModelExchange modelIdentifier=\"{}\" needsExecutionTool=\"false\" completedIntegratorStepNotNeeded=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\" canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" providesDirectionalDerivative=\"false\"/>",
+            escape(info.model_identifier)
+        );
+    }
     let _ = writeln!(
         o,
         "  <CoSimulation modelIdentifier=\"{}\" needsExecutionTool=\"false\" canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\" maxOutputDerivativeOrder=\"0\" canRunAsynchronuously=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\" canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" providesDirectionalDerivative=\"false\"/>",
@@ -226,13 +255,16 @@ pub fn try_model_description<M: CoSimModel>() -> Result<String, String> {
     );
     o.push_str("  <ModelVariables>\n");
     for v in vars {
-        scalar_variable(&mut o, v)?;
+        scalar_variable(&mut o, v, vars)?;
     }
     o.push_str("  </ModelVariables>\n  <ModelStructure>\n");
     let (outputs, initial) = structure_indices(vars);
+    let derivatives = derivative_indices(vars);
     let step: fn(&Variable) -> Option<&Vec<u32>> = |v| v.dependencies.as_ref();
     let init: fn(&Variable) -> Option<&Vec<u32>> = |v| v.initial_dependencies.as_ref();
-    for (tag, list, deps) in [("Outputs", &outputs, step), ("InitialUnknowns", &initial, init)] {
+    for (tag, list, deps) in
+        [("Outputs", &outputs, step), ("Derivatives", &derivatives, step), ("InitialUnknowns", &initial, init)]
+    {
         if list.is_empty() {
             continue;
         }

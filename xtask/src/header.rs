@@ -19,6 +19,7 @@ pub fn generate(root: &Path) -> Result<String, String> {
         .with_config(config)
         .with_src(fmi.join("src/abi.rs"))
         .with_src(fmi.join("src/entry_points.rs"))
+        .with_src(fmi.join("src/entry_points_me.rs"))
         .generate()
         .map_err(|e| format!("cbindgen: {e}"))?;
     let mut out = Vec::new();

@@ -75,6 +75,11 @@ impl<M: CoSimModel> Instance<M> {
             Ok(s) => s.clone(),
             Err(s) => return s,
         };
+        let cs_state = matches!(snap.core.state, super::State::StepComplete | super::State::StepFailed);
+        if (self.model_exchange && cs_state) || (!self.model_exchange && snap.core.state.is_model_exchange()) {
+            return self
+                .fail(f, &format!("FMUstate was saved in {:?}, a state of the other FMU type", snap.core.state));
+        }
         self.restore(&snap);
         fmi2OK
     }

@@ -65,13 +65,16 @@ impl<M: CoSimModel> Instance<M> {
             return s;
         }
         let r = self.model.exit_initialization(&mut ModelLog { logger: &mut self.logger });
+        // Model Exchange continues in Event Mode (the initial event iteration), co-simulation at
+        // the first communication point
+        let next = if self.model_exchange { State::EventMode } else { State::StepComplete };
         match r {
             Ok(()) => {
-                self.core.state = State::StepComplete;
+                self.core.state = next;
                 fmi2OK
             }
             Err(e) if e.severity == Severity::Warning => {
-                self.core.state = State::StepComplete;
+                self.core.state = next;
                 self.report(f, &e)
             }
             Err(e) => {
@@ -113,6 +116,9 @@ impl<M: CoSimModel> Instance<M> {
     /// `fmi2DoStep` from `t` to `t + h`.
     pub fn do_step(&mut self, t: f64, h: f64, _no_set_fmu_state_prior: bool) -> fmi2Status {
         let f = "fmi2DoStep";
+        if let Err(s) = self.check_co_simulation(f) {
+            return s;
+        }
         if let Err(s) = self.check_state(f, masks::DO_STEP) {
             return s;
         }
@@ -193,6 +199,7 @@ impl<M: CoSimModel> Instance<M> {
     }
 
     fn check_status_kind(&mut self, function: &str, kind: fmi2StatusKind) -> Result<(), fmi2Status> {
+        self.check_co_simulation(function)?;
         self.check_state(function, masks::GET_STATUS)?;
         if kind > fmi2Terminated {
             return Err(self.fail(function, &format!("invalid fmi2StatusKind {kind}")));
@@ -281,7 +288,7 @@ impl<M: CoSimModel> Instance<M> {
     /// `fmi2SetRealInputDerivatives`: not provided (nothing to do for `nvr == 0`).
     pub fn set_real_input_derivatives(&mut self, nvr: usize) -> fmi2Status {
         let f = "fmi2SetRealInputDerivatives";
-        if let Err(s) = self.check_state(f, masks::SET) {
+        if let Err(s) = self.check_state(f, masks::SET_INPUT_DERIVATIVES) {
             return s;
         }
         if nvr == 0 {

@@ -33,6 +33,7 @@
 
 mod fmu_state;
 mod lifecycle;
+mod model_exchange;
 mod states;
 mod values;
 
@@ -103,6 +104,8 @@ pub struct Instance<M: CoSimModel> {
     /// The `fmi2FMUstate` pointers this instance allocated and not yet freed.
     snapshots: HashSet<usize>,
     resources: Option<PathBuf>,
+    /// Instantiated as `fmi2ModelExchange` (else `fmi2CoSimulation`).
+    model_exchange: bool,
 }
 
 /// Status of a model error.
@@ -129,16 +132,16 @@ impl<M: CoSimModel> Instance<M> {
             logger.status(fmi2Error, &format!("{f}: instanceName must not be empty"));
             return None;
         }
-        if args.fmu_type != fmi2CoSimulation {
-            let what = if args.fmu_type == fmi2ModelExchange {
-                "fmi2ModelExchange".to_string()
+        let model_exchange = args.fmu_type == fmi2ModelExchange;
+        if !(args.fmu_type == fmi2CoSimulation || model_exchange && M::model_exchange().is_some()) {
+            let what =
+                if model_exchange { "fmi2ModelExchange".to_string() } else { format!("fmuType {}", args.fmu_type) };
+            let supported = if M::model_exchange().is_some() {
+                "fmi2CoSimulation and fmi2ModelExchange"
             } else {
-                format!("fmuType {}", args.fmu_type)
+                "only fmi2CoSimulation"
             };
-            logger.status(
-                fmi2Error,
-                &format!("{f}: {} supports only fmi2CoSimulation, not {what}", info.model_identifier),
-            );
+            logger.status(fmi2Error, &format!("{f}: {} supports {supported}, not {what}", info.model_identifier));
             return None;
         }
         if args.guid != info.guid {
@@ -177,6 +180,7 @@ impl<M: CoSimModel> Instance<M> {
             strings: Vec::new(),
             snapshots: HashSet::new(),
             resources,
+            model_exchange,
         })
     }
 
@@ -198,6 +202,27 @@ impl<M: CoSimModel> Instance<M> {
     /// The logger.
     pub fn logger(&mut self) -> &mut Logger {
         &mut self.logger
+    }
+
+    /// Whether the instance was instantiated for Model Exchange.
+    pub fn is_model_exchange(&self) -> bool {
+        self.model_exchange
+    }
+
+    /// A co-simulation function called on a Model Exchange instance is refused (logged).
+    pub fn check_co_simulation(&mut self, function: &str) -> Result<(), fmi2Status> {
+        if self.model_exchange {
+            return Err(self.fail(function, "a co-simulation function, but the instance is for Model Exchange"));
+        }
+        Ok(())
+    }
+
+    /// A Model Exchange function called on a co-simulation instance is refused (logged).
+    pub fn check_model_exchange(&mut self, function: &str) -> Result<(), fmi2Status> {
+        if !self.model_exchange {
+            return Err(self.fail(function, "a Model Exchange function, but the instance is for co-simulation"));
+        }
+        Ok(())
     }
 
     /// The resources folder given at instantiation, if any.

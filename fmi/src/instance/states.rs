@@ -25,11 +25,20 @@ pub enum State {
     Error,
     /// A panic occurred inside the FMU: only `fmi2FreeInstance` is allowed.
     Fatal,
+    /// Model Exchange: after `fmi2ExitInitializationMode` and `fmi2EnterEventMode`.
+    EventMode,
+    /// Model Exchange: after `fmi2EnterContinuousTimeMode`.
+    ContinuousTimeMode,
 }
 
 impl State {
-    const fn bit(self) -> u8 {
-        1 << (self as u8)
+    const fn bit(self) -> u16 {
+        1 << (self as u16)
+    }
+
+    /// A state of Model Exchange only.
+    pub fn is_model_exchange(self) -> bool {
+        matches!(self, State::EventMode | State::ContinuousTimeMode)
     }
 
     /// Code used in serialised states.
@@ -40,15 +49,25 @@ impl State {
     /// Inverse of [`State::code`].
     pub fn from_code(c: u8) -> Option<State> {
         use State::*;
-        [Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, Fatal]
-            .into_iter()
-            .find(|s| s.code() == c)
+        [
+            Instantiated,
+            InitializationMode,
+            StepComplete,
+            StepFailed,
+            Terminated,
+            Error,
+            Fatal,
+            EventMode,
+            ContinuousTimeMode,
+        ]
+        .into_iter()
+        .find(|s| s.code() == c)
     }
 }
 
 /// Set of states in which a function may be called.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Mask(u8);
+pub struct Mask(u16);
 
 impl Mask {
     const fn of(states: &[State]) -> Mask {
@@ -68,14 +87,23 @@ impl Mask {
     }
 }
 
-/// The allowed-states table of the standard (section 4.2.4), restricted to
-/// the states this layer has.
+/// The allowed-states tables of the standard (sections 3.2.3 and 4.2.4), restricted to
+/// the states this layer has. A co-simulation instance never reaches `EventMode` or
+/// `ContinuousTimeMode`, a Model Exchange one never `StepComplete` or `StepFailed`.
 pub mod masks {
     use super::Mask;
     use super::State::*;
     /// `fmi2SetDebugLogging`.
-    pub const SET_DEBUG_LOGGING: Mask =
-        Mask::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error]);
+    pub const SET_DEBUG_LOGGING: Mask = Mask::of(&[
+        Instantiated,
+        InitializationMode,
+        StepComplete,
+        StepFailed,
+        Terminated,
+        Error,
+        EventMode,
+        ContinuousTimeMode,
+    ]);
     /// `fmi2FreeInstance`, `fmi2Reset`, `fmi2Get/Set/FreeFMUstate`, (de)serialisation.
     pub const ANY_BUT_FATAL: Mask = SET_DEBUG_LOGGING;
     /// `fmi2SetupExperiment`, `fmi2EnterInitializationMode`.
@@ -83,11 +111,26 @@ pub mod masks {
     /// `fmi2ExitInitializationMode`.
     pub const INITIALIZATION_MODE: Mask = Mask::of(&[InitializationMode]);
     /// `fmi2Terminate`.
-    pub const TERMINATE: Mask = Mask::of(&[StepComplete, StepFailed]);
+    pub const TERMINATE: Mask = Mask::of(&[StepComplete, StepFailed, EventMode, ContinuousTimeMode]);
     /// `fmi2Get{Real,Integer,Boolean,String}`, `fmi2GetDirectionalDerivative`.
-    pub const GET: Mask = Mask::of(&[InitializationMode, StepComplete, StepFailed, Terminated, Error]);
-    /// `fmi2Set{Real,Integer,Boolean,String}`, `fmi2SetRealInputDerivatives`.
-    pub const SET: Mask = Mask::of(&[Instantiated, InitializationMode, StepComplete]);
+    pub const GET: Mask =
+        Mask::of(&[InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode]);
+    /// `fmi2Set{Real,Integer,Boolean,String}` (in `ContinuousTimeMode` only continuous inputs).
+    pub const SET: Mask = Mask::of(&[Instantiated, InitializationMode, StepComplete, EventMode, ContinuousTimeMode]);
+    /// `fmi2SetRealInputDerivatives` (co-simulation only).
+    pub const SET_INPUT_DERIVATIVES: Mask = Mask::of(&[Instantiated, InitializationMode, StepComplete]);
+    /// `fmi2SetTime`, `fmi2EnterEventMode`.
+    pub const EVENT_OR_CONTINUOUS_TIME_MODE: Mask = Mask::of(&[EventMode, ContinuousTimeMode]);
+    /// `fmi2SetContinuousStates`, `fmi2CompletedIntegratorStep`.
+    pub const CONTINUOUS_TIME_MODE: Mask = Mask::of(&[ContinuousTimeMode]);
+    /// `fmi2NewDiscreteStates`, `fmi2EnterContinuousTimeMode`.
+    pub const EVENT_MODE: Mask = Mask::of(&[EventMode]);
+    /// `fmi2GetEventIndicators`, `fmi2GetContinuousStates`.
+    pub const ME_GET: Mask = Mask::of(&[InitializationMode, EventMode, ContinuousTimeMode, Terminated, Error]);
+    /// `fmi2GetDerivatives`.
+    pub const GET_DERIVATIVES: Mask = Mask::of(&[EventMode, ContinuousTimeMode, Terminated, Error]);
+    /// `fmi2GetNominalsOfContinuousStates`.
+    pub const GET_NOMINALS: Mask = Mask::of(&[Instantiated, EventMode, ContinuousTimeMode, Terminated, Error]);
     /// `fmi2GetRealOutputDerivatives`.
     pub const GET_OUTPUT_DERIVATIVES: Mask = Mask::of(&[StepComplete, StepFailed, Terminated, Error]);
     /// `fmi2DoStep`.

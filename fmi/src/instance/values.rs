@@ -61,6 +61,11 @@ impl<'a> Scalar<'a> for &'a str {
     }
 }
 
+/// A continuous input (settable in Continuous-Time Mode).
+fn continuous_input(v: &crate::vars::Variable) -> bool {
+    v.causality == crate::vars::Causality::Input && v.variability == crate::vars::Variability::Continuous
+}
+
 impl<M: CoSimModel> Instance<M> {
     /// Checks the state and the lengths of a get call and that every value reference is of a
     /// variable of type `ty` (`Err` logged: why the first that is not is refused).
@@ -154,13 +159,17 @@ impl<M: CoSimModel> Instance<M> {
         if values.len() != vrs.len() {
             return self.fail(function, "value array and value-reference array differ in length");
         }
-        let (table, need) = (M::variables(), Access::write(T::TY, self.core.state == State::StepComplete));
+        let (table, need) = (M::variables(), Access::write(T::TY, self.step_mode()));
+        let continuous_time = self.core.state == State::ContinuousTimeMode;
         let mut status = fmi2OK;
         for (&vr, &x) in vrs.iter().zip(values) {
             let value = x.value();
             let finite = !matches!(value, Value::Real(r) if !r.is_finite());
             if !(finite && table.access(vr).allows(need)) {
                 return self.refuse_value(function, T::TY, vr, value);
+            }
+            if continuous_time && !table.by_vr(vr).is_some_and(continuous_input) {
+                return self.refuse_in_continuous_time(function, vr);
             }
             if let Err(e) = self.model.check_value(vr, value) {
                 if e.severity != Severity::Warning {
@@ -173,6 +182,22 @@ impl<M: CoSimModel> Instance<M> {
         status
     }
 
+    /// Between the steps of co-simulation, or in Model Exchange's Event or Continuous-Time Mode
+    /// (after the initialisation): only inputs and tunable parameters may be set.
+    fn step_mode(&self) -> bool {
+        matches!(self.core.state, State::StepComplete | State::EventMode | State::ContinuousTimeMode)
+    }
+
+    /// In Continuous-Time Mode only continuous inputs may be set (FMI 2.0, section 3.2.3).
+    #[cold]
+    fn refuse_in_continuous_time(&mut self, function: &str, vr: fmi2ValueReference) -> fmi2Status {
+        let name = M::variables().by_vr(vr).map_or("?", |v| v.name.as_str());
+        self.fail(
+            function,
+            &format!("value reference {vr} ({name}) is not a continuous input: set it in Event Mode, not in Continuous-Time Mode"),
+        )
+    }
+
     /// Why [`Self::set_values`] refuses to write `v` to `vr`, reported; the status.
     #[cold]
     fn refuse_value(&mut self, function: &str, ty: VarType, vr: fmi2ValueReference, v: Value<'_>) -> fmi2Status {
@@ -180,7 +205,7 @@ impl<M: CoSimModel> Instance<M> {
             Some(var) if var.ty == ty => var,
             _ => return self.bad_variable(function, vr, ty),
         };
-        let step_mode = self.core.state == State::StepComplete;
+        let step_mode = self.step_mode();
         if !Access::of(var).allows(Access::write(ty, step_mode)) {
             let when = if step_mode { "after initialisation" } else { "in this state" };
             let what = format!(

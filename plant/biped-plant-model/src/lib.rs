@@ -10,7 +10,7 @@ use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
 use fmi::serial::{Field, Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, VariableTable};
 use plant::contact::GroundReaction;
-use plant::hybrid::{Advance, AdvanceToEvent, Biped, EventKind, Failure, DEFAULT_STEP, DEFAULT_TOL};
+use plant::hybrid::{Advance, AdvanceToEvent, Biped, EventKind, Failure, GuardArming, DEFAULT_STEP, DEFAULT_TOL};
 use plant::multicontact::{ContactForces, ContactSet};
 use plant::params::{Params, WALKING_GAIT_X0};
 use std::cell::OnceCell;
@@ -47,6 +47,11 @@ pub struct PlantFmu {
     /// first get of one of them after a step or an input change (reading
     /// `q`, `qd` or the event outputs does not compute them).
     derived: OnceCell<Derived>,
+    /// The right-hand side `(qd, qdd)` of the current mode at the state and the inputs, computed
+    /// once on the first read of `qdd` or of the derivatives after a change (Model Exchange).
+    rhs: OnceCell<[f64; 12]>,
+    /// Model Exchange: the arming of the guards' event indicators (see `plant`'s `exchange`).
+    arming: GuardArming,
 }
 
 fmi::serial_record! {
@@ -91,12 +96,18 @@ impl Default for PlantFmu {
             sim: None,
             collision: CollisionRecord::initial(q0, qd0),
             derived: OnceCell::new(),
+            rhs: OnceCell::new(),
+            arming: GuardArming::default(),
         }
     }
 }
 
 fn log_events(sim: &mut Biped, log: &mut dyn Log) {
-    for e in sim.drain_events() {
+    log_events_of(&sim.drain_events(), log);
+}
+
+fn log_events_of(events: &[plant::Event], log: &mut dyn Log) {
+    for e in events {
         log.log("logEvents", &format!("t = {:.12} s: {}", e.t, e.message));
     }
 }
@@ -133,6 +144,7 @@ impl PlantFmu {
             Slot::Q0(i) => self.q0[i],
             Slot::Qd0(i) => self.qd0[i],
             Slot::Tol => self.tol,
+            Slot::Qdd(i) => sim.map_or(0.0, |sim| self.rhs(sim)[6 + i]),
             s => sim.map_or(0.0, |sim| self.derived(sim, s)),
         }
     }
@@ -149,6 +161,17 @@ impl PlantFmu {
         let l = self.params.l[0];
         let [f_t, f_n] = f.foot[0];
         GroundReaction { f_t, f_n, moment: -l * f.point[0][1], fri: if f_n > 0.0 { f.cop[0] - l } else { 0.0 } }
+    }
+
+    /// The right-hand side of the current mode at the state and the inputs (cached).
+    fn rhs(&self, sim: &Biped) -> &[f64; 12] {
+        self.rhs.get_or_init(|| sim.state_derivative(&self.tau, &self.d))
+    }
+
+    /// Empties the caches of values derived from the state and the inputs.
+    fn invalidate(&mut self) {
+        fmi::model::clear_cache(&mut self.derived);
+        fmi::model::clear_cache(&mut self.rhs);
     }
 
     /// The outputs that cost a dynamics evaluation: computed on the first read of one of them.
@@ -219,7 +242,7 @@ impl CoSimModel for PlantFmu {
 
     /// The inputs change the ground reaction: the derived outputs are cleared once per call.
     fn set_reals(&mut self, vrs: &[u32], values: &[f64]) {
-        fmi::model::clear_cache(&mut self.derived);
+        self.invalidate();
         let (slots, p) = (slots(), &mut self.params);
         for (&vr, &value) in vrs.iter().zip(values) {
             match slots[vr as usize].0 {
@@ -303,7 +326,8 @@ impl CoSimModel for PlantFmu {
         log_events(&mut sim, log);
         self.collision = CollisionRecord { t: sim.state.t, ..CollisionRecord::initial(sim.state.q, sim.state.qd) };
         self.sim = Some(sim);
-        fmi::model::clear_cache(&mut self.derived);
+        self.arming = GuardArming::default();
+        self.invalidate();
         Ok(())
     }
 
@@ -313,6 +337,7 @@ impl CoSimModel for PlantFmu {
         };
         let (tau, d) = (self.tau, self.d);
         fmi::model::clear_cache(&mut self.derived);
+        fmi::model::clear_cache(&mut self.rhs);
         let t_end = t + h;
         // Step event by event, to record the state on the Poincare section.
         // (events at one time are bounded: the automaton refuses more than 1000 in a row within one
@@ -361,7 +386,7 @@ impl CoSimModel for PlantFmu {
         Ok(())
     }
 
-    const STATE_VERSION: u32 = 2;
+    const STATE_VERSION: u32 = 3;
 
     fn serialize(&self, w: &mut Writer) {
         PlantRecord::of(self).write(w);
@@ -370,8 +395,13 @@ impl CoSimModel for PlantFmu {
     fn deserialize(r: &mut Reader<'_>) -> Result<Self, SerialError> {
         PlantRecord::read(r).map(PlantRecord::into_model)
     }
+
+    fn model_exchange() -> Option<fmi::model::ModelExchangeInfo> {
+        Some(me::info())
+    }
 }
 
+mod me;
 mod state;
 #[cfg(test)]
 mod tests;

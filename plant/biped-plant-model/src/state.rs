@@ -4,14 +4,14 @@
 use std::cell::OnceCell;
 
 use fmi::serial::{Codec, Reader, SerialError, Writer};
-use plant::hybrid::{Biped, Failure, HybridState, Knee};
+use plant::hybrid::{Biped, Failure, GuardArming, HybridState, Knee, GUARD_COUNT};
 use plant::multicontact::ContactSet;
 use plant::params::Params;
 
 use super::{CollisionRecord, PlantFmu};
 
 fmi::serial_record! {
-    /// The serialised plant FMU (`STATE_VERSION` 2): these fields, in this order, are the bytes.
+    /// The serialised plant FMU (`STATE_VERSION` 3): these fields, in this order, are the bytes.
     #[derive(Clone, Debug, PartialEq)]
     pub(super) struct PlantRecord {
         pub(super) m: [f64; 6],
@@ -34,7 +34,11 @@ fmi::serial_record! {
         /// The running simulation, if initialised.
         pub(super) sim: Option<SimRecord>,
         pub(super) collision: CollisionRecord,
+        /// Model Exchange: the guards' arming shifts and whether a mode was entered.
+        pub(super) arming: [f64; GUARD_COUNT],
+        pub(super) armed: bool,
     }
+    check = PlantRecord::check;
 }
 
 fmi::serial_record! {
@@ -58,7 +62,7 @@ fmi::serial_record! {
 
 impl PlantRecord {
     pub(super) fn of(m: &PlantFmu) -> Self {
-        let PlantFmu { params, q0, qd0, contact0, tol, tau, d, sim, collision, derived: _ } = m;
+        let PlantFmu { params, q0, qd0, contact0, tol, tau, d, sim, collision, derived: _, rhs: _, arming } = m;
         let Params { m, l, c, inertia, k0, km, phi, g0, mu, fall_height, landing_tol } = params.clone();
         let (q0, qd0, contact0, tol, tau, d) = (*q0, *qd0, *contact0, *tol, *tau, *d);
         PlantRecord {
@@ -81,6 +85,16 @@ impl PlantRecord {
             d,
             sim: sim.as_ref().map(SimRecord::of),
             collision: collision.clone(),
+            arming: *arming.shifts(),
+            armed: arming.entered(),
+        }
+    }
+
+    /// The arming shifts are finite and not negative.
+    fn check(&self) -> Result<(), SerialError> {
+        match GuardArming::from_parts(self.arming, self.armed) {
+            Some(_) => Ok(()),
+            None => Err(SerialError::Invalid("guard arming shifts".into())),
         }
     }
 
@@ -105,10 +119,26 @@ impl PlantRecord {
             d,
             sim,
             collision,
+            arming,
+            armed,
         } = self;
+        let arming = GuardArming::from_parts(arming, armed).unwrap_or_default();
         let params = Params { m, l, c, inertia, k0, km, phi, g0, mu, fall_height, landing_tol };
         let sim = sim.map(|s| s.restore(params.clone(), tol));
-        PlantFmu { params, q0, qd0, contact0, tol, tau, d, sim, collision, derived: OnceCell::new() }
+        PlantFmu {
+            params,
+            q0,
+            qd0,
+            contact0,
+            tol,
+            tau,
+            d,
+            sim,
+            collision,
+            derived: OnceCell::new(),
+            rhs: OnceCell::new(),
+            arming,
+        }
     }
 }
 

@@ -108,6 +108,8 @@ fn changed_record() -> PlantRecord {
         d: [-1.0; 6],
         sim: Some(sim),
         collision,
+        arming: std::array::from_fn(|k| k as f64 * 1e-9),
+        armed: true,
     }
 }
 

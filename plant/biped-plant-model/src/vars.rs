@@ -60,6 +60,9 @@ pub enum Slot {
     /// Initial contact code of foot `i` (-1: derived from the state).
     Contact0(usize),
     LandingTol,
+    /// Acceleration of `q[i]` in the current mode: the derivative of the state `qd[i]` (Model
+    /// Exchange).
+    Qdd(usize),
 }
 
 const BODY: [&str; 6] =
@@ -375,39 +378,61 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         )
         .with_min(0.0),
     );
+    for i in 0..6 {
+        let n = i + 1;
+        t.push(
+            Slot::Qdd(i),
+            Variable::real_local(
+                format!("qdd[{n}]"),
+                Some("rad/s2"),
+                format!("Acceleration of q[{n}] in the current contact mode at the current inputs (0 where the mode holds q[{n}]): the derivative of the continuous state qd[{n}] in Model Exchange"),
+            ),
+        );
+    }
     t.declare_dependencies(dependencies);
+    // Model Exchange: the continuous state is (q, qd) whatever the mode; der(q[i]) = qd[i] and
+    // der(qd[i]) = qdd[i], both 0 for a coordinate the mode holds
+    t.declare_derivatives(|s| match *s {
+        Slot::Qd(i) => Some(Slot::Q(i)),
+        Slot::Qdd(i) => Some(Slot::Qd(i)),
+        _ => None,
+    });
     t.into_entries()
 }
 
-/// What an output depends on, `(at a communication point, in Initialization Mode)`, for
-/// `ModelStructure` (`None` for the knowns). At a communication point the state outputs (`q`,
-/// `qd`, the event records, the energy and the positions) depend on no input: the inputs act
-/// through the integration of the next step. The ground forces are the constrained dynamics'
-/// at the current inputs: they depend on every torque that acts, `tau[2..6]` and `d[1..6]`
-/// (`tau[1]`, the toe's, is ignored). In Initialization Mode the simulation does not exist
+/// What an output or state derivative depends on, `(at a communication point or in
+/// Continuous-Time Mode, in Initialization Mode)`, for `ModelStructure` (`None` for the knowns).
+/// The knowns of the first are the inputs and (Model Exchange) the continuous states `q`, `qd`.
+/// The state outputs (`q`, `qd`, the energy and the positions) depend on no input: the inputs act
+/// through the integration; `q[i]` and `qd[i]` are the states themselves, the energy and the
+/// positions functions of them. The ground forces and the accelerations `qdd` are the constrained
+/// dynamics' at the current state and inputs: they depend on every torque that acts,
+/// `tau[2..6]` and `d[1..6]` (`tau[1]`, the toe's, is ignored). The event records and the codes
+/// are discrete (constant between events). In Initialization Mode the simulation does not exist
 /// yet: `q`, `qd`, `qc`, `qdc` are the initial state's parameters and the other outputs constants
 /// (0, phase 1), until `fmi2ExitInitializationMode` builds it.
 fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
-    let acting = || (1..6).map(Slot::Tau).chain((0..6).map(Slot::D)).collect();
+    let states = || (0..6).map(Slot::Q).chain((0..6).map(Slot::Qd));
+    let acting = || (1..6).map(Slot::Tau).chain((0..6).map(Slot::D)).chain(states()).collect();
     Some(match *s {
-        Slot::Q(i) | Slot::Qc(i) => (vec![], vec![Slot::Q0(i)]),
-        Slot::Qd(i) | Slot::Qdc(i) => (vec![], vec![Slot::Qd0(i)]),
+        Slot::Q(i) => (vec![Slot::Q(i)], vec![Slot::Q0(i)]),
+        Slot::Qd(i) => (vec![Slot::Qd(i)], vec![Slot::Qd0(i)]),
+        Slot::Qc(i) => (vec![], vec![Slot::Q0(i)]),
+        Slot::Qdc(i) => (vec![], vec![Slot::Qd0(i)]),
+        Slot::Energy => (states().collect(), vec![]),
+        Slot::HipY | Slot::HipZ | Slot::ComY | Slot::ComZ => ((0..6).map(Slot::Q).collect(), vec![]),
         Slot::Fri
         | Slot::GrfT
         | Slot::GrfN
         | Slot::GrMoment
         | Slot::NormalForce(_)
         | Slot::TangentialForce(_)
-        | Slot::CentreOfPressure(_) => (acting(), vec![]),
+        | Slot::CentreOfPressure(_)
+        | Slot::Qdd(_) => (acting(), vec![]),
         Slot::Phase
         | Slot::Step
         | Slot::Fallen
         | Slot::Failure
-        | Slot::Energy
-        | Slot::HipY
-        | Slot::HipZ
-        | Slot::ComY
-        | Slot::ComZ
         | Slot::ToeY
         | Slot::LastEvent
         | Slot::CollisionTime

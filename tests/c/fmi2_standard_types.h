@@ -95,4 +95,25 @@ typedef std_fmi2Status std_fmi2GetIntegerStatusTYPE(std_fmi2Component, const std
 typedef std_fmi2Status std_fmi2GetBooleanStatusTYPE(std_fmi2Component, const std_fmi2StatusKind, std_fmi2Boolean*);
 typedef std_fmi2Status std_fmi2GetStringStatusTYPE(std_fmi2Component, const std_fmi2StatusKind, std_fmi2String*);
 
+/* Model Exchange (fmi2FunctionTypes.h, section 3.2) */
+typedef struct {
+    std_fmi2Boolean newDiscreteStatesNeeded;
+    std_fmi2Boolean terminateSimulation;
+    std_fmi2Boolean nominalsOfContinuousStatesChanged;
+    std_fmi2Boolean valuesOfContinuousStatesChanged;
+    std_fmi2Boolean nextEventTimeDefined;
+    std_fmi2Real    nextEventTime;
+} std_fmi2EventInfo;
+
+typedef std_fmi2Status std_fmi2EnterEventModeTYPE(std_fmi2Component);
+typedef std_fmi2Status std_fmi2NewDiscreteStatesTYPE(std_fmi2Component, std_fmi2EventInfo*);
+typedef std_fmi2Status std_fmi2EnterContinuousTimeModeTYPE(std_fmi2Component);
+typedef std_fmi2Status std_fmi2CompletedIntegratorStepTYPE(std_fmi2Component, std_fmi2Boolean, std_fmi2Boolean*, std_fmi2Boolean*);
+typedef std_fmi2Status std_fmi2SetTimeTYPE(std_fmi2Component, std_fmi2Real);
+typedef std_fmi2Status std_fmi2SetContinuousStatesTYPE(std_fmi2Component, const std_fmi2Real[], size_t);
+typedef std_fmi2Status std_fmi2GetDerivativesTYPE(std_fmi2Component, std_fmi2Real[], size_t);
+typedef std_fmi2Status std_fmi2GetEventIndicatorsTYPE(std_fmi2Component, std_fmi2Real[], size_t);
+typedef std_fmi2Status std_fmi2GetContinuousStatesTYPE(std_fmi2Component, std_fmi2Real[], size_t);
+typedef std_fmi2Status std_fmi2GetNominalsOfContinuousStatesTYPE(std_fmi2Component, std_fmi2Real[], size_t);
+
 #endif /* FMI2_STANDARD_TYPES_H */

@@ -62,6 +62,32 @@ for id in biped_plant biped_controller; do
     echo "note: $target/release/lib$id.so not built (run cargo xtask fmu); $id not checked"
   fi
 done
+# Model Exchange: the plant's whole ME call sequence (a fixed-step master with zero location
+# written in C, against the co-simulation run) and its misuse cases (tests/c/me_check.c).
+gcc -std=c11 -Wall -Wextra -Werror -pedantic -O1 -I"$root/include" -I"$root/tests/c" \
+    "$root/tests/c/me_check.c" -o "$build/me_check" -ldl -lm
+if [[ -f $target/release/libbiped_plant.so && -f $root/target/fmu/biped_plant.fmu ]]; then
+  read -r nx nz <<<"$(python3 -c 'import sys, zipfile, re
+md = zipfile.ZipFile(sys.argv[1]).read("modelDescription.xml").decode()
+ders = re.search(r"<Derivatives>(.*?)</Derivatives>", md, re.S)
+print(len(re.findall(r"<Unknown ", ders.group(1))) if ders else 0, re.search(r"numberOfEventIndicators=\"(\d+)\"", md).group(1))' \
+    "$root/target/fmu/biped_plant.fmu")"
+  read -ra args <<<"$(c_args biped_plant)"
+  fixed=$(printf '%s\n' "${args[@]}" | sed -n 's/^fixed=//p')
+  echo "== me_check libbiped_plant.so (nx=$nx nz=$nz)"
+  set +e
+  "$build/me_check" "$target/release/libbiped_plant.so" "${args[@]}" nx="$nx" nz="$nz" input=1 fixed="$fixed" | tee "$build/me_check.log"
+  set -e
+  line=$(grep -E '^me_check: [0-9]+ passed, [0-9]+ failed$' "$build/me_check.log" | tail -1 || true)
+  if [[ -z $line ]]; then
+    total_fail=$((total_fail + 1))
+    echo "me_check did not finish"
+  else
+    read -r _ p _ f _ <<<"$line"
+    total_pass=$((total_pass + p))
+    total_fail=$((total_fail + ${f%,}))
+  fi
+fi
 # valgrind memcheck over a short series of full life cycles (the long series: docs/robustness.md);
 # on the oscillator it also covers the matrix's fatal state (a panic caught in every cell).
 if command -v valgrind >/dev/null; then

@@ -90,6 +90,7 @@ class MeMaster:
         self.unzipdir = extract(str(path), unzipdir=str(tmpdir))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.messages = []
+        self.state_events, self.jumps = 0, 0
 
         def logger(_env, _name, status, category, message):
             self.messages.append((status, category.decode(), message.decode()))
@@ -121,12 +122,12 @@ class MeMaster:
                                   get_x=self.fmu.getContinuousStates, set_x=self.fmu.setContinuousStates,
                                   get_dx=self.fmu.getDerivatives, get_z=self.fmu.getEventIndicators,
                                   get_nominals=self.fmu.getNominalsOfContinuousStates, input=NoInput())
-        self.state_events = 0
 
     def event_iteration(self):
         """fmi2NewDiscreteStates until done; False if the plant asks to terminate."""
         while True:
-            needed, terminate, _, _, _, _ = self.fmu.newDiscreteStates()
+            needed, terminate, _, changed, _, _ = self.fmu.newDiscreteStates()
+            self.jumps += bool(changed)
             if terminate:
                 return False
             if not needed:
@@ -224,6 +225,9 @@ def test_me_plant_walks_with_the_controller_fmu_as_its_pd(plant_fmu, controller_
         # each swap of the legs on the same communication point as in co-simulation (or the next)
         assert np.allclose(me_swaps, cs_swaps, rtol=0, atol=1.5 * h), (me_swaps, cs_swaps)
         assert plant.state_events >= 2 * me_steps, "CVode located the knee strikes and the ground collisions"
-        print(f"ME plant + controller FMU: {me_steps} steps in {stop} s, {plant.state_events} state events")
+        # every impact (knee strike, ground collision with relabelling) is a jump of the states
+        assert plant.jumps >= 2 * me_steps, plant.jumps
+        print(f"ME plant + controller FMU: {me_steps} steps in {stop} s, {plant.state_events} state events, "
+              f"{plant.jumps} state jumps reported")
     finally:
         plant.close()

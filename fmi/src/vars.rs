@@ -474,6 +474,10 @@ impl Access {
     }
 }
 
+/// One dependency list to check: its name, the list, whether the variable may have it, what a
+/// known of it is, and that in words.
+type DependencyList<'a> = (&'a str, &'a Option<Vec<u32>>, bool, &'a dyn Fn(&Variable) -> bool, &'a str);
+
 /// A model's variable table with lookups.
 #[derive(Debug, Clone)]
 pub struct VariableTable {
@@ -566,7 +570,7 @@ impl VariableTable {
             let is_known = |k: &Variable| k.causality == Causality::Input || states.contains(&k.vr);
             let is_unknown = v.causality == Causality::Output || v.derivative.is_some();
             let initial_known = |k: &Variable| k.is_initial_known();
-            let lists: [(&str, &Option<Vec<u32>>, bool, &dyn Fn(&Variable) -> bool, &str); 2] = [
+            let lists: [DependencyList<'_>; 2] = [
                 ("dependencies", &v.dependencies, is_unknown, &is_known, "an input or a continuous state"),
                 (
                     "initial dependencies",

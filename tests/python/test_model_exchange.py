@@ -96,11 +96,12 @@ class MeMaster:
             self.messages.append((status, category.decode(), message.decode()))
 
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        c_logger = fmi2CallbackLoggerTYPE(logger)
+        cb.logger = c_logger
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(cb))
-        _LOGGERS_KEPT_ALIVE.append(cb)
+        _LOGGERS_KEPT_ALIVE.append((cb, c_logger, self))  # see conftest.py
         self.fmu = FMU2Model(guid=self.md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName="plant_me")
         self.fmu.instantiate(callbacks=cb)

@@ -67,7 +67,8 @@ pub fn documentation_html<M: CoSimModel>() -> String {
     let _ = writeln!(o, "<h1>{title}</h1>\n<p>{}</p>", html(info.description));
     let _ = writeln!(
         o,
-        "<p>FMI 2.0 Co-Simulation, model identifier <code>{}</code>, GUID <code>{}</code>, version {}, by {}.</p>",
+        "<p>FMI 2.0 Co-Simulation{}, model identifier <code>{}</code>, GUID <code>{}</code>, version {}, by {}.</p>",
+        if M::model_exchange().is_some() { " and Model Exchange" } else { "" },
         html(info.model_identifier),
         html(info.guid),
         html(info.version),
@@ -95,7 +96,26 @@ pub fn documentation_html<M: CoSimModel>() -> String {
         let cells: String = row(v).iter().map(|c| format!("<td>{}</td>", html(c))).collect();
         let _ = writeln!(o, "<tr>{cells}</tr>");
     }
-    o.push_str("</table>\n<h2>Log categories</h2>\n<ul>\n");
+    o.push_str("</table>\n");
+    if let Some(me) = M::model_exchange() {
+        let states: Vec<String> = M::variables()
+            .derivatives()
+            .iter()
+            .filter_map(|&(d, x)| Some((M::variables().by_vr(d)?, M::variables().by_vr(x)?)))
+            .map(|(d, x)| format!("<code>{}</code> (<code>der</code> = <code>{}</code>)", html(&x.name), html(&d.name)))
+            .collect();
+        let _ = writeln!(
+            o,
+            "<h2>Model Exchange</h2>\n<p>Continuous states, in order: {}. The instance needs \
+             <code>fmi2CompletedIntegratorStep</code>.</p>\n<h3>Event indicators</h3>\n<ol start=\"0\">",
+            states.join(", ")
+        );
+        for (n, d) in &me.event_indicators {
+            let _ = writeln!(o, "<li><code>{}</code>: {}</li>", html(n), html(d));
+        }
+        o.push_str("</ol>\n");
+    }
+    o.push_str("<h2>Log categories</h2>\n<ul>\n");
     for (n, d) in crate::logging::all_categories(M::LOG_CATEGORIES) {
         let _ = writeln!(o, "<li><code>{}</code>: {}</li>", html(n), html(d));
     }

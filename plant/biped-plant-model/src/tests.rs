@@ -332,3 +332,51 @@ fn real(m: &PlantFmu, name: &str) -> f64 {
 fn int(m: &PlantFmu, name: &str) -> i32 {
     m.get_integer(table().vr(name))
 }
+
+/// Model Exchange through the instance's state machine: the initial event iteration, the states and
+/// derivatives (the same right-hand side as `Biped::state_derivative`, `der(q) = qd`, `der(qd)` the
+/// `qdd` variables), one finite, positive event indicator per guard at the start, and a
+/// co-simulation call refused in Continuous-Time Mode without changing the state.
+#[test]
+fn model_exchange_through_the_instance() {
+    use fmi::abi::*;
+    use fmi::instance::{Instance, InstantiateArgs, State};
+    use fmi::logging::{Logger, Sink};
+    let guid = PlantFmu::info().guid;
+    let args = InstantiateArgs {
+        instance_name: "me",
+        fmu_type: fmi2ModelExchange,
+        guid,
+        resource_location: None,
+        logging_on: false,
+    };
+    let mut inst = Instance::<PlantFmu>::new(args, Logger::new(Sink::Silent, "me", &[], false)).expect("ME instance");
+    assert!(inst.is_model_exchange());
+    assert_eq!(inst.setup_experiment(None, 0.0, None), fmi2OK);
+    assert_eq!(inst.enter_initialization_mode(), fmi2OK);
+    assert_eq!(inst.exit_initialization_mode(), fmi2OK);
+    assert_eq!(inst.state(), State::EventMode);
+    let mut ei = fmi2EventInfo::default();
+    assert_eq!(inst.new_discrete_states(&mut ei), fmi2OK);
+    assert_eq!((ei.newDiscreteStatesNeeded, ei.terminateSimulation, ei.valuesOfContinuousStatesChanged), (0, 0, 0));
+    assert_eq!(inst.enter_continuous_time_mode(), fmi2OK);
+    let (mut x, mut dx, mut z) = ([0.0; 12], [0.0; 12], [0.0; plant::hybrid::GUARD_COUNT]);
+    assert_eq!(inst.get_continuous_states(&mut x), fmi2OK);
+    assert_eq!(x, WALKING_GAIT_X0);
+    assert_eq!(inst.get_derivatives(&mut dx), fmi2OK);
+    let sim = inst.model().sim.as_ref().unwrap();
+    assert_eq!(dx, sim.state_derivative(&[0.0; 6], &[0.0; 6]));
+    assert_eq!(dx[..6], x[6..], "der(q) = qd (no coordinate held on the toe with the knee free)");
+    let qdd: Vec<f64> = (1..=6).map(|i| inst.model().get_real(table().vr(&format!("qdd[{i}]")))).collect();
+    assert_eq!(dx[6..], qdd[..]);
+    assert_eq!(inst.get_event_indicators(&mut z), fmi2OK);
+    assert!(z.iter().all(|v| v.is_finite() && *v > 0.0), "{z:?}");
+    assert_eq!(PlantFmu::model_exchange().unwrap().event_indicators.len(), z.len());
+    assert_eq!(inst.do_step(0.0, 1e-3, true), fmi2Error);
+    assert_eq!(inst.state(), State::ContinuousTimeMode);
+    x[1] += 1e-3;
+    assert_eq!(inst.set_continuous_states(&x), fmi2OK);
+    assert_eq!(inst.get_derivatives(&mut dx), fmi2OK);
+    assert_eq!(dx[..6], x[6..]);
+    assert_eq!(inst.terminate(), fmi2OK);
+}

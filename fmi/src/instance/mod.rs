@@ -15,6 +15,12 @@
 //! | `Terminated` | `fmi2Terminate` |
 //! | `Error` | a model computation failing with `fmi2Error` |
 //! | `Fatal` | a panic inside the FMU |
+//! | `EventMode` | Model Exchange: `fmi2ExitInitializationMode`, `fmi2EnterEventMode` |
+//! | `ContinuousTimeMode` | Model Exchange: `fmi2EnterContinuousTimeMode` |
+//!
+//! An instance created as `fmi2ModelExchange` (for a model with
+//! [`CoSimModel::model_exchange`]) follows the Model Exchange state chart
+//! (section 3.2.3, `model_exchange.rs`) instead of `StepComplete`/`StepFailed`.
 //!
 //! A call that is not allowed in the current state, or whose arguments are
 //! invalid (unknown value reference, wrong type, NaN, ...), returns

@@ -119,7 +119,7 @@ impl ModelExchange for Ball {
     fn new_discrete_states(&mut self, _: &mut dyn Log) -> ModelResult<EventInfo> {
         if self.h <= 0.0 && self.v < 0.0 {
             self.h = 0.0;
-            self.v = -self.e * self.v;
+            self.v *= -self.e;
             if self.v < 0.05 {
                 return Ok(EventInfo { terminate: Some("the ball came to rest".into()), ..EventInfo::default() });
             }

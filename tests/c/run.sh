@@ -74,9 +74,10 @@ print(len(re.findall(r"<Unknown ", ders.group(1))) if ders else 0, re.search(r"n
     "$root/target/fmu/biped_plant.fmu")"
   read -ra args <<<"$(c_args biped_plant)"
   fixed=$(printf '%s\n' "${args[@]}" | sed -n 's/^fixed=//p')
+  me_args=("${args[@]}" nx="$nx" nz="$nz" input=1 fixed="$fixed")
   echo "== me_check libbiped_plant.so (nx=$nx nz=$nz)"
   set +e
-  "$build/me_check" "$target/release/libbiped_plant.so" "${args[@]}" nx="$nx" nz="$nz" input=1 fixed="$fixed" | tee "$build/me_check.log"
+  "$build/me_check" "$target/release/libbiped_plant.so" "${me_args[@]}" | tee "$build/me_check.log"
   set -e
   line=$(grep -E '^me_check: [0-9]+ passed, [0-9]+ failed$' "$build/me_check.log" | tail -1 || true)
   if [[ -z $line ]]; then
@@ -106,6 +107,19 @@ if command -v valgrind >/dev/null; then
       tail -30 "$build/$id.memcheck.log"
     fi
   done
+  # the Model Exchange sequence and its misuse cases, once
+  if [[ -x $build/me_check && -n ${me_args+set} ]]; then
+    echo "== valgrind memcheck, me_check libbiped_plant.so"
+    if ABI_CHECK_KEEP_LIBRARY=1 valgrind -q --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=3 \
+        "$build/me_check" "$target/release/libbiped_plant.so" "${me_args[@]}" >"$build/me_check.memcheck.log" 2>&1; then
+      total_pass=$((total_pass + 1))
+      echo "ok   memcheck me_check biped_plant: no invalid access, nothing definitely lost"
+    else
+      total_fail=$((total_fail + 1))
+      echo "FAIL memcheck me_check biped_plant (see $build/me_check.memcheck.log)"
+      tail -30 "$build/me_check.memcheck.log"
+    fi
+  fi
 else
   echo "note: valgrind not installed; memcheck skipped"
 fi

@@ -17,7 +17,9 @@
  * allow, on a co-simulation instance, with a wrong length, a NULL array or
  * non-finite values, co-simulation functions on an ME instance, FMU states
  * across the two types: each gives fmi2Error with a logged message and
- * leaves the instance usable (a valid call afterwards works).
+ * leaves the instance usable (a valid call afterwards works). Last, the ME
+ * matrix: every ME function in every state of the ME state machine, each on
+ * a fresh instance, against the standard's table (section 3.2.3).
  *
  * Usage: me_check LIB.so guid=GUID nx=N nz=N input=VR fixed=VR [stop=T] [...]
  * (the other arguments of `cargo xtask c-args` are ignored). Ends with
@@ -336,6 +338,127 @@ static void misuse(const char* guid, unsigned input_vr, unsigned fixed_vr) {
     f.FreeInstance(c);
 }
 
+/* ---- the Model Exchange matrix: every ME function in every state ----------- */
+
+enum { M_INSTANTIATED, M_INIT, M_EVENT, M_CONTINUOUS, M_TERMINATED, M_ERROR, M_STATES };
+static const char* const m_state_name[M_STATES] = {"instantiated", "initializationMode", "eventMode",
+                                                   "continuousTimeMode", "terminated", "error"};
+#define M_IN(s) (1u << (s))
+
+/* A fresh ME instance in state s (NULL if it could not be brought there). The error state: the
+   fixed parameter set to -1 makes fmi2ExitInitializationMode fail. */
+static std_fmi2Component m_reach(const char* guid, int s, unsigned fixed_vr) {
+    std_fmi2Component c = f.Instantiate("matrix", std_fmi2ModelExchange, guid, NULL, &cb, 0, 0);
+    if (!c || s == M_INSTANTIATED) return c;
+    int ok = f.SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == std_fmi2OK && f.EnterInitializationMode(c) == std_fmi2OK;
+    if (ok && s == M_ERROR) {
+        double bad = -1.0;
+        ok = f.SetReal(c, &fixed_vr, 1, &bad) == std_fmi2OK && f.ExitInitializationMode(c) == std_fmi2Error;
+        return ok ? c : (f.FreeInstance(c), NULL);
+    }
+    if (ok && s != M_INIT) ok = f.ExitInitializationMode(c) == std_fmi2OK && event_iteration(c, NULL) == 0;
+    if (ok && (s == M_CONTINUOUS || s == M_TERMINATED)) ok = f.EnterContinuousTimeMode(c) == std_fmi2OK;
+    if (ok && s == M_TERMINATED) ok = f.Terminate(c) == std_fmi2OK;
+    if (!ok) { f.FreeInstance(c); return NULL; }
+    return c;
+}
+
+typedef struct {
+    const char* name;
+    unsigned allowed; /* states in which the standard allows the call (FMI 2.0, section 3.2.3) */
+    int next;         /* the state after an allowed call (-1: the same) */
+    std_fmi2Status (*call)(std_fmi2Component);
+} MeRow;
+
+static double m_buf[MAXN];
+static std_fmi2Status m_set_time(std_fmi2Component c) { return f.SetTime(c, 0.0); }
+static std_fmi2Status m_set_x(std_fmi2Component c) {
+    double x[MAXN] = {0};
+    if (f.GetContinuousStates(c, x, nx) != std_fmi2OK) { /* not readable here: any values will do */ }
+    return f.SetContinuousStates(c, x, nx);
+}
+static std_fmi2Status m_get_x(std_fmi2Component c) { return f.GetContinuousStates(c, m_buf, nx); }
+static std_fmi2Status m_get_dx(std_fmi2Component c) { return f.GetDerivatives(c, m_buf, nx); }
+static std_fmi2Status m_get_z(std_fmi2Component c) { return f.GetEventIndicators(c, m_buf, nz); }
+static std_fmi2Status m_get_nominal(std_fmi2Component c) { return f.GetNominalsOfContinuousStates(c, m_buf, nx); }
+static std_fmi2Status m_enter_event(std_fmi2Component c) { return f.EnterEventMode(c); }
+static std_fmi2Status m_new_discrete(std_fmi2Component c) {
+    std_fmi2EventInfo ei;
+    return f.NewDiscreteStates(c, &ei);
+}
+static std_fmi2Status m_enter_ct(std_fmi2Component c) { return f.EnterContinuousTimeMode(c); }
+static std_fmi2Status m_completed(std_fmi2Component c) {
+    std_fmi2Boolean a, b;
+    return f.CompletedIntegratorStep(c, fmi2True, &a, &b);
+}
+
+#define M_AFTER_INIT (M_IN(M_EVENT) | M_IN(M_CONTINUOUS) | M_IN(M_TERMINATED) | M_IN(M_ERROR))
+static const MeRow me_rows[] = {
+    {"fmi2SetTime", M_IN(M_EVENT) | M_IN(M_CONTINUOUS), -1, m_set_time},
+    {"fmi2SetContinuousStates", M_IN(M_CONTINUOUS), -1, m_set_x},
+    {"fmi2GetContinuousStates", M_IN(M_INIT) | M_AFTER_INIT, -1, m_get_x},
+    {"fmi2GetDerivatives", M_AFTER_INIT, -1, m_get_dx},
+    {"fmi2GetEventIndicators", M_IN(M_INIT) | M_AFTER_INIT, -1, m_get_z},
+    {"fmi2GetNominalsOfContinuousStates", M_IN(M_INSTANTIATED) | M_AFTER_INIT, -1, m_get_nominal},
+    {"fmi2EnterEventMode", M_IN(M_EVENT) | M_IN(M_CONTINUOUS), M_EVENT, m_enter_event},
+    {"fmi2NewDiscreteStates", M_IN(M_EVENT), -1, m_new_discrete},
+    {"fmi2EnterContinuousTimeMode", M_IN(M_EVENT), M_CONTINUOUS, m_enter_ct},
+    {"fmi2CompletedIntegratorStep", M_IN(M_CONTINUOUS), -1, m_completed},
+};
+#define N_ME_ROWS (sizeof me_rows / sizeof me_rows[0])
+
+/* Which state an instance is in, from the calls each state allows (no side effects but a
+   fmi2SetTime in Event or Continuous-Time Mode, to the time it has). */
+static int m_probe(std_fmi2Component c) {
+    double x[MAXN];
+    std_fmi2Boolean a, b;
+    quiet++;
+    int s = -1;
+    if (f.CompletedIntegratorStep(c, fmi2True, &a, &b) == std_fmi2OK) s = M_CONTINUOUS;
+    else if (f.SetTime(c, 0.0) == std_fmi2OK) s = M_EVENT;
+    else if (f.GetDerivatives(c, x, nx) == std_fmi2OK) {
+        /* terminated or error: fmi2Reset is allowed in both; fmi2Terminate only from neither */
+        s = f.GetNominalsOfContinuousStates(c, x, nx) == std_fmi2OK && f.Terminate(c) == std_fmi2Error ? -2 : -1;
+    } else if (f.GetContinuousStates(c, x, nx) == std_fmi2OK) s = M_INIT;
+    else if (f.GetNominalsOfContinuousStates(c, x, nx) == std_fmi2OK) s = M_INSTANTIATED;
+    quiet--;
+    return s;
+}
+
+static void run_me_matrix(const char* guid, unsigned fixed_vr) {
+    int cells = 0, allowed = 0, refused = 0, bad = 0;
+    for (int s = 0; s < M_STATES; s++) {
+        for (size_t r = 0; r < N_ME_ROWS; r++) {
+            const MeRow* row = &me_rows[r];
+            std_fmi2Component c = m_reach(guid, s, fixed_vr);
+            if (!c) { printf("FAIL me matrix: could not reach %s (%s)\n", m_state_name[s], last_message); bad++; continue; }
+            cells++;
+            int before = error_messages;
+            std_fmi2Status st = row->call(c);
+            int logged = error_messages > before;
+            int is_allowed = (row->allowed & M_IN(s)) != 0;
+            int expect = is_allowed ? (row->next >= 0 ? row->next : s) : s;
+            int now = m_probe(c);
+            /* terminated and error both probe as -2 (they allow the same ME calls) */
+            int same = now == expect || (now == -2 && (expect == M_TERMINATED || expect == M_ERROR));
+            int ok = is_allowed ? st == std_fmi2OK && same : st == std_fmi2Error && logged && same;
+            if (is_allowed) allowed++; else refused++;
+            if (!ok) {
+                bad++;
+                printf("FAIL me matrix: %s in %s: status %d, then in state %d (expected %s -> %d; %s)\n", row->name,
+                       m_state_name[s], (int)st, now, is_allowed ? "fmi2OK" : "fmi2Error", expect, last_message);
+            }
+            f.FreeInstance(c);
+        }
+    }
+    char what[256];
+    snprintf(what, sizeof what,
+             "me matrix: %d ME functions x %d states: %d cells (%d allowed: fmi2OK and the right next state; %d refused: "
+             "fmi2Error, logged, state unchanged)",
+             (int)N_ME_ROWS, M_STATES, cells, allowed, refused);
+    check(bad == 0 && cells == (int)N_ME_ROWS * M_STATES, what);
+}
+
 int main(int argc, char** argv) {
     if (argc < 2) {
         fprintf(stderr, "usage: %s LIB.so guid=GUID nx=N nz=N input=VR fixed=VR [stop=T]\n", argv[0]);
@@ -376,6 +499,7 @@ int main(int argc, char** argv) {
     snprintf(what, sizeof what, "the same termination time as co-simulation (%.9f s) to 1e-6 s", t_cs);
     check(t_cs > 0.0 && fabs(t_me - t_cs) < 1e-6, what);
     misuse(guid, input_vr, fixed_vr);
+    run_me_matrix(guid, fixed_vr);
     printf("me_check: %d passed, %d failed\n", passed, failed);
     return failed ? 1 : 0;
 }

@@ -168,6 +168,9 @@ fn model_description_has_model_exchange_and_derivatives() {
     );
     let init = &md[md.find("<InitialUnknowns>").unwrap()..];
     assert!(init.contains("index=\"3\""), "a calculated derivative is an initial unknown");
+    let page = fmi::docs::documentation_html::<Ball>();
+    assert!(page.contains("Co-Simulation and Model Exchange") && page.contains("<h3>Event indicators</h3>"));
+    assert!(page.contains("<code>h</code> (<code>der</code> = <code>v</code>)"), "{page}");
 }
 
 #[test]

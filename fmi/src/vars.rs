@@ -93,6 +93,12 @@ pub struct Variable {
     /// of the knowns of Initialization Mode it depends on there (inputs and `initial="exact"`
     /// variables, FMI 2.0 section 2.2.8); `None`: every known.
     pub initial_dependencies: Option<Vec<u32>>,
+    /// Model Exchange: the value reference of the continuous state this Real is the time
+    /// derivative of (the `derivative` attribute; the variable is listed in
+    /// `ModelStructure/Derivatives`, and the continuous state vector is the states of the
+    /// derivatives in table order). A [`TableBuilder`] sets it from slots
+    /// ([`TableBuilder::declare_derivatives`]).
+    pub derivative: Option<u32>,
 }
 
 impl Variable {
@@ -111,6 +117,7 @@ impl Variable {
             description: description.into(),
             dependencies: None,
             initial_dependencies: None,
+            derivative: None,
         }
     }
 
@@ -201,6 +208,12 @@ impl Variable {
         }
     }
 
+    /// A continuous Real local variable, `initial="calculated"` (e.g. a state derivative that is
+    /// not an output).
+    pub fn real_local(name: impl Into<String>, unit: Option<&'static str>, description: impl Into<String>) -> Self {
+        Variable { causality: Causality::Local, ..Self::real_output(name, unit, description) }
+    }
+
     /// A discrete Real output (piecewise constant, e.g. an event time).
     pub fn real_discrete_output(
         name: impl Into<String>,
@@ -256,9 +269,11 @@ impl Variable {
 
     /// Is it an initial unknown (`ModelStructure/InitialUnknowns`, FMI 2.0 section 2.2.8: an
     /// output with `initial` approx or calculated, or a calculated parameter)?
+    /// A state derivative ([`Variable::derivative`]) with `initial` approx or calculated is one too
+    /// (a state of that kind is as well: [`VariableTable::is_initial_unknown`] knows the states).
     pub fn is_initial_unknown(&self) -> bool {
-        (self.causality == Causality::Output
-            && matches!(self.initial, Some(Initial::Approx) | Some(Initial::Calculated)))
+        let computed = matches!(self.initial, Some(Initial::Approx) | Some(Initial::Calculated));
+        (computed && (self.causality == Causality::Output || self.derivative.is_some()))
             || self.causality == Causality::CalculatedParameter
     }
 
@@ -333,6 +348,23 @@ impl<S: PartialEq + std::fmt::Debug> TableBuilder<S> {
         self
     }
 
+    /// Declares the state derivatives of Model Exchange by slot: `of(slot)` gives the slot of the
+    /// continuous state the variable is the derivative of (`None`: not a derivative). The
+    /// continuous state vector is the states of the derivatives in table order.
+    ///
+    /// # Panics
+    /// If a state names a slot that is not in the table (a programming error of the model).
+    pub fn declare_derivatives(&mut self, of: impl Fn(&S) -> Option<S>) -> &mut Self {
+        for i in 0..self.entries.len() {
+            if let Some(state) = of(&self.entries[i].0) {
+                let vr = self.entries.iter().find(|(e, _)| *e == state).map(|(_, v)| v.vr);
+                let vr = vr.unwrap_or_else(|| panic!("derivative of {state:?}, not in the table"));
+                self.entries[i].1.derivative = Some(vr);
+            }
+        }
+        self
+    }
+
     /// The slots and variables, in value-reference order (`entries[vr]`).
     pub fn into_entries(self) -> Vec<(S, Variable)> {
         self.entries
@@ -364,6 +396,7 @@ pub fn si_units() -> Vec<UnitDef> {
         UnitDef::new("kg.m2", 1, 2, 0, 0),
         UnitDef::new("rad", 0, 0, 0, 1),
         UnitDef::new("rad/s", 0, 0, -1, 1),
+        UnitDef::new("rad/s2", 0, 0, -2, 1),
         UnitDef::new("m/s", 0, 1, -1, 0),
         UnitDef::new("m/s2", 0, 1, -2, 0),
         UnitDef::new("N", 1, 1, -2, 0),
@@ -441,6 +474,10 @@ impl Access {
     }
 }
 
+/// One dependency list to check: its name, the list, whether the variable may have it, what a
+/// known of it is, and that in words.
+type DependencyList<'a> = (&'a str, &'a Option<Vec<u32>>, bool, &'a dyn Fn(&Variable) -> bool, &'a str);
+
 /// A model's variable table with lookups.
 #[derive(Debug, Clone)]
 pub struct VariableTable {
@@ -512,18 +549,34 @@ impl VariableTable {
         Self::check_dependencies(vars)
     }
 
-    /// Dependencies only of outputs and initial unknowns, each on a known of its kind, once.
+    /// Dependencies only of outputs, state derivatives and initial unknowns, each on a known of its
+    /// kind (an input or a continuous state; a known of Initialization Mode), once; derivatives of
+    /// distinct Real variables.
     fn check_dependencies(vars: &[Variable]) -> Result<(), String> {
         let by_vr: std::collections::HashMap<u32, &Variable> = vars.iter().map(|v| (v.vr, v)).collect();
+        let mut states = std::collections::HashSet::new();
         for v in vars {
-            let is_input: fn(&Variable) -> bool = |k| k.causality == Causality::Input;
-            let lists = [
-                ("dependencies", &v.dependencies, v.causality == Causality::Output, is_input, "an input"),
+            let Some(x) = v.derivative else { continue };
+            match by_vr.get(&x) {
+                Some(s) if s.ty == VarType::Real && v.ty == VarType::Real && x != v.vr => {}
+                _ => return Err(format!("{}: derivative of value reference {x}, which is not another Real", v.name)),
+            }
+            if !states.insert(x) {
+                return Err(format!("{}: a second derivative of value reference {x}", v.name));
+            }
+        }
+        let states = &states;
+        for v in vars {
+            let is_known = |k: &Variable| k.causality == Causality::Input || states.contains(&k.vr);
+            let is_unknown = v.causality == Causality::Output || v.derivative.is_some();
+            let initial_known = |k: &Variable| k.is_initial_known();
+            let lists: [DependencyList<'_>; 2] = [
+                ("dependencies", &v.dependencies, is_unknown, &is_known, "an input or a continuous state"),
                 (
                     "initial dependencies",
                     &v.initial_dependencies,
-                    v.is_initial_unknown(),
-                    Variable::is_initial_known as fn(&Variable) -> bool,
+                    v.is_initial_unknown() || (states.contains(&v.vr) && v.initial != Some(Initial::Exact)),
+                    &initial_known,
                     "a known of Initialization Mode",
                 ),
             ];
@@ -587,6 +640,20 @@ impl VariableTable {
         self.by_name(name).unwrap_or_else(|| panic!("no variable named {name}")).vr
     }
 
+    /// Model Exchange: `(derivative, state)` value references of the continuous states, in table
+    /// order of the derivatives (the order of `ModelStructure/Derivatives` and of the state vector).
+    pub fn derivatives(&self) -> Vec<(u32, u32)> {
+        self.vars.iter().filter_map(|v| v.derivative.map(|x| (v.vr, x))).collect()
+    }
+
+    /// Whether `v` is an initial unknown of the table: [`Variable::is_initial_unknown`], or a
+    /// continuous state with `initial` approx or calculated.
+    pub fn is_initial_unknown(&self, v: &Variable) -> bool {
+        v.is_initial_unknown()
+            || (matches!(v.initial, Some(Initial::Approx) | Some(Initial::Calculated))
+                && self.vars.iter().any(|d| d.derivative == Some(v.vr)))
+    }
+
     /// The outputs, in table order (for `ModelStructure/Outputs`).
     pub fn outputs(&self) -> impl Iterator<Item = &Variable> {
         self.vars.iter().filter(|v| v.causality == Causality::Output)
@@ -594,95 +661,4 @@ impl VariableTable {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn table(vrs: &[u32]) -> VariableTable {
-        VariableTable::new(
-            vrs.iter().map(|&vr| Variable::real_output(format!("y{vr}"), None, "an output").with_vr(vr)).collect(),
-        )
-    }
-
-    #[test]
-    fn by_vr_finds_dense_and_sparse_value_references() {
-        // dense (direct index, with holes) and sparse (binary search) tables agree
-        for vrs in [&[3u32, 0, 1, 5][..], &[7, 1_000_000, 42]] {
-            let t = table(vrs);
-            for &vr in vrs {
-                assert_eq!(t.by_vr(vr).unwrap().name, format!("y{vr}"));
-            }
-            for vr in [2, 4, 6, 8, 999_999, u32::MAX] {
-                assert!(t.by_vr(vr).is_none(), "{vr}");
-                assert_eq!(t.access(vr), Access::NONE, "{vr}");
-            }
-        }
-        assert!(table(&[]).by_vr(0).is_none());
-    }
-
-    #[test]
-    fn a_builder_numbers_the_variables_by_position() {
-        let mut b = TableBuilder::new();
-        b.push('u', Variable::real_input("u", 0.0, None, "an input"))
-            .push('y', Variable::real_output("y", None, "an output").with_vr(7));
-        b.push('n', Variable::integer_output("n", "a count"));
-        let entries = b.into_entries();
-        let got: Vec<(char, &str, u32)> = entries.iter().map(|(s, v)| (*s, v.name.as_str(), v.vr)).collect();
-        assert_eq!(got, [('u', "u", 0), ('y', "y", 1), ('n', "n", 2)]);
-    }
-
-    #[test]
-    fn dependencies_are_declared_by_slot_and_checked() {
-        let mut b = TableBuilder::new();
-        b.push('y', Variable::real_output("y", None, "an output"));
-        b.push('u', Variable::real_input("u", 0.0, None, "an input"));
-        b.push('p', Variable::real_parameter("p", 1.0, None, "a parameter"));
-        b.push('z', Variable::real_output("z", None, "an output"));
-        b.declare_dependencies(|s| (*s == 'y').then(|| (vec!['u'], vec!['p', 'u'])));
-        let vars: Vec<Variable> = b.into_entries().into_iter().map(|(_, v)| v).collect();
-        assert_eq!(
-            (vars[0].dependencies.clone(), vars[0].initial_dependencies.clone()),
-            (Some(vec![1]), Some(vec![2, 1]))
-        );
-        assert_eq!((vars[3].dependencies.clone(), vars[3].initial_dependencies.clone()), (None, None));
-        assert!(VariableTable::check(&vars).is_ok());
-        let refused = |f: fn(&mut Vec<Variable>)| {
-            let mut v = vars.clone();
-            f(&mut v);
-            VariableTable::check(&v).unwrap_err()
-        };
-        assert!(refused(|v| v[0].dependencies = Some(vec![2])).contains("not an input"), "a parameter at a step");
-        assert!(refused(|v| v[0].dependencies = Some(vec![1, 1])).contains("twice"));
-        assert!(refused(|v| v[0].initial_dependencies = Some(vec![3])).contains("not a known"), "an output");
-        assert!(refused(|v| v[0].dependencies = Some(vec![9])).contains("no variable"));
-        assert!(refused(|v| v[1].dependencies = Some(vec![])).contains("not an unknown"), "an input");
-    }
-
-    #[test]
-    #[should_panic(expected = "not in the table")]
-    fn a_dependency_on_a_missing_slot_is_a_programming_error() {
-        let mut b = TableBuilder::new();
-        b.push('y', Variable::real_output("y", None, "an output"));
-        b.declare_dependencies(|_| Some((vec!['u'], vec![])));
-    }
-
-    #[test]
-    fn access_is_the_type_and_the_settability() {
-        let t = VariableTable::new(vec![
-            Variable::real_input("u", 0.0, None, "an input"),
-            Variable::real_parameter("p", 1.0, None, "a fixed parameter").with_vr(1),
-            Variable::integer_parameter("n", 1, "a fixed parameter").tunable().with_vr(2),
-            Variable::real_output("y", None, "an output").with_vr(3),
-        ]);
-        let (real, int) = (VarType::Real, VarType::Integer);
-        for (vr, read, before, step) in
-            [(0, real, true, true), (1, real, true, false), (2, int, true, true), (3, real, false, false)]
-        {
-            let a = t.access(vr);
-            assert!(a.allows(Access::read(read)) && !a.allows(Access::read(VarType::Boolean)), "{vr}");
-            assert_eq!(a.allows(Access::write(read, false)), before, "{vr}");
-            assert_eq!(a.allows(Access::write(read, true)), step, "{vr}");
-            assert_eq!(a, Access::of(t.by_vr(vr).unwrap()));
-        }
-        assert!(!t.access(0).allows(Access::write(int, false)), "the type is part of the access");
-    }
-}
+mod tests;

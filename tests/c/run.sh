@@ -62,6 +62,33 @@ for id in biped_plant biped_controller; do
     echo "note: $target/release/lib$id.so not built (run cargo xtask fmu); $id not checked"
   fi
 done
+# Model Exchange: the plant's whole ME call sequence (a fixed-step master with zero location
+# written in C, against the co-simulation run) and its misuse cases (tests/c/me_check.c).
+gcc -std=c11 -Wall -Wextra -Werror -pedantic -O1 -I"$root/include" -I"$root/tests/c" \
+    "$root/tests/c/me_check.c" -o "$build/me_check" -ldl -lm
+if [[ -f $target/release/libbiped_plant.so && -f $root/target/fmu/biped_plant.fmu ]]; then
+  read -r nx nz <<<"$(python3 -c 'import sys, zipfile, re
+md = zipfile.ZipFile(sys.argv[1]).read("modelDescription.xml").decode()
+ders = re.search(r"<Derivatives>(.*?)</Derivatives>", md, re.S)
+print(len(re.findall(r"<Unknown ", ders.group(1))) if ders else 0, re.search(r"numberOfEventIndicators=\"(\d+)\"", md).group(1))' \
+    "$root/target/fmu/biped_plant.fmu")"
+  read -ra args <<<"$(c_args biped_plant)"
+  fixed=$(printf '%s\n' "${args[@]}" | sed -n 's/^fixed=//p')
+  me_args=("${args[@]}" nx="$nx" nz="$nz" input=1 fixed="$fixed")
+  echo "== me_check libbiped_plant.so (nx=$nx nz=$nz)"
+  set +e
+  "$build/me_check" "$target/release/libbiped_plant.so" "${me_args[@]}" | tee "$build/me_check.log"
+  set -e
+  line=$(grep -E '^me_check: [0-9]+ passed, [0-9]+ failed$' "$build/me_check.log" | tail -1 || true)
+  if [[ -z $line ]]; then
+    total_fail=$((total_fail + 1))
+    echo "me_check did not finish"
+  else
+    read -r _ p _ f _ <<<"$line"
+    total_pass=$((total_pass + p))
+    total_fail=$((total_fail + ${f%,}))
+  fi
+fi
 # valgrind memcheck over a short series of full life cycles (the long series: docs/robustness.md);
 # on the oscillator it also covers the matrix's fatal state (a panic caught in every cell).
 if command -v valgrind >/dev/null; then
@@ -80,6 +107,19 @@ if command -v valgrind >/dev/null; then
       tail -30 "$build/$id.memcheck.log"
     fi
   done
+  # the Model Exchange sequence and its misuse cases, once
+  if [[ -x $build/me_check && -n ${me_args+set} ]]; then
+    echo "== valgrind memcheck, me_check libbiped_plant.so"
+    if ABI_CHECK_KEEP_LIBRARY=1 valgrind -q --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=3 \
+        "$build/me_check" "$target/release/libbiped_plant.so" "${me_args[@]}" >"$build/me_check.memcheck.log" 2>&1; then
+      total_pass=$((total_pass + 1))
+      echo "ok   memcheck me_check biped_plant: no invalid access, nothing definitely lost"
+    else
+      total_fail=$((total_fail + 1))
+      echo "FAIL memcheck me_check biped_plant (see $build/me_check.memcheck.log)"
+      tail -30 "$build/me_check.memcheck.log"
+    fi
+  fi
 else
   echo "note: valgrind not installed; memcheck skipped"
 fi

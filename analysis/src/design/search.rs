@@ -10,7 +10,7 @@
 //! iterations), its eigenvalues, and one measured step ([`super::metrics`]). This nests the
 //! periodicity condition instead of stacking it with the design variables (multiple shooting):
 //! the return map and its Newton search exist and are tested, a design whose gait is lost is
-//! simply a rejected step, and twelve design variables need no NLP solver. A step that loses the
+//! simply a rejected step, and fourteen design variables need no NLP solver. A step that loses the
 //! gait, or does not lower the cost, raises the damping.
 
 use rayon::prelude::*;

@@ -36,22 +36,28 @@ matrix_args() { # ID
     biped_controller) echo "input=0:0.0" ;;
   esac
 }
-run() { # run ID LIB
-  local id=$1 lib=$2 line args
-  read -ra args <<<"$(c_args "$id") $(matrix_args "$id")"
-  echo "== abi_check $lib"
-  set +e
-  "$build/abi_check" "$lib" "${args[@]}" | tee "$build/$id.log"
-  set -e
-  line=$(grep -E '^abi_check: [0-9]+ passed, [0-9]+ failed$' "$build/$id.log" | tail -1 || true)
+# Adds the counts of a check's last summary line (`NAME: P passed, F failed`) in LOG to the totals;
+# a check without one (it crashed or hung) counts as one failure.
+count_summary() { # count_summary NAME LOG WHAT
+  local line p f
+  line=$(grep -E "^$1: [0-9]+ passed, [0-9]+ failed\$" "$2" | tail -1 || true)
   if [[ -z $line ]]; then
     total_fail=$((total_fail + 1))
-    echo "abi_check on $lib did not finish"
+    echo "$3 did not finish"
     return
   fi
   read -r _ p _ f _ <<<"$line"
   total_pass=$((total_pass + p))
   total_fail=$((total_fail + ${f%,}))
+}
+run() { # run ID LIB
+  local id=$1 lib=$2 args
+  read -ra args <<<"$(c_args "$id") $(matrix_args "$id")"
+  echo "== abi_check $lib"
+  set +e
+  "$build/abi_check" "$lib" "${args[@]}" | tee "$build/$id.log"
+  set -e
+  count_summary abi_check "$build/$id.log" "abi_check on $lib"
 }
 
 run fmi_testmodel "$target/release/libfmi_testmodel.so"
@@ -79,15 +85,7 @@ print(len(re.findall(r"<Unknown ", ders.group(1))) if ders else 0, re.search(r"n
   set +e
   "$build/me_check" "$target/release/libbiped_plant.so" "${me_args[@]}" | tee "$build/me_check.log"
   set -e
-  line=$(grep -E '^me_check: [0-9]+ passed, [0-9]+ failed$' "$build/me_check.log" | tail -1 || true)
-  if [[ -z $line ]]; then
-    total_fail=$((total_fail + 1))
-    echo "me_check did not finish"
-  else
-    read -r _ p _ f _ <<<"$line"
-    total_pass=$((total_pass + p))
-    total_fail=$((total_fail + ${f%,}))
-  fi
+  count_summary me_check "$build/me_check.log" me_check
 fi
 # valgrind memcheck over a short series of full life cycles (the long series: docs/robustness.md);
 # on the oscillator it also covers the matrix's fatal state (a panic caught in every cell).

@@ -31,8 +31,8 @@ pub struct GaitDesignArgs {
     #[arg(long)]
     pub continuous: bool,
     /// Other slopes (degrees, comma-separated) the gait must walk with the gravity compensation
-    /// set to each: on each a periodic gait within the stability, torque and friction bounds and
-    /// half the clearance (`analysis::design::search::SLOPE_RESIDUALS`).
+    /// set to each: on each a periodic gait within the stability and torque bounds, a friction
+    /// ratio within 0.7 and a clearance of 5 mm (`analysis::design::search::SLOPE_RESIDUALS`).
     #[arg(long, value_delimiter = ',', value_name = "DEG")]
     pub slopes: Vec<f64>,
     /// A controller value of the start gait NAME=VALUE, set before the search (repeatable; a

@@ -50,6 +50,21 @@ count_summary() { # count_summary NAME LOG WHAT
   total_pass=$((total_pass + p))
   total_fail=$((total_fail + ${f%,}))
 }
+# Runs a check program under valgrind memcheck (LOG its output) and counts it: passed with no
+# invalid access and nothing definitely lost.
+memcheck() { # memcheck WHAT LOG PROGRAM ARGS...
+  local what=$1 log=$2
+  shift 2
+  if ABI_CHECK_KEEP_LIBRARY=1 valgrind -q --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=3 \
+      "$@" >"$log" 2>&1; then
+    total_pass=$((total_pass + 1))
+    echo "ok   memcheck $what: no invalid access, nothing definitely lost"
+  else
+    total_fail=$((total_fail + 1))
+    echo "FAIL memcheck $what (see $log)"
+    tail -30 "$log"
+  fi
+}
 run() { # run ID LIB
   local id=$1 lib=$2 args
   read -ra args <<<"$(c_args "$id") $(matrix_args "$id")"
@@ -95,28 +110,13 @@ if command -v valgrind >/dev/null; then
     [[ -f $lib ]] || continue
     read -ra args <<<"$(c_args "$id") $(matrix_args "$id")"
     echo "== valgrind memcheck, abi_check $lib cycles=${MEMCHECK_CYCLES:-200}"
-    if ABI_CHECK_KEEP_LIBRARY=1 valgrind -q --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=3 \
-        "$build/abi_check" "$lib" "${args[@]}" cycles="${MEMCHECK_CYCLES:-200}" >"$build/$id.memcheck.log" 2>&1; then
-      total_pass=$((total_pass + 1))
-      echo "ok   memcheck $id: no invalid access, nothing definitely lost"
-    else
-      total_fail=$((total_fail + 1))
-      echo "FAIL memcheck $id (see $build/$id.memcheck.log)"
-      tail -30 "$build/$id.memcheck.log"
-    fi
+    memcheck "$id" "$build/$id.memcheck.log" "$build/abi_check" "$lib" "${args[@]}" cycles="${MEMCHECK_CYCLES:-200}"
   done
   # the Model Exchange sequence and its misuse cases, once
   if [[ -x $build/me_check && -n ${me_args+set} ]]; then
     echo "== valgrind memcheck, me_check libbiped_plant.so"
-    if ABI_CHECK_KEEP_LIBRARY=1 valgrind -q --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=3 \
-        "$build/me_check" "$target/release/libbiped_plant.so" "${me_args[@]}" >"$build/me_check.memcheck.log" 2>&1; then
-      total_pass=$((total_pass + 1))
-      echo "ok   memcheck me_check biped_plant: no invalid access, nothing definitely lost"
-    else
-      total_fail=$((total_fail + 1))
-      echo "FAIL memcheck me_check biped_plant (see $build/me_check.memcheck.log)"
-      tail -30 "$build/me_check.memcheck.log"
-    fi
+    memcheck "me_check biped_plant" "$build/me_check.memcheck.log" \
+      "$build/me_check" "$target/release/libbiped_plant.so" "${me_args[@]}"
   fi
 else
   echo "note: valgrind not installed; memcheck skipped"

@@ -326,8 +326,7 @@ pub fn evaluate_from(
     let mut residuals = targets.residuals(&cycle, &metrics).to_vec();
     let mut others = Vec::new();
     for (k, &slope) in targets.slopes.iter().enumerate() {
-        let ps = Params { phi: slope, ..p.clone() };
-        let cs = ControllerParams { phi: slope, ..c.clone() };
+        let (ps, cs) = on_slope(&p, &c, slope);
         let (cy, m) = one(&ps, &cs, &starts[1 + k]).map_err(|e| format!("on {:.2} deg: {e}", slope.to_degrees()))?;
         residuals.extend(targets.slope_residuals(&cy, &m));
         others.push(SlopeEvaluation { slope, cycle: cy, metrics: m });
@@ -486,8 +485,7 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
     best.cycle = find_limit_cycle(&mut *return_map(&p, &c, targets.hold), best.cycle.fixed_point, &gait_newton())?;
     evaluations += 1;
     for o in best.others.iter_mut() {
-        let ps = Params { phi: o.slope, ..p.clone() };
-        let cs = ControllerParams { phi: o.slope, ..c.clone() };
+        let (ps, cs) = on_slope(&p, &c, o.slope);
         o.cycle = find_limit_cycle(&mut *return_map(&ps, &cs, targets.hold), o.cycle.fixed_point, &gait_newton())?;
     }
     evaluations += 1;
@@ -506,6 +504,12 @@ pub fn search(base: &Gait, start: &Design, targets: &Targets, opts: &SearchOptio
     })
 }
 
+/// The plant on `slope` and the controller told it (its `phi`; `phi0` stays the gait's slope, so
+/// the gravity compensation acts).
+fn on_slope(p: &Params, c: &ControllerParams, slope: f64) -> (Params, ControllerParams) {
+    (Params { phi: slope, ..p.clone() }, ControllerParams { phi: slope, ..c.clone() })
+}
+
 /// Steps walked from the gait's fixed point on each other slope before its Newton search starts.
 pub const SETTLE_STEPS: usize = 40;
 
@@ -516,8 +520,7 @@ fn settled_starts(base: &Gait, design: &Design, targets: &Targets) -> Result<Vec
     let (p, c) = design.params(base)?;
     let mut v = vec![base.fixed_point];
     for &slope in &targets.slopes {
-        let ps = Params { phi: slope, ..p.clone() };
-        let cs = ControllerParams { phi: slope, ..c.clone() };
+        let (ps, cs) = on_slope(&p, &c, slope);
         let walk = match targets.hold {
             None => crate::inprocess::simulate_inprocess(&ps, &cs, &base.fixed_point, SETTLE_STEPS, MAP_TOL),
             Some(dt) => crate::inprocess::simulate_zoh(&ps, &cs, &base.fixed_point, SETTLE_STEPS, MAP_TOL, dt),

@@ -254,6 +254,13 @@ fn controller_dependencies_are_exact() {
     // and its toe term beyond the paper (on the toe at the walking fixed point)
     let toe = reals([("gc_toe".to_string(), 1.0)]);
     let probe_gait = reals(controller::gaits::builtin("probe").unwrap().controller_start());
+    // the slope schedule beyond the paper (phi below phi0: it moves the torso set point and, with
+    // the probe's swing loops on, the thigh target)
+    let scheduled = [
+        probe_gait.clone(),
+        reals([("phi0".to_string(), 0.1), ("theta4d_slope".to_string(), 8.0), ("hip_b_slope".to_string(), -1.5)]),
+    ]
+    .concat();
     // off the cycle (q[3] 0.2 rad from it) with a basin of 20 mrad: H-infinity (time-indexed, so that
     // a new plan differs)
     let mut off = plant::WALKING_GAIT_X0;
@@ -272,6 +279,7 @@ fn controller_dependencies_are_exact() {
             Base::new("initialisation, law 1", with(compensated.clone()), None),
             Base::new("initialisation, the toe term", with([compensated.clone(), toe.clone()].concat()), None),
             Base::new("initialisation, gait probe", with(probe_gait.clone()), None),
+            Base::new("initialisation, the slope schedule", with(scheduled.clone()), None),
             Base::new("initialisation, law 3", with(law(3)), None),
             Base::new("initialisation, law 3 at rest", rest.clone(), None),
             Base::new("law 1", with(compensated.clone()), Some(0)),
@@ -287,6 +295,7 @@ fn controller_dependencies_are_exact() {
                 Some(0),
             ),
             Base::new("gait probe", with(probe_gait), Some(0)),
+            Base::new("the slope schedule", with(scheduled), Some(0)),
             Base::new("law 3 before its latch", with(law(3)), Some(0)),
             Base::new("law 3 at rest", rest.clone(), Some(0)),
             Base::new("law 3 latched", with(law(3)), Some(1)),

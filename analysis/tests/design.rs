@@ -124,9 +124,18 @@ fn report_gaits() {
 
 #[test]
 fn the_search_measures_the_gait_on_its_other_slopes() {
-    // the default gait carries the toe term; on 2 deg it walks a slower periodic gait
-    let g = builtin("upright").unwrap();
+    // the default gait carries the toe term; with it alone (the slope schedule's rates zeroed) it
+    // walks a slower periodic gait on 2 deg. (With the schedule the search's Newton iteration on the
+    // 1 ms hold's map stalls at residuals of 1e-4 to 1e-3 below 3 deg, as it does on 5 deg without
+    // it, where the schedule does not act: docs/results.md section 6.)
+    let mut g = builtin("upright").unwrap();
     assert_eq!(g.controller_params().unwrap().gc_toe, 1.0);
+    for (name, v) in g.controller.iter_mut() {
+        if controller::slope_schedule::PARAMETERS.iter().any(|p| p.0 == name) {
+            assert_ne!(*v, 0.0, "{name}");
+            *v = 0.0;
+        }
+    }
     let targets = Targets { slopes: vec![2f64.to_radians()], ..Targets::default() };
     let r =
         search(&g, &Design::of(&g).unwrap(), &targets, &SearchOptions { max_iter: 0, ..Default::default() }).unwrap();

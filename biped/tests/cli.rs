@@ -277,6 +277,32 @@ fn the_upright_gait_meets_its_targets_through_the_fmus() {
     }
 }
 
+/// Issue 14 item 3: with the gravity compensation set to the plant's slope, the default gait walks
+/// 50 steps on every slope from 0 to 6 degrees in 0.5 degree steps, started from the 3 degree cycle;
+/// without its slope schedule it scuffs on 0 degrees.
+#[test]
+fn the_default_gait_walks_every_slope_from_0_to_6_degrees() {
+    let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    let walk = |deg: f64, extra: &[&str]| {
+        let phi = deg.to_radians().to_string();
+        let (sp, sc) = (format!("phi={phi}"), format!("phi={phi}"));
+        let mut args = vec!["--set", &sp, "--set-controller", &sc, "--stop", "60"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--plant", p.to_str().unwrap(), "--controller", c.to_str().unwrap()]);
+        let v = simulate_json(&args);
+        (v["steps"].as_u64().unwrap(), v["fallen"].as_bool().unwrap(), v)
+    };
+    for i in 0..=12 {
+        let deg = 0.5 * i as f64;
+        let (steps, fallen, v) = walk(deg, &[]);
+        assert!(!fallen && steps >= 50, "{deg} deg: {v}");
+    }
+    let off = ["--set-controller", "theta4d_slope=0", "--set-controller", "hip_b_slope=0"];
+    let (steps, fallen, v) = walk(0.0, &off);
+    assert!(fallen && steps < 5, "{v}");
+    assert_eq!(v["failure"].as_i64(), Some(2), "a scuff: {v}");
+}
+
 #[test]
 fn a_fall_at_a_communication_point_is_reported_not_an_error() {
     // the upright gait on 5 degrees slips at t = 1.513 s, the plant's own clock a rounding below

@@ -184,13 +184,14 @@ fn plant_field<'a>(p: &'a mut Params, name: &str) -> Result<&'a mut f64, String>
 /// swing-leg loops' [`crate::swing::PARAMETERS`] are the others.
 pub const PD_NAMES: [&str; 6] = ["Kp4", "Kd4", "Kp6", "Kd6", "theta4d", "theta6d"];
 
-/// The gravity compensation's parameters a gait may carry: the toe term's gain
-/// ([`crate::gravity_comp::toe_compensation`]).
-pub const COMPENSATION_NAMES: [&str; 1] = ["gc_toe"];
+/// The parameters a gait may carry for other slopes: the gravity compensation's toe term gain
+/// ([`crate::gravity_comp::toe_compensation`]) and the set points' schedule
+/// ([`crate::slope_schedule::PARAMETERS`]).
+pub const SLOPE_NAMES: [&str; 3] = ["gc_toe", "theta4d_slope", "hip_b_slope"];
 
 /// Every controller parameter a gait may carry.
 pub fn controller_names() -> Vec<&'static str> {
-    PD_NAMES.iter().copied().chain(crate::swing::PARAMETERS.iter().map(|p| p.0)).chain(COMPENSATION_NAMES).collect()
+    PD_NAMES.iter().copied().chain(crate::swing::PARAMETERS.iter().map(|p| p.0)).chain(SLOPE_NAMES).collect()
 }
 
 /// Every controller parameter [`set_controller`] takes: [`controller_names`], the slopes `phi`
@@ -218,6 +219,9 @@ pub fn get_controller(c: &ControllerParams, name: &str) -> Result<f64, String> {
 fn controller_field<'a>(c: &'a mut ControllerParams, name: &str) -> Result<&'a mut f64, String> {
     if let Some(i) = crate::swing::PARAMETERS.iter().position(|p| p.0 == name) {
         return Ok(c.swing.value_mut(i));
+    }
+    if let Some(i) = crate::slope_schedule::PARAMETERS.iter().position(|p| p.0 == name) {
+        return Ok(c.slope_schedule.value_mut(i));
     }
     Ok(match name {
         "Kp4" => &mut c.kp4,

@@ -12,6 +12,8 @@
 //! * [`phase`]: the plant's phase codes 1 to 5 and how the laws read the double-support ones;
 //! * [`swing`]: swing-leg loops beyond the paper (a hip PD along the stance leg's angle, a knee
 //!   PD switched by the thigh), part of law 1's PD when their gains are set;
+//! * [`slope_schedule`]: set points moved with the slope below the design slope, beyond the paper
+//!   (the torso leans forward, the swing thigh swings higher), part of law 1's PD when set;
 //! * [`gaits`]: the named gaits (parameters and fixed point) of `controller/resources/gaits/`;
 //! * [`hold`]: the hold law, a stiff PD on every actuated joint toward the pose latched at the
 //!   start plus that pose's static torques (the FMU's `law = 3`, for standing).
@@ -29,6 +31,7 @@ pub mod params;
 pub mod pd;
 pub mod phase;
 pub mod reference;
+pub mod slope_schedule;
 pub mod swing;
 
 pub use gravity_comp::gravity_compensation;
@@ -83,7 +86,7 @@ impl WalkingController {
     /// PD and gravity-compensation parts and their sum.
     pub fn torque_parts(&self, q: &[f64; 6], qd: &[f64; 6], phase: i32) -> TorqueParts {
         let mut pd = pd_torques(&self.params, q, qd);
-        let sw = self.params.swing.torques(q, qd, phase);
+        let sw = slope_schedule::swing(&self.params).torques(q, qd, phase);
         for i in 3..5 {
             pd[i] += sw[i];
         }

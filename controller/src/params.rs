@@ -1,6 +1,7 @@
 //! Parameters of the walking controller: the PD gains and set points of eq. 15, the slopes of the
 //! gravity compensation (eq. 16-18), and the controller's own copy of the model parameters.
 
+use crate::slope_schedule::SlopeSchedule;
 use crate::swing::SwingShaping;
 use plant::params::{ParamError, Params};
 use std::f64::consts::FRAC_PI_4;
@@ -43,6 +44,9 @@ pub struct ControllerParams {
     pub model: Params,
     /// The swing-leg loops beyond the paper (hip and knee, [`crate::swing`]); off by default.
     pub swing: SwingShaping,
+    /// The set points' schedule below the design slope, beyond the paper
+    /// ([`crate::slope_schedule`]); off by default.
+    pub slope_schedule: SlopeSchedule,
 }
 
 /// 3 degrees, the paper's slope.
@@ -65,6 +69,7 @@ impl Default for ControllerParams {
             gc_toe: 0.0,
             model: Params::walking_preset(),
             swing: SwingShaping::default(),
+            slope_schedule: SlopeSchedule::default(),
         }
     }
 }
@@ -102,7 +107,21 @@ impl ControllerParams {
         if !(self.gc_toe.is_finite() && (0.0..=1.0).contains(&self.gc_toe)) {
             return Err(ParamError::new("gc_toe", &format!("gain must be within 0 and 1 (got {})", self.gc_toe)));
         }
+        for (i, v) in self.slope_schedule.values().into_iter().enumerate() {
+            if !v.is_finite() {
+                let name = crate::slope_schedule::PARAMETERS[i].0;
+                return Err(ParamError::new(name, &format!("rate must be finite (got {v})")));
+            }
+        }
         self.swing.validate()?;
+        // the scheduled swing loops must be valid on this slope too (a positive hip_b)
+        let on_slope = crate::slope_schedule::swing(self);
+        if on_slope.validate().is_err() {
+            return Err(ParamError::new(
+                "hip_b_slope",
+                &format!("makes hip_b on phi = {} rad {} (it must stay > 0)", self.phi, on_slope.hip_b),
+            ));
+        }
         // The model copy's own slope is not used; check it with the actual one so that a stale
         // value cannot produce a misleading error.
         Params { phi: self.phi, ..self.model.clone() }.validate()
@@ -136,6 +155,15 @@ mod tests {
             (|p| p.kp6 = f64::INFINITY, "Kp6"),
             (|p| p.kd6 = -0.5, "Kd6"),
             (|p| p.torso_setpoint = f64::NAN, "theta4d"),
+            (|p| p.slope_schedule.theta4d = f64::NAN, "theta4d_slope"),
+            // 3 degrees below phi0 this rate takes hip_b below 0
+            (
+                |p| {
+                    p.phi = 0.0;
+                    p.slope_schedule.hip_b = 10.0
+                },
+                "hip_b_slope",
+            ),
             (|p| p.theta6_setpoint = f64::INFINITY, "theta6d"),
             (|p| p.phi = 1.0, "phi"),
             (|p| p.phi0 = -0.9, "phi0"),

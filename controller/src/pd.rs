@@ -36,9 +36,10 @@ pub fn swing_foot_rate(qd: &[f64; 6]) -> f64 {
     qd[0] + qd[1] + qd[3] + qd[4] + qd[5]
 }
 
-/// Torso set-point error `wrap(theta4d - th3)`, rad.
+/// Torso set-point error `wrap(theta4d - th3)`, rad, with `theta4d` on the controller's slope
+/// ([`crate::slope_schedule::torso_setpoint`]; `theta4d` itself unless a schedule is set).
 pub fn torso_error(p: &ControllerParams, q: &[f64; 6]) -> f64 {
-    wrap_pi(p.torso_setpoint - torso_angle(q))
+    wrap_pi(crate::slope_schedule::torso_setpoint(p) - torso_angle(q))
 }
 
 /// Swing-foot set-point error `wrap(theta6d - th6)`, rad.

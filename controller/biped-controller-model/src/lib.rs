@@ -258,6 +258,7 @@ impl ControllerFmu {
             Slot::Inertia(i) => p.model.inertia[i],
             Slot::G0 => p.model.g0,
             Slot::Swing(i) => p.swing.values()[i],
+            Slot::SlopeSchedule(i) => p.slope_schedule.values()[i],
             _ => 0.0,
         }
     }
@@ -371,6 +372,7 @@ impl CoSimModel for ControllerFmu {
                 Slot::K0 => p.model.k0 = value,
                 Slot::KM => p.model.km = value,
                 Slot::Swing(i) => *p.swing.value_mut(i) = value,
+                Slot::SlopeSchedule(i) => *p.slope_schedule.value_mut(i) = value,
                 // outputs: the instance lets no write through to them
                 _ => {}
             }
@@ -512,7 +514,7 @@ impl CoSimModel for ControllerFmu {
         Ok(())
     }
 
-    const STATE_VERSION: u32 = 5;
+    const STATE_VERSION: u32 = 6;
 
     fn serialize(&self, w: &mut Writer) {
         ControllerRecord::of(self).write(w);

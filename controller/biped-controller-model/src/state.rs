@@ -6,7 +6,7 @@ use fmi::serial::Codec;
 use plant::params::Params;
 
 fmi::serial_record! {
-    /// The serialised controller FMU (`STATE_VERSION` 5): these fields, in this order, are the
+    /// The serialised controller FMU (`STATE_VERSION` 6): these fields, in this order, are the
     /// bytes. The resources are not in it: they are read again from `resource_dir`; nor is the hold
     /// law's feedforward: it is computed again from the latched pose and the model copy.
     #[derive(Clone, Debug, PartialEq)]
@@ -51,6 +51,8 @@ fmi::serial_record! {
         swing: [f64; 10],
         /// The gravity compensation's toe term gain.
         gc_toe: f64,
+        /// The slope schedule (`controller::slope_schedule::PARAMETERS` order).
+        slope_schedule: [f64; 2],
     }
 }
 
@@ -137,6 +139,7 @@ impl ControllerRecord {
             gc_toe,
             model,
             swing,
+            slope_schedule,
         } = controller.params.clone();
         // The model copy's phi is `phi`; its other fields are not parameters of the FMU.
         let Params { m, l, c, inertia, g0, k0, km, .. } = model;
@@ -178,6 +181,7 @@ impl ControllerRecord {
             hold: hold.as_ref().map(|h| h.pose),
             swing: swing.values(),
             gc_toe,
+            slope_schedule: slope_schedule.values(),
         }
     }
 
@@ -217,6 +221,7 @@ impl ControllerRecord {
             hold,
             swing,
             gc_toe,
+            slope_schedule,
         } = self;
         let mut fmu = ControllerFmu { q, qd, phase, step, law, t, ..ControllerFmu::default() };
         let p = &mut fmu.controller.params;
@@ -226,6 +231,7 @@ impl ControllerRecord {
         (p.model.m, p.model.l, p.model.c, p.model.inertia, p.model.g0, p.model.phi) = (m, l, c, inertia, g0, phi);
         (p.model.k0, p.model.km) = (k0, km);
         p.swing = controller::swing::SwingShaping::from_values(swing);
+        p.slope_schedule = controller::slope_schedule::SlopeSchedule::from_values(slope_schedule);
         fmu.hold_gains = HoldGains { kp: kp_hold, kd: kd_hold };
         fmu.settings.c = basin_c;
         fmu.settings.reference = reference;
@@ -343,6 +349,7 @@ mod tests {
             }
             .values(),
             gc_toe: 0.5,
+            slope_schedule: [8.0, -1.5],
         }
     }
 

@@ -75,7 +75,7 @@ fn table_has_the_documented_variables() {
     for (name, _, _) in controller::swing::PARAMETERS {
         assert_eq!(kind(name), (Causality::Parameter, VarType::Real));
     }
-    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10 + 1);
+    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10 + 1 + 2);
     // the hold law's rows come after every earlier one: the earlier value references stay
     assert_eq!(vr("hinf_phases"), 68);
     assert_eq!(vr("Kp_hold"), 69);
@@ -86,6 +86,9 @@ fn table_has_the_documented_variables() {
     // the toe term of the gravity compensation after those
     assert_eq!(kind("gc_toe"), (Causality::Parameter, VarType::Real));
     assert_eq!(vr("gc_toe"), 90);
+    // the slope schedule after it
+    assert_eq!(kind("theta4d_slope"), (Causality::Parameter, VarType::Real));
+    assert_eq!((vr("theta4d_slope"), vr("hip_b_slope")), (91, 92));
     // the xml and documentation generate
     fmi::xml::try_model_description::<ControllerFmu>().unwrap();
 }
@@ -116,6 +119,28 @@ fn outputs_follow_the_current_inputs() {
         assert_eq!(m.do_step(0.0, h, &mut Quiet(Vec::new())).unwrap(), StepOutcome::Completed);
     }
     assert_eq!(taus(&m, "tau"), before);
+}
+
+#[test]
+fn the_slope_schedule_moves_the_torso_set_point_below_phi0() {
+    // on the design slope the rate changes nothing; 2 degrees below it the set point moves by
+    // rate x shortfall, and the torso loop's torque with it
+    let run = |phi: f64| {
+        let mut m = ControllerFmu::default();
+        with_inputs(&mut m, &Q, &QD);
+        m.set_real(vr("theta4d_slope"), 8.0);
+        m.set_real(vr("phi"), phi);
+        m.exit_initialization(&mut Quiet(Vec::new())).unwrap();
+        (m.get_real(vr("e_torso")), m.get_real(vr("tau[3]")) - m.get_real(vr("tau_gc[3]")))
+    };
+    let th3 = Q[0] + Q[1] + Q[2];
+    let (e, _) = run(controller::params::THREE_DEG);
+    assert!((e - (1.75 - th3)).abs() < 1e-15);
+    let shortfall = -2f64.to_radians();
+    let (e, tau3) = run(controller::params::THREE_DEG + shortfall);
+    assert!((e - (1.75 + 8.0 * shortfall - th3)).abs() < 1e-12, "{e}");
+    let expected = 150.0 * e - 100.0 * (QD[0] + QD[1] + QD[2]);
+    assert!((tau3 - expected).abs() < 1e-9, "{tau3} {expected}");
 }
 
 #[test]

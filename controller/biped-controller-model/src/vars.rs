@@ -49,6 +49,8 @@ pub enum Slot {
     HoldSupport,
     /// The swing-leg loops' parameter `i` (`controller::swing::PARAMETERS`).
     Swing(usize),
+    /// The slope schedule's rate `i` (`controller::slope_schedule::PARAMETERS`).
+    SlopeSchedule(usize),
 }
 
 const BODY: [&str; 6] = ["stance foot", "stance leg", "torso", "swing thigh", "swing shank", "swing foot"];
@@ -371,6 +373,15 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         .with_min(0.0)
         .with_max(1.0),
     );
+    for (i, (name, unit, desc)) in controller::slope_schedule::PARAMETERS.iter().enumerate() {
+        let v = Variable::real_parameter(
+            *name,
+            p.slope_schedule.values()[i],
+            Some(*unit),
+            format!("{desc}; beyond the paper, see docs/results.md section 6"),
+        );
+        t.push(Slot::SlopeSchedule(i), v);
+    }
     t.declare_dependencies(dependencies);
     t.into_entries()
 }
@@ -407,10 +418,15 @@ fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
     };
     // the hold law's statics solve with the mass matrix: the inertias enter its rounding
     let hold = || cat(&[model(), (0..6).map(Slot::Inertia).collect(), vec![Slot::K0, Slot::KM]]);
+    // the slope schedule moves the torso set point and the thigh target with phi - phi0
+    let schedule = || {
+        let rates = (0..controller::slope_schedule::PARAMETERS.len()).map(Slot::SlopeSchedule);
+        cat(&[vec![Slot::Phi, Slot::Phi0], rates.collect()])
+    };
     let laws = || {
         let pd = [Slot::Kp4, Slot::Kd4, Slot::Kp6, Slot::Kd6, Slot::Theta4d, Slot::Theta6d, Slot::KpHold, Slot::KdHold];
         let swing = (0..controller::swing::PARAMETERS.len()).map(Slot::Swing);
-        cat(&[gravity(), hold(), pd.to_vec(), swing.collect()])
+        cat(&[gravity(), hold(), pd.to_vec(), swing.collect(), schedule()])
     };
     let torso = [0, 1, 2];
     let swing_foot = [0, 1, 3, 4, 5];
@@ -434,7 +450,9 @@ fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
         Slot::Mode => (cat(&[all_q(), vec![Slot::Phase, Slot::Step]]), vec![Slot::Law]),
         Slot::ThetaTorso => (q(&torso), q(&torso)),
         Slot::ThetaSwingFoot => (q(&swing_foot), q(&swing_foot)),
-        Slot::ETorso => (q(&torso), cat(&[q(&torso), vec![Slot::Theta4d]])),
+        Slot::ETorso => {
+            (q(&torso), cat(&[q(&torso), vec![Slot::Theta4d, Slot::Phi, Slot::Phi0, Slot::SlopeSchedule(0)]]))
+        }
         // the gravity torque of a joint: of the bodies beyond it (the torso's alone at the hip's torso
         // joint, the swing leg's at its joints); the knee is compensated in some phases only; the
         // toe term (`gc_toe`, phases 2 and 3) moves every actuated joint with every angle (the mass
@@ -471,7 +489,8 @@ fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
         | Slot::KdHold
         | Slot::K0
         | Slot::KM
-        | Slot::Swing(_) => return None,
+        | Slot::Swing(_)
+        | Slot::SlopeSchedule(_) => return None,
     })
 }
 

@@ -3,8 +3,12 @@
 //! step.
 //!
 //! * **Zero velocity** ([`zero_velocity`]): from the standing state of section 4.2 (`q2 = -1.3`,
-//!   the notes' sign fix; all rates zero), with the hybrid controller and with PD + gravity
-//!   compensation alone.
+//!   the notes' sign fix; all rates zero). The hybrid controller starts with its start mode
+//!   ([`controller::start`]), which needs the rear foot as the stance foot: it runs from the same
+//!   physical state relabelled ([`zero_velocity_rear_stance`]). PD + gravity compensation alone (the
+//!   paper's PD law, eq. 15-18, with the gait's swing-leg loops) runs from the paper's labels
+//!   ([`ZERO_VELOCITY_X0`], the front foot the stance foot) and, for a fair comparison, from the
+//!   relabelled state too.
 //! * **Disturbance** ([`disturbance`]): from the limit cycle's fixed point, with the torques of
 //!   eq. 28 ([`Eq28`]) on joints 2-6.
 //! * **Basin** ([`basin`]): a grid of perturbations of the fixed point, the fraction that
@@ -37,6 +41,15 @@ use cosim::Recording;
 /// flat). As printed, the swing heel would start 0.68 mm below the ground.
 pub const ZERO_VELOCITY_X0: [f64; 12] =
     [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+
+/// [`ZERO_VELOCITY_X0`] relabelled (eq. 13-14, [`plant::impact::relabel`]): the same physical
+/// state with the rear foot as the stance foot (the base of `q`) and the front foot as the other
+/// foot, the start mode's labels.
+pub fn zero_velocity_rear_stance() -> [f64; 12] {
+    let q: [f64; 6] = std::array::from_fn(|i| ZERO_VELOCITY_X0[i]);
+    let (q, qd) = plant::impact::relabel(&q, &[0.0; 6]);
+    std::array::from_fn(|i| if i < 6 { q[i] } else { qd[i - 6] })
+}
 
 /// [`BUILTIN_CYCLE`] if it was made with the gait's controller parameters (`lean-back`'s), for
 /// [`Setup::for_gait`]; `None` for another gait (its cycle is then found in process).
@@ -260,6 +273,57 @@ pub struct Outcome {
     pub left_basin_at: Option<f64>,
     /// Largest eq. 27 distance over the run (rad; needs a recorded run, else `None`).
     pub max_distance: Option<f64>,
+    /// The start mode, if it acted (needs a recorded run).
+    pub start: Option<StartSummary>,
+}
+
+/// What the start mode did ([`controller::start`]), from the communication points where it acted.
+#[derive(Clone, Debug, Serialize)]
+pub struct StartSummary {
+    /// The last communication point of the start mode (the hand-over: the legs swap there), s.
+    pub t_handover: f64,
+    /// Communication points in the start mode.
+    pub points: usize,
+    /// Smallest normal force of a foot on the ground at those points but the last (the hand-over,
+    /// whose torques pull the rear toe by `start_pull` so that it lifts there), N.
+    pub min_normal: f64,
+    /// Largest friction ratio `|F_t| / N` of a foot on the ground at the same points.
+    pub max_friction_ratio: f64,
+    /// The plant's contact sets in the order they were seen (codes, stance foot's bits low).
+    pub contacts: Vec<u8>,
+}
+
+impl StartSummary {
+    fn of(run: &LoopRun) -> Option<StartSummary> {
+        let pts: Vec<_> = run.samples.iter().filter(|s| s.mode == controller::modes::START).collect();
+        let last = pts.last()?;
+        let mut min_normal = f64::INFINITY;
+        let mut max_ratio = 0.0f64;
+        let mut contacts: Vec<u8> = Vec::new();
+        for (i, s) in pts.iter().enumerate() {
+            if contacts.last() != Some(&s.contact) {
+                contacts.push(s.contact);
+            }
+            if i + 1 == pts.len() {
+                // the hand-over pulls the rear toe by design (it lifts there): not a force of the design
+                break;
+            }
+            for (foot, shift) in [(0, 0), (1, 2)] {
+                if (s.contact >> shift) & 3 != 0 {
+                    let [t, n] = s.grf[foot];
+                    min_normal = min_normal.min(n);
+                    max_ratio = max_ratio.max(t.abs() / n);
+                }
+            }
+        }
+        Some(StartSummary {
+            t_handover: last.t,
+            points: pts.len(),
+            min_normal,
+            max_friction_ratio: max_ratio,
+            contacts,
+        })
+    }
 }
 
 impl Outcome {
@@ -289,6 +353,7 @@ impl Outcome {
             hinf_starts: run.hinf_starts.clone(),
             left_basin_at: run.left_basin_at,
             max_distance: (!run.samples.is_empty()).then(|| run.samples.iter().map(|s| s.distance).fold(0.0, f64::max)),
+            start: StartSummary::of(run),
         }
     }
 }
@@ -300,12 +365,26 @@ pub struct Comparison<T> {
     pub pd_only: T,
 }
 
-/// Section 4.2 (both controllers). Returns the outcomes and the runs (recorded).
-pub fn zero_velocity(s: &Setup) -> Result<(Comparison<Outcome>, Comparison<LoopRun>), String> {
+/// The outcomes of section 4.2.
+#[derive(Clone, Debug, Serialize)]
+pub struct ZeroVelocity {
+    /// The hybrid controller with its start mode, from [`zero_velocity_rear_stance`].
+    pub hybrid: Outcome,
+    /// PD + gravity compensation alone from [`ZERO_VELOCITY_X0`] (the paper's labels).
+    pub pd_only: Outcome,
+    /// PD + gravity compensation alone from [`zero_velocity_rear_stance`] (the start's labels).
+    pub pd_only_rear_stance: Outcome,
+}
+
+/// Section 4.2 (see the module docs). Returns the outcomes and the runs (recorded) of the hybrid
+/// controller and of PD alone from the paper's labels.
+pub fn zero_velocity(s: &Setup) -> Result<(ZeroVelocity, Comparison<LoopRun>), String> {
     let none = |_t: f64| [0.0; 6];
-    let (h, hr) = s.run(true, &ZERO_VELOCITY_X0, &none, true)?;
+    let rear = zero_velocity_rear_stance();
+    let (h, hr) = s.run(true, &rear, &none, true)?;
     let (p, pr) = s.run(false, &ZERO_VELOCITY_X0, &none, true)?;
-    Ok((Comparison { hybrid: h, pd_only: p }, Comparison { hybrid: hr, pd_only: pr }))
+    let (pp, _) = s.run(false, &rear, &none, true)?;
+    Ok((ZeroVelocity { hybrid: h, pd_only: p, pd_only_rear_stance: pp }, Comparison { hybrid: hr, pd_only: pr }))
 }
 
 /// Section 4.3 (both controllers) with the disturbance `d`.

@@ -76,6 +76,11 @@ pub struct LoopSample {
     pub distance: f64,
     pub phase: i32,
     pub step: i32,
+    /// The plant's contact set (bits: stance heel, stance toe, other heel, other toe).
+    pub contact: u8,
+    /// The plant's ground forces per foot (stance, other) for the torque held from this point,
+    /// `(tangential, normal)`, N.
+    pub grf: [[f64; 2]; 2],
 }
 
 /// What a run did.
@@ -126,6 +131,7 @@ pub fn run_zoh(
     };
     let mut ev = StepEvents::start(&b);
     let mut step = 0i32;
+    let mut plant_step = b.state.step;
     let mut k = 0u64;
     let mut last_mode = modes::PD_GRAVITY;
     'outer: while run.records.len() < n_steps && b.state.t < t_stop - 0.5 * dt {
@@ -144,7 +150,10 @@ pub fn run_zoh(
             run.left_basin_at = Some(t);
         }
         if record {
+            let f = b.contact_forces(&ctl.tau, &disturbance(t));
             run.samples.push(LoopSample {
+                contact: b.state.contact.0,
+                grf: f.foot,
                 t,
                 q,
                 qd,
@@ -172,7 +181,10 @@ pub fn run_zoh(
                 }
             }
             match r {
-                Ok(AdvanceToEvent::Event(EventKind::GroundCollision | EventKind::LegSwap)) => {
+                // a new step: by the plant's own count, since an event returned first (a lift-off
+                // at a mode entry) may bring the legs' swap with it at the same instant
+                Ok(AdvanceToEvent::Event(_)) if b.state.step != plant_step => {
+                    plant_step = b.state.step;
                     run.records.push(ev.record(&b));
                     ev = StepEvents::start(&b);
                     step += 1;

@@ -46,6 +46,7 @@ use crate::cycle::{phase_of, phase_rate, CycleSample, LimitCycleSamples};
 use crate::hinf::HinfSchedule;
 use crate::lpv::{computed_torque, error_state, Phase};
 use crate::reference::{AfterEnd, QuinticTrajectory, RefPoint};
+use crate::start::{StartLaw, StartOrigin, StartParams};
 use crate::{modes, ControllerParams, WalkingController};
 
 /// The form of the H-infinity reference (see the module docs).
@@ -164,11 +165,13 @@ pub struct HybridParams {
     /// Shortest duration of a planned reference, s (when the robot leaves the basin at or just
     /// before the cycle's knee strike: [`HybridController::remaining`]).
     pub min_duration: f64,
+    /// The start mode from rest ([`crate::start`]).
+    pub start: StartParams,
 }
 
 impl Default for HybridParams {
     fn default() -> Self {
-        HybridParams { c: 0.15, reference: ReferenceKind::default(), min_duration: 0.05 }
+        HybridParams { c: 0.15, reference: ReferenceKind::default(), min_duration: 0.05, start: StartParams::default() }
     }
 }
 
@@ -182,6 +185,13 @@ pub enum Mode {
     Pd,
     /// H-infinity tracking of the planned reference.
     Hinf(Plan),
+    /// The start from rest in double support ([`crate::start`]), latched at its first call.
+    Start(StartOrigin),
+    /// The first step after the start's hand-over (the plant's `step` then is `first`): the walking
+    /// law (PD + gravity compensation) until the next step.
+    StartStep {
+        first: i32,
+    },
 }
 
 /// The supervisor's discrete state.
@@ -224,6 +234,8 @@ pub struct HybridController {
     pub settings: HybridParams,
     pub gains: Arc<HinfSchedule>,
     pub cycle: Arc<LimitCycleSamples>,
+    /// The start law ([`crate::start`]) with [`HybridParams::start`].
+    pub start: StartLaw,
     model: Model,
 }
 
@@ -243,7 +255,15 @@ impl HybridController {
     ) -> Self {
         let mut mp = params.model.clone();
         mp.phi = params.phi;
-        HybridController { model: Model::new(&mp), walking: WalkingController::new(params), settings, gains, cycle }
+        let start = StartLaw::new(&params, settings.start);
+        HybridController {
+            model: Model::new(&mp),
+            walking: WalkingController::new(params),
+            settings,
+            gains,
+            cycle,
+            start,
+        }
     }
 
     /// The time the cycle still needs to its knee strike from where a reference planned at `q`
@@ -320,6 +340,14 @@ impl HybridController {
         step: i32,
     ) -> (SupervisorState, HybridOutput) {
         let (nearest, distance) = self.cycle.nearest(q);
+        if let Some(r) = self.start_update(s, t, q, qd, phase, step, nearest, distance) {
+            return r;
+        }
+        // after the start's first step: the supervisor as from a new step
+        let s = &match s.mode {
+            Mode::Start(_) | Mode::StartStep { .. } => SupervisorState { mode: Mode::Pd, ..*s },
+            _ => *s,
+        };
         let left = distance > self.settings.c;
         let new_step = s.step != Some(step);
         let mut next = SupervisorState { step: Some(step), ..*s };
@@ -363,6 +391,44 @@ impl HybridController {
             _ => pd(false),
         };
         (next, out)
+    }
+
+    /// The start mode ([`crate::start`]): `Some` while it acts (from rest in double support at the
+    /// first call, to the end of the first step after its hand-over), else `None`. A start whose
+    /// design has no solution at a state gives up: the supervisor's law from then on.
+    #[allow(clippy::too_many_arguments)]
+    fn start_update(
+        &self,
+        s: &SupervisorState,
+        t: f64,
+        q: &[f64; 6],
+        qd: &[f64; 6],
+        phase: i32,
+        step: i32,
+        nearest: usize,
+        distance: f64,
+    ) -> Option<(SupervisorState, HybridOutput)> {
+        let out = |tau, mode| HybridOutput { tau, mode, distance, nearest, rho_clamped: false };
+        let origin = match s.mode {
+            Mode::Pd if s.step.is_none() && self.settings.start.enabled && self.start.applies(q, qd, phase) => {
+                self.start.latch(t, q)?
+            }
+            Mode::Start(o) => o,
+            Mode::StartStep { first } if step <= first => {
+                let next = SupervisorState { step: Some(step), ..*s };
+                return Some((next, out(self.walking.torques(q, qd, phase), modes::PD_GRAVITY)));
+            }
+            _ => return None,
+        };
+        if self.start.released(&origin, t) {
+            // the walking law for the relabelled state, made to pull the rear toe now
+            let (qn, qdn) = plant::impact::relabel(q, qd);
+            let tau = self.start.handover(q, qd, &self.walking.torques(&qn, &qdn, crate::phase::FLAT))?;
+            let next = SupervisorState { mode: Mode::StartStep { first: step + 1 }, step: Some(step + 1), ..*s };
+            return Some((next, out(tau, modes::START)));
+        }
+        let o = self.start.torques(&origin, t, q, qd)?;
+        Some((SupervisorState { mode: Mode::Start(origin), step: Some(step), ..*s }, out(o.tau, modes::START)))
     }
 
     /// The H-infinity torques tracking `reference` at `t` (`None` if the gain cannot be

@@ -29,6 +29,7 @@ pub mod params;
 pub mod pd;
 pub mod phase;
 pub mod reference;
+pub mod start;
 pub mod swing;
 
 pub use gravity_comp::gravity_compensation;
@@ -56,6 +57,9 @@ pub mod modes {
     /// The hold law ([`crate::hold`], the FMU's `law = 3`): PD toward the latched pose plus its
     /// static torques.
     pub const HOLD: i32 = 3;
+    /// The hybrid supervisor's start from rest ([`crate::start`]): the double-support design and
+    /// its hand-over.
+    pub const START: i32 = 4;
 }
 
 /// The walking controller: PD of eq. 15 plus, if enabled, the gravity compensation of eq. 18.

@@ -189,9 +189,7 @@ pub enum Mode {
     Start(StartOrigin),
     /// The first step after the start's hand-over (the plant's `step` then is `first`): the walking
     /// law (PD + gravity compensation) until the next step.
-    StartStep {
-        first: i32,
-    },
+    StartStep { first: i32 },
 }
 
 /// The supervisor's discrete state.

@@ -104,10 +104,10 @@ impl Default for StartParams {
         StartParams {
             enabled: true,
             push: 0.9,
-            rise: 0.15,
+            rise: 0.2,
             hold: 0.2,
-            unload: 0.1,
-            cop: 0.05,
+            unload: 0.06,
+            cop: 0.03,
             torso: 0.0,
             kp: 100.0,
             kd: 20.0,
@@ -118,7 +118,66 @@ impl Default for StartParams {
     }
 }
 
+/// The start law's Real parameters as FMU variables, in the variable table's order: `(name, unit,
+/// description)`; [`StartParams::values`] and [`StartParams::value_mut`] read and write them by index.
+pub const PARAMETERS: [(&str, &str, &str); 11] = [
+    ("start_push", "1", "Start mode (law 2): the rear toe's normal force during the push, as a fraction of the weight (0 to 1): the centre of pressure moves back to the rear toe and the centre of mass accelerates forward"),
+    ("start_rise", "s", "Start mode (law 2): time over which the rear toe's normal force rises from its value at rest to start_push times the weight (quintic smoothstep)"),
+    ("start_hold", "s", "Start mode (law 2): time the push is held"),
+    ("start_unload", "s", "Start mode (law 2): time over which the rear toe's normal force goes from start_push to -0.05 times the weight (the weight onto the front foot; the hand-over comes first, at start_release)"),
+    ("start_cop", "m", "Start mode (law 2): the front foot's centre of pressure during the start, from its heel (0 to the foot's length)"),
+    ("start_torso", "rad", "Start mode (law 2): change of the torso's absolute angle over the start (quintic smoothstep over start_rise + start_hold + start_unload; -1 to 1)"),
+    ("Kp_start", "1/s2", "Start mode (law 2): proportional gain of the torso's tracking (computed torque: acceleration per rad of error)"),
+    ("Kd_start", "1/s", "Start mode (law 2): derivative gain of the torso's tracking"),
+    ("start_knee_bias", "N.m", "Start mode (law 2): the front knee's torque is chosen so that its lock pushes it toward flexion by this much, so that the knee comes free at the legs' swap"),
+    ("start_release", "1", "Start mode (law 2): hand over at the first communication point where the scheduled rear toe force is below this fraction of the weight (0 to 1)"),
+    ("start_pull", "1", "Start mode (law 2): the hand-over torques (the walking law's for the relabelled state, changed least) pull the rear toe by this fraction of the weight, so that the legs swap at that communication point (0 to 1)"),
+];
+
 impl StartParams {
+    /// The values of [`PARAMETERS`], in order.
+    pub fn values(&self) -> [f64; 11] {
+        [
+            self.push,
+            self.rise,
+            self.hold,
+            self.unload,
+            self.cop,
+            self.torso,
+            self.kp,
+            self.kd,
+            self.knee_bias,
+            self.release,
+            self.pull,
+        ]
+    }
+
+    /// The parameter `i` of [`PARAMETERS`] (`i < 11`, else the last).
+    pub fn value_mut(&mut self, i: usize) -> &mut f64 {
+        match i {
+            0 => &mut self.push,
+            1 => &mut self.rise,
+            2 => &mut self.hold,
+            3 => &mut self.unload,
+            4 => &mut self.cop,
+            5 => &mut self.torso,
+            6 => &mut self.kp,
+            7 => &mut self.kd,
+            8 => &mut self.knee_bias,
+            9 => &mut self.release,
+            _ => &mut self.pull,
+        }
+    }
+
+    /// The settings with these values of [`PARAMETERS`] (and `enabled`).
+    pub fn from_values(enabled: bool, v: [f64; 11]) -> Self {
+        let mut p = StartParams { enabled, ..StartParams::default() };
+        for (i, x) in v.into_iter().enumerate() {
+            *p.value_mut(i) = x;
+        }
+        p
+    }
+
     /// Every value finite and in range; the error names the FMU variable.
     pub fn validate(&self, foot: f64) -> Result<(), ParamError> {
         let checks: [(&str, f64, f64, f64); 11] = [
@@ -176,7 +235,11 @@ fn smooth(s: f64) -> (f64, f64, f64) {
     if s >= 1.0 {
         return (1.0, 0.0, 0.0);
     }
-    (s * s * s * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) * (1.0 - s), 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s))
+    (
+        s * s * s * (10.0 - 15.0 * s + 6.0 * s * s),
+        30.0 * s * s * (1.0 - s) * (1.0 - s),
+        60.0 * s * (1.0 - s) * (1.0 - 2.0 * s),
+    )
 }
 
 /// The four conditions' left-hand sides at a dynamics result (see the module docs).

@@ -258,6 +258,7 @@ impl ControllerFmu {
             Slot::Inertia(i) => p.model.inertia[i],
             Slot::G0 => p.model.g0,
             Slot::Swing(i) => p.swing.values()[i],
+            Slot::Start(i) => self.settings.start.values()[i],
             _ => 0.0,
         }
     }
@@ -279,6 +280,10 @@ impl ControllerFmu {
             let (file, cycle) = r
                 .cycle_for(&self.controller.params)
                 .map_err(|e| ModelError::error(format!("law = 2 (hybrid): {e}")))?;
+            self.settings
+                .start
+                .validate(self.controller.params.model.l[5])
+                .map_err(|e| ModelError::error(format!("law = 2 (hybrid): {}: {}", e.name, e.message)))?;
             if self.settings.reference == ReferenceKind::Phase && !cycle.phase_monotone() {
                 return Err(ModelError::error(format!("reference = 3 (phase-indexed) needs a limit cycle whose stance-leg angle q1+q2 is monotone before the knee strike; {file}'s is not")));
             }
@@ -293,6 +298,9 @@ impl CoSimModel for ControllerFmu {
     fn info() -> ModelInfo {
         let mut units = si_units();
         units.push(UnitDef::new(GAIN_D_UNIT, 1, 2, -1, -1));
+        // the start law's torso gains (computed torque: an acceleration per error)
+        units.push(UnitDef::new("1/s2", 0, 0, -2, 0));
+        units.push(UnitDef::new("1/s", 0, 0, -1, 0));
         ModelInfo {
             model_name: "biped_controller",
             model_identifier: "biped_controller",
@@ -371,6 +379,7 @@ impl CoSimModel for ControllerFmu {
                 Slot::K0 => p.model.k0 = value,
                 Slot::KM => p.model.km = value,
                 Slot::Swing(i) => *p.swing.value_mut(i) = value,
+                Slot::Start(i) => *self.settings.start.value_mut(i) = value,
                 // outputs: the instance lets no write through to them
                 _ => {}
             }
@@ -408,14 +417,17 @@ impl CoSimModel for ControllerFmu {
     fn get_boolean(&self, vr: u32) -> bool {
         match slot(vr) {
             Slot::GravityCompensation => self.controller.params.gravity_compensation,
+            Slot::StartEnabled => self.settings.start.enabled,
             _ => false,
         }
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) {
         self.invalidate();
-        if slot(vr) == Slot::GravityCompensation {
-            self.controller.params.gravity_compensation = value;
+        match slot(vr) {
+            Slot::GravityCompensation => self.controller.params.gravity_compensation = value,
+            Slot::StartEnabled => self.settings.start.enabled = value,
+            _ => {}
         }
     }
 
@@ -512,7 +524,7 @@ impl CoSimModel for ControllerFmu {
         Ok(())
     }
 
-    const STATE_VERSION: u32 = 5;
+    const STATE_VERSION: u32 = 6;
 
     fn serialize(&self, w: &mut Writer) {
         ControllerRecord::of(self).write(w);

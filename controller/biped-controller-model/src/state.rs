@@ -6,7 +6,7 @@ use fmi::serial::Codec;
 use plant::params::Params;
 
 fmi::serial_record! {
-    /// The serialised controller FMU (`STATE_VERSION` 5): these fields, in this order, are the
+    /// The serialised controller FMU (`STATE_VERSION` 6): these fields, in this order, are the
     /// bytes. The resources are not in it: they are read again from `resource_dir`; nor is the hold
     /// law's feedforward: it is computed again from the latched pose and the model copy.
     #[derive(Clone, Debug, PartialEq)]
@@ -51,6 +51,14 @@ fmi::serial_record! {
         swing: [f64; 10],
         /// The gravity compensation's toe term gain.
         gc_toe: f64,
+        /// The start mode on or off and its parameters (`controller::start::PARAMETERS` order).
+        start_enabled: bool,
+        start: [f64; 11],
+        /// The supervisor's start mode: 0 none, 1 the start under way, 2 its first step ...
+        start_mode: i32,
+        /// ... and its data: the start's `t0`, `theta3`, `n0` (mode 1), or the first step's number
+        /// in the first entry (mode 2).
+        start_data: [f64; 3],
     }
 }
 
@@ -142,8 +150,13 @@ impl ControllerRecord {
         let Params { m, l, c, inertia, g0, k0, km, .. } = model;
         let SupervisorState { mode, step: last_step, pending, switches } = *supervisor;
         let hinf = match mode {
-            Mode::Pd => None,
             Mode::Hinf(plan) => Some(PlanRecord { t0: plan.t0(), from_q: plan.from_q, from_qd: plan.from_qd }),
+            _ => None,
+        };
+        let (start_mode, start_data) = match mode {
+            Mode::Start(o) => (1, [o.t0, o.theta3, o.n0]),
+            Mode::StartStep { first } => (2, [first as f64, 0.0, 0.0]),
+            _ => (0, [0.0; 3]),
         };
         ControllerRecord {
             kp4,
@@ -178,6 +191,10 @@ impl ControllerRecord {
             hold: hold.as_ref().map(|h| h.pose),
             swing: swing.values(),
             gc_toe,
+            start_enabled: settings.start.enabled,
+            start: settings.start.values(),
+            start_mode,
+            start_data,
         }
     }
 
@@ -217,6 +234,10 @@ impl ControllerRecord {
             hold,
             swing,
             gc_toe,
+            start_enabled,
+            start,
+            start_mode,
+            start_data,
         } = self;
         let mut fmu = ControllerFmu { q, qd, phase, step, law, t, ..ControllerFmu::default() };
         let p = &mut fmu.controller.params;
@@ -229,6 +250,7 @@ impl ControllerRecord {
         fmu.hold_gains = HoldGains { kp: kp_hold, kd: kd_hold };
         fmu.settings.c = basin_c;
         fmu.settings.reference = reference;
+        fmu.settings.start = controller::start::StartParams::from_values(start_enabled, start);
         if !resource_dir.is_empty() {
             fmu.resources = load_resources(Path::new(&resource_dir));
             fmu.resource_dir = Some(PathBuf::from(resource_dir));
@@ -258,6 +280,26 @@ impl ControllerRecord {
                 .as_ref()
                 .ok_or_else(|| SerialError::Invalid("an H-infinity phase without the hybrid law".into()))?;
             fmu.supervisor.mode = Mode::Hinf(h.plan(t0, &from_q, &from_qd));
+        }
+        let start_mode = match start_mode {
+            0 => None,
+            1 if start_data.iter().all(|x| x.is_finite()) => Some(Mode::Start(controller::start::StartOrigin {
+                t0: start_data[0],
+                theta3: start_data[1],
+                n0: start_data[2],
+            })),
+            2 if start_data[0].fract() == 0.0 && start_data[0].abs() < i32::MAX as f64 => {
+                Some(Mode::StartStep { first: start_data[0] as i32 })
+            }
+            _ => return Err(SerialError::Invalid(format!("start mode {start_mode}"))),
+        };
+        if let Some(m) = start_mode {
+            if fmu.hybrid.is_none() || !matches!(fmu.supervisor.mode, Mode::Pd) {
+                return Err(SerialError::Invalid(
+                    "a start mode without the hybrid law, or with an H-infinity phase".into(),
+                ));
+            }
+            fmu.supervisor.mode = m;
         }
         Ok(fmu)
     }
@@ -343,7 +385,18 @@ mod tests {
             }
             .values(),
             gc_toe: 0.5,
+            start_enabled: false,
+            start: controller::start::StartParams::default().values().map(|v| v * 0.5),
+            start_mode: 0,
+            start_data: [0.0; 3],
         }
+    }
+
+    /// [`changed`] in the supervisor's start mode (`start_mode` 1, or its first step, 2), no
+    /// H-infinity phase.
+    fn changed_start(mode: i32) -> ControllerRecord {
+        let data = if mode == 1 { [0.125, 1.25, 210.5] } else { [5.0, 0.0, 0.0] };
+        ControllerRecord { hinf: None, start_mode: mode, start_data: data, ..changed() }
     }
 
     /// [`changed`] under the hold law with a latched pose (the section 4.2 start), no H-infinity phase.
@@ -385,7 +438,8 @@ mod tests {
     fn serialised_state_round_trips_with_every_field_changed() {
         let changed = changed();
         let default = ControllerRecord::of(&ControllerFmu::default());
-        assert_eq!(changed.same_fields(&default), vec!["hold"]);
+        // the start mode and an H-infinity phase exclude each other: `changed_start` below
+        assert_eq!(changed.same_fields(&default), vec!["hold", "start_mode", "start_data"]);
         assert_eq!(changed.inputs.same_fields(&default.inputs), Vec::<&str>::new());
         assert_ne!(ReferenceKind::CycleBlend, ReferenceKind::default());
         round_trip(&changed);
@@ -398,6 +452,15 @@ mod tests {
         assert_eq!(h.pose, hold.hold.unwrap());
         assert_eq!(h, &HoldPose::latch(&model.controller.params, &h.pose));
         assert_eq!(model.controller.params.model.k0, -30.0);
+        for mode in [1, 2] {
+            let st = changed_start(mode);
+            assert!(st.start_mode != default.start_mode && st.start_data != default.start_data);
+            round_trip(&st);
+        }
+        let model = changed_start(1).into_model().unwrap();
+        let o = controller::start::StartOrigin { t0: 0.125, theta3: 1.25, n0: 210.5 };
+        assert_eq!(model.supervisor.mode, Mode::Start(o));
+        assert_eq!(changed_start(2).into_model().unwrap().supervisor.mode, Mode::StartStep { first: 5 });
     }
 
     #[test]
@@ -424,6 +487,18 @@ mod tests {
         assert_eq!(
             refused(ControllerRecord { hold: Some([f64::NAN; 6]), ..h.clone() }),
             SerialError::Invalid("non-finite latched pose".into())
+        );
+        assert_eq!(
+            refused(ControllerRecord { start_mode: 3, ..changed_start(1) }),
+            SerialError::Invalid("start mode 3".into())
+        );
+        assert_eq!(
+            refused(ControllerRecord { start_data: [f64::NAN, 0.0, 0.0], ..changed_start(1) }),
+            SerialError::Invalid("start mode 1".into())
+        );
+        assert_eq!(
+            refused(ControllerRecord { start_mode: 1, ..c.clone() }),
+            SerialError::Invalid("a start mode without the hybrid law, or with an H-infinity phase".into())
         );
         let pd = ControllerRecord { law: LAW_PD, ..c.clone() };
         assert_eq!(refused(pd), SerialError::Invalid("an H-infinity phase without the hybrid law".into()));

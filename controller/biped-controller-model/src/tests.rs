@@ -75,7 +75,11 @@ fn table_has_the_documented_variables() {
     for (name, _, _) in controller::swing::PARAMETERS {
         assert_eq!(kind(name), (Causality::Parameter, VarType::Real));
     }
-    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10 + 1);
+    assert_eq!(kind("start"), (Causality::Parameter, VarType::Boolean));
+    for (name, _, _) in controller::start::PARAMETERS {
+        assert_eq!(kind(name), (Causality::Parameter, VarType::Real));
+    }
+    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10 + 1 + 1 + 11);
     // the hold law's rows come after every earlier one: the earlier value references stay
     assert_eq!(vr("hinf_phases"), 68);
     assert_eq!(vr("Kp_hold"), 69);
@@ -86,6 +90,9 @@ fn table_has_the_documented_variables() {
     // the toe term of the gravity compensation after those
     assert_eq!(kind("gc_toe"), (Causality::Parameter, VarType::Real));
     assert_eq!(vr("gc_toe"), 90);
+    // the start mode's rows after those (a merge may renumber them: read them by name)
+    assert_eq!(vr("start"), vr("gc_toe") + 1);
+    assert_eq!(vr("start_pull"), vr("start") + 11);
     // the xml and documentation generate
     fmi::xml::try_model_description::<ControllerFmu>().unwrap();
 }

@@ -49,6 +49,10 @@ pub enum Slot {
     HoldSupport,
     /// The swing-leg loops' parameter `i` (`controller::swing::PARAMETERS`).
     Swing(usize),
+    /// The supervisor's start mode on or off (`start`).
+    StartEnabled,
+    /// The start law's parameter `i` (`controller::start::PARAMETERS`).
+    Start(usize),
 }
 
 const BODY: [&str; 6] = ["stance foot", "stance leg", "torso", "swing thigh", "swing shank", "swing foot"];
@@ -124,7 +128,7 @@ fn build_slots() -> Vec<(Slot, Variable)> {
     }
     t.push(
         Slot::Mode,
-        Variable::integer_output("mode", "Law acting now: 1 PD (eq 15) + gravity compensation (eq 18); 2 nonlinear H-infinity tracking (law 2, chosen by the supervisor); 3 the hold law (law 3)"),
+        Variable::integer_output("mode", "Law acting now: 1 PD (eq 15) + gravity compensation (eq 18); 2 nonlinear H-infinity tracking (law 2, chosen by the supervisor); 3 the hold law (law 3); 4 the supervisor's start mode (law 2, parameter start)"),
     );
     t.push(
         Slot::ThetaTorso,
@@ -371,6 +375,25 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         .with_min(0.0)
         .with_max(1.0),
     );
+    // the start mode (after every earlier row: their value references stay)
+    let st = h.start;
+    t.push(
+        Slot::StartEnabled,
+        Variable::boolean_parameter(
+            "start",
+            st.enabled,
+            "Start mode of the hybrid supervisor (law 2), beyond the paper: at its first call, from rest (every rate within 1e-6) in double support (phase 4 or 5) with the other foot ahead of the stance foot (the rear foot as the stance foot: the section 4.2 pose relabelled), a double-support law moves the weight onto the front foot and lifts the rear foot (parameters start_*, Kp_start, Kd_start; controller::start), then the walking law (law 1) for the first step, then the supervisor of eq 27; mode is 4 while it acts",
+        ),
+    );
+    for (i, (name, unit, desc)) in controller::start::PARAMETERS.iter().enumerate() {
+        let v = Variable::real_parameter(*name, st.values()[i], Some(*unit), *desc);
+        let v = match *name {
+            "start_torso" => v.with_min(-1.0).with_max(1.0),
+            "start_push" | "start_release" | "start_pull" => v.with_min(0.0).with_max(1.0),
+            _ => v.with_min(0.0),
+        };
+        t.push(Slot::Start(i), v);
+    }
     t.declare_dependencies(dependencies);
     t.into_entries()
 }
@@ -471,7 +494,9 @@ fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
         | Slot::KdHold
         | Slot::K0
         | Slot::KM
-        | Slot::Swing(_) => return None,
+        | Slot::Swing(_)
+        | Slot::StartEnabled
+        | Slot::Start(_) => return None,
     })
 }
 

@@ -582,6 +582,39 @@ mod tests {
     }
 
     #[test]
+    fn from_rest_in_double_support_the_start_mode_acts_then_the_walking_law_for_one_step() {
+        let h = controller();
+        let paper =
+            [std::f64::consts::PI, -1.3, -0.6, -2.0 * (std::f64::consts::PI - 1.3), 0.0, std::f64::consts::PI - 1.3];
+        let (q, _) = plant::impact::relabel(&paper, &[0.0; 6]);
+        let rest = [0.0; 6];
+        let (s, out) = h.update(&SupervisorState::default(), 0.0, &q, &rest, 4, 0);
+        assert_eq!(out.mode, modes::START);
+        let Mode::Start(o) = s.mode else { panic!("{:?}", s.mode) };
+        assert_eq!(o.t0, 0.0);
+        assert_eq!(out.tau, h.start.torques(&o, 0.0, &q, &rest).unwrap().tau);
+        // the paper's labels (the other foot behind): no start, the supervisor as before
+        let (s2, out2) = h.update(&SupervisorState::default(), 0.0, &paper, &rest, 4, 0);
+        assert!(matches!(s2.mode, Mode::Pd) && out2.mode == modes::PD_GRAVITY);
+        // disabled: no start
+        let mut off = controller();
+        off.settings.start.enabled = false;
+        assert!(matches!(off.update(&SupervisorState::default(), 0.0, &q, &rest, 4, 0).0.mode, Mode::Pd));
+        // at the release: the hand-over, then the walking law until the step after
+        let t1 = h.settings.start.duration();
+        let qd = [-0.5, 0.4, 0.0, -0.2, 0.0, 0.1];
+        let (s, out) = h.update(&s, t1, &q, &qd, 4, 0);
+        assert_eq!((s.mode, s.step, out.mode), (Mode::StartStep { first: 1 }, Some(1), modes::START));
+        let (qn, qdn) = plant::impact::relabel(&q, &qd);
+        let (s, out) = h.update(&s, t1 + 0.001, &qn, &qdn, 1, 1);
+        assert_eq!((s.mode, out.mode), (Mode::StartStep { first: 1 }, modes::PD_GRAVITY));
+        assert_eq!(out.tau, h.walking.torques(&qn, &qdn, 1));
+        // the next step: the supervisor of eq. 27 (far from the cycle: H-infinity)
+        let (s, out) = h.update(&s, t1 + 0.5, &[2.0; 6], &[0.0; 6], 1, 2);
+        assert!(matches!(s.mode, Mode::Hinf(_)) && out.mode == modes::H_INFINITY, "{s:?}");
+    }
+
+    #[test]
     fn hinf_torques_give_the_error_dynamics_of_eq_24_on_the_plant() {
         // With the computed torque the plant's tracking error obeys eq. 24: x~' = A x~ + B2 u.
         let h = controller();

@@ -397,3 +397,117 @@ impl StartLaw {
         Some(std::array::from_fn(|k| tau[k] - excess * g[k] / gg))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// The section 4.2 pose with the rear foot as the stance foot (the start's labels).
+    fn rest() -> [f64; 6] {
+        let q = [PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3];
+        plant::impact::relabel(&q, &[0.0; 6]).0
+    }
+
+    fn law() -> StartLaw {
+        StartLaw::new(&ControllerParams::default(), StartParams::default())
+    }
+
+    fn forces(l: &StartLaw, q: &[f64; 6], qd: &[f64; 6], tau: &[f64; 6]) -> Dynamics {
+        let (x, xd) = floating(q, qd);
+        dynamics(&l.model, START_SET, &x, &xd, tau, &[0.0; 6], true).unwrap()
+    }
+
+    #[test]
+    fn it_applies_at_rest_with_the_rear_foot_as_the_stance_foot_only() {
+        let l = law();
+        let q = rest();
+        assert!(l.applies(&q, &[0.0; 6], crate::phase::DOUBLE_KNEE_LOCKED));
+        // the paper's labels: the other foot is behind
+        assert!(!l.applies(&[PI, -1.3, -0.6, -2.0 * (PI - 1.3), 0.0, PI - 1.3], &[0.0; 6], 4));
+        // moving, or in single support
+        assert!(!l.applies(&q, &[0.0, 0.0, 1e-3, 0.0, 0.0, 0.0], 4));
+        assert!(!l.applies(&q, &[0.0; 6], crate::phase::FLAT));
+    }
+
+    #[test]
+    fn the_design_meets_its_four_conditions_and_the_knee_bias() {
+        let l = law();
+        let p = l.params;
+        let q = rest();
+        let o = l.latch(0.25, &q).unwrap();
+        let w = l.weight();
+        // at rest, part of the weight on each foot
+        assert!(o.n0 > 0.2 * w && o.n0 < 0.8 * w, "{o:?}");
+        // mid-push, on a moving state: the conditions hold on the model
+        let qd = [-0.4, 0.3, 0.1, -0.2, 0.0, 0.05];
+        for t in [0.25, 0.3, 0.5, 0.7] {
+            let out = l.torques(&o, t, &q, &qd).unwrap();
+            let d = forces(&l, &q, &qd, &out.tau);
+            let f = &d.forces;
+            assert_eq!(out.tau[0], 0.0);
+            let nr = f.point[ContactPoint::StanceToe as usize];
+            assert!((nr[1] - l.rear_normal(&o, t)).abs() < 1e-7, "{t}: {nr:?}");
+            assert!((f.cop[1] - p.cop).abs() < 1e-9, "{t}: {f:?}");
+            // the same friction ratio at both feet
+            assert!((nr[0] / nr[1] - f.foot[1][0] / f.foot[1][1]).abs() < 1e-9, "{t}: {f:?}");
+            assert!((f.knee - p.knee_bias).abs() < 1e-7, "{t}: {f:?}");
+            let (r, rd, rdd) = l.torso_reference(&o, t);
+            let th3 = q[0] + q[1] + q[2];
+            let th3d = qd[0] + qd[1] + qd[2];
+            let a3 = rdd + p.kp * (r - th3) + p.kd * (rd - th3d);
+            assert!((d.qdd[0] + d.qdd[1] + d.qdd[2] - a3).abs() < 1e-7, "{t}");
+        }
+    }
+
+    #[test]
+    fn the_schedule_rises_holds_and_unloads() {
+        let l = law();
+        let p = l.params;
+        let o = StartOrigin { t0: 1.0, theta3: 1.2, n0: 200.0 };
+        let w = l.weight();
+        assert!((l.rear_normal(&o, 1.0) - 200.0).abs() < 1e-12);
+        assert!((l.rear_normal(&o, 1.0 + p.rise) - p.push * w).abs() < 1e-9);
+        assert!((l.rear_normal(&o, 1.0 + p.rise + p.hold) - p.push * w).abs() < 1e-9);
+        assert!((l.rear_normal(&o, 1.0 + p.duration()) - UNLOAD_END * w).abs() < 1e-9);
+        assert!(!l.released(&o, 1.0 + p.rise + p.hold));
+        assert!(l.released(&o, 1.0 + p.duration()));
+        assert_eq!(l.torso_reference(&o, 1.0), (1.2, 0.0, 0.0));
+    }
+
+    #[test]
+    fn the_handover_pulls_the_rear_toe_with_the_least_change() {
+        let l = law();
+        let q = rest();
+        let qd = [-0.5, 0.4, 0.0, -0.2, 0.0, 0.1];
+        let want = [0.0, 5.0, 20.0, -10.0, 3.0, 1.0];
+        let tau = l.handover(&q, &qd, &want).unwrap();
+        let nr = |t: &[f64; 6]| forces(&l, &q, &qd, t).forces.point[ContactPoint::StanceToe as usize][1];
+        assert!(nr(&want) > 0.0, "{}", nr(&want));
+        assert!((nr(&tau) + l.params.pull * l.weight()).abs() < 1e-6, "{}", nr(&tau));
+        // the change is along the gradient of the force (the least Euclidean change)
+        let dt: Vec<f64> = (0..6).map(|k| tau[k] - want[k]).collect();
+        for k in 1..6 {
+            let mut e = tau;
+            e[k] += 1.0;
+            let g = nr(&e) - nr(&tau);
+            let mut e1 = tau;
+            e1[1] += 1.0;
+            let g1 = nr(&e1) - nr(&tau);
+            assert!((dt[k] * g1 - dt[1] * g).abs() < 1e-6 * (1.0 + dt[1].abs()), "{k}");
+        }
+    }
+
+    #[test]
+    fn parameters_round_trip_and_are_checked() {
+        let p = StartParams::default();
+        assert_eq!(StartParams::from_values(true, p.values()), p);
+        for (i, (name, _, _)) in PARAMETERS.iter().enumerate() {
+            let mut q = p;
+            *q.value_mut(i) = f64::NAN;
+            assert_eq!(q.validate(0.1).unwrap_err().name, *name);
+        }
+        assert!(p.validate(0.1).is_ok());
+        assert_eq!(StartParams { cop: 0.2, ..p }.validate(0.1).unwrap_err().name, "start_cop");
+    }
+}

@@ -188,6 +188,58 @@ fn hybrid_law_through_the_fmus_matches_the_in_process_loop() {
     assert!(worst < 1e-7, "largest position difference {worst}");
 }
 
+/// The hybrid controller's start mode (section 4.2, `controller::start`) through the FMUs, from the
+/// zero-velocity state with the rear foot as the stance foot on the upright gait: the same modes
+/// and trajectory as the in-process loop of `biped experiment zero-velocity`, through the start, the
+/// legs' swap at its hand-over and the first two steps.
+#[test]
+fn the_start_mode_through_the_fmus_matches_the_in_process_loop() {
+    let (Some(p), Some(k)) = (plant(), controller()) else { return };
+    let gait = controller::gaits::builtin("upright").unwrap();
+    let start = analysis::walking::gait_start(&gait, Some(&k)).unwrap();
+    let mut controller_start = start.controller.clone();
+    controller_start.push(("law".into(), 2.0));
+    let opts = CoSimOptions { plant_start: start.plant.clone(), controller_start, ..biped_options() };
+    let x0 = analysis::experiment::zero_velocity_rear_stance();
+    let mut sim = CoSim::new(&p, Some(&k), opts).unwrap();
+    sim.initialize(Some(x0.as_slice())).unwrap();
+    let cycle = include_str!("../../controller/resources/cycles/upright.json");
+    let s =
+        analysis::experiment::Setup::for_gait(analysis::experiment::BUILTIN_GAINS, &gait, Some(cycle), 1e-3).unwrap();
+    let mut law = analysis::hybrid_loop::Hybrid {
+        law: controller::hybrid::HybridController::new(
+            s.controller.clone(),
+            s.hybrid,
+            s.gains.clone(),
+            s.cycle.clone(),
+        ),
+        state: Default::default(),
+    };
+    let none = |_t: f64| [0.0; 6];
+    let run =
+        analysis::hybrid_loop::run_zoh(&s.plant, &mut law, &x0, 3, 2.5, 1e-3, s.tol, &none, true, s.hybrid.c).unwrap();
+    assert!(run.failure.is_none() && run.records.len() == 3, "{:?}", run.failure);
+    let (mut worst, mut starts, mut steps_seen) = (0.0f64, 0, 0);
+    for smp in &run.samples {
+        assert!((sim.time() - smp.t).abs() < 1e-12);
+        sim.exchange().unwrap();
+        let mode = sim.controller_integer("mode").unwrap();
+        assert_eq!(mode, smp.mode, "mode at t = {}", smp.t);
+        assert_eq!(sim.controller_integer("step").unwrap(), smp.step, "step at t = {}", smp.t);
+        starts += (mode == controller::modes::START) as usize;
+        steps_seen = steps_seen.max(smp.step);
+        for i in 0..6 {
+            worst = worst.max((sim.plant_real(&format!("q[{}]", i + 1)).unwrap() - smp.q[i]).abs());
+        }
+        if let StepStatus::Terminated { .. } = sim.step().unwrap() {
+            break;
+        }
+    }
+    assert!(starts > 400, "the start mode ran ({starts} steps)");
+    assert_eq!(steps_seen, 2, "the swap and one ground collision were walked through");
+    assert!(worst < 1e-7, "largest position difference {worst}");
+}
+
 /// Issue 5 (concurrency): 8 closed loops (plant + controller FMU instances, each its own initial
 /// state) stepped interleaved on 2 threads give trajectories bit-identical to running each alone.
 #[test]

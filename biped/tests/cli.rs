@@ -436,6 +436,65 @@ fn start_rest_sets_the_zero_velocity_pose_and_the_hold_law_runs() {
     std::fs::remove_dir_all(&d).ok();
 }
 
+/// Section 4.2 through the FMUs: from rest with the rear foot as the stance foot (`--start
+/// rest-rear`) the hybrid controller's start mode (mode 4) keeps the plant in double support with
+/// every normal force pushing and within the friction cone, by the plant's own outputs, then the
+/// legs swap and the robot walks (the default gait, upright).
+#[test]
+fn from_rest_rear_the_start_mode_walks_through_the_fmus() {
+    let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    let d = tmp("rest-rear");
+    let csv = d.join("rest-rear.csv");
+    let args = [
+        "--start",
+        "rest-rear",
+        "--set-controller",
+        "law=2",
+        "--stop",
+        "3",
+        "--plant",
+        p.to_str().unwrap(),
+        "--controller",
+        c.to_str().unwrap(),
+        "--out",
+        csv.to_str().unwrap(),
+    ];
+    let v = simulate_json(&args);
+    assert_eq!(v["fallen"], Value::Bool(false), "{v}");
+    // the lift-off (the legs' swap) and three landings in 3 s
+    assert!(v["steps"].as_i64().unwrap() >= 4, "{v}");
+    let (header, rows) = read_csv(&csv);
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("{n} not in {header:?}"));
+    let x0 = analysis::experiment::zero_velocity_rear_stance();
+    for i in 0..6 {
+        assert_eq!(rows[0][col(&format!("q[{}]", i + 1))], x0[i]);
+    }
+    let start: Vec<&Vec<f64>> = rows.iter().take_while(|r| r[col("mode")] == 4.0).collect();
+    assert!(start.len() > 400 && start.len() < 500, "{} points in the start mode", start.len());
+    let mu = plant::Params::default().mu;
+    let mut heel_up = false;
+    for r in &start[1..start.len() - 1] {
+        let t = r[col("time")];
+        assert_eq!(r[col("step")], 0.0, "t = {t}");
+        assert_eq!(r[col("phase")], 4.0, "t = {t}");
+        // the front foot flat; the rear (stance) foot flat, then on its toe from the heel's lift-off on
+        assert_eq!(r[col("contact[2]")], 3.0, "t = {t}");
+        let rear = r[col("contact[1]")];
+        let allowed = if heel_up { rear == 2.0 } else { rear == 2.0 || rear == 3.0 };
+        assert!(allowed, "t = {t}: rear foot {rear}");
+        heel_up |= rear == 2.0;
+        for f in 1..=2 {
+            let (n, tang) = (r[col(&format!("fn[{f}]"))], r[col(&format!("ft[{f}]"))]);
+            assert!(n > 5.0 && tang.abs() < 0.3 * mu * n, "t = {t}, foot {f}: fn {n} N, ft {tang} N");
+        }
+    }
+    assert!(heel_up && start[10][col("contact[1]")] == 2.0, "the rear heel lifts within 10 ms");
+    // after the hand-over the first step, on the walking law
+    let after = &rows[start.len()];
+    assert_eq!((after[col("step")], after[col("mode")]), (1.0, 1.0));
+    std::fs::remove_dir_all(&d).ok();
+}
+
 /// Standing 10 s from the section 4.2 pose with the hold law: no event, both feet flat all the
 /// time, the normal forces carrying the weight.
 #[test]

@@ -20,14 +20,20 @@ pub enum Start {
     /// -2(pi - 1.3), 0, pi - 1.3]`, `qd = 0`: `analysis::experiment::ZERO_VELOCITY_X0`); `--set q0[i]`,
     /// `qd0[i]` change single values of it. To stand, run the hold law: `--set-controller law=3`.
     Rest,
+    /// The same physical state with the rear foot as the stance foot (relabelled by eq. 13-14:
+    /// `analysis::experiment::zero_velocity_rear_stance`), the labels of the hybrid controller's
+    /// start mode: `--set-controller law=2` starts walking from it (docs/results.md, section 6).
+    RestRear,
 }
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
     #[command(flatten)]
     pub fmu: FmuArgs,
-    /// The initial state: `cycle` (the walking gait's fixed point) or `rest` (section 4.2's
-    /// zero-velocity pose on both flat feet; with `--set-controller law=3` the hold law stands there).
+    /// The initial state: `cycle` (the walking gait's fixed point), `rest` (section 4.2's
+    /// zero-velocity pose on both flat feet; with `--set-controller law=3` the hold law stands there)
+    /// or `rest-rear` (the same with the rear foot as the stance foot; with `--set-controller law=2`
+    /// the hybrid controller's start mode walks from it).
     #[arg(long, value_enum, default_value_t = Start::Cycle)]
     pub start: Start,
     /// Stop time (s).
@@ -54,6 +60,10 @@ pub fn run(a: &SimulateArgs) -> Result<(), String> {
         Start::Cycle => (Vec::new(), (!a.fmu.sets_initial_state()).then_some(gait.fixed_point)),
         // as start values, so that the user's --set q0[i] come after them
         Start::Rest => (rest_plant_start(), None),
+        Start::RestRear => {
+            let x = analysis::experiment::zero_velocity_rear_stance();
+            (analysis::walking::initial_state_names().into_iter().zip(x).collect(), None)
+        }
     };
     let mut cosim = a.fmu.cosim(&start, &[])?;
     cosim.initialize(x0.as_ref().map(|x| x.as_slice()))?;

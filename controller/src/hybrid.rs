@@ -28,6 +28,17 @@
 //! H-infinity controller takes over at the start of the next step (whatever `d` is then) and
 //! runs to that step's knee strike. A new step is recognised by a change of the plant's `step`.
 //!
+//! **Start mode** ([`crate::start`], beyond the paper: section 4.2's start from rest). At the first
+//! call, if [`HybridParams::start`] is enabled and the state is at rest in double support with the
+//! other foot ahead ([`StartLaw::applies`]: the rear foot is the stance foot), the supervisor enters
+//! [`Mode::Start`]: the start law's double-support torques ([`modes::START`]) until its schedule
+//! releases the rear foot; at that communication point the hand-over ([`StartLaw::handover`]) makes
+//! the plant swap the legs, and [`Mode::StartStep`] keeps the walking law (PD + gravity
+//! compensation, reported as [`modes::PD_GRAVITY`]) for that first step: the H-infinity computed
+//! torque, blind to the flat foot's centre of pressure, would rock the slow robot onto its heel
+//! (docs/results.md, section 6). From the next step on, the supervisor above. A state where the
+//! start law has no solution ends the start there (the supervisor as from a new step).
+//!
 //! **H-infinity law.** With the reference `r(t)`, `x~ = [qa' - qa'_d; qa - qa_d]` (eq. 23),
 //! `u = -K(rho) x~` ([`crate::hinf`]) and the computed torque of eq. 25 (flat) or its
 //! toe-rotation counterpart ([`crate::lpv::computed_torque`]) at the measured state. The model

@@ -28,6 +28,17 @@
 //! H-infinity controller takes over at the start of the next step (whatever `d` is then) and
 //! runs to that step's knee strike. A new step is recognised by a change of the plant's `step`.
 //!
+//! **Start mode** ([`crate::start`], beyond the paper: section 4.2's start from rest). At the first
+//! call, if [`HybridParams::start`] is enabled and the state is at rest in double support with the
+//! other foot ahead ([`StartLaw::applies`]: the rear foot is the stance foot), the supervisor enters
+//! [`Mode::Start`]: the start law's double-support torques ([`modes::START`]) until its schedule
+//! releases the rear foot; at that communication point the hand-over ([`StartLaw::handover`]) makes
+//! the plant swap the legs, and [`Mode::StartStep`] keeps the walking law (PD + gravity
+//! compensation, reported as [`modes::PD_GRAVITY`]) for that first step: the H-infinity computed
+//! torque, blind to the flat foot's centre of pressure, would rock the slow robot onto its heel
+//! (docs/results.md, section 6). From the next step on, the supervisor above. A state where the
+//! start law has no solution ends the start there (the supervisor as from a new step).
+//!
 //! **H-infinity law.** With the reference `r(t)`, `x~ = [qa' - qa'_d; qa - qa_d]` (eq. 23),
 //! `u = -K(rho) x~` ([`crate::hinf`]) and the computed torque of eq. 25 (flat) or its
 //! toe-rotation counterpart ([`crate::lpv::computed_torque`]) at the measured state. The model
@@ -46,6 +57,7 @@ use crate::cycle::{phase_of, phase_rate, CycleSample, LimitCycleSamples};
 use crate::hinf::HinfSchedule;
 use crate::lpv::{computed_torque, error_state, Phase};
 use crate::reference::{AfterEnd, QuinticTrajectory, RefPoint};
+use crate::start::{StartLaw, StartOrigin, StartParams};
 use crate::{modes, ControllerParams, WalkingController};
 
 /// The form of the H-infinity reference (see the module docs).
@@ -164,11 +176,13 @@ pub struct HybridParams {
     /// Shortest duration of a planned reference, s (when the robot leaves the basin at or just
     /// before the cycle's knee strike: [`HybridController::remaining`]).
     pub min_duration: f64,
+    /// The start mode from rest ([`crate::start`]).
+    pub start: StartParams,
 }
 
 impl Default for HybridParams {
     fn default() -> Self {
-        HybridParams { c: 0.15, reference: ReferenceKind::default(), min_duration: 0.05 }
+        HybridParams { c: 0.15, reference: ReferenceKind::default(), min_duration: 0.05, start: StartParams::default() }
     }
 }
 
@@ -182,6 +196,11 @@ pub enum Mode {
     Pd,
     /// H-infinity tracking of the planned reference.
     Hinf(Plan),
+    /// The start from rest in double support ([`crate::start`]), latched at its first call.
+    Start(StartOrigin),
+    /// The first step after the start's hand-over (the plant's `step` then is `first`): the walking
+    /// law (PD + gravity compensation) until the next step.
+    StartStep { first: i32 },
 }
 
 /// The supervisor's discrete state.
@@ -224,6 +243,8 @@ pub struct HybridController {
     pub settings: HybridParams,
     pub gains: Arc<HinfSchedule>,
     pub cycle: Arc<LimitCycleSamples>,
+    /// The start law ([`crate::start`]) with [`HybridParams::start`].
+    pub start: StartLaw,
     model: Model,
 }
 
@@ -243,7 +264,15 @@ impl HybridController {
     ) -> Self {
         let mut mp = params.model.clone();
         mp.phi = params.phi;
-        HybridController { model: Model::new(&mp), walking: WalkingController::new(params), settings, gains, cycle }
+        let start = StartLaw::new(&params, settings.start);
+        HybridController {
+            model: Model::new(&mp),
+            walking: WalkingController::new(params),
+            settings,
+            gains,
+            cycle,
+            start,
+        }
     }
 
     /// The time the cycle still needs to its knee strike from where a reference planned at `q`
@@ -320,6 +349,14 @@ impl HybridController {
         step: i32,
     ) -> (SupervisorState, HybridOutput) {
         let (nearest, distance) = self.cycle.nearest(q);
+        if let Some(r) = self.start_update(s, t, q, qd, phase, step, nearest, distance) {
+            return r;
+        }
+        // after the start's first step: the supervisor as from a new step
+        let s = &match s.mode {
+            Mode::Start(_) | Mode::StartStep { .. } => SupervisorState { mode: Mode::Pd, ..*s },
+            _ => *s,
+        };
         let left = distance > self.settings.c;
         let new_step = s.step != Some(step);
         let mut next = SupervisorState { step: Some(step), ..*s };
@@ -363,6 +400,44 @@ impl HybridController {
             _ => pd(false),
         };
         (next, out)
+    }
+
+    /// The start mode ([`crate::start`]): `Some` while it acts (from rest in double support at the
+    /// first call, to the end of the first step after its hand-over), else `None`. A start whose
+    /// design has no solution at a state gives up: the supervisor's law from then on.
+    #[allow(clippy::too_many_arguments)]
+    fn start_update(
+        &self,
+        s: &SupervisorState,
+        t: f64,
+        q: &[f64; 6],
+        qd: &[f64; 6],
+        phase: i32,
+        step: i32,
+        nearest: usize,
+        distance: f64,
+    ) -> Option<(SupervisorState, HybridOutput)> {
+        let out = |tau, mode| HybridOutput { tau, mode, distance, nearest, rho_clamped: false };
+        let origin = match s.mode {
+            Mode::Pd if s.step.is_none() && self.settings.start.enabled && self.start.applies(q, qd, phase) => {
+                self.start.latch(t, q)?
+            }
+            Mode::Start(o) => o,
+            Mode::StartStep { first } if step <= first => {
+                let next = SupervisorState { step: Some(step), ..*s };
+                return Some((next, out(self.walking.torques(q, qd, phase), modes::PD_GRAVITY)));
+            }
+            _ => return None,
+        };
+        if self.start.released(&origin, t) {
+            // the walking law for the relabelled state, made to pull the rear toe now
+            let (qn, qdn) = plant::impact::relabel(q, qd);
+            let tau = self.start.handover(q, qd, &self.walking.torques(&qn, &qdn, crate::phase::FLAT))?;
+            let next = SupervisorState { mode: Mode::StartStep { first: step + 1 }, step: Some(step + 1), ..*s };
+            return Some((next, out(tau, modes::START)));
+        }
+        let o = self.start.torques(&origin, t, q, qd)?;
+        Some((SupervisorState { mode: Mode::Start(origin), step: Some(step), ..*s }, out(o.tau, modes::START)))
     }
 
     /// The H-infinity torques tracking `reference` at `t` (`None` if the gain cannot be
@@ -515,6 +590,39 @@ mod tests {
         assert_eq!(out.mode, modes::H_INFINITY);
         let (s, out) = h.update(&s, 0.1, &far, &[0.0; 6], 4, 0);
         assert_eq!((s.mode, out.mode), (Mode::Pd, modes::PD_GRAVITY));
+    }
+
+    #[test]
+    fn from_rest_in_double_support_the_start_mode_acts_then_the_walking_law_for_one_step() {
+        let h = controller();
+        let paper =
+            [std::f64::consts::PI, -1.3, -0.6, -2.0 * (std::f64::consts::PI - 1.3), 0.0, std::f64::consts::PI - 1.3];
+        let (q, _) = plant::impact::relabel(&paper, &[0.0; 6]);
+        let rest = [0.0; 6];
+        let (s, out) = h.update(&SupervisorState::default(), 0.0, &q, &rest, 4, 0);
+        assert_eq!(out.mode, modes::START);
+        let Mode::Start(o) = s.mode else { panic!("{:?}", s.mode) };
+        assert_eq!(o.t0, 0.0);
+        assert_eq!(out.tau, h.start.torques(&o, 0.0, &q, &rest).unwrap().tau);
+        // the paper's labels (the other foot behind): no start, the supervisor as before
+        let (s2, out2) = h.update(&SupervisorState::default(), 0.0, &paper, &rest, 4, 0);
+        assert!(matches!(s2.mode, Mode::Pd) && out2.mode == modes::PD_GRAVITY);
+        // disabled: no start
+        let mut off = controller();
+        off.settings.start.enabled = false;
+        assert!(matches!(off.update(&SupervisorState::default(), 0.0, &q, &rest, 4, 0).0.mode, Mode::Pd));
+        // at the release: the hand-over, then the walking law until the step after
+        let t1 = h.settings.start.duration();
+        let qd = [-0.5, 0.4, 0.0, -0.2, 0.0, 0.1];
+        let (s, out) = h.update(&s, t1, &q, &qd, 4, 0);
+        assert_eq!((s.mode, s.step, out.mode), (Mode::StartStep { first: 1 }, Some(1), modes::START));
+        let (qn, qdn) = plant::impact::relabel(&q, &qd);
+        let (s, out) = h.update(&s, t1 + 0.001, &qn, &qdn, 1, 1);
+        assert_eq!((s.mode, out.mode), (Mode::StartStep { first: 1 }, modes::PD_GRAVITY));
+        assert_eq!(out.tau, h.walking.torques(&qn, &qdn, 1));
+        // the next step: the supervisor of eq. 27 (far from the cycle: H-infinity)
+        let (s, out) = h.update(&s, t1 + 0.5, &[2.0; 6], &[0.0; 6], 1, 2);
+        assert!(matches!(s.mode, Mode::Hinf(_)) && out.mode == modes::H_INFINITY, "{s:?}");
     }
 
     #[test]

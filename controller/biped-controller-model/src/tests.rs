@@ -75,7 +75,11 @@ fn table_has_the_documented_variables() {
     for (name, _, _) in controller::swing::PARAMETERS {
         assert_eq!(kind(name), (Causality::Parameter, VarType::Real));
     }
-    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10 + 1 + 2);
+    assert_eq!(kind("start"), (Causality::Parameter, VarType::Boolean));
+    for (name, _, _) in controller::start::PARAMETERS {
+        assert_eq!(kind(name), (Causality::Parameter, VarType::Real));
+    }
+    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10 + 1 + 2 + 1 + 11);
     // the hold law's rows come after every earlier one: the earlier value references stay
     assert_eq!(vr("hinf_phases"), 68);
     assert_eq!(vr("Kp_hold"), 69);
@@ -89,6 +93,9 @@ fn table_has_the_documented_variables() {
     // the slope schedule after it
     assert_eq!(kind("theta4d_slope"), (Causality::Parameter, VarType::Real));
     assert_eq!((vr("theta4d_slope"), vr("hip_b_slope")), (91, 92));
+    // the start mode's rows after those
+    assert_eq!(vr("start"), 93);
+    assert_eq!(vr("start_pull"), vr("start") + 11);
     // the xml and documentation generate
     fmi::xml::try_model_description::<ControllerFmu>().unwrap();
 }

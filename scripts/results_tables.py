@@ -5,7 +5,8 @@ Usage: python3 scripts/results_tables.py [path/to/biped [GAIT]]   (default targe
 section 5.1 is the lean-back gait's; `upright` gives the designed gait's, section 6)
 
 Prints, as Markdown: the eq. 28 scale x C table with the phase-indexed reference (and the PD row),
-the same outcomes with the time-indexed references, and the basin fractions. Every cell is one
+the same outcomes with the time-indexed references, the basin fractions, and the zero-velocity
+start (the hybrid controller's start mode against PD alone in both labellings). Every cell is one
 `biped experiment ... --json` run; nothing here is a fixed figure.
 """
 import json
@@ -63,9 +64,13 @@ def main():
             b = run("basin", c=c, reference=reference)
             print(f"{reference} C = {c}: hybrid {b['hybrid']['fraction_converged']:.2f}, "
                   f"PD {b['pd_only']['fraction_converged']:.2f}", flush=True)
-    zv = run("zero-velocity", c=0.03)
-    print("\nzero velocity, C = 0.03:", cell(zv["hybrid"]), "/ PD:", cell(zv["pd_only"]),
-          "| failures:", zv["hybrid"]["failure"], "/", zv["pd_only"]["failure"])
+    for c in [0.15, 0.03]:
+        zv = run("zero-velocity", c=c)
+        print(f"\nzero velocity, C = {c}: hybrid with the start mode:", cell(zv["hybrid"]),
+              "/ PD, the paper's labels:", cell(zv["pd_only"]),
+              "/ PD, the start's labels:", cell(zv["pd_only_rear_stance"]),
+              "| failures:", zv["hybrid"]["failure"], "/", zv["pd_only"]["failure"], "/",
+              zv["pd_only_rear_stance"]["failure"])
 
 
 if __name__ == "__main__":

@@ -195,12 +195,16 @@ impl Setup {
         self.x_star
     }
 
+    /// The hybrid law of these settings, in its initial supervisor state.
+    pub fn hybrid_law(&self) -> Hybrid {
+        let law = HybridController::new(self.controller.clone(), self.hybrid, self.gains.clone(), self.cycle.clone());
+        Hybrid { law, state: SupervisorState::default() }
+    }
+
     /// The law; PD alone measures eq. 27's distance only if `distance`.
     fn law(&self, hybrid: bool, distance: bool) -> Box<dyn ZohLaw> {
         if hybrid {
-            let law =
-                HybridController::new(self.controller.clone(), self.hybrid, self.gains.clone(), self.cycle.clone());
-            Box::new(Hybrid { law, state: SupervisorState::default() })
+            Box::new(self.hybrid_law())
         } else {
             let cycle = distance.then(|| self.cycle.clone());
             Box::new(PdOnly { law: WalkingController::new(self.controller.clone()), cycle })

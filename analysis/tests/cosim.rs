@@ -157,15 +157,7 @@ fn hybrid_law_through_the_fmus_matches_the_in_process_loop() {
     let mut sim = CoSim::new(&p, Some(&k), opts).unwrap();
     sim.initialize(Some(x0.as_slice())).unwrap();
     let s = analysis::experiment::Setup::builtin().unwrap();
-    let mut law = analysis::hybrid_loop::Hybrid {
-        law: controller::hybrid::HybridController::new(
-            s.controller.clone(),
-            s.hybrid,
-            s.gains.clone(),
-            s.cycle.clone(),
-        ),
-        state: Default::default(),
-    };
+    let mut law = s.hybrid_law();
     let none = |_t: f64| [0.0; 6];
     let run = analysis::hybrid_loop::run_zoh(&s.plant, &mut law, &x0, 100, 0.5, 1e-3, s.tol, &none, true, s.hybrid.c)
         .unwrap();
@@ -206,15 +198,7 @@ fn the_start_mode_through_the_fmus_matches_the_in_process_loop() {
     let cycle = include_str!("../../controller/resources/cycles/upright.json");
     let s =
         analysis::experiment::Setup::for_gait(analysis::experiment::BUILTIN_GAINS, &gait, Some(cycle), 1e-3).unwrap();
-    let mut law = analysis::hybrid_loop::Hybrid {
-        law: controller::hybrid::HybridController::new(
-            s.controller.clone(),
-            s.hybrid,
-            s.gains.clone(),
-            s.cycle.clone(),
-        ),
-        state: Default::default(),
-    };
+    let mut law = s.hybrid_law();
     let none = |_t: f64| [0.0; 6];
     let run =
         analysis::hybrid_loop::run_zoh(&s.plant, &mut law, &x0, 3, 2.5, 1e-3, s.tol, &none, true, s.hybrid.c).unwrap();

@@ -180,11 +180,22 @@ impl GaitParams {
     }
 
     pub fn plant(&self) -> Params {
-        Params { k0: self.k0, km: self.km, ..Params::default() }
+        self.plant_on(&Params::default())
     }
 
     pub fn controller(&self) -> ControllerParams {
-        ControllerParams { torso_setpoint: self.torso, ..ControllerParams::default() }
+        self.controller_on(&ControllerParams::default())
+    }
+
+    /// `base` with this spring.
+    pub fn plant_on(&self, base: &Params) -> Params {
+        Params { k0: self.k0, km: self.km, ..base.clone() }
+    }
+
+    /// `base` with this torso set point (its model copy's spring follows the plant's).
+    pub fn controller_on(&self, base: &ControllerParams) -> ControllerParams {
+        let model = Params { k0: self.k0, km: self.km, ..base.model.clone() };
+        ControllerParams { torso_setpoint: self.torso, model, ..base.clone() }
     }
 }
 
@@ -228,12 +239,26 @@ impl Continuation {
 /// point `x0` at `from` towards `to`. The step in `s` starts at `ds`, doubles (up to `ds`) after
 /// success, and is halved after a Newton failure, down to `ds_min`.
 pub fn continuation(from: GaitParams, to: GaitParams, x0: [f64; 12], ds: f64, ds_min: f64) -> Continuation {
+    continuation_on(&Params::default(), &ControllerParams::default(), from, to, x0, ds, ds_min)
+}
+
+/// [`continuation`] of a gait with other parameters (a named gait's, e.g. with its swing-leg
+/// loops): (K0, KM, torso) move on `plant` and `controller`, everything else stays.
+pub fn continuation_on(
+    plant: &Params,
+    controller: &ControllerParams,
+    from: GaitParams,
+    to: GaitParams,
+    x0: [f64; 12],
+    ds: f64,
+    ds_min: f64,
+) -> Continuation {
     let opts = NewtonOptions { accuracy_check: false, max_iter: 15, ..gait_newton() };
     let mut out = Continuation { from, to, points: Vec::new(), stopped: None, stability_lost_at: None };
-    let sec = Section::from_params(&Params::default());
+    let sec = Section::from_params(plant);
     let push = |out: &mut Continuation, s: f64, lc: &LimitCycle| {
         let gp = GaitParams::lerp(&from, &to, s);
-        let geometry = step_geometry(&gp.plant(), &gp.controller(), &lc.fixed_point, MAP_TOL);
+        let geometry = step_geometry(&gp.plant_on(plant), &gp.controller_on(controller), &lc.fixed_point, MAP_TOL);
         if let Some(last) = out.points.last() {
             if out.stability_lost_at.is_none() && last.max_abs_eigenvalue < 1.0 && lc.max_abs_eigenvalue >= 1.0 {
                 let f = (1.0 - last.max_abs_eigenvalue) / (lc.max_abs_eigenvalue - last.max_abs_eigenvalue);
@@ -254,7 +279,7 @@ pub fn continuation(from: GaitParams, to: GaitParams, x0: [f64; 12], ds: f64, ds
         });
     };
     let gp0 = from;
-    let lc0 = match find_gait(&gp0.plant(), &gp0.controller(), x0, &opts) {
+    let lc0 = match find_gait(&gp0.plant_on(plant), &gp0.controller_on(controller), x0, &opts) {
         Ok(l) => l,
         Err(e) => {
             out.stopped = Some(format!("no fixed point at the start: {e}"));
@@ -282,7 +307,7 @@ pub fn continuation(from: GaitParams, to: GaitParams, x0: [f64; 12], ds: f64, ds
             Ok(x) => x,
             Err(_) => out.points[n - 1].fixed_point,
         };
-        match find_gait(&gp.plant(), &gp.controller(), guess, &opts) {
+        match find_gait(&gp.plant_on(plant), &gp.controller_on(controller), guess, &opts) {
             Ok(lc) => {
                 push(&mut out, st, &lc);
                 s = st;

@@ -136,6 +136,42 @@ fn report_continuation() {
     }
 }
 
+/// The same legs from the default gait (`upright`, its swing-leg loops kept):
+/// `cargo test --release -p analysis --test gait -- --ignored --nocapture report_continuation_upright`.
+#[test]
+#[ignore]
+fn report_continuation_upright() {
+    let g = controller::gaits::builtin("upright").unwrap();
+    let (p, c) = (g.plant_params().unwrap(), g.controller_params().unwrap());
+    let from = GaitParams { k0: p.k0, km: p.km, torso: c.torso_setpoint };
+    let legs = [
+        ("torso only", GaitParams { torso: GaitParams::PAPER.torso, ..from }),
+        ("spring only", GaitParams { torso: from.torso, ..GaitParams::PAPER }),
+        ("all three", GaitParams::PAPER),
+    ];
+    for (name, to) in legs {
+        let t0 = Instant::now();
+        let c = analysis::gait::continuation_on(&p, &c, from, to, g.fixed_point, 0.05, 1e-3);
+        println!(
+            "== leg {name}: {} points in {:?}; stopped: {:?}; stability lost at {:?}",
+            c.points.len(),
+            t0.elapsed(),
+            c.stopped,
+            c.stability_lost_at
+        );
+        for q in &c.points {
+            println!(
+                "  s {:.4} K0 {:.3} KM {:.3} torso {:.3} deg: T {:.4} L {:.4} max|eig| {:.4} clear(min) {:.4} fail {:?}",
+                q.s, q.params.k0, q.params.km, q.torso_deg, q.period, q.step_length, q.max_abs_eigenvalue,
+                q.geometry.min_swing_clearance, q.geometry.failure
+            );
+        }
+        if let Some(last) = c.points.last() {
+            println!("  last fixed point: {:?}", last.fixed_point);
+        }
+    }
+}
+
 #[test]
 #[ignore]
 fn report_slopes() {

@@ -93,3 +93,19 @@ fn the_form_of_the_spec_is_checked_with_lines() {
     ));
     assert!(e.message.contains("varied twice (first on line 7)"), "{e}");
 }
+
+#[test]
+fn every_in_process_example_spec_is_accepted() {
+    // the examples the docs run (those through the FMUs need the built FMUs: tests/runs.rs)
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/sweeps");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        if path.extension().is_some_and(|e| e == "toml") && text.contains("engine = \"in-process\"") {
+            Sweep::parse(&text, Default::default()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 6, "{n} in-process example specs");
+}

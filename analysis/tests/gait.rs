@@ -113,26 +113,34 @@ fn report_continuation() {
     for (name, to) in legs {
         let t0 = Instant::now();
         let c = continuation(GaitParams::NOTES, to, WALKING_GAIT_X0, 0.05, 1e-3);
+        print_leg(name, &c, t0);
+    }
+}
+
+/// Prints a continuation leg: its points, the last stable one and the last fixed point.
+fn print_leg(name: &str, c: &analysis::gait::Continuation, t0: Instant) {
+    println!(
+        "== leg {name}: {} points in {:?}; stopped: {:?}; stability lost at {:?}",
+        c.points.len(),
+        t0.elapsed(),
+        c.stopped,
+        c.stability_lost_at
+    );
+    for p in &c.points {
         println!(
-            "== leg {name}: {} points in {:?}; stopped: {:?}; stability lost at {:?}",
-            c.points.len(),
-            t0.elapsed(),
-            c.stopped,
-            c.stability_lost_at
+            "  s {:.4} K0 {:.3} KM {:.3} torso {:.3} deg: T {:.4} L {:.4} tk {:?} max|eig| {:.4} clear(knee) {:.4} clear(min) {:.4} th6c {:.3} q1 [{:.3},{:.3}] fail {:?}",
+            p.s, p.params.k0, p.params.km, p.torso_deg, p.period, p.step_length, p.t_knee_strike.map(|t| (t * 1e4).round() / 1e4), p.max_abs_eigenvalue,
+            p.geometry.clearance_at_knee_strike, p.geometry.min_swing_clearance, p.geometry.theta6_at_collision, p.geometry.q1_min, p.geometry.q1_max, p.geometry.failure
         );
-        for p in &c.points {
-            println!(
-                "  s {:.4} K0 {:.3} KM {:.3} torso {:.3} deg: T {:.4} L {:.4} tk {:?} max|eig| {:.4} clear(knee) {:.4} clear(min) {:.4} th6c {:.3} q1 [{:.3},{:.3}] fail {:?}",
-                p.s, p.params.k0, p.params.km, p.torso_deg, p.period, p.step_length, p.t_knee_strike.map(|t| (t * 1e4).round() / 1e4), p.max_abs_eigenvalue,
-                p.geometry.clearance_at_knee_strike, p.geometry.min_swing_clearance, p.geometry.theta6_at_collision, p.geometry.q1_min, p.geometry.q1_max, p.geometry.failure
-            );
-        }
-        if let Some(l) = c.last_stable() {
-            println!(
-                "  last stable: s {:.4} {:?} torso {:.3} deg max|eig| {:.4}",
-                l.s, l.params, l.torso_deg, l.max_abs_eigenvalue
-            );
-        }
+    }
+    if let Some(l) = c.last_stable() {
+        println!(
+            "  last stable: s {:.4} {:?} torso {:.3} deg max|eig| {:.4}",
+            l.s, l.params, l.torso_deg, l.max_abs_eigenvalue
+        );
+    }
+    if let Some(last) = c.points.last() {
+        println!("  last fixed point: {:?}", last.fixed_point);
     }
 }
 
@@ -152,23 +160,7 @@ fn report_continuation_upright() {
     for (name, to) in legs {
         let t0 = Instant::now();
         let c = analysis::gait::continuation_on(&p, &c, from, to, g.fixed_point, 0.05, 1e-3);
-        println!(
-            "== leg {name}: {} points in {:?}; stopped: {:?}; stability lost at {:?}",
-            c.points.len(),
-            t0.elapsed(),
-            c.stopped,
-            c.stability_lost_at
-        );
-        for q in &c.points {
-            println!(
-                "  s {:.4} K0 {:.3} KM {:.3} torso {:.3} deg: T {:.4} L {:.4} max|eig| {:.4} clear(min) {:.4} fail {:?}",
-                q.s, q.params.k0, q.params.km, q.torso_deg, q.period, q.step_length, q.max_abs_eigenvalue,
-                q.geometry.min_swing_clearance, q.geometry.failure
-            );
-        }
-        if let Some(last) = c.points.last() {
-            println!("  last fixed point: {:?}", last.fixed_point);
-        }
+        print_leg(name, &c, t0);
     }
 }
 

@@ -405,13 +405,19 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 /// `simulate --start rest --set-controller law=3` with `extra`, its CSV in `dir`: the JSON summary,
 /// the header and the rows.
 fn simulate_from_rest(dir: &Path, extra: &[&str]) -> (Value, Vec<String>, Vec<Vec<f64>>) {
+    simulate_from(dir, "rest", "law=3", extra)
+}
+
+/// `simulate --start START --set-controller LAW` with `extra`, its CSV in `dir`: the JSON summary,
+/// the header and the rows.
+fn simulate_from(dir: &Path, start: &str, law: &str, extra: &[&str]) -> (Value, Vec<String>, Vec<Vec<f64>>) {
     let (p, c) = (plant().unwrap(), controller().unwrap());
-    let csv = dir.join("rest.csv");
+    let csv = dir.join(format!("{start}.csv"));
     let mut args = vec![
         "--start",
-        "rest",
+        start,
         "--set-controller",
-        "law=3",
+        law,
         "--plant",
         p.to_str().unwrap(),
         "--controller",
@@ -468,28 +474,12 @@ fn start_rest_sets_the_zero_velocity_pose_and_the_hold_law_runs() {
 /// legs swap and the robot walks (the default gait, upright).
 #[test]
 fn from_rest_rear_the_start_mode_walks_through_the_fmus() {
-    let (Some(p), Some(c)) = (plant(), controller()) else { return };
+    let (Some(_), Some(_)) = (plant(), controller()) else { return };
     let d = tmp("rest-rear");
-    let csv = d.join("rest-rear.csv");
-    let args = [
-        "--start",
-        "rest-rear",
-        "--set-controller",
-        "law=2",
-        "--stop",
-        "3",
-        "--plant",
-        p.to_str().unwrap(),
-        "--controller",
-        c.to_str().unwrap(),
-        "--out",
-        csv.to_str().unwrap(),
-    ];
-    let v = simulate_json(&args);
+    let (v, header, rows) = simulate_from(&d, "rest-rear", "law=2", &["--stop", "3"]);
     assert_eq!(v["fallen"], Value::Bool(false), "{v}");
     // the lift-off (the legs' swap) and three landings in 3 s
     assert!(v["steps"].as_i64().unwrap() >= 4, "{v}");
-    let (header, rows) = read_csv(&csv);
     let col = |n: &str| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("{n} not in {header:?}"));
     let x0 = analysis::experiment::zero_velocity_rear_stance();
     for i in 0..6 {

@@ -15,7 +15,9 @@
 //!   converges with each controller.
 //!
 //! **Convergence.** `e_n = max_i |x_n[i] - x*[i]|` over the 12 entries of the state just after
-//! the `n`-th ground collision against the fixed point `x*`. A run has *converged* when it walked
+//! the `n`-th step (its ground collision, or its leg swap out of double support) against the fixed
+//! point `x*`. A leg swap with no foot moved before it (the start mode's lift-off from rest) is not
+//! a step ([`LoopRun::records`]). A run has *converged* when it walked
 //! all its steps and `e_n <` [`ON_CYCLE_TOL`] for the last one; `steps_to_converge` is the first
 //! `n` from which every `e_m`, `m >= n`, stays below [`ON_CYCLE_TOL`].
 
@@ -258,8 +260,12 @@ pub struct Outcome {
     pub converged: bool,
     /// First step from which the robot stays on the cycle (see the module docs).
     pub steps_to_converge: Option<usize>,
-    /// Ground collisions completed.
+    /// Steps completed (ground collisions, or leg swaps out of double support after a swing; see
+    /// [`LoopRun::records`]).
     pub steps: usize,
+    /// Times of the leg swaps that were not steps (the start mode's lift-off from rest: no foot
+    /// moved before it), s.
+    pub swaps_without_step: Vec<f64>,
     /// The run ended in a failure (fall, scuff, ...).
     pub fallen: bool,
     pub failure: Option<String>,
@@ -347,6 +353,7 @@ impl Outcome {
             converged: !fallen && steps == n_steps && step_errors.last().is_some_and(on),
             steps_to_converge,
             steps,
+            swaps_without_step: run.swaps_without_step.clone(),
             fallen,
             failure: run.failure.clone(),
             t_end: run.t_end,

@@ -345,12 +345,25 @@ pub struct SlopeResult {
 /// with the compensation (controller `phi` = plant slope, `phi0` = 3 deg) or without
 /// (`phi = phi0 = 3 deg`: zero compensation).
 pub fn slope_walk(phi_deg: f64, compensation: bool, n_steps: usize) -> SlopeResult {
+    slope_walk_of(&Params::walking_preset(), &ControllerParams::default(), &WALKING_GAIT_X0, phi_deg, compensation, n_steps)
+}
+
+/// [`slope_walk`] for any gait: the plant `plant` on slope `phi_deg`, the controller `ctrl` with its
+/// `phi` set to the plant's slope (`compensation`) or left at its design slope `phi0` (none), from
+/// the slope-frame state `x0` (the gait's fixed point at its design slope).
+pub fn slope_walk_of(
+    plant: &Params,
+    ctrl: &ControllerParams,
+    x0: &[f64; 12],
+    phi_deg: f64,
+    compensation: bool,
+    n_steps: usize,
+) -> SlopeResult {
     let phi = phi_deg.to_radians();
-    let plant = Params { phi, ..Params::walking_preset() };
-    let ctrl =
-        ControllerParams { phi: if compensation { phi } else { 3f64.to_radians() }, ..ControllerParams::default() };
+    let plant = Params { phi, ..plant.clone() };
+    let ctrl = ControllerParams { phi: if compensation { phi } else { ctrl.phi0 }, ..ctrl.clone() };
     let w: Result<WalkSummary, String> =
-        simulate_inprocess(&plant, &ctrl, &WALKING_GAIT_X0, n_steps, crate::inprocess::WALK_TOL);
+        simulate_inprocess(&plant, &ctrl, x0, n_steps, crate::inprocess::WALK_TOL);
     match w {
         Ok(w) => {
             let n = w.records.len();

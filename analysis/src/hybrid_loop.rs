@@ -86,8 +86,14 @@ pub struct LoopSample {
 /// What a run did.
 #[derive(Clone, Debug)]
 pub struct LoopRun {
-    /// One record per ground collision.
+    /// One record per step: per plant step (a ground collision, or a leg swap out of double
+    /// support) in which the swing foot was off the ground. A leg swap with the other foot on the
+    /// ground all along, as the start mode's lift-off from rest, moved no foot: it is not a step (not
+    /// one of the paper's `x_n`, taken after a collision) and gets no record, but it is counted in
+    /// [`LoopRun::swaps_without_step`].
     pub records: Vec<StepRecord>,
+    /// Plant steps that were not steps of the walk (see [`LoopRun::records`]), with their times, s.
+    pub swaps_without_step: Vec<f64>,
     /// Why the run stopped early (a fall, a scuff, ...), if it did.
     pub failure: Option<String>,
     /// How it stopped early, by kind (`None`: it did not).
@@ -121,6 +127,7 @@ pub fn run_zoh(
     let mut b = new_biped(plant, x0, tol)?;
     let mut run = LoopRun {
         records: Vec::new(),
+        swaps_without_step: Vec::new(),
         failure: None,
         stop: None,
         t_end: 0.0,
@@ -132,6 +139,8 @@ pub fn run_zoh(
     let mut ev = StepEvents::start(&b);
     let mut step = 0i32;
     let mut plant_step = b.state.step;
+    let swing_up = |b: &Biped| b.state.contact.other_code() == 0;
+    let mut swung = swing_up(&b);
     let mut k = 0u64;
     let mut last_mode = modes::PD_GRAVITY;
     'outer: while run.records.len() < n_steps && b.state.t < t_stop - 0.5 * dt {
@@ -172,6 +181,11 @@ pub fn run_zoh(
         let mut same_time = (f64::NAN, 0u32);
         loop {
             let r = b.advance_to_event(t_next, &mut input);
+            // (a swap makes the rear foot the swing foot, in the air: the step before it is judged
+            // on the contacts before it)
+            if !matches!(r, Ok(AdvanceToEvent::Event(_))) || b.state.step == plant_step {
+                swung |= swing_up(&b);
+            }
             if let Ok(AdvanceToEvent::Event(_)) = r {
                 let te = b.state.t;
                 same_time = if te == same_time.0 { (te, same_time.1 + 1) } else { (te, 0) };
@@ -185,8 +199,13 @@ pub fn run_zoh(
                 // at a mode entry) may bring the legs' swap with it at the same instant
                 Ok(AdvanceToEvent::Event(_)) if b.state.step != plant_step => {
                     plant_step = b.state.step;
-                    run.records.push(ev.record(&b));
+                    if swung {
+                        run.records.push(ev.record(&b));
+                    } else {
+                        run.swaps_without_step.push(b.state.t);
+                    }
                     ev = StepEvents::start(&b);
+                    swung = swing_up(&b);
                     step += 1;
                     b.drain_events();
                 }

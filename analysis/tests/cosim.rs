@@ -201,8 +201,10 @@ fn the_start_mode_through_the_fmus_matches_the_in_process_loop() {
     let mut law = s.hybrid_law();
     let none = |_t: f64| [0.0; 6];
     let run =
-        analysis::hybrid_loop::run_zoh(&s.plant, &mut law, &x0, 3, 2.5, 1e-3, s.tol, &none, true, s.hybrid.c).unwrap();
-    assert!(run.failure.is_none() && run.records.len() == 3, "{:?}", run.failure);
+        analysis::hybrid_loop::run_zoh(&s.plant, &mut law, &x0, 2, 2.5, 1e-3, s.tol, &none, true, s.hybrid.c).unwrap();
+    // the swap at the hand-over is not a step of the walk: two steps are two ground collisions
+    assert!(run.failure.is_none() && run.records.len() == 2, "{:?}", run.failure);
+    assert_eq!(run.swaps_without_step.len(), 1);
     let (mut worst, mut starts, mut steps_seen) = (0.0f64, 0, 0);
     for smp in &run.samples {
         assert!((sim.time() - smp.t).abs() < 1e-12);

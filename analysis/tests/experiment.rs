@@ -65,12 +65,12 @@ fn from_zero_velocity_on_lean_back_the_start_lifts_off_but_neither_walks() {
     assert!(!o.pd_only.converged && o.pd_only.fallen && o.pd_only.t_end < 0.01, "{:?}", o.pd_only);
     assert_eq!(o.pd_only.hinf_phases, 0);
     assert!(!o.pd_only_rear_stance.converged && o.pd_only_rear_stance.fallen, "{:?}", o.pd_only_rear_stance);
-    // the start mode lifts the rear foot (the legs swap: step 1), but lean-back's PD (on its toe
-    // all step) does not carry the slow first step: it scuffs (docs/results.md, section 5.1)
+    // the start mode lifts the rear foot (the legs swap, not yet a step), but lean-back's PD (on its
+    // toe all step) does not carry the slow first step: it scuffs (docs/results.md, section 5.1)
     let h = &o.hybrid;
     let st = h.start.as_ref().expect("the start mode acted");
     assert!(st.t_handover > 0.3 && st.t_handover < 0.6, "{st:?}");
-    assert!(h.fallen && h.steps == 1, "{h:?}");
+    assert!(h.fallen && h.steps == 0 && h.swaps_without_step.len() == 1, "{h:?}");
     assert!(h.failure.as_deref().is_some_and(|f| f.starts_with("scuff")), "{h:?}");
 }
 
@@ -165,14 +165,14 @@ fn on_the_upright_gait_the_paper_disturbance_is_recovered_from_in_one_step_by_bo
 fn on_the_upright_gait_the_start_mode_reaches_the_cycle_and_pd_alone_does_not_start() {
     let s = upright();
     let (o, _) = zero_velocity(&s).unwrap();
-    // measured (docs/results.md, section 6): on the cycle from step 4, the lift-off being step 1 (the
-    // legs swap there), i.e. from the third ground collision; the supervisor never switches to
-    // H-infinity (the distance stays below C = 0.15 after the start's first step)
+    // measured (docs/results.md, section 6): on the cycle from step 3, its third ground collision (the
+    // start's lift-off, where the legs swap with no foot moved, is not a step); the supervisor never
+    // switches to H-infinity (the distance stays below C = 0.15 after the start's first step)
     let h = &o.hybrid;
     assert!(h.converged && !h.fallen && h.steps == s.n_steps, "{h:?}");
-    assert_eq!(h.steps_to_converge, Some(4), "{h:?}");
+    assert_eq!(h.steps_to_converge, Some(3), "{h:?}");
     assert_eq!(h.hinf_phases, 0, "{h:?}");
-    assert!(h.step_errors[2] > 0.1 && h.step_errors[3] < 0.01, "{:?}", h.step_errors);
+    assert!(h.step_errors[1] > 0.1 && h.step_errors[2] < 0.01, "{:?}", h.step_errors);
     // the start: the rear heel lifts once (contact 15, both flat, to 14, rear toe and front foot),
     // the feet push (at least 10 N each) within a friction ratio of 0.2 (mu = 0.8), and the legs swap
     // at the hand-over's communication point (the first step starts there)
@@ -180,7 +180,7 @@ fn on_the_upright_gait_the_start_mode_reaches_the_cycle_and_pd_alone_does_not_st
     assert_eq!(st.contacts, vec![15, 14], "{st:?}");
     assert!(st.min_normal > 10.0 && st.max_friction_ratio < 0.2, "{st:?}");
     assert!((st.t_handover - 0.447).abs() < 0.005, "{st:?}");
-    assert!((h.step_times[0] - st.t_handover).abs() < 1e-9, "{h:?}");
+    assert!(h.swaps_without_step.len() == 1 && (h.swaps_without_step[0] - st.t_handover).abs() < 1e-9, "{h:?}");
     // PD alone, the paper's labels: the front foot rises onto its toe, the swing hip loop pushes the
     // legs apart and it slips; from the start's labels it slips at once
     for (name, side) in [("paper labels", &o.pd_only), ("rear stance", &o.pd_only_rear_stance)] {

@@ -181,6 +181,27 @@ fn report_slopes() {
     }
 }
 
+/// Section 3's table for the default gait (`upright`, with its slope schedule), from its continuous
+/// loop's fixed point: `cargo test --release -p analysis --test gait -- --ignored --nocapture
+/// report_slopes_upright`.
+#[test]
+#[ignore]
+fn report_slopes_upright() {
+    let g = controller::gaits::builtin("upright").unwrap();
+    let (p, c) = (g.plant_params().unwrap(), g.controller_params().unwrap());
+    let lc = find_gait(&p, &c, g.fixed_point, &gait_newton()).unwrap();
+    for comp in [true, false] {
+        for k in -4..=16 {
+            let d = 0.5 * k as f64;
+            let r = slope_walk_of(&p, &c, &lc.fixed_point, d, comp, 50);
+            println!(
+                "comp {comp} phi {d:4} deg: steps {:2} last T {:?} L {:?} change {:?} fail {:?}",
+                r.steps, r.last_period, r.last_step_length, r.last_step_change, r.failure
+            );
+        }
+    }
+}
+
 #[test]
 #[ignore]
 fn report_zoh() {

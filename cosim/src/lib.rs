@@ -1,7 +1,8 @@
 //! The co-simulation engine: loads FMI 2.0 co-simulation FMUs (a plant and, optionally, a
 //! controller), connects every output of one to the input of the same name of the other, steps
 //! them in Gauss-Seidel order with a fixed communication step ([`CoSim`]), saves and restores
-//! their states ([`Snapshot`]), records the outputs ([`Recording`]) and writes them as CSV
+//! their states ([`Snapshot`]), lets the master drive the plant's unconnected inputs
+//! ([`ExternalInputs`]), records the outputs ([`Recording`]) and writes them as CSV
 //! ([`write_csv`]).
 //!
 //! It depends on the FMI layer alone and knows nothing about bipeds: what it must know about a
@@ -12,6 +13,7 @@ pub mod built_fmus;
 mod cosim;
 mod csv;
 mod error;
+mod inputs;
 mod links;
 mod member;
 mod record;
@@ -20,6 +22,7 @@ mod snapshot;
 pub use crate::cosim::{CoSim, CoSimOptions, Connection, Side, StepStatus};
 pub use crate::csv::write_csv;
 pub use crate::error::{CosimError, Result};
+pub use crate::inputs::ExternalInputs;
 pub use crate::member::{model_identifier, model_identifier_and_names};
 pub use crate::record::Recording;
 pub use crate::snapshot::{SerializedSnapshot, Snapshot};

@@ -93,3 +93,29 @@ fn errors_say_what_kind_they_are() {
         r => panic!("expected a failed call, got {r:?}"),
     }
 }
+
+/// The master drives a plant input no connection drives (the oscillator's force `F`): it moves the
+/// oscillator, and a name that is not such an input, or a count that does not match, is refused.
+#[test]
+fn external_inputs_drive_the_plant_and_are_checked() {
+    let Some(p) = oscillator() else { return };
+    let mut free = CoSim::new(&p, None, options()).unwrap();
+    let mut pushed = CoSim::new(&p, None, options()).unwrap();
+    let f = pushed.external_inputs(&["F"]).unwrap();
+    assert_eq!(f.names(), ["F".to_string()]);
+    assert!(matches!(pushed.set_external_inputs(&f, &[1.0]), Err(CosimError::Usage(_))), "before initialize");
+    free.initialize(None).unwrap();
+    pushed.initialize(None).unwrap();
+    for _ in 0..10 {
+        pushed.set_external_inputs(&f, &[5.0]).unwrap();
+        free.step().unwrap();
+        pushed.step().unwrap();
+    }
+    assert!(pushed.plant_real("x").unwrap() > free.plant_real("x").unwrap() + 1e-3);
+    let e = pushed.set_external_inputs(&f, &[1.0, 2.0]).unwrap_err();
+    assert!(e.to_string().contains("2 values for the 1 external inputs F"), "{e}");
+    let e = pushed.external_inputs(&["x"]).unwrap_err();
+    assert!(e.to_string().contains("not an input"), "{e}");
+    assert!(matches!(pushed.external_inputs(&["G"]), Err(CosimError::NoVariable { .. })));
+    assert!(matches!(pushed.external_inputs(&["mode"]), Err(CosimError::WrongType { .. })));
+}

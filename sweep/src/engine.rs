@@ -11,6 +11,11 @@
 //!   ([`CoSim::set_run_start`]). A third-party controller (only `q`, `qd` in and `tau` out) gets
 //!   none of the gait's controller values.
 //!
+//! The disturbance of eq. 28 (`disturbance.scale`, `.t_f`, `.sigma`) acts on both: in process
+//! as a function of time inside the plant's integration, through FMUs on the plant's inputs
+//! `d[1]`..`d[6]`, set by the master at each communication point to eq. 28's value at the middle
+//! of the step and held over it (the same impulse per step to second order in the step).
+//!
 //! Both start from the gait's fixed point (the in-process loop's at the spec's step, the gait
 //! file's for FMUs) with `q0[i]`, `qd0[i]` replaced where the spec sets them.
 
@@ -21,7 +26,7 @@ use analysis::inprocess::MAX_STEP_TIME;
 use analysis::walking::{biped_options, gait_start};
 use analysis::StepError;
 use controller::gaits::{self, Gait};
-use cosim::{CoSim, CoSimOptions, StepStatus, UnpackLimits};
+use cosim::{CoSim, CoSimOptions, ExternalInputs, StepStatus, UnpackLimits};
 use fmi::import::{read_model_description, ModelDescription};
 use fmi::vars::Causality;
 
@@ -136,7 +141,7 @@ impl Engine {
     pub fn runner(&self) -> Result<Box<dyn Runner + '_>, String> {
         match self {
             Engine::InProcess(e) => Ok(Box::new(InProcessRunner(e))),
-            Engine::Fmu(e) => Ok(Box::new(FmuRunner { cosim: e.load()?, e })),
+            Engine::Fmu(e) => Ok(Box::new(FmuRunner { cosim: e.load()?, e, d_inputs: None })),
         }
     }
 }
@@ -234,6 +239,8 @@ pub struct FmuEngine {
     steps: usize,
     t_max: f64,
     x0: [f64; 12],
+    /// Eq. 28 on the plant's inputs `d[i]` if the spec sets or varies it.
+    disturbance: Option<Eq28>,
     /// Where the FMUs are unpacked once, by content ([`crate::fmu_cache`]); `None`: a
     /// temporary folder per runner.
     pub(crate) cache: Option<PathBuf>,
@@ -269,6 +276,7 @@ impl FmuEngine {
             steps: spec.steps,
             t_max: spec.t_max,
             x0: gait.fixed_point,
+            disturbance: None,
             cache: None,
         })
     }
@@ -285,16 +293,28 @@ impl FmuEngine {
                 }
                 _ => Err(format!("{}: there is no controller FMU (set controller_fmu)", t.column())),
             },
-            Target::Disturbance(_) => Err(format!(
-                "{}: the disturbance of eq. 28 is in-process only (engine = \"in-process\"): the FMU engine does not drive the plant's d inputs",
-                t.column()
-            )),
+            Target::Disturbance(_) => {
+                Ok(FmuSide { md: &self.plant_md, start: &self.opts.plant_start, role: "plant", path: &self.plant })
+            }
         }
     }
 
-    /// The variable `t` names: it must exist and be settable (a parameter or an input).
+    /// The variable `t` names: it must exist and be settable (a parameter or an input). A
+    /// disturbance quantity needs the plant's inputs `d[1]`..`d[6]`.
     fn check<'t>(&self, t: &'t Target) -> Result<&'t str, String> {
         let FmuSide { md, role, path, .. } = self.side(t)?;
+        if let Target::Disturbance(n) = t {
+            for name in D_INPUTS {
+                if !md.variable(name).is_some_and(|v| v.causality == Causality::Input) {
+                    return Err(format!(
+                        "{}: eq. 28 acts on the plant's inputs d[1]..d[6], and the {role} FMU {} has no input {name}",
+                        t.column(),
+                        path.display()
+                    ));
+                }
+            }
+            return Ok(n);
+        }
         let (Target::Plant(n) | Target::Controller(n) | Target::Disturbance(n)) = t;
         let v = md
             .variable(n)
@@ -311,6 +331,9 @@ impl FmuEngine {
 
     fn nominal(&self, t: &Target) -> Result<f64, String> {
         let n = self.check(t)?;
+        if let Target::Disturbance(_) = t {
+            return Ok(*disturbance_field(&mut self.disturbance.unwrap_or_default(), n));
+        }
         if let (Target::Plant(_), Some(i)) = (t, state_index(n)) {
             return Ok(self.x0[i]);
         }
@@ -332,6 +355,7 @@ impl FmuEngine {
     fn set_base(&mut self, t: &Target, v: f64) -> Result<(), String> {
         let n = self.check(t)?.to_string();
         match (t, state_index(&n)) {
+            (Target::Disturbance(_), _) => *disturbance_field(self.disturbance.get_or_insert_with(Eq28::default), &n) = v,
             (Target::Plant(_), Some(i)) => self.x0[i] = v,
             (Target::Plant(_), None) => self.opts.plant_start.push((n, v)),
             _ => self.opts.controller_start.push((n, v)),
@@ -361,23 +385,33 @@ struct FmuSide<'a> {
 struct FmuRunner<'a> {
     e: &'a FmuEngine,
     cosim: CoSim,
+    /// The plant's `d[i]`, resolved at the first run with a disturbance.
+    d_inputs: Option<ExternalInputs>,
 }
+
+/// The plant inputs eq. 28 drives.
+const D_INPUTS: [&str; 6] = ["d[1]", "d[2]", "d[3]", "d[4]", "d[5]", "d[6]"];
 
 impl Runner for FmuRunner<'_> {
     fn run(&mut self, values: &[(Target, f64)]) -> Result<RunResult, String> {
         let e = self.e;
-        let (mut x0, mut plant, mut controller) = (e.x0, Vec::new(), Vec::new());
+        let (mut x0, mut plant, mut controller, mut d) = (e.x0, Vec::new(), Vec::new(), e.disturbance);
         for (t, v) in values {
             let n = e.check(t)?.to_string();
             match (t, state_index(&n)) {
+                (Target::Disturbance(_), _) => *disturbance_field(d.get_or_insert_with(Eq28::default), &n) = *v,
                 (Target::Plant(_), Some(i)) => x0[i] = *v,
                 (Target::Plant(_), None) => plant.push((n, *v)),
                 _ => controller.push((n, *v)),
             }
         }
-        let c = &mut self.cosim;
+        let (c, d_inputs) = (&mut self.cosim, &mut self.d_inputs);
         c.set_run_start(&plant, &controller)?;
         c.initialize(Some(x0.as_slice()))?;
+        if d.is_some() && d_inputs.is_none() {
+            *d_inputs = Some(c.external_inputs(&D_INPUTS)?);
+        }
+        let h = e.opts.step;
         let mut returns = Vec::new();
         let mut t_coll = c.plant_real("t_collision")?;
         let mut t_last = 0.0;
@@ -385,6 +419,9 @@ impl Runner for FmuRunner<'_> {
         let stop = loop {
             if returns.len() >= e.steps || c.time() >= e.t_max - 0.5 * e.opts.step {
                 break Stop::Done;
+            }
+            if let (Some(d), Some(inputs)) = (&d, &*d_inputs) {
+                c.set_external_inputs(inputs, &d.at(c.time() + 0.5 * h))?;
             }
             if let StepStatus::Terminated { .. } = c.step()? {
                 let code = c.plant_integer("failure")?;

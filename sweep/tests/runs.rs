@@ -1,6 +1,7 @@
 //! Sweeps that run: the outcome of known starts, the table the same bit for bit on 1 and 2
 //! threads (grid and seeded random), a refused value as an error row among good ones, the FMU
-//! engine with the project's controller and a third-party one, and with its FMUs from the cache.
+//! engine with the project's controller and a third-party one, with eq. 28 on the plant's inputs,
+//! and with its FMUs from the cache.
 
 use sweep::classify::Outcome;
 use sweep::Sweep;
@@ -105,6 +106,35 @@ fn fmus_run_with_our_controller_and_a_third_partys() {
     } else {
         eprintln!("third-party controller not built (tests/c/run.sh): skipped");
     }
+}
+
+/// Eq. 28 through the FMU engine (the master sets the plant's `d[i]` at each communication point)
+/// and in process (inside the plant's integration), both with PD + gravity compensation: the
+/// same outcomes, steps to the cycle, and end times within a communication step.
+#[test]
+fn the_disturbance_drives_the_plant_fmus_inputs_as_in_process() {
+    let (Some(plant), Some(ctrl)) = (cosim::built_fmus::fmu("biped_plant"), cosim::built_fmus::fmu("biped_controller"))
+    else {
+        eprintln!("skipped: build the FMUs with `cargo xtask fmu`");
+        return;
+    };
+    let vary = "steps = 8\n\n[[vary]]\nname = \"disturbance.scale\"\nvalues = [0.0, 40.0, 150.0, 2000.0]\n";
+    let fmu = sweep(&format!(
+        "[run]\nengine = \"fmu\"\nplant_fmu = {:?}\ncontroller_fmu = {:?}\n{vary}",
+        plant.display().to_string(),
+        ctrl.display().to_string()
+    ));
+    let inp = sweep(&format!("{PD}{vary}"));
+    let (a, b) = (fmu.execute(2, &|_| {}), inp.execute(2, &|_| {}));
+    for (f, i) in a.iter().zip(&b) {
+        let (f, i) = (&f.result, &i.result);
+        assert_eq!((f.outcome, f.steps, f.steps_to_converge), (i.outcome, i.steps, i.steps_to_converge), "{f:?} {i:?}");
+        assert!((f.t_end - i.t_end).abs() < 1.5e-3, "{f:?} {i:?}");
+    }
+    // measured: on the cycle from step 1, 6, 8; 2000 times the printed torques throw it at once
+    let to_cycle: Vec<_> = a.iter().map(|r| r.result.steps_to_converge).collect();
+    assert_eq!(to_cycle, vec![Some(1), Some(6), Some(8), None], "{a:?}");
+    assert_eq!(a[3].result.outcome, Outcome::Fell);
 }
 
 #[test]

@@ -68,11 +68,11 @@ fn a_parameter_the_fmu_does_not_have_names_its_line() {
     assert!(e.message.contains("the plant FMU") && e.message.contains("has no variable \"mass[3]\""), "{e}");
     let e = refused(&format!("{run}\n[[vary]]\nname = \"plant.q[1]\"\noffset = [0.0, 0.1]\npoints = 2\n"));
     assert!(e.message.contains("not a parameter or an input"), "{e}");
-    let e = refused(&format!("{run}\n[[vary]]\nname = \"disturbance.scale\"\nvalues = [1.0]\n"));
-    assert!(e.message.contains("in-process only"), "{e}");
-    // and a good one is accepted
+    // and good ones are accepted: eq. 28 drives our plant's inputs d[i]
     let ok = format!("{run}\n[[vary]]\nname = \"controller.C\"\nvalues = [0.03, 0.15]\n");
     assert_eq!(Sweep::parse(&ok, Default::default()).unwrap().runs(), 2);
+    let ok = format!("{run}\n[[vary]]\nname = \"disturbance.scale\"\nvalues = [1.0, 2.0, 4.0]\n");
+    assert_eq!(Sweep::parse(&ok, Default::default()).unwrap().runs(), 3);
 }
 
 #[test]

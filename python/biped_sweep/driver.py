@@ -111,7 +111,7 @@ def run_sweep(spec, out=None, scheduler: str | None = None, *, n_workers: int | 
         raise SweepError(f"{table}: {drawn['runs']} rows, not {runs}")
     summary = {k: drawn[k] for k in ("runs", "converged", "walking", "fell", "error")}
     summary.update(wall_time_s=wall, runs_per_second=runs / wall if wall > 0 else 0.0, threads=threads,
-                   table=str(table), plots=drawn["plots"], workers=len(nthreads), chunks=len(chunks),
+                   table=str(table), parquet=drawn["parquet"], plots=drawn["plots"], workers=len(nthreads), chunks=len(chunks),
                    scheduler=scheduler or f"LocalCluster at {address}")
     return summary
 
@@ -124,6 +124,7 @@ def print_summary(s: dict, as_json: bool) -> None:
           f"({s['runs_per_second']:.1f} runs/s, {s['chunks']} chunks): {s['converged']} converged, "
           f"{s['walking']} walking, {s['fell']} fell, {s['error']} errors")
     print(f"wrote {s['table']}")
+    print(f"wrote {s['parquet']}")
     for p in s["plots"]:
         print(f"wrote {p}")
 

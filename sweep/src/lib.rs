@@ -1,4 +1,4 @@
-//! Sweeps of closed-loop runs (basin maps, slope ranges, Monte Carlo): a TOML spec ([`spec`]), its runs' values ([`sample`]), one run interface for the in-process loops and the FMUs ([`engine`]) run on N threads ([`exec`]), each run's outcome ([`classify`]), the table ([`table`]) and the plots ([`plot`]).
+//! Sweeps of closed-loop runs (basin maps, slope ranges, Monte Carlo): a TOML spec ([`spec`]), its runs' values ([`sample`]), one run interface for the in-process loops and the FMUs ([`engine`]) run on N threads ([`exec`]), each run's outcome ([`classify`]), the table ([`table`], and as Parquet [`parquet_table`]) and the plots ([`plot`]).
 //!
 //! ```no_run
 //! let text = std::fs::read_to_string("examples/sweeps/basin.toml").unwrap();
@@ -11,6 +11,7 @@ pub mod classify;
 pub mod engine;
 pub mod exec;
 pub mod fmu_cache;
+pub mod parquet_table;
 pub mod plot;
 pub mod sample;
 pub mod spec;
@@ -122,13 +123,12 @@ impl Sweep {
         }
     }
 
-    /// Writes `dir/table.csv` and the plots (a basin map for a grid of two quantities, the share
-    /// of each outcome against each quantity, a histogram of the steps for random sampling) and
-    /// returns the summary.
+    /// Writes `dir/table.csv`, `dir/table.parquet` and the plots (a basin map for a grid of two
+    /// quantities, the share of each outcome against each quantity, a histogram of the steps for
+    /// random sampling) and returns the summary.
     pub fn write(&self, dir: &Path, rows: &[Row], wall_time_s: f64, threads: usize) -> Result<Summary, String> {
         let table = self.write_table(dir, rows)?;
-        let plots = self.plots(dir, rows)?;
-        Ok(Summary::of(rows, wall_time_s, threads, &table, &plots))
+        self.write_plots(dir, rows, &table, wall_time_s, threads)
     }
 
     /// Writes `dir/table.csv` alone (rows of a chunk: the same header and formatting) and
@@ -153,8 +153,9 @@ impl Sweep {
         Ok(rows)
     }
 
-    /// Writes the plots of `rows` (e.g. read back with [`Sweep::read_table`]) into `dir` and
-    /// returns the summary, with `table` the table they came from.
+    /// Writes `dir/table.parquet` and the plots of `rows` (e.g. read back with
+    /// [`Sweep::read_table`]) into `dir` and returns the summary, with `table` the CSV they came
+    /// from.
     pub fn write_plots(
         &self,
         dir: &Path,
@@ -164,8 +165,10 @@ impl Sweep {
         threads: usize,
     ) -> Result<Summary, String> {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let parquet = dir.join("table.parquet");
+        parquet_table::write_parquet(&parquet, &self.columns(), rows)?;
         let plots = self.plots(dir, rows)?;
-        Ok(Summary::of(rows, wall_time_s, threads, table, &plots))
+        Ok(Summary::of(rows, wall_time_s, threads, table, Some(&parquet), &plots))
     }
 
     fn plots(&self, dir: &Path, rows: &[Row]) -> Result<Vec<PathBuf>, String> {

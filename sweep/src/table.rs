@@ -96,13 +96,23 @@ pub struct Summary {
     pub threads: usize,
     /// The CSV's path.
     pub table: String,
+    /// The same table as Parquet ([`crate::parquet_table`]); `None` for a chunk's table
+    /// (`--no-plots`), which is CSV alone.
+    pub parquet: Option<String>,
     /// The plots written (SVG and PNG).
     pub plots: Vec<String>,
 }
 
 impl Summary {
     /// Counts the outcomes of `rows`.
-    pub fn of(rows: &[Row], wall_time_s: f64, threads: usize, table: &Path, plots: &[std::path::PathBuf]) -> Summary {
+    pub fn of(
+        rows: &[Row],
+        wall_time_s: f64,
+        threads: usize,
+        table: &Path,
+        parquet: Option<&Path>,
+        plots: &[std::path::PathBuf],
+    ) -> Summary {
         let count = |o: Outcome| rows.iter().filter(|r| r.result.outcome == o).count();
         Summary {
             runs: rows.len(),
@@ -114,6 +124,7 @@ impl Summary {
             runs_per_second: if wall_time_s > 0.0 { rows.len() as f64 / wall_time_s } else { 0.0 },
             threads,
             table: table.display().to_string(),
+            parquet: parquet.map(|p| p.display().to_string()),
             plots: plots.iter().map(|p| p.display().to_string()).collect(),
         }
     }

@@ -25,11 +25,13 @@ fn the_fixed_point_converges_and_a_large_kick_falls() {
     assert!(b.steps < 4 && !b.failure.is_empty() && b.t_end < a.t_end, "{b:?}");
 }
 
-fn table(s: &Sweep, threads: usize, dir: &std::path::Path) -> String {
+/// The CSV, and the Parquet file's bytes.
+fn table(s: &Sweep, threads: usize, dir: &std::path::Path) -> (String, Vec<u8>) {
     let rows = s.execute(threads, &|_| {});
     let summary = s.write(dir, &rows, 1.0, threads).unwrap();
     assert_eq!(summary.runs, s.runs());
-    std::fs::read_to_string(&summary.table).unwrap()
+    let parquet = summary.parquet.expect("a whole sweep's table is written as Parquet too");
+    (std::fs::read_to_string(&summary.table).unwrap(), std::fs::read(parquet).unwrap())
 }
 
 #[test]
@@ -40,9 +42,10 @@ fn the_table_is_the_same_on_one_and_two_threads() {
         format!("{PD}steps = 2\n\n[sampling]\nmethod = \"random\"\nruns = 6\nseed = 11\n\n[[vary]]\nname = \"plant.m[3]\"\nscale = [0.9, 1.1]\n\n[[vary]]\nname = \"controller.Kp4\"\nvalues = [140.0, 150.0, 160.0]\n"),
     ] {
         let s = sweep(&text);
-        let one = table(&s, 1, &dir.join("one"));
-        let two = table(&s, 2, &dir.join("two"));
+        let (one, one_parquet) = table(&s, 1, &dir.join("one"));
+        let (two, two_parquet) = table(&s, 2, &dir.join("two"));
         assert_eq!(one, two);
+        assert!(one_parquet == two_parquet, "the Parquet tables differ");
         assert_eq!(one.lines().count(), s.runs() + 1);
         assert!(one.starts_with("run,plant."), "{one}");
         assert!(one.lines().next().unwrap().ends_with(",outcome,steps,steps_to_converge,t_end,failure"));

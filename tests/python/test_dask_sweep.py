@@ -158,6 +158,9 @@ def test_a_sweep_on_a_scheduler_and_two_workers_is_the_table_of_biped_sweep(clus
     got = run_dask(spec, tmp_path / "dask", "--scheduler", cluster.address, "--chunk-runs", "7")
     table = pathlib.Path(got["table"])
     assert table.read_bytes() == pathlib.Path(ref["table"]).read_bytes()
+    # and the Parquet beside it, byte for byte too
+    assert pathlib.Path(got["parquet"]).read_bytes() == pathlib.Path(ref["parquet"]).read_bytes()
+    assert pathlib.Path(got["parquet"]).parent == table.parent
     # the summary of biped sweep --json, with threads the cluster's and a few more fields
     assert set(ref) <= set(got)
     assert {k: got[k] for k in ("runs", "converged", "walking", "fell", "error")} == \

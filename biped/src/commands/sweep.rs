@@ -108,7 +108,7 @@ pub fn run(a: &SweepArgs) -> Result<(), String> {
     bar.finish();
     let summary = if a.no_plots {
         let table = sweep.write_table(&out, &rows)?;
-        sweep::table::Summary::of(&rows, wall, threads, &table, &[])
+        sweep::table::Summary::of(&rows, wall, threads, &table, None, &[])
     } else {
         sweep.write(&out, &rows, wall, threads)?
     };
@@ -131,6 +131,9 @@ fn print_summary(a: &SweepArgs, summary: &sweep::table::Summary) -> Result<(), S
             summary.error
         );
         println!("wrote {}", summary.table);
+        if let Some(p) = &summary.parquet {
+            println!("wrote {p}");
+        }
         for p in &summary.plots {
             println!("wrote {p}");
         }

@@ -190,7 +190,9 @@ fn report_slopes_upright() {
     let g = controller::gaits::builtin("upright").unwrap();
     let (p, c) = (g.plant_params().unwrap(), g.controller_params().unwrap());
     let lc = find_gait(&p, &c, g.fixed_point, &gait_newton()).unwrap();
-    for comp in [true, false] {
+    // without the compensation first: with it, from 4 degrees on the continuous loop slows to a
+    // crawl (the toe term switches on `sin q1 > 0`, and the step size collapses there)
+    for comp in [false, true] {
         for k in -4..=16 {
             let d = 0.5 * k as f64;
             let r = slope_walk_of(&p, &c, &lc.fixed_point, d, comp, 50);

@@ -457,21 +457,52 @@ pub fn dot6(a: &[f64; 6], b: &[f64; 6]) -> f64 {
 
 // ---- free-function API on &Params -------------------------------------------------------------
 
+/// How many models [`with_model`] keeps per thread.
+const MODEL_CACHE: usize = 4;
+
+thread_local! {
+    static MODELS: std::cell::RefCell<Vec<Model>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// `f` of the model of `p`: the free functions below take `&Params`, and a caller such as the
+/// controller's slope compensation calls them at every control step with two or three parameter
+/// sets in turn (the model copy on the slope and on the design slope). Building a [`Model`] costs
+/// more than the dynamics it serves, so the last [`MODEL_CACHE`] models built here are kept per
+/// thread, matched by `params == *p` (a `NaN` parameter never matches: it is built anew).
+fn with_model<R>(p: &Params, f: impl FnOnce(&Model) -> R) -> R {
+    MODELS.with(|cache| {
+        let Ok(mut cache) = cache.try_borrow_mut() else {
+            return f(&Model::new(p));
+        };
+        let i = match cache.iter().position(|m| m.params == *p) {
+            Some(i) => i,
+            None => {
+                if cache.len() == MODEL_CACHE {
+                    cache.pop();
+                }
+                cache.insert(0, Model::new(p));
+                0
+            }
+        };
+        f(&cache[i])
+    })
+}
+
 pub fn mass_matrix(p: &Params, q: &[f64; 6]) -> [[f64; 6]; 6] {
-    Model::new(p).mass_matrix(q)
+    with_model(p, |m| m.mass_matrix(q))
 }
 pub fn coriolis_matrix(p: &Params, q: &[f64; 6], qd: &[f64; 6]) -> [[f64; 6]; 6] {
-    Model::new(p).coriolis_matrix(q, qd)
+    with_model(p, |m| m.coriolis_matrix(q, qd))
 }
 pub fn gravity_vector(p: &Params, q: &[f64; 6]) -> [f64; 6] {
-    Model::new(p).gravity_vector(q)
+    with_model(p, |m| m.gravity_vector(q))
 }
 /// Ankle spring torque vector (eq. 2), non-zero on joint 2 only.
 pub fn spring_torque(p: &Params, q: &[f64; 6]) -> [f64; 6] {
     [0.0, p.k0 - p.km * q[1], 0.0, 0.0, 0.0, 0.0]
 }
 pub fn kinetic_energy(p: &Params, q: &[f64; 6], qd: &[f64; 6]) -> f64 {
-    Model::new(p).kinetic_energy(q, qd)
+    with_model(p, |m| m.kinetic_energy(q, qd))
 }
 pub fn potential_energy(p: &Params, q: &[f64; 6]) -> f64 {
     Model::new(p).potential_energy(q)

@@ -13,8 +13,11 @@ SECONDS_PER_STEP = {"in-process": 0.3e-3, "fmu": 0.6e-3}
 MIN_CHUNK_SECONDS = 0.5
 
 # Chunks per worker thread: enough that the last chunks, which end at different times, leave
-# little idle time; few enough that each is long next to its overhead.
-CHUNKS_PER_THREAD = 8
+# little idle time; few enough that each is long next to its overhead. Chunks of consecutive runs
+# differ in cost where a grid's rows differ (on basin.toml's 10^4 runs, with 16 chunks the
+# costliest held 8.7 % of the work, 1.4 times the mean, and the last one to finish left a worker
+# idle for seconds: docs/benchmarks.md); with 32 per thread a chunk is 2-3 % of it.
+CHUNKS_PER_THREAD = 32
 
 
 def estimated_run_seconds(engine: str, steps: int) -> float:

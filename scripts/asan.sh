@@ -47,7 +47,7 @@ EOF
 done
 
 echo "== asan: instrumented analysis/tests/cosim.rs"
-cargo test --release --target "$triple" -p analysis --test cosim --no-run
+cargo test --release --target "$triple" -p analysis --test integration --no-run
 
 echo "== asan: run ${filter:-every test}"
 export BIPED_FMU_DIR=$CARGO_TARGET_DIR/fmu
@@ -55,7 +55,7 @@ export FMI_IMPORT_NODELETE=1
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1:strict_string_checks=1}
 start=$(date +%s%N)
 set +e
-cargo test --release --target "$triple" -p analysis --test cosim -- ${filter:+"$filter"} --nocapture 2>&1 | tee "$CARGO_TARGET_DIR/asan.log"
+cargo test --release --target "$triple" -p analysis --test integration -- ${filter:-cosim::} --nocapture 2>&1 | tee "$CARGO_TARGET_DIR/asan.log"
 status=${PIPESTATUS[0]}
 set -e
 ms=$((($(date +%s%N) - start) / 1000000))

@@ -96,7 +96,7 @@ fn the_search_lowers_the_cost_from_the_probe() {
 }
 
 /// The table of docs/results.md section 6 (in process):
-/// `cargo test --release -p analysis --test design -- --ignored --nocapture report_gaits`.
+/// `cargo test --release -p analysis --test integration -- --ignored --nocapture design::report_gaits`.
 #[test]
 #[ignore]
 fn report_gaits() {

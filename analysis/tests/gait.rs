@@ -1,6 +1,6 @@
 //! The walking gait: in-process limit cycle, closed-loop walk, zero-order-hold convergence.
 //! The `#[ignore]`d tests print the reports of docs/results.md:
-//! `cargo test --release -p biped --test gait -- --ignored --nocapture --test-threads 1`.
+//! `cargo test --release -p analysis --test integration -- --ignored --nocapture --test-threads 1 gait::`.
 
 use analysis::gait::*;
 use analysis::inprocess::*;
@@ -145,7 +145,7 @@ fn print_leg(name: &str, c: &analysis::gait::Continuation, t0: Instant) {
 }
 
 /// The same legs from the default gait (`upright`, its swing-leg loops kept):
-/// `cargo test --release -p analysis --test gait -- --ignored --nocapture report_continuation_upright`.
+/// `cargo test --release -p analysis --test integration -- --ignored --nocapture gait::report_continuation_upright`.
 #[test]
 #[ignore]
 fn report_continuation_upright() {
@@ -182,8 +182,8 @@ fn report_slopes() {
 }
 
 /// Section 3's table for the default gait (`upright`, with its slope schedule), from its continuous
-/// loop's fixed point: `cargo test --release -p analysis --test gait -- --ignored --nocapture
-/// report_slopes_upright`.
+/// loop's fixed point: `cargo test --release -p analysis --test integration -- --ignored
+/// --nocapture gait::report_slopes_upright`.
 #[test]
 #[ignore]
 fn report_slopes_upright() {
@@ -215,7 +215,7 @@ fn report_zoh() {
 }
 
 /// The same table for the default gait (`upright`), from its continuous loop's fixed point:
-/// `cargo test --release -p analysis --test gait -- --ignored --nocapture report_zoh_upright`.
+/// `cargo test --release -p analysis --test integration -- --ignored --nocapture gait::report_zoh_upright`.
 #[test]
 #[ignore]
 fn report_zoh_upright() {

@@ -29,8 +29,7 @@
 #[path = "domains/harness.rs"]
 mod harness;
 #[allow(dead_code)]
-#[path = "../benches/reference_gait.rs"]
-mod reference_gait;
+use crate::reference_gait;
 
 use std::f64::consts::PI;
 use std::sync::OnceLock;

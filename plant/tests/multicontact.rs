@@ -4,10 +4,9 @@
 
 #![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 #[allow(dead_code)]
-#[path = "../benches/reference_gait.rs"]
-mod reference_gait;
+use crate::reference_gait;
 
 use common::*;
 

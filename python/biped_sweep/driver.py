@@ -28,18 +28,34 @@ def _biped(*args: str) -> dict:
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
+# The LocalCluster's housekeeping, turned down: its workers run one `biped` process each and
+# their Python threads only wait for it, but by default each process samples its threads for
+# dask's profiler every 10 ms and checks its event loop every 20 ms and its memory every 100 ms.
+# Idle, a LocalCluster of 2 workers used 2.8 s of CPU in 20 s with the defaults and 0.3 s with
+# these (docs/benchmarks.md), CPU that the runs need on a machine with one worker per core. The
+# nannies pass the config on to their workers. A cluster at --scheduler keeps its own config.
+QUIET_CLUSTER = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
+
+
 @contextlib.contextmanager
 def _client(scheduler: str | None, n_workers: int | None):
     """A dask Client of the cluster at `scheduler`, or of a LocalCluster on 127.0.0.1 with one
     single-threaded worker process per core (`n_workers` to choose another count)."""
+    import dask
     from distributed import Client, LocalCluster
     if scheduler:
         with Client(scheduler) as c:
             yield c
         return
     n = n_workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster, Client(cluster) as c:
+    with dask.config.set(QUIET_CLUSTER), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                         dashboard_address=None) as cluster, Client(cluster) as c:
         yield c
 
 

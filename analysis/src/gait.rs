@@ -345,7 +345,14 @@ pub struct SlopeResult {
 /// with the compensation (controller `phi` = plant slope, `phi0` = 3 deg) or without
 /// (`phi = phi0 = 3 deg`: zero compensation).
 pub fn slope_walk(phi_deg: f64, compensation: bool, n_steps: usize) -> SlopeResult {
-    slope_walk_of(&Params::walking_preset(), &ControllerParams::default(), &WALKING_GAIT_X0, phi_deg, compensation, n_steps)
+    slope_walk_of(
+        &Params::walking_preset(),
+        &ControllerParams::default(),
+        &WALKING_GAIT_X0,
+        phi_deg,
+        compensation,
+        n_steps,
+    )
 }
 
 /// [`slope_walk`] for any gait: the plant `plant` on slope `phi_deg`, the controller `ctrl` with its
@@ -362,8 +369,7 @@ pub fn slope_walk_of(
     let phi = phi_deg.to_radians();
     let plant = Params { phi, ..plant.clone() };
     let ctrl = ControllerParams { phi: if compensation { phi } else { ctrl.phi0 }, ..ctrl.clone() };
-    let w: Result<WalkSummary, String> =
-        simulate_inprocess(&plant, &ctrl, x0, n_steps, crate::inprocess::WALK_TOL);
+    let w: Result<WalkSummary, String> = simulate_inprocess(&plant, &ctrl, x0, n_steps, crate::inprocess::WALK_TOL);
     match w {
         Ok(w) => {
             let n = w.records.len();

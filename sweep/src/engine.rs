@@ -355,7 +355,9 @@ impl FmuEngine {
     fn set_base(&mut self, t: &Target, v: f64) -> Result<(), String> {
         let n = self.check(t)?.to_string();
         match (t, state_index(&n)) {
-            (Target::Disturbance(_), _) => *disturbance_field(self.disturbance.get_or_insert_with(Eq28::default), &n) = v,
+            (Target::Disturbance(_), _) => {
+                *disturbance_field(self.disturbance.get_or_insert_with(Eq28::default), &n) = v
+            }
             (Target::Plant(_), Some(i)) => self.x0[i] = v,
             (Target::Plant(_), None) => self.opts.plant_start.push((n, v)),
             _ => self.opts.controller_start.push((n, v)),

@@ -43,7 +43,8 @@ impl Column {
 /// Writes `rows` to `path` with the CSV's input `columns` (each quantity's targets, repeated for
 /// its `also`; [`crate::table::write_csv`]).
 pub fn write_parquet(path: &Path, columns: &[(String, usize)], rows: &[Row]) -> Result<(), String> {
-    let mut cols: Vec<(String, Column)> = vec![("run".into(), Column::Int(rows.iter().map(|r| r.run as i64).collect()))];
+    let mut cols: Vec<(String, Column)> =
+        vec![("run".into(), Column::Int(rows.iter().map(|r| r.run as i64).collect()))];
     for (name, j) in columns {
         cols.push((name.clone(), Column::Double(rows.iter().map(|r| r.values[*j]).collect())));
     }
@@ -62,10 +63,8 @@ pub fn write_parquet(path: &Path, columns: &[(String, usize)], rows: &[Row]) -> 
 fn write_columns(path: &Path, cols: &[(String, Column)]) -> ::parquet::errors::Result<()> {
     let fields = cols.iter().map(|(n, c)| c.field(n).map(Arc::new)).collect::<Result<Vec<_>, _>>()?;
     let schema = Arc::new(Type::group_type_builder("sweep").with_fields(fields).build()?);
-    let props = WriterProperties::builder()
-        .set_compression(Compression::SNAPPY)
-        .set_created_by("biped sweep".into())
-        .build();
+    let props =
+        WriterProperties::builder().set_compression(Compression::SNAPPY).set_created_by("biped sweep".into()).build();
     let mut w = SerializedFileWriter::new(File::create(path)?, schema, Arc::new(props))?;
     let mut group = w.next_row_group()?;
     for (_, c) in cols {
@@ -95,7 +94,13 @@ mod tests {
         let row = |run: usize, v: f64, outcome, stc: Option<usize>, failure: &str| Row {
             run,
             values: vec![v, -v],
-            result: Classified { outcome, steps: run + 2, steps_to_converge: stc, t_end: 1.5 * v, failure: failure.into() },
+            result: Classified {
+                outcome,
+                steps: run + 2,
+                steps_to_converge: stc,
+                t_end: 1.5 * v,
+                failure: failure.into(),
+            },
         };
         let rows = vec![
             row(0, 0.1, Outcome::Converged, Some(1), ""),

@@ -109,3 +109,31 @@ fn every_in_process_example_spec_is_accepted() {
     }
     assert!(n >= 6, "{n} in-process example specs");
 }
+
+#[test]
+fn every_fmu_example_spec_is_accepted_with_the_built_fmus() {
+    // their paths are relative to the workspace root, where the docs run them
+    let Some(fmus) = cosim::built_fmus::fmu_dir() else {
+        eprintln!("skipped: build the FMUs with `cargo xtask fmu`");
+        return;
+    };
+    let root = cosim::built_fmus::workspace_root();
+    let mut n = 0;
+    for entry in std::fs::read_dir(root.join("examples/sweeps")).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        if !(path.extension().is_some_and(|e| e == "toml") && text.contains("engine = \"fmu\"")) {
+            continue;
+        }
+        let text = text
+            .replace("\"target/fmu/", &format!("\"{}/", fmus.display()))
+            .replace("\"tests/", &format!("\"{}/tests/", root.display()));
+        if text.contains("third_party_pd.fmu") && !root.join("tests/c/build/fmu/third_party_pd.fmu").exists() {
+            eprintln!("{}: the third-party controller is not built (tests/c/run.sh): skipped", path.display());
+            continue;
+        }
+        Sweep::parse(&text, Default::default()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        n += 1;
+    }
+    assert!(n >= 2, "{n} FMU example specs");
+}

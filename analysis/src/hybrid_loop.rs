@@ -181,9 +181,12 @@ pub fn run_zoh(
         let mut same_time = (f64::NAN, 0u32);
         loop {
             let r = b.advance_to_event(t_next, &mut input);
+            // a new step: by the plant's own count, since an event returned first (a lift-off at a
+            // mode entry) may bring the legs' swap with it at the same instant
+            let new_step = matches!(r, Ok(AdvanceToEvent::Event(_))) && b.state.step != plant_step;
             // (a swap makes the rear foot the swing foot, in the air: the step before it is judged
             // on the contacts before it)
-            if !matches!(r, Ok(AdvanceToEvent::Event(_))) || b.state.step == plant_step {
+            if !new_step {
                 swung |= swing_up(&b);
             }
             if let Ok(AdvanceToEvent::Event(_)) = r {
@@ -195,9 +198,7 @@ pub fn run_zoh(
                 }
             }
             match r {
-                // a new step: by the plant's own count, since an event returned first (a lift-off
-                // at a mode entry) may bring the legs' swap with it at the same instant
-                Ok(AdvanceToEvent::Event(_)) if b.state.step != plant_step => {
+                Ok(AdvanceToEvent::Event(_)) if new_step => {
                     plant_step = b.state.step;
                     if swung {
                         run.records.push(ev.record(&b));

@@ -90,6 +90,16 @@ fn disturbance_field<'a>(d: &'a mut Eq28, name: &str) -> &'a mut f64 {
     }
 }
 
+/// Field `name` of eq. 28 as `d` has it (the printed disturbance's if `d` is off).
+fn disturbance_value(d: Option<Eq28>, name: &str) -> f64 {
+    *disturbance_field(&mut d.unwrap_or_default(), name)
+}
+
+/// Sets field `name` of eq. 28 in `d`, switching it on (from the printed values) if it was off.
+fn set_disturbance(d: &mut Option<Eq28>, name: &str, v: f64) {
+    *disturbance_field(d.get_or_insert_with(Eq28::default), name) = v;
+}
+
 impl Engine {
     /// The engine of `spec`, with the spec's `[set]` values applied (an unknown name or a refused
     /// value is an error naming its line). FMUs are not loaded here, only their descriptions read.
@@ -176,10 +186,7 @@ impl InProcess {
             Target::Controller(n) if n == "C" => Ok(s.hybrid.c),
             Target::Controller(n) => gaits::get_controller(&s.controller, n)
                 .map_err(|e| format!("controller.{n}: the in-process controller has no such parameter ({e}, C)")),
-            Target::Disturbance(n) => {
-                let mut d = self.disturbance.unwrap_or_default();
-                Ok(*disturbance_field(&mut d, n))
-            }
+            Target::Disturbance(n) => Ok(disturbance_value(self.disturbance, n)),
         }
     }
 }
@@ -196,7 +203,7 @@ fn apply(s: &mut Setup, x0: &mut [f64; 12], d: &mut Option<Eq28>, t: &Target, v:
         Target::Controller(n) => {
             gaits::set_controller(&mut s.controller, n, v).map_err(|e| format!("controller.{n}: {e}"))?
         }
-        Target::Disturbance(n) => *disturbance_field(d.get_or_insert_with(Eq28::default), n) = v,
+        Target::Disturbance(n) => set_disturbance(d, n, v),
     }
     Ok(())
 }
@@ -332,7 +339,7 @@ impl FmuEngine {
     fn nominal(&self, t: &Target) -> Result<f64, String> {
         let n = self.check(t)?;
         if let Target::Disturbance(_) = t {
-            return Ok(*disturbance_field(&mut self.disturbance.unwrap_or_default(), n));
+            return Ok(disturbance_value(self.disturbance, n));
         }
         if let (Target::Plant(_), Some(i)) = (t, state_index(n)) {
             return Ok(self.x0[i]);
@@ -355,9 +362,7 @@ impl FmuEngine {
     fn set_base(&mut self, t: &Target, v: f64) -> Result<(), String> {
         let n = self.check(t)?.to_string();
         match (t, state_index(&n)) {
-            (Target::Disturbance(_), _) => {
-                *disturbance_field(self.disturbance.get_or_insert_with(Eq28::default), &n) = v
-            }
+            (Target::Disturbance(_), _) => set_disturbance(&mut self.disturbance, &n, v),
             (Target::Plant(_), Some(i)) => self.x0[i] = v,
             (Target::Plant(_), None) => self.opts.plant_start.push((n, v)),
             _ => self.opts.controller_start.push((n, v)),
@@ -401,7 +406,7 @@ impl Runner for FmuRunner<'_> {
         for (t, v) in values {
             let n = e.check(t)?.to_string();
             match (t, state_index(&n)) {
-                (Target::Disturbance(_), _) => *disturbance_field(d.get_or_insert_with(Eq28::default), &n) = *v,
+                (Target::Disturbance(_), _) => set_disturbance(&mut d, &n, *v),
                 (Target::Plant(_), Some(i)) => x0[i] = *v,
                 (Target::Plant(_), None) => plant.push((n, *v)),
                 _ => controller.push((n, *v)),

@@ -3,6 +3,8 @@
 //! engine with the project's controller and a third-party one, with eq. 28 on the plant's inputs,
 //! and with its FMUs from the cache.
 
+use std::path::{Path, PathBuf};
+
 use sweep::classify::Outcome;
 use sweep::Sweep;
 
@@ -26,7 +28,7 @@ fn the_fixed_point_converges_and_a_large_kick_falls() {
 }
 
 /// The CSV, and the Parquet file's bytes.
-fn table(s: &Sweep, threads: usize, dir: &std::path::Path) -> (String, Vec<u8>) {
+fn table(s: &Sweep, threads: usize, dir: &Path) -> (String, Vec<u8>) {
     let rows = s.execute(threads, &|_| {});
     let summary = s.write(dir, &rows, 1.0, threads).unwrap();
     assert_eq!(summary.runs, s.runs());
@@ -81,19 +83,30 @@ fn the_plant_masses_change_the_plant_not_the_controllers_model() {
     assert_ne!(t[0].result.t_end, u[0].result.t_end, "{:?} {:?}", t[0].result, u[0].result);
 }
 
-#[test]
-fn fmus_run_with_our_controller_and_a_third_partys() {
+/// The project's plant and controller FMUs, or `None` (the test skips, saying so).
+fn fmus() -> Option<(PathBuf, PathBuf)> {
     let (Some(plant), Some(ctrl)) = (cosim::built_fmus::fmu("biped_plant"), cosim::built_fmus::fmu("biped_controller"))
     else {
         eprintln!("skipped: build the FMUs with `cargo xtask fmu`");
-        return;
+        return None;
     };
-    let run = |controller: &std::path::Path, vary: &str| {
-        let text = format!(
-            "[run]\nengine = \"fmu\"\nplant_fmu = {:?}\ncontroller_fmu = {:?}\nsteps = 2\n\n[[vary]]\n{vary}\n",
-            plant.display().to_string(),
-            controller.display().to_string()
-        );
+    Some((plant, ctrl))
+}
+
+/// The `[run]` table of an FMU sweep with this plant and controller.
+fn fmu_run(plant: &Path, controller: &Path) -> String {
+    format!(
+        "[run]\nengine = \"fmu\"\nplant_fmu = {:?}\ncontroller_fmu = {:?}\n",
+        plant.display().to_string(),
+        controller.display().to_string()
+    )
+}
+
+#[test]
+fn fmus_run_with_our_controller_and_a_third_partys() {
+    let Some((plant, ctrl)) = fmus() else { return };
+    let run = |controller: &Path, vary: &str| {
+        let text = format!("{}steps = 2\n\n[[vary]]\n{vary}\n", fmu_run(&plant, controller));
         let s = sweep(&text);
         let rows = s.execute(2, &|_| {});
         assert_eq!(rows, s.execute(1, &|_| {}));
@@ -116,17 +129,9 @@ fn fmus_run_with_our_controller_and_a_third_partys() {
 /// same outcomes, steps to the cycle, and end times within a communication step.
 #[test]
 fn the_disturbance_drives_the_plant_fmus_inputs_as_in_process() {
-    let (Some(plant), Some(ctrl)) = (cosim::built_fmus::fmu("biped_plant"), cosim::built_fmus::fmu("biped_controller"))
-    else {
-        eprintln!("skipped: build the FMUs with `cargo xtask fmu`");
-        return;
-    };
+    let Some((plant, ctrl)) = fmus() else { return };
     let vary = "steps = 8\n\n[[vary]]\nname = \"disturbance.scale\"\nvalues = [0.0, 40.0, 150.0, 2000.0]\n";
-    let fmu = sweep(&format!(
-        "[run]\nengine = \"fmu\"\nplant_fmu = {:?}\ncontroller_fmu = {:?}\n{vary}",
-        plant.display().to_string(),
-        ctrl.display().to_string()
-    ));
+    let fmu = sweep(&format!("{}{vary}", fmu_run(&plant, &ctrl)));
     let inp = sweep(&format!("{PD}{vary}"));
     let (a, b) = (fmu.execute(2, &|_| {}), inp.execute(2, &|_| {}));
     for (f, i) in a.iter().zip(&b) {
@@ -142,15 +147,10 @@ fn the_disturbance_drives_the_plant_fmus_inputs_as_in_process() {
 
 #[test]
 fn fmus_loaded_from_the_cache_give_the_same_rows() {
-    let (Some(plant), Some(ctrl)) = (cosim::built_fmus::fmu("biped_plant"), cosim::built_fmus::fmu("biped_controller"))
-    else {
-        eprintln!("skipped: build the FMUs with `cargo xtask fmu`");
-        return;
-    };
+    let Some((plant, ctrl)) = fmus() else { return };
     let text = format!(
-        "[run]\nengine = \"fmu\"\nplant_fmu = {:?}\ncontroller_fmu = {:?}\nsteps = 2\n\n[[vary]]\nname = \"plant.qd0[2]\"\noffset = [-1.5, 0.0]\npoints = 2\n",
-        plant.display().to_string(),
-        ctrl.display().to_string()
+        "{}steps = 2\n\n[[vary]]\nname = \"plant.qd0[2]\"\noffset = [-1.5, 0.0]\npoints = 2\n",
+        fmu_run(&plant, &ctrl)
     );
     let cache = std::env::temp_dir().join(format!("sweep-fmu-cache-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&cache);

@@ -3,6 +3,7 @@
 import argparse
 import sys
 
+from .chunks import CHUNKS_PER_THREAD
 from .driver import SweepError, print_summary, run_sweep, stderr_progress
 
 
@@ -20,9 +21,11 @@ def main(argv=None) -> int:
                         "one single-threaded worker process per core")
     p.add_argument("--workers", type=int, metavar="N", help="LocalCluster only: N worker processes")
     p.add_argument("--chunk-runs", type=int, metavar="N",
-                   help="runs per chunk (default: 8 chunks per worker thread, each at least ~0.5 s of work)")
+                   help=f"runs per chunk (default: {CHUNKS_PER_THREAD} chunks per worker thread, each at least "
+                        "~0.5 s of work)")
     p.add_argument("--max-unpacked-mib", type=int, metavar="MIB", help="passed to biped (the FMU importer's cap)")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr (a line updated in place on a terminal, "
+                                                       "else one line per finished chunk)")
     a = p.parse_args(argv)
     if a.workers is not None and (a.workers < 1 or a.scheduler):
         p.error("--workers takes N >= 1 and goes without --scheduler")

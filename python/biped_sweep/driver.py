@@ -146,4 +146,10 @@ def print_summary(s: dict, as_json: bool) -> None:
 
 
 def stderr_progress(done: int, total: int) -> None:
-    print(f"biped_sweep: {done}/{total} chunks done", file=sys.stderr, flush=True)
+    """`biped_sweep: K/N chunks done` on stderr: updated in place on a terminal (ended by a newline
+    with the last chunk), one line per chunk otherwise (a batch job's log)."""
+    line = f"biped_sweep: {done}/{total} chunks done"
+    if sys.stderr.isatty():
+        print("\r" + line, end="\n" if done == total else "", file=sys.stderr, flush=True)
+    else:
+        print(line, file=sys.stderr, flush=True)

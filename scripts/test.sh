@@ -13,6 +13,11 @@ cargo clippy --workspace --all-targets -- -D warnings
 
 echo "== cargo test"
 cargo test --workspace --release 2>&1
+# the `biped` binary that cargo test has just built (for biped's tests/cli.rs), used by the C
+# checks and by pytest (the dask sweeps' workers): building it with `cargo build -p biped`
+# would compile it and its dependencies again, with other features
+export BIPED_BIN="${CARGO_TARGET_DIR:-$PWD/target}/release/biped"
+test -x "$BIPED_BIN"
 
 echo "== cargo xtask fmu"
 cargo xtask fmu

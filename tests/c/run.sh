@@ -153,9 +153,16 @@ if [[ -f $fmus/biped_plant.fmu && -f $fmus/biped_controller.fmu ]]; then
     tally fail "C master exited with an error (see $build/c_master.log)"
     tail -5 "$build/c_master.log"
   fi
-  cargo build --quiet --release -p biped
+  # the Rust master: $BIPED_BIN when the caller has just built it (scripts/test.sh, after cargo
+  # test, whose integration tests build it: `cargo build -p biped` would build it again with
+  # other dependency features), else built here
+  biped=${BIPED_BIN:-}
+  if [[ -z $biped ]]; then
+    cargo build --quiet --release -p biped
+    biped=$target/release/biped
+  fi
   # The C master runs the FMUs' own start values: the lean-back gait's (the Rust master's default gait is upright).
-  "$target/release/biped" simulate --gait lean-back --plant "$fmus/biped_plant.fmu" --controller "$fmus/biped_controller.fmu" \
+  "$biped" simulate --gait lean-back --plant "$fmus/biped_plant.fmu" --controller "$fmus/biped_controller.fmu" \
     --stop "$stop" --out "$build/rust_master.csv" >/dev/null
   if line=$("$build/csv_compare" "$build/c_master.csv" "$build/rust_master.csv" 1e-9); then
     tally ok "C master = Rust master to 1e-9: $line"
@@ -181,7 +188,7 @@ if [[ -f $fmus/biped_plant.fmu && -f $fmus/biped_controller.fmu ]]; then
     -o "$pdb/binaries/linux64/third_party_pd.so" -lm
   (cd "$pdb" && python3 -m zipfile -c ../third_party_pd.fmu modelDescription.xml binaries)
   "$build/master" "$build/fmu/biped_plant" "$pdb" stop="$stop" out="$build/c_master_pd.csv" >"$build/c_master_pd.log" || true
-  "$target/release/biped" simulate --gait lean-back --plant "$fmus/biped_plant.fmu" --controller "$build/fmu/third_party_pd.fmu" \
+  "$biped" simulate --gait lean-back --plant "$fmus/biped_plant.fmu" --controller "$build/fmu/third_party_pd.fmu" \
     --stop "$stop" --out "$build/rust_master_pd.csv" >/dev/null || true
   summary=$(grep '^master: ' "$build/c_master_pd.log" || echo "no summary")
   line=""

@@ -1,4 +1,5 @@
 """Shared fixtures: the FMUs built by `cargo xtask fmu`, and a logging FMU2Slave factory."""
+import os
 import pathlib
 import shutil
 import subprocess
@@ -29,10 +30,18 @@ def ssp_path(name: str = "biped_walk") -> pathlib.Path:
     return path
 
 
+def biped_command() -> list:
+    """The Rust master `biped`: $BIPED_BIN if set (scripts/test.sh sets it to the binary cargo test
+    has just built, the one the dask workers run too), else `cargo run --release` (built if absent
+    or out of date)."""
+    binary = os.environ.get("BIPED_BIN")
+    return [binary] if binary else ["cargo", "run", "--quiet", "--release", "-p", "biped", "--"]
+
+
 def run_biped(*args: str, **kwargs) -> subprocess.CompletedProcess:
-    """Runs the Rust master `biped ARGS` (cargo run --release: built if absent or out of date)."""
-    return subprocess.run(["cargo", "run", "--quiet", "--release", "-p", "biped", "--", *args],
-                          cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True, **kwargs)
+    """Runs the Rust master `biped ARGS` (see `biped_command`), its stdout captured."""
+    kwargs.setdefault("stdout", subprocess.PIPE)
+    return subprocess.run([*biped_command(), *args], cwd=ROOT, check=True, text=True, **kwargs)
 
 
 def read_csv_columns(path) -> dict:

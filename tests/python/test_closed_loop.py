@@ -10,7 +10,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import ROOT, fmu_path
+from conftest import fmu_path, run_biped
 
 STOP, H = 3.0, 1e-3
 # the walking preset that `biped simulate --gait lean-back` sets on the plant (plant::Params::walking_preset())
@@ -20,11 +20,9 @@ PRESET = {"K0": -35.0, "KM": 50.0}
 @pytest.fixture(scope="module")
 def master_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("master") / "run.csv"
-    subprocess.run(
-        ["cargo", "run", "--quiet", "--release", "-p", "biped", "--", "simulate", "--gait", "lean-back",
-         "--plant", str(fmu_path("biped_plant")), "--controller", str(fmu_path("biped_controller")),
-         "--stop", str(STOP), "--step", str(H), "--out", str(out)],
-        cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    run_biped("simulate", "--gait", "lean-back", "--plant", str(fmu_path("biped_plant")),
+              "--controller", str(fmu_path("biped_controller")), "--stop", str(STOP), "--step", str(H),
+              "--out", str(out), stdout=subprocess.DEVNULL)
     with open(out) as f:
         rows = list(csv.reader(f))
     header, data = rows[0], np.array([[float(v) for v in r] for r in rows[1:]])

@@ -7,7 +7,10 @@ use serde::Serialize;
 /// The result of [`simulate`] (the `--json` output of `biped simulate`).
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
-    /// Ground collisions (the plant's `step` at the end).
+    /// Steps walked: the plant's steps (its `step` output: ground collisions, and leg swaps out of
+    /// double support) in which the swing foot was off the ground (`contact[2]` 0 at a
+    /// communication point), as the in-process loop counts them. The plant's `step` counts the
+    /// [`Summary::swaps_without_step`] too.
     pub steps: i32,
     /// Whether the run ended in a failure (the plant's `fallen`).
     pub fallen: bool,
@@ -21,10 +24,14 @@ pub struct Summary {
     pub stop_time: f64,
     /// The communication step.
     pub communication_step: f64,
-    /// Times of the ground collisions (the plant's `t_collision` each time `step` incremented).
+    /// Times of the steps (the plant's `t_collision` each time `step` incremented).
     pub step_times: Vec<f64>,
-    /// The plant's `step_length` at each of those collisions (m).
+    /// The plant's `step_length` at each of those steps (m).
     pub step_lengths: Vec<f64>,
+    /// Times of the plant's steps in which no foot had left the ground: a leg swap out of double
+    /// support with the swing foot never lifted (the start's lift-off from rest, `--start
+    /// rest-rear`). Not in `steps`, `step_times` or `step_lengths`.
+    pub swaps_without_step: Vec<f64>,
     /// Mean of the differences of `step_times` (s); null with fewer than 2 steps.
     pub period_mean: Option<f64>,
     /// Mean of `step_lengths` (m); null without steps.
@@ -61,6 +68,12 @@ pub fn simulate(cosim: &mut CoSim, stop: f64, mut rec: Option<&mut Recording>) -
     let mut prev_step = cosim.plant_integer("step")?;
     let mut step_times = Vec::new();
     let mut step_lengths = Vec::new();
+    let mut swaps_without_step = Vec::new();
+    // whether the other foot has been in the air since the last plant step (the contacts change
+    // only at events: read where `t_event` moved)
+    let swing_up = |cosim: &CoSim| cosim.plant_integer("contact[2]").map(|c| c == 0);
+    let mut swung = swing_up(cosim)?;
+    let mut prev_te = cosim.plant_real("t_event")?;
     let mut failure_reason = None;
     let clock = std::time::Instant::now();
     let record = |cosim: &mut CoSim, rec: &mut Option<&mut Recording>| -> Result<(), String> {
@@ -75,14 +88,24 @@ pub fn simulate(cosim: &mut CoSim, stop: f64, mut rec: Option<&mut Recording>) -
     while cosim.steps_done() - k0 < n {
         record(cosim, &mut rec)?;
         let st = cosim.step()?;
-        let tc = cosim.plant_real("t_collision")?;
-        if tc != prev_tc {
-            prev_tc = tc;
+        let te = cosim.plant_real("t_event")?;
+        if te != prev_te {
+            prev_te = te;
+            let tc = cosim.plant_real("t_collision")?;
             let s = cosim.plant_integer("step")?;
-            if s > prev_step {
-                prev_step = s;
-                step_times.push(tc);
-                step_lengths.push(cosim.plant_real("step_length")?);
+            if tc != prev_tc && s > prev_step {
+                (prev_tc, prev_step) = (tc, s);
+                // (the contacts after a swap are the new swing foot's, in the air: the step
+                // before it is judged on the communication points before it)
+                if swung {
+                    step_times.push(tc);
+                    step_lengths.push(cosim.plant_real("step_length")?);
+                } else {
+                    swaps_without_step.push(tc);
+                }
+                swung = swing_up(cosim)?;
+            } else {
+                swung |= swing_up(cosim)?;
             }
         }
         if let StepStatus::Terminated { reason, .. } = st {
@@ -101,7 +124,7 @@ pub fn simulate(cosim: &mut CoSim, stop: f64, mut rec: Option<&mut Recording>) -
         (!step_lengths.is_empty()).then(|| step_lengths.iter().sum::<f64>() / step_lengths.len() as f64);
     let mean_speed_steps = step_times.last().map(|&t| step_lengths.iter().sum::<f64>() / (t - t_start));
     Ok(Summary {
-        steps: cosim.plant_integer("step")?,
+        steps: step_times.len() as i32,
         fallen: cosim.plant_boolean("fallen")?,
         failure: cosim.plant_integer("failure")?,
         failure_reason,
@@ -110,6 +133,7 @@ pub fn simulate(cosim: &mut CoSim, stop: f64, mut rec: Option<&mut Recording>) -
         communication_step: h,
         step_times,
         step_lengths,
+        swaps_without_step,
         period_mean,
         step_length_mean,
         mean_speed: if dur > 0.0 { (hip_y_end - hip_y_start) / dur } else { 0.0 },

@@ -478,8 +478,11 @@ fn from_rest_rear_the_start_mode_walks_through_the_fmus() {
     let d = tmp("rest-rear");
     let (v, header, rows) = simulate_from(&d, "rest-rear", "law=2", &["--stop", "3"]);
     assert_eq!(v["fallen"], Value::Bool(false), "{v}");
-    // the lift-off (the legs' swap) and three landings in 3 s
-    assert!(v["steps"].as_i64().unwrap() >= 4, "{v}");
+    // three landings in 3 s; the lift-off (the legs' swap, the plant's first `step`) is no step
+    assert!(v["steps"].as_i64().unwrap() >= 3, "{v}");
+    let swaps = numbers(&v["swaps_without_step"]);
+    assert_eq!(swaps.len(), 1, "{v}");
+    assert_eq!(numbers(&v["step_times"]).len() as i64, v["steps"].as_i64().unwrap(), "{v}");
     let col = |n: &str| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("{n} not in {header:?}"));
     let x0 = analysis::experiment::zero_velocity_rear_stance();
     for i in 0..6 {
@@ -508,6 +511,13 @@ fn from_rest_rear_the_start_mode_walks_through_the_fmus() {
     // after the hand-over the first step, on the walking law
     let after = &rows[start.len()];
     assert_eq!((after[col("step")], after[col("mode")]), (1.0, 1.0));
+    let t_swap = swaps[0];
+    // (within the last communication step of the start mode's rows)
+    let last_start = start[start.len() - 1][col("time")];
+    assert!(t_swap > last_start - 1e-3 && t_swap <= after[col("time")], "swap at {t_swap}, start to {last_start}");
+    // the plant's record of the swap (t_collision, qc), as at a ground collision
+    assert_eq!(after[col("t_collision")], t_swap);
+    assert!(after[col("step_length")] > 0.1, "the front foot is the new stance foot: {}", after[col("step_length")]);
     std::fs::remove_dir_all(&d).ok();
 }
 

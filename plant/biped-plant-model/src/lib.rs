@@ -10,7 +10,7 @@ use fmi::model::{CoSimModel, Log, ModelError, ModelResult, StepOutcome};
 use fmi::serial::{Field, Reader, SerialError, Writer};
 use fmi::vars::{si_units, DefaultExperiment, ModelInfo, VariableTable};
 use plant::contact::GroundReaction;
-use plant::hybrid::{Advance, AdvanceToEvent, Biped, EventKind, Failure, GuardArming, DEFAULT_STEP, DEFAULT_TOL};
+use plant::hybrid::{Advance, AdvanceToEvent, Biped, Failure, GuardArming, DEFAULT_STEP, DEFAULT_TOL};
 use plant::multicontact::{ContactForces, ContactSet};
 use plant::params::{Params, WALKING_GAIT_X0};
 use std::cell::OnceCell;
@@ -344,11 +344,14 @@ impl CoSimModel for PlantFmu {
         // call, and this loop the same across calls)
         let mut same_time = (f64::NAN, 0u32);
         let result = loop {
-            let toe_before = sim.base_world().0[0];
+            let (toe_before, step_before) = (sim.base_world().0[0], sim.state.step);
             match sim.advance_to_event(t_end, &mut |_, _, _| (tau, d)) {
-                Ok(AdvanceToEvent::Event(kind)) => {
+                Ok(AdvanceToEvent::Event(_)) => {
                     let s = &sim.state;
-                    if matches!(kind, EventKind::GroundCollision | EventKind::LegSwap) {
+                    // a swap of the legs, by the step count: the event returned may be another one
+                    // at the same instant that brought the swap with it (a lift-off at a mode
+                    // entry, as in the start from rest)
+                    if s.step != step_before {
                         let step_length = s.toe_y - toe_before;
                         self.collision = CollisionRecord { t: s.t, q: s.q, qd: s.qd, step_length };
                     }

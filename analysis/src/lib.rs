@@ -11,6 +11,7 @@ pub mod cosim_map;
 pub mod design;
 pub mod error;
 pub mod experiment;
+pub mod fmu_steps;
 pub mod gait;
 pub mod hybrid_loop;
 pub mod inprocess;

@@ -2,15 +2,16 @@
 
 use cosim::Recording;
 use cosim::{CoSim, Connection, StepStatus};
+
+use crate::fmu_steps::{PlantStep, StepWatch};
 use serde::Serialize;
 
 /// The result of [`simulate`] (the `--json` output of `biped simulate`).
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     /// Steps walked: the plant's steps (its `step` output: ground collisions, and leg swaps out of
-    /// double support) in which the swing foot was off the ground (`contact[2]` 0 at a
-    /// communication point), as the in-process loop counts them. The plant's `step` counts the
-    /// [`Summary::swaps_without_step`] too.
+    /// double support) in which the swing foot was off the ground, as the in-process loop counts
+    /// them ([`crate::fmu_steps`]). The plant's `step` counts the [`Summary::swaps_without_step`] too.
     pub steps: i32,
     /// Whether the run ended in a failure (the plant's `fallen`).
     pub fallen: bool,
@@ -64,16 +65,10 @@ pub fn simulate(cosim: &mut CoSim, stop: f64, mut rec: Option<&mut Recording>) -
     let t_start = cosim.time();
     let n = ((stop - t_start) / h).round().max(0.0) as u64;
     let hip_y_start = cosim.plant_real("hip_y")?;
-    let mut prev_tc = cosim.plant_real("t_collision")?;
-    let mut prev_step = cosim.plant_integer("step")?;
+    let mut watch = StepWatch::new(cosim)?;
     let mut step_times = Vec::new();
     let mut step_lengths = Vec::new();
     let mut swaps_without_step = Vec::new();
-    // whether the other foot has been in the air since the last plant step (the contacts change
-    // only at events: read where `t_event` moved)
-    let swing_up = |cosim: &CoSim| cosim.plant_integer("contact[2]").map(|c| c == 0);
-    let mut swung = swing_up(cosim)?;
-    let mut prev_te = cosim.plant_real("t_event")?;
     let mut failure_reason = None;
     let clock = std::time::Instant::now();
     let record = |cosim: &mut CoSim, rec: &mut Option<&mut Recording>| -> Result<(), String> {
@@ -88,25 +83,13 @@ pub fn simulate(cosim: &mut CoSim, stop: f64, mut rec: Option<&mut Recording>) -
     while cosim.steps_done() - k0 < n {
         record(cosim, &mut rec)?;
         let st = cosim.step()?;
-        let te = cosim.plant_real("t_event")?;
-        if te != prev_te {
-            prev_te = te;
-            let tc = cosim.plant_real("t_collision")?;
-            let s = cosim.plant_integer("step")?;
-            if tc != prev_tc && s > prev_step {
-                (prev_tc, prev_step) = (tc, s);
-                // (the contacts after a swap are the new swing foot's, in the air: the step
-                // before it is judged on the communication points before it)
-                if swung {
-                    step_times.push(tc);
-                    step_lengths.push(cosim.plant_real("step_length")?);
-                } else {
-                    swaps_without_step.push(tc);
-                }
-                swung = swing_up(cosim)?;
-            } else {
-                swung |= swing_up(cosim)?;
+        match watch.after_step(cosim)? {
+            Some(PlantStep::Walked(t)) => {
+                step_times.push(t);
+                step_lengths.push(cosim.plant_real("step_length")?);
             }
+            Some(PlantStep::SwapWithoutStep(t)) => swaps_without_step.push(t),
+            None => {}
         }
         if let StepStatus::Terminated { reason, .. } = st {
             failure_reason = Some(reason);

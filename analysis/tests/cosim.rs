@@ -206,6 +206,9 @@ fn the_start_mode_through_the_fmus_matches_the_in_process_loop() {
     assert!(run.failure.is_none() && run.records.len() == 2, "{:?}", run.failure);
     assert_eq!(run.swaps_without_step.len(), 1);
     let (mut worst, mut starts, mut steps_seen) = (0.0f64, 0, 0);
+    // the FMU run's steps as a master counts them (analysis::fmu_steps)
+    let mut watch = analysis::fmu_steps::StepWatch::new(&sim).unwrap();
+    let mut fmu_steps = Vec::new();
     for smp in &run.samples {
         assert!((sim.time() - smp.t).abs() < 1e-12);
         sim.exchange().unwrap();
@@ -220,6 +223,20 @@ fn the_start_mode_through_the_fmus_matches_the_in_process_loop() {
         if let StepStatus::Terminated { .. } = sim.step().unwrap() {
             break;
         }
+        fmu_steps.extend(watch.after_step(&sim).unwrap());
+    }
+    // the same steps and swap, at the same times, as the in-process loop's
+    use analysis::fmu_steps::PlantStep;
+    let walked: Vec<f64> =
+        fmu_steps.iter().filter_map(|s| if let PlantStep::Walked(t) = s { Some(*t) } else { None }).collect();
+    assert_eq!(fmu_steps.len(), 3, "{fmu_steps:?}");
+    assert!(
+        matches!(fmu_steps[0], PlantStep::SwapWithoutStep(t) if (t - run.swaps_without_step[0]).abs() < 1e-9),
+        "{fmu_steps:?}"
+    );
+    assert_eq!(walked.len(), run.records.len(), "{fmu_steps:?}");
+    for (t, r) in walked.iter().zip(&run.records) {
+        assert!((t - r.t_collision).abs() < 1e-9, "FMU step at {t}, in process at {}", r.t_collision);
     }
     assert!(starts > 400, "the start mode ran ({starts} steps)");
     assert_eq!(steps_seen, 2, "the swap and one ground collision were walked through");

@@ -22,6 +22,7 @@
 use std::path::PathBuf;
 
 use analysis::experiment::{builtin_cycle_for, Eq28, Setup, BUILTIN_GAINS};
+use analysis::fmu_steps::{PlantStep, StepWatch};
 use analysis::inprocess::MAX_STEP_TIME;
 use analysis::walking::{biped_options, gait_start};
 use analysis::StepError;
@@ -420,16 +421,9 @@ impl Runner for FmuRunner<'_> {
         }
         let h = e.opts.step;
         let mut returns = Vec::new();
-        let mut t_coll = c.plant_real("t_collision")?;
         let mut t_last = 0.0;
-        let mut plant_step = c.plant_integer("step")?;
-        // whether the other foot has been in the air since the last plant step: a swap of the
-        // legs with no foot moved before it (the start's lift-off from rest) is no step, as in
-        // the in-process loop (`analysis::hybrid_loop::run_zoh`); the contacts change only at
-        // events, so they are read where `t_event` moved
-        let swing_up = |c: &CoSim| c.plant_integer("contact[2]").map(|k| k == 0);
-        let mut swung = swing_up(c)?;
-        let mut t_event = c.plant_real("t_event")?;
+        // the steps as the in-process loop counts them (a swap with no foot moved is none)
+        let mut watch = StepWatch::new(c)?;
         let stop = loop {
             if returns.len() >= e.steps || c.time() >= e.t_max - 0.5 * e.opts.step {
                 break Stop::Done;
@@ -443,25 +437,18 @@ impl Runner for FmuRunner<'_> {
                     plant::Failure::from_code(code).map_or(format!("terminated (failure {code})"), |f| f.name().into()),
                 );
             }
-            let te = c.plant_real("t_event")?;
-            if te != t_event {
-                t_event = te;
-                let tc = c.plant_real("t_collision")?;
-                let s = c.plant_integer("step")?;
-                if tc != t_coll && s != plant_step {
-                    (t_coll, plant_step, t_last) = (tc, s, tc);
-                    if swung {
-                        let mut x = [0.0; 12];
-                        for i in 0..6 {
-                            x[i] = c.plant_real(&format!("qc[{}]", i + 1))?;
-                            x[i + 6] = c.plant_real(&format!("qdc[{}]", i + 1))?;
-                        }
-                        returns.push(x);
+            match watch.after_step(c)? {
+                Some(PlantStep::Walked(t)) => {
+                    let mut x = [0.0; 12];
+                    for i in 0..6 {
+                        x[i] = c.plant_real(&format!("qc[{}]", i + 1))?;
+                        x[i + 6] = c.plant_real(&format!("qdc[{}]", i + 1))?;
                     }
-                    swung = swing_up(c)?;
-                } else {
-                    swung |= swing_up(c)?;
+                    returns.push(x);
+                    t_last = t;
                 }
+                Some(PlantStep::SwapWithoutStep(t)) => t_last = t,
+                None => {}
             }
             if c.time() - t_last > MAX_STEP_TIME {
                 break Stop::Failed("no-collision".into());

@@ -1,8 +1,12 @@
 //! `cargo xtask <command>`:
 //!
-//! * `fmu [--all] [ID...]`: builds the release cdylibs and packs
+//! * `fmu [--all] [--test-features] [ID...]`: builds the release cdylibs and packs
 //!   `target/fmu/<modelIdentifier>.fmu` for every FMU of [`FMUS`] (only the
 //!   products by default; `--all` adds the test FMUs; or name them).
+//!   `--test-features` builds them with the dependency features of `cargo test
+//!   --workspace --release` (`cargo build --release --workspace --lib --tests`): after
+//!   that build only the cdylibs compile (`scripts/test.sh`); without it, `-p` of each
+//!   FMU's package, which compiles their dependencies with their own features.
 //!   With the plant and the controller it also writes
 //!   `target/fmu/biped_walk.ssp`: the two connected as an SSP 1.0 system
 //!   (see [`ssp`]).
@@ -189,13 +193,13 @@ fn cmd_fmu(args: &[String]) -> Result<(), String> {
     }
     let mut build = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
     build.current_dir(root()).args(["build", "--release"]);
-    for s in &specs {
-        build.args(["-p", s.package]);
-    }
-    eprintln!(
-        "xtask: cargo build --release {}",
-        specs.iter().map(|s| format!("-p {}", s.package)).collect::<Vec<_>>().join(" ")
-    );
+    let packages: Vec<String> = if args.iter().any(|a| a == "--test-features") {
+        ["--workspace", "--lib", "--tests"].map(String::from).to_vec()
+    } else {
+        specs.iter().flat_map(|s| ["-p".to_string(), s.package.to_string()]).collect()
+    };
+    build.args(&packages);
+    eprintln!("xtask: cargo build --release {}", packages.join(" "));
     let st = build.status().map_err(|e| format!("cannot run cargo: {e}"))?;
     if !st.success() {
         return Err(format!("cargo build failed ({st})"));

@@ -67,8 +67,18 @@ pub const CYCLE_SAMPLE_INTERVAL: f64 = 0.005;
 /// A post-collision state within this (max-norm, rad and rad/s) of the fixed point is on the cycle.
 pub const ON_CYCLE_TOL: f64 = 1e-2;
 
-/// The gains the controller FMU carries (`controller/resources/`), built in.
+/// The paper's gains (identity weights at the lean-back gait), which the controller FMU carries
+/// (`controller/resources/hinf_gains.json`), built in.
 pub const BUILTIN_GAINS: &str = include_str!("../../controller/resources/hinf_gains.json");
+
+/// The per-gait gains the controller FMU carries (`controller/resources/gains/`), built in, by gait.
+pub const BUILTIN_GAIT_GAINS: &[(&str, &str)] =
+    &[("upright", include_str!("../../controller/resources/gains/upright.json"))];
+
+/// The built-in gains for `gait`: its own design if there is one, else the paper's.
+pub fn builtin_gains_for(gait: &controller::gaits::Gait) -> &'static str {
+    BUILTIN_GAIT_GAINS.iter().find(|(n, _)| *n == gait.name).map_or(BUILTIN_GAINS, |(_, g)| g)
+}
 /// The limit-cycle samples the controller FMU carries (`controller/resources/`), built in.
 pub const BUILTIN_CYCLE: &str = include_str!("../../controller/resources/limit_cycle.json");
 
@@ -151,6 +161,9 @@ impl Setup {
     ) -> Result<Setup, String> {
         let plant = gait.plant_params().map_err(|e| e.0)?;
         let ctrl = gait.controller_params().map_err(|e| e.0)?;
+        controller::hinf::HinfGains::from_json(gains)
+            .and_then(|g| g.check_made_with(&ctrl))
+            .map_err(|e| format!("the gains for the gait {}: {e}", gait.name))?;
         let mut s = match cycle {
             Some(text) => {
                 let cycle = LimitCycleSamples::from_json(text).map_err(|e| e.to_string())?;
@@ -166,6 +179,7 @@ impl Setup {
                 s
             }
         };
+        s.hybrid = gait.hybrid_params().map_err(|e| e.0)?;
         s.dt = dt;
         Ok(s)
     }

@@ -27,6 +27,8 @@ pub struct Control {
     pub mode: i32,
     /// Eq. 27's distance to the cycle (rad).
     pub distance: f64,
+    /// The torque allocation ([`controller::allocation`]) acted on `tau`.
+    pub allocated: bool,
 }
 
 /// A control law with a discrete state, evaluated at communication points.
@@ -46,7 +48,7 @@ pub struct PdOnly {
 impl ZohLaw for PdOnly {
     fn control(&mut self, _t: f64, q: &[f64; 6], qd: &[f64; 6], phase: i32, _step: i32) -> Control {
         let distance = self.cycle.as_ref().map_or(f64::NAN, |c| c.nearest(q).1);
-        Control { tau: self.law.torques(q, qd, phase), mode: modes::PD_GRAVITY, distance }
+        Control { tau: self.law.torques(q, qd, phase), mode: modes::PD_GRAVITY, distance, allocated: false }
     }
 }
 
@@ -60,7 +62,7 @@ impl ZohLaw for Hybrid {
     fn control(&mut self, t: f64, q: &[f64; 6], qd: &[f64; 6], phase: i32, step: i32) -> Control {
         let (next, out) = self.law.update(&self.state, t, q, qd, phase, step);
         self.state = next;
-        Control { tau: out.tau, mode: out.mode, distance: out.distance }
+        Control { tau: out.tau, mode: out.mode, distance: out.distance, allocated: out.allocation.is_some() }
     }
 }
 
@@ -107,6 +109,29 @@ pub struct LoopRun {
     pub hinf_starts: Vec<f64>,
     /// First communication point with `distance > c` (if `c` was given).
     pub left_basin_at: Option<f64>,
+    /// The limits while the torque allocation acts ([`controller::allocation`]; `None`: it never did).
+    pub limits: Option<AllocationPeaks>,
+}
+
+/// What the plant did while the torque allocation acted: over those communication points, the
+/// largest friction ratio `|F_t| / F_n` of a foot on the ground (the plant's forces for the torque
+/// held from the point) and the largest joint torque.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AllocationPeaks {
+    pub friction_ratio: f64,
+    /// N m.
+    pub torque: f64,
+}
+
+impl AllocationPeaks {
+    /// The peaks with one more communication point: its friction ratio (NaN: no foot on the
+    /// ground) and torques.
+    pub fn with(self, ratio: f64, tau: &[f64; 6]) -> Self {
+        AllocationPeaks {
+            friction_ratio: if ratio.is_nan() { self.friction_ratio } else { self.friction_ratio.max(ratio) },
+            torque: tau.iter().fold(self.torque, |m, t| m.max(t.abs())),
+        }
+    }
 }
 
 /// Runs the loop from `x0` until `n_steps` ground collisions, `t_stop`, or a failure.
@@ -135,6 +160,7 @@ pub fn run_zoh(
         hinf_time: 0.0,
         hinf_starts: Vec::new(),
         left_basin_at: None,
+        limits: None,
     };
     let mut ev = StepEvents::start(&b);
     let mut step = 0i32;
@@ -157,6 +183,11 @@ pub fn run_zoh(
         last_mode = ctl.mode;
         if run.left_basin_at.is_none() && ctl.distance > c {
             run.left_basin_at = Some(t);
+        }
+        if ctl.allocated {
+            let f = b.contact_forces(&ctl.tau, &disturbance(t));
+            let ratio = controller::allocation::friction_ratio(b.state.contact, &f);
+            run.limits = Some(run.limits.unwrap_or_default().with(ratio, &ctl.tau));
         }
         if record {
             let f = b.contact_forces(&ctl.tau, &disturbance(t));

@@ -197,7 +197,8 @@ fn the_start_mode_through_the_fmus_matches_the_in_process_loop() {
     sim.initialize(Some(x0.as_slice())).unwrap();
     let cycle = include_str!("../../controller/resources/cycles/upright.json");
     let s =
-        analysis::experiment::Setup::for_gait(analysis::experiment::BUILTIN_GAINS, &gait, Some(cycle), 1e-3).unwrap();
+        analysis::experiment::Setup::for_gait(analysis::experiment::builtin_gains_for(&gait), &gait, Some(cycle), 1e-3)
+            .unwrap();
     let mut law = s.hybrid_law();
     let none = |_t: f64| [0.0; 6];
     let run =

@@ -97,7 +97,14 @@ fn probe(fmu: &ExtractedFmu, base: &Base, unknowns: &[Unknown], knowns: &[usize]
     for &k in knowns {
         let x = get(&mut inst, var(k));
         for y in changes(x) {
-            assert_eq!(set(&mut inst, var(k), y), Status::OK, "{}: {}", base.what, var(k).name);
+            let st = set(&mut inst, var(k), y);
+            if st == Status::Error && matches!(y, Value::Integer(_)) {
+                // an Integer code outside the variable's range (`qp` has 0, 1, 2): refused, as it
+                // must be, and nothing changed
+                assert_eq!(read(&mut inst), before, "{}: {} refused but outputs changed", base.what, var(k).name);
+                continue;
+            }
+            assert_eq!(st, Status::OK, "{}: {}", base.what, var(k).name);
             for (u, (a, b)) in unknowns.iter().zip(before.iter().zip(read(&mut inst))) {
                 if *a == b {
                     continue;
@@ -265,7 +272,13 @@ fn controller_dependencies_are_exact() {
     // a new plan differs)
     let mut off = plant::WALKING_GAIT_X0;
     off[2] += 0.2;
-    let basin = [law(2), reals([("C".to_string(), 0.02)]), vec![("reference".into(), Value::Integer(1))]].concat();
+    // and the torque allocation on the H-infinity law (its status an output)
+    let basin = [
+        law(2),
+        reals([("C".to_string(), 0.02)]),
+        vec![("reference".into(), Value::Integer(1)), ("qp".into(), Value::Integer(1))],
+    ]
+    .concat();
     let hybrid = [inputs_at(&off, 2), basin.clone()].concat();
     // on it: PD until a change of q leaves the basin; after a step off it and back on it, H-infinity
     // until a new step

@@ -142,7 +142,7 @@ fn the_hybrid_controller_enlarges_the_basin() {
 /// against the 1 ms hold's fixed point.
 fn upright() -> Setup {
     let g = controller::gaits::builtin("upright").unwrap();
-    Setup::for_gait(analysis::experiment::BUILTIN_GAINS, &g, None, analysis::walking::DEFAULT_STEP).unwrap()
+    Setup::for_gait(analysis::experiment::builtin_gains_for(&g), &g, None, analysis::walking::DEFAULT_STEP).unwrap()
 }
 
 #[test]

@@ -639,7 +639,10 @@ fn a_tiny_sweep_writes_its_table_and_prints_the_summary() {
     assert!(v["wall_time_s"].as_f64().unwrap() > 0.0 && v["runs_per_second"].as_f64().unwrap() > 0.0);
     let table = std::fs::read_to_string(v["table"].as_str().unwrap()).unwrap();
     let mut lines = table.lines();
-    assert_eq!(lines.next().unwrap(), "run,plant.qd0[2],controller.Kp4,outcome,steps,steps_to_converge,t_end,failure");
+    assert_eq!(
+        lines.next().unwrap(),
+        "run,plant.qd0[2],controller.Kp4,outcome,steps,steps_to_converge,t_end,failure,peak_friction_ratio,peak_torque"
+    );
     assert!(lines.next().unwrap().contains(",150,fell,"), "{table}");
     assert!(lines.next().unwrap().contains(",150,converged,2,"), "{table}");
     for p in v["plots"].as_array().unwrap() {

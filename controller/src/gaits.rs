@@ -26,6 +26,11 @@ pub struct Gait {
     pub plant: Vec<(String, f64)>,
     /// Controller start values, in order.
     pub controller: Vec<(String, f64)>,
+    /// The hybrid controller's settings for this gait, by controller FMU name ([`supervisor_names`]:
+    /// `C`, `C_out`, `reference`, `qp`, the allocation's limits), in order; the others keep
+    /// [`crate::hybrid::HybridParams::default`]'s (the paper's rules).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hybrid: Vec<(String, f64)>,
     /// `[q; qd]` just after an exchange of the feet, on `slope`.
     pub fixed_point: [f64; 12],
     /// What the design measured (informative).
@@ -100,6 +105,15 @@ impl Gait {
         Ok(c)
     }
 
+    /// The hybrid controller's settings: the defaults with this gait's [`Gait::hybrid`] values.
+    pub fn hybrid_params(&self) -> Result<crate::hybrid::HybridParams, ResourceError> {
+        let mut h = crate::hybrid::HybridParams::default();
+        for (n, v) in &self.hybrid {
+            set_supervisor(&mut h, n, *v).map_err(|e| ResourceError(format!("gait {}: hybrid {n}: {e}", self.name)))?;
+        }
+        Ok(h)
+    }
+
     /// The plant start values of this gait (its values and its slope `phi`).
     pub fn plant_start(&self) -> Vec<(String, f64)> {
         let mut v = self.plant.clone();
@@ -107,11 +121,12 @@ impl Gait {
         v
     }
 
-    /// The controller start values of this gait (its values, its slope as `phi` and `phi0`, and the
-    /// plant's spring `K0`, `KM` for the model copy).
+    /// The controller start values of this gait (its values, its hybrid controller's settings, its
+    /// slope as `phi` and `phi0`, and the plant's spring `K0`, `KM` for the model copy).
     pub fn controller_start(&self) -> Vec<(String, f64)> {
         let mut v: Vec<(String, f64)> = self.plant.iter().filter(|(n, _)| n == "K0" || n == "KM").cloned().collect();
         v.extend(self.controller.iter().cloned());
+        v.extend(self.hybrid.iter().cloned());
         v.push(("phi".into(), self.slope));
         v.push(("phi0".into(), self.slope));
         v
@@ -245,14 +260,61 @@ fn controller_field<'a>(c: &'a mut ControllerParams, name: &str) -> Result<&'a m
     })
 }
 
-/// Sets the hybrid supervisor's parameter `name` (the controller FMU's variable name): `C`, the
-/// basin size of eq. 27.
+/// The hybrid controller's own parameters by their controller FMU names: `C` (eq. 27's basin
+/// size), `C_out` (the hand-back distance), `start_settle` (steps of the walking law after the start's first), `reference` (the H-infinity reference's form: 1, 2, 3), `qp` (which laws the torque allocation takes: 0, 1, 2, [`crate::allocation`]) and the
+/// allocation's limits `mu_c`, `f_min`, `cop_margin`, `tau_max`.
+pub fn supervisor_names() -> Vec<&'static str> {
+    let mut v = vec!["C", "C_out", "reference", "start_settle", "qp"];
+    v.extend(crate::allocation::AllocationParams::NAMES);
+    v
+}
+
+/// Sets the hybrid controller's parameter `name` (one of [`supervisor_names`]).
 pub fn set_supervisor(h: &mut crate::hybrid::HybridParams, name: &str, v: f64) -> Result<(), String> {
+    use crate::allocation::{AllocationParams, AllocationScope};
     match name {
         "C" => h.c = v,
-        _ => return Err(format!("not a parameter of the hybrid supervisor (C): {name:?}")),
+        "C_out" => h.c_out = v,
+        "start_settle" if v.fract() == 0.0 && (0.0..=1000.0).contains(&v) => h.settle_steps = v as i32,
+        "start_settle" => return Err(format!("start_settle must be a count of steps, 0 to 1000, got {v}")),
+        "reference" => {
+            h.reference =
+                crate::hybrid::ReferenceKind::from_code(v as i32).filter(|_| v.fract() == 0.0).ok_or_else(|| {
+                    format!("reference must be 1 (quintic), 2 (cycle blend) or 3 (phase-indexed), got {v}")
+                })?
+        }
+        "qp" => {
+            h.allocation.apply = AllocationScope::from_code(v as i32)
+                .filter(|_| v.fract() == 0.0)
+                .ok_or_else(|| format!("qp must be 0 (off), 1 (H-infinity) or 2 (every law), got {v}"))?
+        }
+        _ => match AllocationParams::NAMES.iter().position(|n| *n == name) {
+            Some(i) => *h.allocation.value_mut(i) = v,
+            None => {
+                return Err(format!(
+                    "not a parameter of the hybrid controller ({}): {name:?}",
+                    supervisor_names().join(", ")
+                ))
+            }
+        },
     }
     Ok(())
+}
+
+/// The hybrid controller's parameter `name` (one of [`supervisor_names`]).
+pub fn get_supervisor(h: &crate::hybrid::HybridParams, name: &str) -> Result<f64, String> {
+    let mut h = *h;
+    match name {
+        "C" => Ok(h.c),
+        "C_out" => Ok(h.c_out),
+        "start_settle" => Ok(h.settle_steps as f64),
+        "reference" => Ok(h.reference.code() as f64),
+        "qp" => Ok(h.allocation.apply.code() as f64),
+        _ => match crate::allocation::AllocationParams::NAMES.iter().position(|n| *n == name) {
+            Some(i) => Ok(*h.allocation.value_mut(i)),
+            None => Err(format!("not a parameter of the hybrid controller: {name:?}")),
+        },
+    }
 }
 
 #[cfg(test)]
@@ -266,6 +328,7 @@ mod tests {
             assert_eq!(g.name, n);
             g.plant_params().unwrap();
             g.controller_params().unwrap();
+            g.hybrid_params().unwrap();
         }
         assert!(names().contains(&DEFAULT_GAIT));
     }

@@ -14,7 +14,10 @@
 //! imposed, and verified, only there); [`GainAt::rho_clamped`] says when that happened.
 //!
 //! A [`HinfGains`] file holds one design per sub-phase before the knee strike (flat foot, toe
-//! rotation) and travels in the controller FMU's `resources/` as [`GAINS_FILE`].
+//! rotation) and travels in the controller FMU's `resources/`: [`GAINS_FILE`], the paper's design
+//! (identity weights at the lean-back gait), and one file per gait in [`GAINS_DIR`]
+//! (`biped synth --gait NAME`), each recording the gait and the model-copy parameters it was
+//! made with ([`design_params`]); [`HinfGains::check_made_with`] refuses it for others.
 
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
@@ -24,6 +27,8 @@ pub use crate::lpv::{Mat10, Mat5, Vec10, Vec5};
 
 /// File name of the gains in the controller FMU's `resources/`.
 pub const GAINS_FILE: &str = "hinf_gains.json";
+/// Folder of the per-gait gains in the controller FMU's `resources/` (`<gait>.json`).
+pub const GAINS_DIR: &str = "gains";
 /// Format version of [`HinfGains`]; bumped on incompatible changes.
 pub const GAINS_VERSION: u32 = 1;
 /// Number of basis functions of `X(rho)`: `1, cos rho_1, cos rho_2, cos rho_3`.
@@ -213,6 +218,52 @@ pub struct HinfGains {
     pub flat: HinfDesign,
     /// Toe-rotation design (eq. 26).
     pub toe: HinfDesign,
+    /// The gait the designs were made for (`None`: the paper's design, [`GAINS_FILE`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gait: Option<String>,
+    /// The controller parameters the design depends on, as [`design_params`] lists them (empty
+    /// for a file that does not record them: it is not checked).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub made_with: Vec<(String, f64)>,
+}
+
+/// The controller parameters an H-infinity design depends on: the model copy (`m[i]`, `l[i]`,
+/// `c[i]`, `I[i]`, `g0`, `K0`, `KM`) and the slope `phi` (the quasi-LPV model of
+/// [`crate::lpv`] is built from them), by their controller FMU names.
+pub fn design_params(c: &crate::ControllerParams) -> Vec<(String, f64)> {
+    crate::cycle::made_with(c)
+        .into_iter()
+        .filter(|(n, _)| n == "phi" || n.contains('[') || ["g0", "K0", "KM"].contains(&n.as_str()))
+        .collect()
+}
+
+impl HinfGains {
+    /// Parses a gains file (any version is read; [`HinfSchedule::from_json`] checks it).
+    pub fn from_json(text: &str) -> Result<HinfGains, GainsError> {
+        serde_json::from_str(text).map_err(|e| GainsError(format!("gains file: {e}")))
+    }
+
+    /// `Ok` if the file records no parameters or was made with `c`'s ([`design_params`]), else
+    /// the first that differs.
+    pub fn check_made_with(&self, c: &crate::ControllerParams) -> Result<(), GainsError> {
+        if self.made_with.is_empty() {
+            return Ok(());
+        }
+        let want = design_params(c);
+        for (name, v) in &want {
+            match self.made_with.iter().find(|(n, _)| n == name) {
+                Some((_, x)) if x == v => {}
+                Some((_, x)) => {
+                    return Err(GainsError(format!(
+                        "the gains{} were made with {name} = {x}, the controller has {v}",
+                        self.gait.as_ref().map(|g| format!(" of the gait {g}")).unwrap_or_default()
+                    )))
+                }
+                None => return Err(GainsError(format!("the gains file does not record {name}"))),
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Both designs, parsed.
@@ -227,7 +278,11 @@ pub struct HinfSchedule {
 impl HinfSchedule {
     /// Parse a gains file (JSON text).
     pub fn from_json(text: &str) -> Result<HinfSchedule, GainsError> {
-        let g: HinfGains = serde_json::from_str(text).map_err(|e| GainsError(format!("gains file: {e}")))?;
+        HinfSchedule::from_gains(HinfGains::from_json(text)?)
+    }
+
+    /// The schedule of a parsed gains file.
+    pub fn from_gains(g: HinfGains) -> Result<HinfSchedule, GainsError> {
         if g.version != GAINS_VERSION {
             return Err(GainsError(format!(
                 "gains file version {} (this controller reads {GAINS_VERSION})",
@@ -339,7 +394,14 @@ pub(crate) mod tests {
 
     #[test]
     fn gains_file_round_trips_through_json() {
-        let gains = HinfGains { version: GAINS_VERSION, generator: "test".into(), flat: design(1.0), toe: design(2.0) };
+        let gains = HinfGains {
+            version: GAINS_VERSION,
+            generator: "test".into(),
+            flat: design(1.0),
+            toe: design(2.0),
+            gait: None,
+            made_with: Vec::new(),
+        };
         let text = serde_json::to_string(&gains).unwrap();
         let s = HinfSchedule::from_json(&text).unwrap();
         assert_eq!(s.flat.design, gains.flat);

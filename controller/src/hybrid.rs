@@ -53,6 +53,7 @@ use std::sync::Arc;
 
 use plant::dynamics::Model;
 
+use crate::allocation::{allocate, AllocationParams, AllocationScope, AllocationStatus};
 use crate::cycle::{phase_of, phase_rate, CycleSample, LimitCycleSamples};
 use crate::hinf::HinfSchedule;
 use crate::lpv::{computed_torque, error_state, Phase};
@@ -169,8 +170,12 @@ fn phase_point(cycle: &LimitCycleSamples, q: &[f64; 6], qd: &[f64; 6]) -> (f64, 
 /// Settings of the supervisor.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HybridParams {
-    /// Basin size `C` of eq. 27, rad (paper 0.15).
+    /// Basin size `C` of eq. 27, rad (paper 0.15): H-infinity when the distance exceeds it.
     pub c: f64,
+    /// Hand-back distance, rad (`C_out`): an H-infinity phase hands back to PD + gravity
+    /// compensation as soon as the distance falls below it (hysteresis below `C`). 0, the paper's
+    /// rule, never hands back before the knee strike.
+    pub c_out: f64,
     /// The form of the reference.
     pub reference: ReferenceKind,
     /// Shortest duration of a planned reference, s (when the robot leaves the basin at or just
@@ -178,11 +183,27 @@ pub struct HybridParams {
     pub min_duration: f64,
     /// The start mode from rest ([`crate::start`]).
     pub start: StartParams,
+    /// Steps after the start's first step that still run the walking law (`start_settle`, 0 the
+    /// default): the start's transient settles under it before eq. 27's distance is read (on
+    /// `upright` the distance stays above a `C` of 0.1 for two steps after the start, where PD
+    /// alone reaches the cycle from the third).
+    pub settle_steps: i32,
+    /// The torque allocation ([`crate::allocation`]): which laws' torques are moved to the
+    /// nearest the ground can take, and its limits.
+    pub allocation: AllocationParams,
 }
 
 impl Default for HybridParams {
     fn default() -> Self {
-        HybridParams { c: 0.15, reference: ReferenceKind::default(), min_duration: 0.05, start: StartParams::default() }
+        HybridParams {
+            c: 0.15,
+            c_out: 0.0,
+            reference: ReferenceKind::default(),
+            min_duration: 0.05,
+            start: StartParams::default(),
+            settle_steps: 0,
+            allocation: AllocationParams { apply: AllocationScope::Off, ..AllocationParams::default() },
+        }
     }
 }
 
@@ -234,6 +255,8 @@ pub struct HybridOutput {
     pub nearest: usize,
     /// The scheduling parameters were outside the synthesis box (clamped).
     pub rho_clamped: bool,
+    /// What the torque allocation did (`None`: it did not act on this output).
+    pub allocation: Option<AllocationStatus>,
 }
 
 /// The hybrid controller.
@@ -362,7 +385,7 @@ impl HybridController {
         let mut next = SupervisorState { step: Some(step), ..*s };
         match Phase::from_plant(phase) {
             Some(_) => {
-                let keep = matches!(s.mode, Mode::Hinf(_)) && !new_step;
+                let keep = matches!(s.mode, Mode::Hinf(_)) && !new_step && distance >= self.settings.c_out;
                 if !keep {
                     if left || (new_step && s.pending) {
                         next.mode = Mode::Hinf(self.plan(t, q, qd));
@@ -389,17 +412,34 @@ impl HybridController {
             distance,
             nearest,
             rho_clamped,
+            allocation: None,
         };
         let out = match (&next.mode, Phase::from_plant(phase)) {
             (Mode::Hinf(plan), Some(ph)) => match self.hinf_torques(plan, ph, t, q, qd) {
                 Some((tau, rho_clamped)) => {
-                    HybridOutput { tau, mode: modes::H_INFINITY, distance, nearest, rho_clamped }
+                    HybridOutput { tau, mode: modes::H_INFINITY, distance, nearest, rho_clamped, allocation: None }
                 }
                 None => pd(true),
             },
             _ => pd(false),
         };
-        (next, out)
+        (next, self.allocated(out, phase, q, qd))
+    }
+
+    /// `out` with its torques through the allocation ([`crate::allocation`]) if its law is in the
+    /// allocation's scope.
+    fn allocated(&self, out: HybridOutput, phase: i32, q: &[f64; 6], qd: &[f64; 6]) -> HybridOutput {
+        let a = &self.settings.allocation;
+        let applies = match a.apply {
+            AllocationScope::Off => false,
+            AllocationScope::HInfinity => out.mode == modes::H_INFINITY,
+            AllocationScope::All => out.mode == modes::H_INFINITY || out.mode == modes::PD_GRAVITY,
+        };
+        if !applies {
+            return out;
+        }
+        let r = allocate(&self.model, a, phase, q, qd, &out.tau);
+        HybridOutput { tau: r.tau, allocation: Some(r.status), ..out }
     }
 
     /// The start mode ([`crate::start`]): `Some` while it acts (from rest in double support at the
@@ -417,13 +457,13 @@ impl HybridController {
         nearest: usize,
         distance: f64,
     ) -> Option<(SupervisorState, HybridOutput)> {
-        let out = |tau, mode| HybridOutput { tau, mode, distance, nearest, rho_clamped: false };
+        let out = |tau, mode| HybridOutput { tau, mode, distance, nearest, rho_clamped: false, allocation: None };
         let origin = match s.mode {
             Mode::Pd if s.step.is_none() && self.settings.start.enabled && self.start.applies(q, qd, phase) => {
                 self.start.latch(t, q)?
             }
             Mode::Start(o) => o,
-            Mode::StartStep { first } if step <= first => {
+            Mode::StartStep { first } if step <= first + self.settings.settle_steps => {
                 let next = SupervisorState { step: Some(step), ..*s };
                 return Some((next, out(self.walking.torques(q, qd, phase), modes::PD_GRAVITY)));
             }

@@ -9,6 +9,8 @@
 //! * [`lpv`], [`hinf`], [`mod@reference`], [`cycle`], [`hybrid`]: the quasi-LPV model (eq. 22-26),
 //!   the H-infinity gain schedule, the quintic reference, the limit-cycle samples and the hybrid
 //!   supervisor of eq. 27 (the FMU's `law = 2`, with a discrete state);
+//! * [`allocation`]: the torques nearest a law's that the ground can take (friction, centre of
+//!   pressure, torque bound), a small QP on the contact set in force; beyond the paper;
 //! * [`phase`]: the plant's phase codes 1 to 5 and how the laws read the double-support ones;
 //! * [`swing`]: swing-leg loops beyond the paper (a hip PD along the stance leg's angle, a knee
 //!   PD switched by the thigh), part of law 1's PD when their gains are set;
@@ -20,6 +22,7 @@
 //!
 //! Plain Rust, no FMI. See `controller/README.md`.
 
+pub mod allocation;
 pub mod cycle;
 pub mod gaits;
 pub mod gravity_comp;

@@ -1,5 +1,6 @@
 //! A run's outcome: reached the cycle (and from which step), still walking at the end, fell (and how), or could not be run.
 
+use analysis::hybrid_loop::AllocationPeaks;
 use serde::Serialize;
 
 use crate::engine::{RunResult, Stop};
@@ -50,6 +51,9 @@ pub struct Classified {
     pub t_end: f64,
     /// The failure's name (fell) or the error's message (error); empty otherwise.
     pub failure: String,
+    /// The plant's largest friction ratio and torque while the torque allocation acted
+    /// (`peak_friction_ratio`, `peak_torque`; `None`: it never did).
+    pub limits: Option<AllocationPeaks>,
 }
 
 /// Classifies a run of `steps` steps. The error of step `n` is the max-norm of the state just
@@ -84,12 +88,20 @@ pub fn classify(r: &RunResult, c: &Classify, steps: usize, fixed_point: &[f64; 1
         steps_to_converge: if outcome == Outcome::Fell { None } else { steps_to_converge },
         t_end: r.t_end,
         failure,
+        limits: r.limits,
     }
 }
 
 /// The row of a run that could not be done.
 pub fn error(message: String) -> Classified {
-    Classified { outcome: Outcome::Error, steps: 0, steps_to_converge: None, t_end: 0.0, failure: message }
+    Classified {
+        outcome: Outcome::Error,
+        steps: 0,
+        steps_to_converge: None,
+        t_end: 0.0,
+        failure: message,
+        limits: None,
+    }
 }
 
 #[cfg(test)]
@@ -102,7 +114,7 @@ mod tests {
             x[7] = v;
             x
         };
-        RunResult { x0: x(1.0), returns: returns.into_iter().map(x).collect(), t_end: 2.5, stop }
+        RunResult { x0: x(1.0), returns: returns.into_iter().map(x).collect(), t_end: 2.5, stop, limits: None }
     }
 
     #[test]

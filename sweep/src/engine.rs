@@ -21,8 +21,9 @@
 
 use std::path::PathBuf;
 
-use analysis::experiment::{builtin_cycle_for, Eq28, Setup, BUILTIN_GAINS};
+use analysis::experiment::{builtin_cycle_for, builtin_gains_for, Eq28, Setup};
 use analysis::fmu_steps::{PlantStep, StepWatch};
+use analysis::hybrid_loop::AllocationPeaks;
 use analysis::inprocess::MAX_STEP_TIME;
 use analysis::walking::{biped_options, gait_start};
 use analysis::StepError;
@@ -53,6 +54,8 @@ pub struct RunResult {
     /// Simulated time at the end, s.
     pub t_end: f64,
     pub stop: Stop,
+    /// The plant's peaks while the torque allocation acted (`None`: it never did).
+    pub limits: Option<AllocationPeaks>,
 }
 
 /// Walks runs, one at a time (one per thread: it may hold loaded FMUs).
@@ -108,7 +111,9 @@ impl Engine {
         let err = |message: String| crate::spec::SpecError { line: None, message };
         let gait = gaits::builtin(&spec.gait).map_err(|e| err(format!("gait: {e}")))?;
         let mut e = match &spec.engine {
-            EngineSpec::InProcess { hybrid } => Engine::InProcess(InProcess::new(spec, &gait, *hybrid).map_err(err)?),
+            EngineSpec::InProcess { hybrid, gains } => {
+                Engine::InProcess(InProcess::new(spec, &gait, *hybrid, gains).map_err(err)?)
+            }
             EngineSpec::Fmu { plant, controller } => {
                 Engine::Fmu(FmuEngine::new(spec, &gait, plant, controller.as_ref(), unpack).map_err(err)?)
             }
@@ -167,9 +172,15 @@ pub struct InProcess {
 }
 
 impl InProcess {
-    fn new(spec: &Spec, gait: &Gait, hybrid: bool) -> Result<InProcess, String> {
+    fn new(spec: &Spec, gait: &Gait, hybrid: bool, gains: &crate::spec::Gains) -> Result<InProcess, String> {
+        use crate::spec::Gains;
         let cycle = builtin_cycle_for(gait)?;
-        let mut setup = Setup::for_gait(BUILTIN_GAINS, gait, cycle, spec.step)?;
+        let gains = match gains {
+            Gains::Gait => builtin_gains_for(gait).to_string(),
+            Gains::Paper => analysis::experiment::BUILTIN_GAINS.to_string(),
+            Gains::File(p) => std::fs::read_to_string(p).map_err(|e| format!("gains {}: {e}", p.display()))?,
+        };
+        let mut setup = Setup::for_gait(&gains, gait, cycle, spec.step)?;
         setup.n_steps = spec.steps;
         Ok(InProcess { x0: setup.fixed_point(), setup, hybrid, t_max: spec.t_max, disturbance: None })
     }
@@ -184,7 +195,9 @@ impl InProcess {
                     format!("plant.{n}: the in-process plant has no such parameter ({e}, q0[i], qd0[i], tol)")
                 }),
             },
-            Target::Controller(n) if n == "C" => Ok(s.hybrid.c),
+            Target::Controller(n) if gaits::supervisor_names().contains(&n.as_str()) => {
+                gaits::get_supervisor(&s.hybrid, n)
+            }
             Target::Controller(n) => gaits::get_controller(&s.controller, n)
                 .map_err(|e| format!("controller.{n}: the in-process controller has no such parameter ({e}, C)")),
             Target::Disturbance(n) => Ok(disturbance_value(self.disturbance, n)),
@@ -200,7 +213,9 @@ fn apply(s: &mut Setup, x0: &mut [f64; 12], d: &mut Option<Eq28>, t: &Target, v:
             (None, "tol") => s.tol = v,
             _ => gaits::set_plant(&mut s.plant, n, v).map_err(|e| format!("plant.{n}: {e}"))?,
         },
-        Target::Controller(n) if n == "C" => gaits::set_supervisor(&mut s.hybrid, n, v)?,
+        Target::Controller(n) if gaits::supervisor_names().contains(&n.as_str()) => {
+            gaits::set_supervisor(&mut s.hybrid, n, v).map_err(|e| format!("controller.{n}: {e}"))?
+        }
         Target::Controller(n) => {
             gaits::set_controller(&mut s.controller, n, v).map_err(|e| format!("controller.{n}: {e}"))?
         }
@@ -220,6 +235,8 @@ impl Runner for InProcessRunner<'_> {
         }
         s.plant.validate().map_err(|e| format!("plant: {e}"))?;
         s.controller.validate().map_err(|e| format!("controller: {e}"))?;
+        let feet = s.controller.model.l[0].min(s.controller.model.l[5]);
+        s.hybrid.allocation.validate(feet).map_err(|e| format!("controller: {e}"))?;
         let none = |_t: f64| [0.0; 6];
         let eq28 = d.map(|d| move |t: f64| d.at(t));
         let dist: &dyn Fn(f64) -> [f64; 6] = match &eq28 {
@@ -233,7 +250,13 @@ impl Runner for InProcessRunner<'_> {
             Some(StepError::NoCollision { .. }) => Stop::Failed("no-collision".into()),
             Some(other) => return Err(other.to_string()),
         };
-        Ok(RunResult { x0, returns: run.records.iter().map(|r| r.x).collect(), t_end: run.t_end, stop })
+        Ok(RunResult {
+            x0,
+            returns: run.records.iter().map(|r| r.x).collect(),
+            t_end: run.t_end,
+            stop,
+            limits: run.limits,
+        })
     }
 }
 
@@ -424,6 +447,10 @@ impl Runner for FmuRunner<'_> {
         let mut t_last = 0.0;
         // the steps as the in-process loop counts them (a swap with no foot moved is none)
         let mut watch = StepWatch::new(c)?;
+        // the limits while the torque allocation acts: a controller with the output `allocation`
+        let allocation =
+            c.controller_description().is_some_and(|md| md.variables.iter().any(|v| v.name == "allocation"));
+        let mut limits: Option<AllocationPeaks> = None;
         let stop = loop {
             if returns.len() >= e.steps || c.time() >= e.t_max - 0.5 * e.opts.step {
                 break Stop::Done;
@@ -436,6 +463,20 @@ impl Runner for FmuRunner<'_> {
                 break Stop::Failed(
                     plant::Failure::from_code(code).map_or(format!("terminated (failure {code})"), |f| f.name().into()),
                 );
+            }
+            if allocation && c.controller_integer("allocation")? > 0 {
+                let mut forces = plant::multicontact::ContactForces::default();
+                let mut codes = [0u8; 2];
+                for (f, code) in codes.iter_mut().enumerate() {
+                    forces.foot[f] =
+                        [c.plant_real(&format!("ft[{}]", f + 1))?, c.plant_real(&format!("fn[{}]", f + 1))?];
+                    *code = c.plant_integer(&format!("contact[{}]", f + 1))? as u8;
+                }
+                let set = plant::multicontact::ContactSet::from_codes(codes[0], codes[1]);
+                let ratio = controller::allocation::friction_ratio(set, &forces);
+                let tau: [f64; 6] =
+                    std::array::from_fn(|i| c.controller_real(&format!("tau[{}]", i + 1)).unwrap_or(0.0));
+                limits = Some(limits.unwrap_or_default().with(ratio, &tau));
             }
             match watch.after_step(c)? {
                 Some(PlantStep::Walked(t)) => {
@@ -454,6 +495,6 @@ impl Runner for FmuRunner<'_> {
                 break Stop::Failed("no-collision".into());
             }
         };
-        Ok(RunResult { x0, returns, t_end: c.time(), stop })
+        Ok(RunResult { x0, returns, t_end: c.time(), stop, limits })
     }
 }

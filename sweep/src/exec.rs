@@ -89,7 +89,13 @@ mod tests {
             match i {
                 3 => panic!("run 3 panics"),
                 5 => Err("fmi2Error from run 5".into()),
-                _ => Ok(RunResult { x0: [0.0; 12], returns: vec![[0.0; 12]; i], t_end: i as f64, stop: Stop::Done }),
+                _ => Ok(RunResult {
+                    x0: [0.0; 12],
+                    returns: vec![[0.0; 12]; i],
+                    t_end: i as f64,
+                    stop: Stop::Done,
+                    limits: None,
+                }),
             }
         }
     }
@@ -108,6 +114,7 @@ mod tests {
             steps_to_converge: None,
             t_end: r.t_end,
             failure: String::new(),
+            limits: None,
         };
         let job = Job { runs: 0..8, values: &values, runner: &runner, classify: &classify };
         let rows = execute(&job, 1, &|_| {});

@@ -176,8 +176,14 @@ impl Sweep {
         let name = |j: usize| q[j].targets[0].column();
         let mut out = Vec::new();
         let law = match &self.spec.engine {
-            spec::EngineSpec::InProcess { hybrid: true } => "hybrid controller".to_string(),
-            spec::EngineSpec::InProcess { hybrid: false } => "PD + gravity compensation".to_string(),
+            spec::EngineSpec::InProcess { hybrid: true, gains: spec::Gains::Gait } => "hybrid controller".to_string(),
+            spec::EngineSpec::InProcess { hybrid: true, gains: spec::Gains::Paper } => {
+                "hybrid controller, the paper's gains".to_string()
+            }
+            spec::EngineSpec::InProcess { hybrid: true, gains: spec::Gains::File(p) } => {
+                format!("hybrid controller, the gains of {}", p.display())
+            }
+            spec::EngineSpec::InProcess { hybrid: false, .. } => "PD + gravity compensation".to_string(),
             spec::EngineSpec::Fmu { controller, .. } => {
                 controller.as_ref().map_or("no controller".into(), |c| c.display().to_string())
             }

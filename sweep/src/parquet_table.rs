@@ -6,6 +6,7 @@
 //! One row group, Snappy pages, and `created_by` without a version, so that the file is a
 //! function of the rows alone: the same bytes for any number of threads or workers.
 
+use analysis::hybrid_loop::AllocationPeaks;
 use std::fs::File;
 use std::path::Path;
 use std::sync::Arc;
@@ -25,6 +26,8 @@ enum Column {
     /// Values of the rows that have one, and each row's definition level (1: present, 0: null).
     OptionalInt(Vec<i64>, Vec<i16>),
     Double(Vec<f64>),
+    /// As [`Column::OptionalInt`].
+    OptionalDouble(Vec<f64>, Vec<i16>),
     Text(Vec<ByteArray>),
 }
 
@@ -34,6 +37,7 @@ impl Column {
             Column::Int(_) => (Physical::INT64, Repetition::REQUIRED, None),
             Column::OptionalInt(..) => (Physical::INT64, Repetition::OPTIONAL, None),
             Column::Double(_) => (Physical::DOUBLE, Repetition::REQUIRED, None),
+            Column::OptionalDouble(..) => (Physical::DOUBLE, Repetition::OPTIONAL, None),
             Column::Text(_) => (Physical::BYTE_ARRAY, Repetition::REQUIRED, Some(LogicalType::String)),
         };
         Type::primitive_type_builder(name, physical).with_repetition(repetition).with_logical_type(logical).build()
@@ -49,7 +53,7 @@ pub fn write_parquet(path: &Path, columns: &[(String, usize)], rows: &[Row]) -> 
         cols.push((name.clone(), Column::Double(rows.iter().map(|r| r.values[*j]).collect())));
     }
     let text = |f: &dyn Fn(&Row) -> &str| Column::Text(rows.iter().map(|r| ByteArray::from(f(r))).collect());
-    let [outcome, steps, to_cycle, t_end, failure] = OUTCOME_COLUMNS;
+    let [outcome, steps, to_cycle, t_end, failure, peak_ratio, peak_torque] = OUTCOME_COLUMNS;
     cols.push((outcome.into(), text(&|r| r.result.outcome.name())));
     cols.push((steps.into(), Column::Int(rows.iter().map(|r| r.result.steps as i64).collect())));
     let present: Vec<i64> = rows.iter().filter_map(|r| r.result.steps_to_converge.map(|n| n as i64)).collect();
@@ -57,6 +61,13 @@ pub fn write_parquet(path: &Path, columns: &[(String, usize)], rows: &[Row]) -> 
     cols.push((to_cycle.into(), Column::OptionalInt(present, levels)));
     cols.push((t_end.into(), Column::Double(rows.iter().map(|r| r.result.t_end).collect())));
     cols.push((failure.into(), text(&|r| r.result.failure.as_str())));
+    let optional = |f: &dyn Fn(&AllocationPeaks) -> f64| {
+        let present = rows.iter().filter_map(|r| r.result.limits.as_ref().map(f)).collect();
+        let levels = rows.iter().map(|r| r.result.limits.is_some() as i16).collect();
+        Column::OptionalDouble(present, levels)
+    };
+    cols.push((peak_ratio.into(), optional(&|l| l.friction_ratio)));
+    cols.push((peak_torque.into(), optional(&|l| l.torque)));
     write_columns(path, &cols).map_err(|e| format!("{}: {e}", path.display()))
 }
 
@@ -73,6 +84,7 @@ fn write_columns(path: &Path, cols: &[(String, Column)]) -> ::parquet::errors::R
             Column::Int(v) => cw.typed::<Int64Type>().write_batch(v, None, None)?,
             Column::OptionalInt(v, levels) => cw.typed::<Int64Type>().write_batch(v, Some(levels), None)?,
             Column::Double(v) => cw.typed::<DoubleType>().write_batch(v, None, None)?,
+            Column::OptionalDouble(v, levels) => cw.typed::<DoubleType>().write_batch(v, Some(levels), None)?,
             Column::Text(v) => cw.typed::<ByteArrayType>().write_batch(v, None, None)?,
         };
         cw.close()?;
@@ -100,6 +112,9 @@ mod tests {
                 steps_to_converge: stc,
                 t_end: 1.5 * v,
                 failure: failure.into(),
+                // the allocation acted in the runs that converged
+                limits: (outcome == Outcome::Converged)
+                    .then_some(AllocationPeaks { friction_ratio: v, torque: 100.0 * v }),
             },
         };
         let rows = vec![
@@ -119,7 +134,18 @@ mod tests {
             r.metadata().file_metadata().schema_descr().columns().iter().map(|c| c.name().to_string()).collect();
         assert_eq!(
             names,
-            ["run", "plant.qd0[2]", "controller.C", "outcome", "steps", "steps_to_converge", "t_end", "failure"]
+            [
+                "run",
+                "plant.qd0[2]",
+                "controller.C",
+                "outcome",
+                "steps",
+                "steps_to_converge",
+                "t_end",
+                "failure",
+                "peak_friction_ratio",
+                "peak_torque"
+            ]
         );
         let read: Vec<_> = r.get_row_iter(None).unwrap().map(|x| x.unwrap()).collect();
         assert_eq!(read.len(), 3);
@@ -136,6 +162,14 @@ mod tests {
             }
             assert_eq!(got.get_double(6).unwrap(), want.result.t_end);
             assert_eq!(got.get_string(7).unwrap(), &want.result.failure);
+            for (k, f) in [(8, want.result.limits.map(|l| l.friction_ratio)), (9, want.result.limits.map(|l| l.torque))]
+            {
+                let field = got.get_column_iter().nth(k).unwrap().1;
+                match f {
+                    Some(x) => assert_eq!(field, &Field::Double(x)),
+                    None => assert_eq!(field, &Field::Null),
+                }
+            }
         }
         std::fs::remove_dir_all(&dir).ok();
     }

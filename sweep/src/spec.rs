@@ -121,10 +121,24 @@ pub enum Sampling {
 pub enum EngineSpec {
     /// The project's laws in process: the zero-order-hold loop of `analysis` at the FMUs'
     /// communication step, PD + gravity compensation (`law = "pd"`) or the hybrid controller.
-    InProcess { hybrid: bool },
+    /// `gains`: which H-infinity design the hybrid controller runs ([`Gains`]).
+    InProcess { hybrid: bool, gains: Gains },
     /// Any plant and controller FMU through the co-simulation engine (paths relative to the
     /// working directory).
     Fmu { plant: PathBuf, controller: Option<PathBuf> },
+}
+
+/// The H-infinity design of an in-process hybrid sweep (`[run] gains`).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum Gains {
+    /// `"gait"` (the default): the gait's own (`controller/resources/gains/GAIT.json`), else the
+    /// paper's.
+    #[default]
+    Gait,
+    /// `"paper"`: the paper's design (`controller/resources/hinf_gains.json`).
+    Paper,
+    /// Any other value: a gains file of `biped synth` (relative to the working directory).
+    File(PathBuf),
 }
 
 /// What a run's post-collision states are compared with.
@@ -187,6 +201,7 @@ struct RawRun {
     steps: Spanned<i64>,
     t_max: Option<Spanned<f64>>,
     step: Option<Spanned<f64>>,
+    gains: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize)]
@@ -260,13 +275,24 @@ impl Spec {
                 let law = r.law.as_ref().ok_or_else(|| {
                     at(r.engine.span(), "engine = \"in-process\" needs law = \"pd\" or \"hybrid\"".into())
                 })?;
+                let gains = match r.gains.as_ref().map(|g| g.get_ref().as_str()) {
+                    None | Some("gait") => Gains::Gait,
+                    Some("paper") => Gains::Paper,
+                    Some(file) => Gains::File(PathBuf::from(file)),
+                };
                 match law.get_ref().as_str() {
-                    "pd" => EngineSpec::InProcess { hybrid: false },
-                    "hybrid" => EngineSpec::InProcess { hybrid: true },
+                    "pd" => EngineSpec::InProcess { hybrid: false, gains },
+                    "hybrid" => EngineSpec::InProcess { hybrid: true, gains },
                     other => return Err(at(law.span(), format!("unknown law {other:?}: \"pd\" or \"hybrid\""))),
                 }
             }
             "fmu" => {
+                if let Some(g) = &r.gains {
+                    return Err(at(
+                        g.span(),
+                        "gains is for engine = \"in-process\"; the controller FMU takes the gains made with its parameters from its resources".into(),
+                    ));
+                }
                 if let Some(l) = &r.law {
                     return Err(at(
                         l.span(),

@@ -6,9 +6,13 @@ use serde::Serialize;
 
 use crate::classify::{Classified, Outcome};
 use crate::Row;
+use analysis::hybrid_loop::AllocationPeaks;
 
 /// The outcome columns, after the inputs.
-pub const OUTCOME_COLUMNS: [&str; 5] = ["outcome", "steps", "steps_to_converge", "t_end", "failure"];
+/// `peak_friction_ratio` and `peak_torque` (N m) are the plant's while the torque allocation acted
+/// (empty if it never did).
+pub const OUTCOME_COLUMNS: [&str; 7] =
+    ["outcome", "steps", "steps_to_converge", "t_end", "failure", "peak_friction_ratio", "peak_torque"];
 
 /// Writes the table: `run`, the input columns `columns` (each quantity's targets, repeated for
 /// its `also`), then [`OUTCOME_COLUMNS`]. Numbers are written in the shortest form that reads
@@ -29,6 +33,8 @@ pub fn write_csv(path: &Path, columns: &[(String, usize)], rows: &[Row]) -> Resu
         rec.push(c.steps_to_converge.map_or(String::new(), |n| n.to_string()));
         rec.push(c.t_end.to_string());
         rec.push(c.failure.clone());
+        rec.push(c.limits.map_or(String::new(), |l| l.friction_ratio.to_string()));
+        rec.push(c.limits.map_or(String::new(), |l| l.torque.to_string()));
         w.write_record(&rec).map_err(err)?;
     }
     w.flush().map_err(|e| format!("{}: {e}", path.display()))
@@ -71,12 +77,18 @@ pub fn read_csv(path: &Path, columns: &[(String, usize)]) -> Result<Vec<Row>, St
         let o = columns.len() + 1;
         let outcome = Outcome::from_name(&rec[o]).ok_or_else(|| bad(&format!("outcome: {:?}", &rec[o])))?;
         let steps_to_converge = if rec[o + 2].is_empty() { None } else { Some(int(o + 2)?) };
+        let limits = match (rec[o + 5].is_empty(), rec[o + 6].is_empty()) {
+            (true, true) => None,
+            (false, false) => Some(AllocationPeaks { friction_ratio: num(o + 5)?, torque: num(o + 6)? }),
+            _ => return Err(bad("peak_friction_ratio and peak_torque: one empty, not both")),
+        };
         let result = Classified {
             outcome,
             steps: int(o + 1)?,
             steps_to_converge,
             t_end: num(o + 3)?,
             failure: rec[o + 4].to_string(),
+            limits,
         };
         rows.push(Row { run: int(0)?, values, result });
     }

@@ -50,7 +50,7 @@ fn the_table_is_the_same_on_one_and_two_threads() {
         assert!(one_parquet == two_parquet, "the Parquet tables differ");
         assert_eq!(one.lines().count(), s.runs() + 1);
         assert!(one.starts_with("run,plant."), "{one}");
-        assert!(one.lines().next().unwrap().ends_with(",outcome,steps,steps_to_converge,t_end,failure"));
+        assert!(one.lines().next().unwrap().ends_with(",outcome,steps,steps_to_converge,t_end,failure,peak_friction_ratio,peak_torque"));
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -10,6 +10,10 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$PWD
 target=${CARGO_TARGET_DIR:-$root/target}
+# the cargo profile the libraries were built in: scripts/test.sh sets `quick` (its test build's)
+profile=${BIPED_PROFILE:-release}
+lib_dir=$target/$profile
+fmus=${BIPED_FMU_DIR:-$root/target/fmu}
 build=$root/tests/c/build
 mkdir -p "$build"
 
@@ -17,12 +21,12 @@ gcc -std=c11 -Wall -Wextra -Werror -pedantic -O1 -I"$root/include" -I"$root/test
     "$root/tests/c/abi_check.c" -o "$build/abi_check" -ldl -lm
 echo "compiled $build/abi_check"
 
-cargo build --quiet --release -p fmi-testmodel
+cargo build --quiet --profile "$profile" -p fmi-testmodel
 total_pass=0
 total_fail=0
 c_args() { # ID: abi_check arguments from the variable table (xtask)
-  cargo run --quiet --release -p xtask -- c-args "$1" 2>/dev/null ||
-    cargo run --quiet --release -p xtask --no-default-features -- c-args "$1" # without the plant
+  cargo xtask c-args "$1" 2>/dev/null ||
+    cargo run --quiet --profile quick -p xtask --no-default-features -- c-args "$1" # without the plant
 }
 # How the state matrix of abi_check reaches the states beyond stepComplete, per FMU, and a Real
 # input it can set in every state that allows setting (value references of the variable tables):
@@ -75,30 +79,30 @@ run() { # run ID LIB
   count_summary abi_check "$build/$id.log" "abi_check on $lib"
 }
 
-run fmi_testmodel "$target/release/libfmi_testmodel.so"
+run fmi_testmodel "$lib_dir/libfmi_testmodel.so"
 for id in biped_plant biped_controller; do
-  if [[ -f $target/release/lib$id.so ]]; then
-    run $id "$target/release/lib$id.so"
+  if [[ -f $lib_dir/lib$id.so ]]; then
+    run $id "$lib_dir/lib$id.so"
   else
-    echo "note: $target/release/lib$id.so not built (run cargo xtask fmu); $id not checked"
+    echo "note: $lib_dir/lib$id.so not built (run cargo xtask fmu); $id not checked"
   fi
 done
 # Model Exchange: the plant's whole ME call sequence (a fixed-step master with zero location
 # written in C, against the co-simulation run) and its misuse cases (tests/c/me_check.c).
 gcc -std=c11 -Wall -Wextra -Werror -pedantic -O1 -I"$root/include" -I"$root/tests/c" \
     "$root/tests/c/me_check.c" -o "$build/me_check" -ldl -lm
-if [[ -f $target/release/libbiped_plant.so && -f $root/target/fmu/biped_plant.fmu ]]; then
+if [[ -f $lib_dir/libbiped_plant.so && -f $fmus/biped_plant.fmu ]]; then
   read -r nx nz <<<"$(python3 -c 'import sys, zipfile, re
 md = zipfile.ZipFile(sys.argv[1]).read("modelDescription.xml").decode()
 ders = re.search(r"<Derivatives>(.*?)</Derivatives>", md, re.S)
 print(len(re.findall(r"<Unknown ", ders.group(1))) if ders else 0, re.search(r"numberOfEventIndicators=\"(\d+)\"", md).group(1))' \
-    "$root/target/fmu/biped_plant.fmu")"
+    "$fmus/biped_plant.fmu")"
   read -ra args <<<"$(c_args biped_plant)"
   fixed=$(printf '%s\n' "${args[@]}" | sed -n 's/^fixed=//p')
   me_args=("${args[@]}" nx="$nx" nz="$nz" input=1 fixed="$fixed")
   echo "== me_check libbiped_plant.so (nx=$nx nz=$nz)"
   set +e
-  "$build/me_check" "$target/release/libbiped_plant.so" "${me_args[@]}" | tee "$build/me_check.log"
+  "$build/me_check" "$lib_dir/libbiped_plant.so" "${me_args[@]}" | tee "$build/me_check.log"
   set -e
   count_summary me_check "$build/me_check.log" me_check
 fi
@@ -106,7 +110,7 @@ fi
 # on the oscillator it also covers the matrix's fatal state (a panic caught in every cell).
 if command -v valgrind >/dev/null; then
   for id in fmi_testmodel biped_plant biped_controller; do
-    lib=$target/release/lib$id.so
+    lib=$lib_dir/lib$id.so
     [[ -f $lib ]] || continue
     read -ra args <<<"$(c_args "$id") $(matrix_args "$id")"
     echo "== valgrind memcheck, abi_check $lib cycles=${MEMCHECK_CYCLES:-200}"
@@ -116,7 +120,7 @@ if command -v valgrind >/dev/null; then
   if [[ -x $build/me_check && -n ${me_args+set} ]]; then
     echo "== valgrind memcheck, me_check libbiped_plant.so"
     memcheck "me_check biped_plant" "$build/me_check.memcheck.log" \
-      "$build/me_check" "$target/release/libbiped_plant.so" "${me_args[@]}"
+      "$build/me_check" "$lib_dir/libbiped_plant.so" "${me_args[@]}"
   fi
 else
   echo "note: valgrind not installed; memcheck skipped"
@@ -132,7 +136,6 @@ for c in master csv_compare; do
   gcc -std=c11 -Wall -Wextra -Werror -pedantic -O1 -I"$root/include" "$root/tests/c/$c.c" -o "$build/$c" -ldl -lm
 done
 echo "compiled $build/master, $build/csv_compare"
-fmus=$root/target/fmu
 if [[ -f $fmus/biped_plant.fmu && -f $fmus/biped_controller.fmu ]]; then
   stop=${C_MASTER_STOP:-5}
   for id in biped_plant biped_controller; do
@@ -158,8 +161,8 @@ if [[ -f $fmus/biped_plant.fmu && -f $fmus/biped_controller.fmu ]]; then
   # other dependency features), else built here
   biped=${BIPED_BIN:-}
   if [[ -z $biped ]]; then
-    cargo build --quiet --release -p biped
-    biped=$target/release/biped
+    cargo build --quiet --profile "$profile" -p biped
+    biped=$lib_dir/biped
   fi
   # The C master runs the FMUs' own start values: the lean-back gait's (the Rust master's default gait is upright).
   "$biped" simulate --gait lean-back --plant "$fmus/biped_plant.fmu" --controller "$fmus/biped_controller.fmu" \

@@ -1,12 +1,13 @@
 //! `cargo xtask <command>`:
 //!
-//! * `fmu [--all] [--test-features] [ID...]`: builds the release cdylibs and packs
+//! * `fmu [--all] [--test-features] [--profile NAME] [ID...]`: builds the cdylibs (the
+//!   release profile unless `--profile` names another, e.g. `quick`, the test suite's) and packs
 //!   `target/fmu/<modelIdentifier>.fmu` for every FMU of [`FMUS`] (only the
 //!   products by default; `--all` adds the test FMUs; or name them).
 //!   `--test-features` builds them with the dependency features of `cargo test
-//!   --workspace --release` (`cargo build --release --workspace --lib --tests`): after
-//!   that build only the cdylibs compile (`scripts/test.sh`); without it, `-p` of each
-//!   FMU's package, which compiles their dependencies with their own features.
+//!   --workspace` (`cargo build --workspace --lib --tests`): after that build in the same
+//!   profile only the cdylibs compile (`scripts/test.sh`); without it, `-p` of each
+//!   FMU's package and of `biped`, so that `cargo run -p biped` after it compiles nothing again.
 //!   With the plant and the controller it also writes
 //!   `target/fmu/biped_walk.ssp`: the two connected as an SSP 1.0 system
 //!   (see [`ssp`]).
@@ -174,7 +175,26 @@ fn add_tree(
     Ok(())
 }
 
+/// The cargo profile of `--profile NAME` (or `--profile=NAME`), `release` without it, and the
+/// arguments without that option.
+fn profile_arg(args: &[String]) -> Result<(String, Vec<String>), String> {
+    let mut profile = "release".to_string();
+    let mut rest = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        if a == "--profile" {
+            profile = it.next().ok_or("--profile needs a profile name (release, quick)")?.clone();
+        } else if let Some(p) = a.strip_prefix("--profile=") {
+            profile = p.to_string();
+        } else {
+            rest.push(a.clone());
+        }
+    }
+    Ok((profile, rest))
+}
+
 fn cmd_fmu(args: &[String]) -> Result<(), String> {
+    let (profile, args) = profile_arg(args)?;
     let all = args.iter().any(|a| a == "--all");
     let named: Vec<&String> = args.iter().filter(|a| !a.starts_with("--")).collect();
     let specs: Vec<&FmuSpec> = FMUS
@@ -192,14 +212,18 @@ fn cmd_fmu(args: &[String]) -> Result<(), String> {
         return Err(format!("no such FMU; known: {}", known.join(", ")));
     }
     let mut build = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    build.current_dir(root()).args(["build", "--release"]);
+    build.current_dir(root()).args(["build", "--profile", &profile]);
     let packages: Vec<String> = if args.iter().any(|a| a == "--test-features") {
         ["--workspace", "--lib", "--tests"].map(String::from).to_vec()
     } else {
-        specs.iter().flat_map(|s| ["-p".to_string(), s.package.to_string()]).collect()
+        // `biped` with them: its dependencies then have the features `cargo run -p biped` gives
+        // them, and neither build invalidates the other's
+        let mut p: Vec<String> = specs.iter().flat_map(|s| ["-p".to_string(), s.package.to_string()]).collect();
+        p.extend(["-p".to_string(), "biped".to_string()]);
+        p
     };
     build.args(&packages);
-    eprintln!("xtask: cargo build --release {}", packages.join(" "));
+    eprintln!("xtask: cargo build --profile {profile} {}", packages.join(" "));
     let st = build.status().map_err(|e| format!("cannot run cargo: {e}"))?;
     if !st.success() {
         return Err(format!("cargo build failed ({st})"));
@@ -209,7 +233,7 @@ fn cmd_fmu(args: &[String]) -> Result<(), String> {
     let mut packed: Vec<(&FmuSpec, PathBuf)> = Vec::new();
     for s in specs {
         let lib_name = s.package.replace('-', "_");
-        let so = target_dir().join("release").join(format!("lib{lib_name}.so"));
+        let so = target_dir().join(&profile).join(format!("lib{lib_name}.so"));
         let out = out_dir.join(format!("{}.fmu", (s.id)()));
         pack(s, &so, &out)?;
         println!("{}", out.display());

@@ -254,6 +254,8 @@ impl Design {
             slope: base.slope,
             plant,
             controller,
+            // the hybrid controller's settings of the base gait: its designs are made for its cycle
+            hybrid: base.hybrid.clone(),
             fixed_point: x,
             design: serde_json::Value::Null,
         }

@@ -30,7 +30,7 @@ pub struct ExperimentArgs {
     /// Write the plots of both runs into DIR/hybrid and DIR/pd_only.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,
-    /// H-infinity gains (JSON from `biped synth`); default: the controller FMU's built-in resource.
+    /// H-infinity gains (JSON from `biped synth`); default: the gait's own design if the controller FMU carries one (resources/gains/), else the paper's (resources/hinf_gains.json).
     #[arg(long, value_name = "FILE")]
     pub gains: Option<PathBuf>,
     /// Limit-cycle samples (JSON from `biped limit-cycle --samples`); default: the built-in
@@ -97,7 +97,8 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
     if !(a.step.is_finite() && a.step > 0.0) {
         return Err(format!("--step must be > 0, not {}", a.step));
     }
-    let mut s = Setup::for_gait(&read(&a.gains, experiment::BUILTIN_GAINS)?, &gait, cycle.as_deref(), a.step)?;
+    let mut s =
+        Setup::for_gait(&read(&a.gains, experiment::builtin_gains_for(&gait))?, &gait, cycle.as_deref(), a.step)?;
     let positive = |x: f64| x.is_finite() && x > 0.0;
     if !(positive(a.c) && positive(a.sigma) && a.scale.is_finite() && a.t_f.is_finite()) {
         return Err("--c and --sigma must be > 0, --scale and --t-f finite".into());

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use crate::progress::Spinner;
-use analysis::synthesis::{gain_size, gains_file, phase_json, reference_state};
+use analysis::synthesis::{
+    gain_size, gains_file, gait_design_points, phase_json, reference_state, GAIT_BOX_MARGIN, GAIT_RATE_FACTOR,
+};
 use clap::{Args, ValueEnum};
 use controller::lpv::Phase;
 use plant::dynamics::Model;
@@ -46,9 +48,10 @@ pub struct SynthArgs {
     /// Design gamma (default: the paper's 1.5 if gamma_min < 1.5, else 1.05 gamma_min).
     #[arg(long)]
     pub gamma: Option<f64>,
-    /// Q = q I (weight of the tracking error in z).
-    #[arg(long, default_value_t = 1.0)]
-    pub q_weight: f64,
+    /// Q = q I (weight of the tracking error in z). Default 1 (the paper's design); with --gait,
+    /// the weight the search of docs/synthesis.md chose (analysis::synthesis::GAIT_Q_WEIGHT).
+    #[arg(long)]
+    pub q_weight: Option<f64>,
     /// R = r I (weight of the input in z).
     #[arg(long, default_value_t = 1.0)]
     pub r_weight: f64,
@@ -65,9 +68,18 @@ pub struct SynthArgs {
     /// Which designs.
     #[arg(long, value_enum, default_value = "both")]
     pub phase: PhaseArg,
-    /// The gains file to write (`none`: do not write).
-    #[arg(long, default_value = "controller/resources/hinf_gains.json")]
-    pub out: String,
+    /// The gains file to write (`none`: do not write). Default: out/hinf_gains.json, or with
+    /// --gait out/gains/NAME.json. The shipped files are controller/resources/hinf_gains.json (the
+    /// paper's design) and controller/resources/gains/NAME.json (docs/synthesis.md says how each
+    /// was made).
+    #[arg(long)]
+    pub out: Option<String>,
+    /// Design for this gait (`biped gait-design --list`): one reference state per sub-phase of
+    /// its cycle before the knee strike, the scheduling box and rate bounds from the gait's own
+    /// excursions (docs/synthesis.md), its controller's model copy on its slope. Without it: the
+    /// paper's design (the lean-back gait's state half-way to its knee strike, the paper's box).
+    #[arg(long)]
+    pub gait: Option<String>,
     /// Also write every SDP solved in SDPA sparse format: FILE's stem + `.<phase>.<step>.dat-s`.
     #[arg(long, value_name = "FILE")]
     pub export_sdpa: Option<PathBuf>,
@@ -108,14 +120,19 @@ pub struct SynthArgs {
     pub quiet: bool,
 }
 
+/// `Q = q I`'s `q`: `--q-weight`, or its default for the design asked for.
+fn q_weight(a: &SynthArgs) -> f64 {
+    a.q_weight.unwrap_or(if a.gait.is_some() { analysis::synthesis::GAIT_Q_WEIGHT } else { 1.0 })
+}
+
 fn config(a: &SynthArgs, phase: Phase, q: [f64; 6], qd: [f64; 6]) -> BipedSynthConfig {
     let mut c = BipedSynthConfig::paper(phase, q, qd);
     c.grid = [a.grid; 3];
     c.verify_grid = [a.verify_grid; 3];
     c.gamma = a.gamma;
-    c.q_weight *= a.q_weight;
+    c.q_weight *= q_weight(a);
     c.r_weight *= a.r_weight;
-    c.design_margin = a.design_margin.unwrap_or(1e-2 / a.q_weight.max(1.0));
+    c.design_margin = a.design_margin.unwrap_or(1e-2 / q_weight(a).max(1.0));
     c.formulation = if a.naive { Formulation::Naive } else { Formulation::Structured };
     c.solve.tol = a.tol;
     c.solve.backend = match a.solver {
@@ -188,12 +205,33 @@ pub fn run(a: &SynthArgs) -> Result<(), String> {
     if a.grid < 2 || a.verify_grid < 2 {
         return Err("--grid and --verify-grid must be >= 2".into());
     }
-    if !(a.q_weight > 0.0 && a.q_weight.is_finite() && a.r_weight > 0.0 && a.r_weight.is_finite()) {
+    if !(q_weight(a) > 0.0 && q_weight(a).is_finite() && a.r_weight > 0.0 && a.r_weight.is_finite()) {
         return Err("--q-weight and --r-weight must be finite and > 0".into());
     }
     let clock = Instant::now();
     let (q, qd, ref_phase, t_ref) = reference_state()?;
-    let model = Model::new(&Params::walking_preset());
+    // the design model and, per gait, its design points
+    let gait = a.gait.as_deref().map(controller::gaits::builtin).transpose().map_err(|e| e.0)?;
+    let (model, points) = match &gait {
+        Some(g) => {
+            let ctrl = g.controller_params().map_err(|e| e.0)?;
+            let model = Model::new(&Params { phi: ctrl.phi, ..ctrl.model.clone() });
+            (model, gait_design_points(g, GAIT_BOX_MARGIN, GAIT_RATE_FACTOR)?)
+        }
+        None => (Model::new(&Params::walking_preset()), Vec::new()),
+    };
+    // a sub-phase the gait does not have is designed at the other's point (as the paper's flat
+    // design is made at its toe-rotation state)
+    let point_for = |p: Phase| points.iter().find(|d| d.phase == p).or(points.first());
+    let config_for = |p: Phase| match point_for(p) {
+        Some(d) => {
+            let mut c = config(a, p, d.q, d.qd);
+            c.rho_box = d.rho_box;
+            c.rho_rate = d.rho_rate;
+            c
+        }
+        None => config(a, p, q, qd),
+    };
     let phases: &[Phase] = match a.phase {
         PhaseArg::Flat => &[Phase::Flat],
         PhaseArg::Toe => &[Phase::Toe],
@@ -201,6 +239,9 @@ pub fn run(a: &SynthArgs) -> Result<(), String> {
     };
     let spinner = Spinner::start("H-infinity synthesis", a.quiet || a.verbose);
     if a.compare {
+        if gait.is_some() {
+            return Err("--compare benchmarks the paper's design: leave out --gait".into());
+        }
         return compare(a, &model, phases, q, qd, &spinner);
     }
     let mut results = Vec::new();
@@ -209,7 +250,7 @@ pub fn run(a: &SynthArgs) -> Result<(), String> {
             "H-infinity synthesis: the {} design (gamma_min, then the design at fixed gamma)",
             phase_name(p)
         ));
-        let r = synthesize_phase(&model, &config(a, p, q, qd), a.export_sdpa.as_deref())?;
+        let r = synthesize_phase(&model, &config_for(p), a.export_sdpa.as_deref())?;
         if !a.json {
             let d = &r.design;
             println!(
@@ -233,21 +274,49 @@ pub fn run(a: &SynthArgs) -> Result<(), String> {
         results.push(r);
     }
     let mut written = None;
-    if a.out != "none" && results.len() == 2 {
+    let out = match (&a.out, &gait) {
+        (Some(o), _) => o.clone(),
+        (None, Some(g)) => format!("out/gains/{}.json", g.name),
+        (None, None) => "out/hinf_gains.json".into(),
+    };
+    if out != "none" && results.len() == 2 {
+        let reference = match &gait {
+            Some(g) => format!(
+                "gait {}: {}",
+                g.name,
+                points
+                    .iter()
+                    .map(|d| format!(
+                        "{} at t = {:.6} s, box {:?}, rates {:?}",
+                        phase_name(d.phase),
+                        d.t,
+                        d.rho_box,
+                        d.rho_rate
+                    ))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ),
+            None => format!("gait at t = {t_ref:.6} s, plant phase {ref_phase}"),
+        };
         let generator = format!(
-            "biped synth --grid {} --verify-grid {} --q-weight {} --r-weight {}{}{} (synth crate, {:?}, {} formulation; reference: gait at t = {t_ref:.6} s, plant phase {ref_phase})",
+            "biped synth{} --grid {} --verify-grid {} --q-weight {} --r-weight {}{}{} (biped {}, synth crate, {:?}, {} formulation; reference: {reference})",
+            gait.as_ref().map(|g| format!(" --gait {}", g.name)).unwrap_or_default(),
             a.grid,
             a.verify_grid,
-            a.q_weight,
+            q_weight(a),
             a.r_weight,
             a.gamma.map(|g| format!(" --gamma {g}")).unwrap_or_default(),
             if a.naive { " --naive" } else { "" },
+            env!("CARGO_PKG_VERSION"),
             a.solver,
             if a.naive { "naive" } else { "structured" },
         );
-        let text = gains_file(&results[0], &results[1], generator)?;
-        std::fs::write(&a.out, &text).map_err(|e| format!("{}: {e}", a.out))?;
-        written = Some(a.out.clone());
+        let text = gains_file(&results[0], &results[1], generator, gait.as_ref())?;
+        if let Some(dir) = std::path::Path::new(&out).parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        std::fs::write(&out, &text).map_err(|e| format!("{out}: {e}"))?;
+        written = Some(out.clone());
     }
     let fold = |f: &dyn Fn(&PhaseResult) -> f64, max: bool| {
         results.iter().map(f).fold(if max { f64::NEG_INFINITY } else { f64::INFINITY }, |x, y| {
@@ -277,7 +346,15 @@ pub fn run(a: &SynthArgs) -> Result<(), String> {
         });
         println!("{v}");
     } else {
-        println!("reference state: gait at t = {t_ref:.6} s (plant phase {ref_phase}), q = {q:?}, qd = {qd:?}");
+        if points.is_empty() {
+            println!("reference state: gait at t = {t_ref:.6} s (plant phase {ref_phase}), q = {q:?}, qd = {qd:?}");
+        }
+        for d in &points {
+            println!(
+                "{} design point: the cycle at t = {:.6} s ({} samples in the sub-phase), q = {:?}, qd = {:?}, box {:?}, rates {:?}",
+                phase_name(d.phase), d.t, d.samples, d.q, d.qd, d.rho_box, d.rho_rate
+            );
+        }
         println!(
             "total solve {solve_seconds:.2} s, wall {:.2} s; paper's gamma {PAPER_GAMMA}",
             clock.elapsed().as_secs_f64()

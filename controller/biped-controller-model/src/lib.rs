@@ -25,7 +25,7 @@
 //! (the same decision the outputs showed) and advances the time to `t + h`.
 
 use controller::cycle::{LimitCycleSamples, CYCLE_FILE};
-use controller::hinf::{HinfSchedule, GAINS_FILE};
+use controller::hinf::{HinfGains, HinfSchedule, GAINS_DIR, GAINS_FILE};
 use controller::hold::{HoldGains, HoldPose};
 use controller::hybrid::{HybridController, HybridOutput, HybridParams, Mode, ReferenceKind, SupervisorState};
 use controller::params::ControllerParams;
@@ -55,7 +55,11 @@ pub const LAW_HOLD: i32 = 3;
 /// deserialised FMU states share them).
 #[derive(Debug)]
 pub struct Resources {
-    pub gains: Arc<HinfSchedule>,
+    /// The gains, each with its file (relative to `resources/`): `gains/*.json` in name order
+    /// (the per-gait designs, each recording the parameters it was made with), then
+    /// [`GAINS_FILE`] (the paper's design, which records none). The hybrid law takes the first
+    /// made with its parameters.
+    pub gains: Vec<(String, Arc<HinfSchedule>, HinfGains)>,
     /// The limit cycles, each with its file (relative to `resources/`): [`CYCLE_FILE`], then
     /// `cycles/*.json` in name order. The hybrid law takes the first made with its parameters.
     pub cycles: Vec<(String, Arc<LimitCycleSamples>)>,
@@ -65,6 +69,18 @@ pub struct Resources {
 pub const CYCLES_DIR: &str = "cycles";
 
 impl Resources {
+    /// The first gains made with the parameters `c` ([`HinfGains::check_made_with`]).
+    pub fn gains_for(&self, c: &ControllerParams) -> Result<(&str, Arc<HinfSchedule>), String> {
+        let mut why = Vec::new();
+        for (file, schedule, g) in &self.gains {
+            match g.check_made_with(c) {
+                Ok(()) => return Ok((file, schedule.clone())),
+                Err(e) => why.push(format!("{file}: {}", e.0)),
+            }
+        }
+        Err(format!("no gains in the resources were made with these controller parameters ({})", why.join("; ")))
+    }
+
     /// The first cycle made with the parameters `c` (`Err`: why each one is not).
     pub fn cycle_for(&self, c: &ControllerParams) -> Result<(&str, Arc<LimitCycleSamples>), String> {
         let mut why = Vec::new();
@@ -88,19 +104,33 @@ fn load_resources(dir: &Path) -> Result<Arc<Resources>, String> {
         return Ok(r.clone());
     }
     let read = |f: &str| std::fs::read_to_string(dir.join(f)).map_err(|e| format!("{}: {e}", dir.join(f).display()));
-    let gains =
-        HinfSchedule::from_json(&read(GAINS_FILE)?).map_err(|e| format!("{}: {e}", dir.join(GAINS_FILE).display()))?;
+    let json_files = |sub: &str| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir.join(sub))
+            .map(|entries| {
+                entries
+                    .filter_map(|e| e.ok())
+                    .filter_map(|e| e.file_name().into_string().ok())
+                    .filter(|n| n.ends_with(".json"))
+                    .map(|n| format!("{sub}/{n}"))
+                    .collect()
+            })
+            .unwrap_or_default();
+        v.sort();
+        v
+    };
+    let mut gain_files = json_files(GAINS_DIR);
+    gain_files.push(GAINS_FILE.to_string());
+    let gains = gain_files
+        .into_iter()
+        .map(|f| {
+            let at = |e: controller::ResourceError| format!("{}: {e}", dir.join(&f).display());
+            let g = HinfGains::from_json(&read(&f)?).map_err(at)?;
+            let schedule = HinfSchedule::from_gains(g.clone()).map_err(at)?;
+            Ok((f, Arc::new(schedule), g))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
     let mut files = vec![CYCLE_FILE.to_string()];
-    if let Ok(entries) = std::fs::read_dir(dir.join(CYCLES_DIR)) {
-        let mut more: Vec<String> = entries
-            .filter_map(|e| e.ok())
-            .filter_map(|e| e.file_name().into_string().ok())
-            .filter(|n| n.ends_with(".json"))
-            .map(|n| format!("{CYCLES_DIR}/{n}"))
-            .collect();
-        more.sort();
-        files.extend(more);
-    }
+    files.extend(json_files(CYCLES_DIR));
     let cycles = files
         .into_iter()
         .map(|f| {
@@ -108,7 +138,7 @@ fn load_resources(dir: &Path) -> Result<Arc<Resources>, String> {
             Ok((f, Arc::new(c)))
         })
         .collect::<Result<Vec<_>, String>>()?;
-    let r = Arc::new(Resources { gains: Arc::new(gains), cycles });
+    let r = Arc::new(Resources { gains, cycles });
     cache.lock().map_err(|_| "resource cache poisoned".to_string())?.insert(dir.to_path_buf(), r.clone());
     Ok(r)
 }
@@ -131,6 +161,8 @@ pub struct ControllerFmu {
     resources: Result<Arc<Resources>, String>,
     /// The hybrid controller (law 2), built at the end of the initialisation.
     hybrid: Option<HybridController>,
+    /// Its gains' file in the resources (for the log).
+    gains_file: String,
     supervisor: SupervisorState,
     /// The current communication point.
     t: f64,
@@ -160,6 +192,7 @@ impl Default for ControllerFmu {
             resource_dir: None,
             resources: Err("no resource location was given".into()),
             hybrid: None,
+            gains_file: String::new(),
             supervisor: SupervisorState::default(),
             t: 0.0,
             hybrid_output: OnceCell::new(),
@@ -234,6 +267,7 @@ impl ControllerFmu {
             Slot::Tau(i) => self.tau(i),
             Slot::Distance => self.hybrid_out().map_or(0.0, |o| o.distance),
             Slot::BasinC => self.settings.c,
+            Slot::BasinCOut => self.settings.c_out,
             Slot::TauGc(i) if self.law != LAW_HOLD => self.parts().gc[i],
             Slot::TauFf(i) => self.hold_pose().map_or(0.0, |h| h.feedforward[i]),
             Slot::KpHold => self.hold_gains.kp,
@@ -260,6 +294,7 @@ impl ControllerFmu {
             Slot::Swing(i) => p.swing.values()[i],
             Slot::SlopeSchedule(i) => p.slope_schedule.values()[i],
             Slot::Start(i) => self.settings.start.values()[i],
+            Slot::Allocation(i) => self.settings.allocation.values()[i],
             _ => 0.0,
         }
     }
@@ -281,15 +316,22 @@ impl ControllerFmu {
             let (file, cycle) = r
                 .cycle_for(&self.controller.params)
                 .map_err(|e| ModelError::error(format!("law = 2 (hybrid): {e}")))?;
+            let (gains_file, gains) = r
+                .gains_for(&self.controller.params)
+                .map_err(|e| ModelError::error(format!("law = 2 (hybrid): {e}")))?;
+            self.gains_file = gains_file.to_string();
             self.settings
                 .start
                 .validate(self.controller.params.model.l[5])
                 .map_err(|e| ModelError::error(format!("law = 2 (hybrid): {}: {}", e.name, e.message)))?;
+            self.settings
+                .allocation
+                .validate(self.controller.params.model.l[0].min(self.controller.params.model.l[5]))
+                .map_err(|e| ModelError::error(format!("law = 2 (hybrid): {}: {}", e.name, e.message)))?;
             if self.settings.reference == ReferenceKind::Phase && !cycle.phase_monotone() {
                 return Err(ModelError::error(format!("reference = 3 (phase-indexed) needs a limit cycle whose stance-leg angle q1+q2 is monotone before the knee strike; {file}'s is not")));
             }
-            self.hybrid =
-                Some(HybridController::new(self.controller.params.clone(), self.settings, r.gains.clone(), cycle));
+            self.hybrid = Some(HybridController::new(self.controller.params.clone(), self.settings, gains, cycle));
         }
         Ok(())
     }
@@ -375,6 +417,7 @@ impl CoSimModel for ControllerFmu {
                 Slot::Inertia(i) => p.model.inertia[i] = value,
                 Slot::G0 => p.model.g0 = value,
                 Slot::BasinC => self.settings.c = value,
+                Slot::BasinCOut => self.settings.c_out = value,
                 Slot::KpHold => self.hold_gains.kp = value,
                 Slot::KdHold => self.hold_gains.kd = value,
                 Slot::K0 => p.model.k0 = value,
@@ -382,6 +425,7 @@ impl CoSimModel for ControllerFmu {
                 Slot::Swing(i) => *p.swing.value_mut(i) = value,
                 Slot::SlopeSchedule(i) => *p.slope_schedule.value_mut(i) = value,
                 Slot::Start(i) => *self.settings.start.value_mut(i) = value,
+                Slot::Allocation(i) => *self.settings.allocation.value_mut(i) = value,
                 // outputs: the instance lets no write through to them
                 _ => {}
             }
@@ -398,6 +442,9 @@ impl CoSimModel for ControllerFmu {
             Slot::Law => self.law,
             Slot::Reference => self.settings.reference.code(),
             Slot::HinfPhases => self.supervisor.switches as i32,
+            Slot::Qp => self.settings.allocation.apply.code(),
+            Slot::StartSettle => self.settings.settle_steps,
+            Slot::AllocationStatus => self.hybrid_out().and_then(|o| o.allocation).map_or(0, |a| a.code()),
             _ => 0,
         }
     }
@@ -412,6 +459,11 @@ impl CoSimModel for ControllerFmu {
             }
             Slot::Phase => self.phase = value,
             Slot::Step => self.step = value,
+            Slot::StartSettle => self.settings.settle_steps = value,
+            Slot::Qp => {
+                self.settings.allocation.apply =
+                    controller::allocation::AllocationScope::from_code(value).unwrap_or(self.settings.allocation.apply)
+            }
             _ => {}
         }
     }
@@ -460,7 +512,10 @@ impl CoSimModel for ControllerFmu {
         if self.law == LAW_HYBRID {
             log.log(
                 "logEvents",
-                &format!("hybrid law: C = {} rad, reference {:?}", self.settings.c, self.settings.reference),
+                &format!(
+                    "hybrid law: C = {} rad, C_out = {} rad, reference {:?}, torque allocation {:?}, gains resources/{}",
+                    self.settings.c, self.settings.c_out, self.settings.reference, self.settings.allocation.apply, self.gains_file
+                ),
             );
         }
         if self.law == LAW_HOLD {
@@ -526,7 +581,7 @@ impl CoSimModel for ControllerFmu {
         Ok(())
     }
 
-    const STATE_VERSION: u32 = 6;
+    const STATE_VERSION: u32 = 7;
 
     fn serialize(&self, w: &mut Writer) {
         ControllerRecord::of(self).write(w);

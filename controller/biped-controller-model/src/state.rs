@@ -6,7 +6,7 @@ use fmi::serial::Codec;
 use plant::params::Params;
 
 fmi::serial_record! {
-    /// The serialised controller FMU (`STATE_VERSION` 6): these fields, in this order, are the
+    /// The serialised controller FMU (`STATE_VERSION` 7): these fields, in this order, are the
     /// bytes. The resources are not in it: they are read again from `resource_dir`; nor is the hold
     /// law's feedforward: it is computed again from the latched pose and the model copy.
     #[derive(Clone, Debug, PartialEq)]
@@ -61,6 +61,14 @@ fmi::serial_record! {
         /// ... and its data: the start's `t0`, `theta3`, `n0` (mode 1), or the first step's number
         /// in the first entry (mode 2).
         start_data: [f64; 3],
+        /// The supervisor's hand-back distance.
+        basin_c_out: f64,
+        /// The torque allocation: its scope's code (`qp`) and its limits
+        /// (`controller::allocation::AllocationParams::NAMES` order).
+        qp: i32,
+        allocation: [f64; 4],
+        /// Steps of the walking law after the start's first step.
+        settle_steps: i32,
     }
 }
 
@@ -133,6 +141,7 @@ impl ControllerRecord {
             hold,
             hold_preview: _,
             hold_tau: _,
+            gains_file: _,
         } = fmu;
         let ControllerParams {
             kp4,
@@ -199,6 +208,10 @@ impl ControllerRecord {
             start: settings.start.values(),
             start_mode,
             start_data,
+            basin_c_out: settings.c_out,
+            qp: settings.allocation.apply.code(),
+            allocation: settings.allocation.values(),
+            settle_steps: settings.settle_steps,
         }
     }
 
@@ -243,6 +256,10 @@ impl ControllerRecord {
             start,
             start_mode,
             start_data,
+            basin_c_out,
+            qp,
+            allocation,
+            settle_steps,
         } = self;
         let mut fmu = ControllerFmu { q, qd, phase, step, law, t, ..ControllerFmu::default() };
         let p = &mut fmu.controller.params;
@@ -257,6 +274,13 @@ impl ControllerRecord {
         fmu.settings.c = basin_c;
         fmu.settings.reference = reference;
         fmu.settings.start = controller::start::StartParams::from_values(start_enabled, start);
+        fmu.settings.c_out = basin_c_out;
+        fmu.settings.settle_steps = settle_steps;
+        fmu.settings.allocation.apply = controller::allocation::AllocationScope::from_code(qp)
+            .ok_or_else(|| SerialError::Invalid(format!("qp {qp}")))?;
+        for (i, v) in allocation.into_iter().enumerate() {
+            *fmu.settings.allocation.value_mut(i) = v;
+        }
         if !resource_dir.is_empty() {
             fmu.resources = load_resources(Path::new(&resource_dir));
             fmu.resource_dir = Some(PathBuf::from(resource_dir));
@@ -396,6 +420,10 @@ mod tests {
             start: controller::start::StartParams::default().values().map(|v| v * 0.5),
             start_mode: 0,
             start_data: [0.0; 3],
+            basin_c_out: 0.04,
+            qp: 2,
+            allocation: [0.5, 10.0, 0.02, 120.0],
+            settle_steps: 2,
         }
     }
 

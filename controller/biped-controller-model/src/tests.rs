@@ -79,7 +79,7 @@ fn table_has_the_documented_variables() {
     for (name, _, _) in controller::start::PARAMETERS {
         assert_eq!(kind(name), (Causality::Parameter, VarType::Real));
     }
-    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10 + 1 + 2 + 1 + 11);
+    assert_eq!(t.iter().count(), 12 + 2 + 6 + 4 + 6 + 9 + 25 + 5 + 4 + 6 + 1 + 10 + 1 + 2 + 1 + 11 + 8);
     // the hold law's rows come after every earlier one: the earlier value references stay
     assert_eq!(vr("hinf_phases"), 68);
     assert_eq!(vr("Kp_hold"), 69);
@@ -96,6 +96,13 @@ fn table_has_the_documented_variables() {
     // the start mode's rows after those
     assert_eq!(vr("start"), 93);
     assert_eq!(vr("start_pull"), vr("start") + 11);
+    // the torque allocation, the supervisor's hand-back and the start's settling after those
+    assert_eq!(kind("qp"), (Causality::Parameter, VarType::Integer));
+    assert_eq!((vr("qp"), vr("mu_c"), vr("tau_max")), (105, 106, 109));
+    assert_eq!(kind("C_out"), (Causality::Parameter, VarType::Real));
+    assert_eq!((vr("C_out"), vr("allocation"), vr("start_settle")), (110, 111, 112));
+    assert_eq!(kind("allocation"), (Causality::Output, VarType::Integer));
+    assert_eq!(kind("start_settle"), (Causality::Parameter, VarType::Integer));
     // the xml and documentation generate
     fmi::xml::try_model_description::<ControllerFmu>().unwrap();
 }

@@ -55,6 +55,16 @@ pub enum Slot {
     StartEnabled,
     /// The start law's parameter `i` (`controller::start::PARAMETERS`).
     Start(usize),
+    /// Which laws the torque allocation takes (`qp`, `controller::allocation::AllocationScope`).
+    Qp,
+    /// The allocation's limit `i` (`controller::allocation::AllocationParams::NAMES`).
+    Allocation(usize),
+    /// The supervisor's hand-back distance (`C_out`).
+    BasinCOut,
+    /// What the torque allocation did at this communication point (`allocation`).
+    AllocationStatus,
+    /// Steps of the walking law after the start's first step (`start_settle`).
+    StartSettle,
 }
 
 const BODY: [&str; 6] = ["stance foot", "stance leg", "torso", "swing thigh", "swing shank", "swing foot"];
@@ -405,6 +415,50 @@ fn build_slots() -> Vec<(Slot, Variable)> {
         };
         t.push(Slot::Start(i), v);
     }
+    // the torque allocation (after every earlier row)
+    let a = h.allocation;
+    t.push(
+        Slot::Qp,
+        Variable::integer_parameter(
+            "qp",
+            a.apply.code(),
+            "Torque allocation of the hybrid controller (law 2), beyond the paper: 0 off (the paper's laws); 1 the H-infinity computed torque; 2 every law of the supervisor (H-infinity and PD + gravity compensation). The allocated torques are the nearest (in sum((tau_i - tau_law_i)/tau_max)^2) whose contact forces on the controller's model copy, in the contact set of phase and q, keep each foot's friction ratio within mu_c, the stance foot's normal force at least f_min, a flat foot's centre of pressure cop_margin ahead of its heel, and every torque within tau_max (a QP; the least-violating torques where none meets them; controller::allocation)",
+        ),
+    );
+    let docs = [
+        ("1", "Torque allocation (qp > 0): friction ratio |F_t|/F_n allowed at each foot, below the plant's mu"),
+        ("N", "Torque allocation (qp > 0): least normal force on the stance foot"),
+        ("m", "Torque allocation (qp > 0): least distance of a flat foot's centre of pressure from its heel (the foot may roll onto its toe)"),
+        ("N.m", "Torque allocation (qp > 0): largest joint torque"),
+    ];
+    for (i, (name, (unit, desc))) in controller::allocation::AllocationParams::NAMES.iter().zip(docs).enumerate() {
+        t.push(Slot::Allocation(i), Variable::real_parameter(*name, a.values()[i], Some(unit), desc).with_min(0.0));
+    }
+    t.push(
+        Slot::BasinCOut,
+        Variable::real_parameter(
+            "C_out",
+            h.c_out,
+            Some("rad"),
+            "Hand-back distance of the supervisor (law 2), beyond the paper: an H-infinity phase hands back to PD + gravity compensation as soon as the distance to the limit cycle falls below C_out (hysteresis below C); 0, the paper's rule, keeps it to the knee strike",
+        )
+        .with_min(0.0),
+    );
+    t.push(
+        Slot::AllocationStatus,
+        Variable::integer_output(
+            "allocation",
+            "What the torque allocation (qp) did to tau at this point: 0 it did not act (law not 2, qp = 0, or the law acting is outside qp's scope); 1 the law's torques met every condition and are unchanged; 2 moved by the QP to the nearest that meet them; 3 no torque within tau_max meets them all, the least-violating; 4 the model could not be evaluated, the law's torques clamped to tau_max",
+        ),
+    );
+    t.push(
+        Slot::StartSettle,
+        Variable::integer_parameter(
+            "start_settle",
+            h.settle_steps,
+            "Start mode of the hybrid supervisor (law 2), beyond the paper: the walking law (law 1) acts this many steps more after the start's first step, while the start's transient settles, before the supervisor of eq 27 reads the distance (0 or more)",
+        ),
+    );
     t.declare_dependencies(dependencies);
     t.into_entries()
 }
@@ -482,6 +536,10 @@ fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
         // matrix) and the phase
         Slot::TauGc(_) => (cat(&[all_q(), vec![Slot::Phase]]), cat(&[all_q(), vec![Slot::Phase], gravity()])),
         Slot::Distance => (all_q(), vec![]),
+        // the status moves with the positions (the contact set, the H-infinity phase's start and its
+        // torques' reach of the cone), the phase and the step; the rates' terms move the forces by
+        // too little to change it (probed: analysis/tests/dependencies.rs)
+        Slot::AllocationStatus => (cat(&[all_q(), vec![Slot::Phase, Slot::Step]]), vec![]),
         Slot::TauFf(_) => (all_q(), cat(&[all_q(), hold()])),
         // which statics: the feet's places (not the torso's angle, which moves no contact point and
         // only loads the joints; no torso angle changes the support of the rest pose)
@@ -515,7 +573,11 @@ fn dependencies(s: &Slot) -> Option<(Vec<Slot>, Vec<Slot>)> {
         | Slot::Swing(_)
         | Slot::SlopeSchedule(_)
         | Slot::StartEnabled
-        | Slot::Start(_) => return None,
+        | Slot::Start(_)
+        | Slot::Qp
+        | Slot::Allocation(_)
+        | Slot::BasinCOut
+        | Slot::StartSettle => return None,
     })
 }
 
@@ -536,6 +598,12 @@ pub(crate) fn check_integer(s: Slot, x: i32) -> ModelResult<()> {
         ))),
         Slot::Reference if ReferenceKind::from_code(x).is_none() => Err(ModelError::error(format!(
             "reference must be 1 (quintic), 2 (cycle blend) or 3 (phase-indexed cycle blend), got {x}"
+        ))),
+        Slot::StartSettle if !(0..=1000).contains(&x) => {
+            Err(ModelError::error(format!("start_settle must be 0 to 1000 steps, got {x}")))
+        }
+        Slot::Qp if controller::allocation::AllocationScope::from_code(x).is_none() => Err(ModelError::error(format!(
+            "qp must be 0 (off), 1 (the H-infinity law) or 2 (every law of the supervisor), got {x}"
         ))),
         Slot::Phase if !controller::phase::is_valid(x) => {
             Err(ModelError::error(format!("phase must be 1 to 5 (the plant's phase output), got {x}")))

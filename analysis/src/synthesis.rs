@@ -127,7 +127,13 @@ pub struct GaitDesignPoint {
 
 /// `Q = q I`'s `q` of a per-gait design (`biped synth --gait`): the weight the search against the
 /// Monte Carlo sweep chose (docs/synthesis.md, "Weights per gait").
-pub const GAIT_Q_WEIGHT: f64 = 1e4;
+pub const GAIT_Q_WEIGHT: f64 = 1e3;
+
+/// The initial design margin of a per-gait design (`biped synth --gait`; the paper's is
+/// `0.01 / q`): with `q = 10^3`, `10^-5` leaves the toe design violated between the grid points
+/// after four doublings (worst -5.3e-4 on the 9^3 grid), `10^-3` makes the flat design infeasible;
+/// `3 10^-4` verifies both at the first attempt.
+pub const GAIT_DESIGN_MARGIN: f64 = 3e-4;
 
 /// The box margin of a per-gait design, rad: the paper's basin size `C` (the tracking errors an
 /// H-infinity phase starts from).

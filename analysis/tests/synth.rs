@@ -84,7 +84,9 @@ fn the_upright_gains_are_its_own_verify_and_are_refused_for_another_gait() {
 /// factorisation's rounding; docs/synthesis.md).
 #[test]
 fn the_upright_toe_design_is_reproduced_by_its_command() {
-    use analysis::synthesis::{gait_design_points, GAIT_BOX_MARGIN, GAIT_Q_WEIGHT, GAIT_RATE_FACTOR};
+    use analysis::synthesis::{
+        gait_design_points, GAIT_BOX_MARGIN, GAIT_DESIGN_MARGIN, GAIT_Q_WEIGHT, GAIT_RATE_FACTOR,
+    };
     use controller::hinf::{HinfGain, HinfSchedule};
     let g = controller::gaits::builtin("upright").unwrap();
     let points = gait_design_points(&g, GAIT_BOX_MARGIN, GAIT_RATE_FACTOR).unwrap();
@@ -92,7 +94,7 @@ fn the_upright_toe_design_is_reproduced_by_its_command() {
     let p = points[1];
     let mut cfg = BipedSynthConfig::paper(Phase::Toe, p.q, p.qd);
     cfg.q_weight *= GAIT_Q_WEIGHT;
-    cfg.design_margin = 1e-2 / GAIT_Q_WEIGHT;
+    cfg.design_margin = GAIT_DESIGN_MARGIN;
     (cfg.rho_box, cfg.rho_rate) = (p.rho_box, p.rho_rate);
     let r = synthesize_phase(&gait_model(&g), &cfg, None).unwrap();
     let shipped = HinfSchedule::from_json(&std::fs::read_to_string(UPRIGHT_GAINS).unwrap()).unwrap();

@@ -47,9 +47,10 @@ pub struct ExperimentArgs {
     /// Communication step (s).
     #[arg(long, default_value_t = analysis::walking::DEFAULT_STEP)]
     pub step: f64,
-    /// Basin size C of eq. 27 (rad).
-    #[arg(long, default_value_t = 0.15)]
-    pub c: f64,
+    /// Basin size C of eq. 27 (rad). Default: the gait's own (its gait file's hybrid settings,
+    /// 0.1 for upright), else the paper's 0.15.
+    #[arg(long)]
+    pub c: Option<f64>,
     /// Width sigma of eq. 28's Gaussian envelope (s; not given in the paper).
     #[arg(long, default_value_t = 0.05)]
     pub sigma: f64,
@@ -62,8 +63,9 @@ pub struct ExperimentArgs {
     /// Form of the H-infinity reference: `quintic` (a quintic per joint to the knee-strike
     /// state), `cycle-blend` (the cycle plus a quintic taking the departure error to zero) or
     /// `phase` (the cycle blend indexed by the stance leg's absolute angle instead of time).
-    #[arg(long, value_enum, default_value_t = RefArg::Phase)]
-    pub reference: RefArg,
+    /// Default: the gait's own (cycle-blend for upright), else phase.
+    #[arg(long, value_enum)]
+    pub reference: Option<RefArg>,
 }
 
 /// `--reference`.
@@ -100,19 +102,23 @@ pub fn run(a: &ExperimentArgs) -> Result<(), String> {
     let mut s =
         Setup::for_gait(&read(&a.gains, experiment::builtin_gains_for(&gait))?, &gait, cycle.as_deref(), a.step)?;
     let positive = |x: f64| x.is_finite() && x > 0.0;
-    if !(positive(a.c) && positive(a.sigma) && a.scale.is_finite() && a.t_f.is_finite()) {
+    if !(a.c.is_none_or(positive) && positive(a.sigma) && a.scale.is_finite() && a.t_f.is_finite()) {
         return Err("--c and --sigma must be > 0, --scale and --t-f finite".into());
     }
     if a.steps == 0 {
         return Err("--steps must be >= 1".into());
     }
     s.n_steps = a.steps;
-    s.hybrid.c = a.c;
-    s.hybrid.reference = match a.reference {
-        RefArg::Quintic => ReferenceKind::Quintic,
-        RefArg::CycleBlend => ReferenceKind::CycleBlend,
-        RefArg::Phase => ReferenceKind::Phase,
-    };
+    if let Some(c) = a.c {
+        s.hybrid.c = c;
+    }
+    if let Some(r) = a.reference {
+        s.hybrid.reference = match r {
+            RefArg::Quintic => ReferenceKind::Quintic,
+            RefArg::CycleBlend => ReferenceKind::CycleBlend,
+            RefArg::Phase => ReferenceKind::Phase,
+        };
+    }
     let (value, runs) = match a.which {
         Which::ZeroVelocity => {
             let (o, runs) = experiment::zero_velocity(&s)?;

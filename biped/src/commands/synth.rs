@@ -132,7 +132,11 @@ fn config(a: &SynthArgs, phase: Phase, q: [f64; 6], qd: [f64; 6]) -> BipedSynthC
     c.gamma = a.gamma;
     c.q_weight *= q_weight(a);
     c.r_weight *= a.r_weight;
-    c.design_margin = a.design_margin.unwrap_or(1e-2 / q_weight(a).max(1.0));
+    c.design_margin = a.design_margin.unwrap_or(if a.gait.is_some() && a.q_weight.is_none() {
+        analysis::synthesis::GAIT_DESIGN_MARGIN
+    } else {
+        1e-2 / q_weight(a).max(1.0)
+    });
     c.formulation = if a.naive { Formulation::Naive } else { Formulation::Structured };
     c.solve.tol = a.tol;
     c.solve.backend = match a.solver {
@@ -299,12 +303,13 @@ pub fn run(a: &SynthArgs) -> Result<(), String> {
             None => format!("gait at t = {t_ref:.6} s, plant phase {ref_phase}"),
         };
         let generator = format!(
-            "biped synth{} --grid {} --verify-grid {} --q-weight {} --r-weight {}{}{} (biped {}, synth crate, {:?}, {} formulation; reference: {reference})",
+            "biped synth{} --grid {} --verify-grid {} --q-weight {} --r-weight {} --design-margin {}{}{} (biped {}, synth crate, {:?}, {} formulation; reference: {reference})",
             gait.as_ref().map(|g| format!(" --gait {}", g.name)).unwrap_or_default(),
             a.grid,
             a.verify_grid,
             q_weight(a),
             a.r_weight,
+            config(a, Phase::Flat, q, qd).design_margin,
             a.gamma.map(|g| format!(" --gamma {g}")).unwrap_or_default(),
             if a.naive { " --naive" } else { "" },
             env!("CARGO_PKG_VERSION"),

@@ -13,8 +13,9 @@ pub struct GaitDesignArgs {
     /// The name of the designed gait.
     #[arg(long, default_value = "upright")]
     pub name: String,
-    /// Where to write it (default `controller/resources/gaits/NAME.json`, compiled into the
-    /// controller: rebuild to use it by name).
+    /// Where to write it (default `out/gaits/NAME.json`; the shipped gaits are
+    /// `controller/resources/gaits/NAME.json`, compiled into the controller: name one of those
+    /// with --out and rebuild to use it by name).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// One-paragraph description stored in the file.
@@ -110,7 +111,10 @@ pub fn run(a: &GaitDesignArgs) -> Result<(), String> {
     );
     let (gait, r) = design_gait(&base, &a.name, &description, &targets, &opts, &command)?;
     drop(spinner);
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("controller/resources/gaits/{}.json", a.name)));
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/gaits/{}.json", a.name)));
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
     let text = serde_json::to_string_pretty(&gait).map_err(|e| e.to_string())?;
     std::fs::write(&out, text + "\n").map_err(|e| format!("{}: {e}", out.display()))?;
     let m = &r.best.metrics;

@@ -21,7 +21,14 @@
 //!   `q1` runs ahead of or behind the cycle;
 //! * in H-infinity mode the controller keeps tracking that reference until the knee strike (it
 //!   does not switch back when `d` drops below `C`: the paper ends the H-infinity phase at the
-//!   knee strike, "to guarantee a smooth and natural walking").
+//!   knee strike, "to guarantee a smooth and natural walking"); beyond the paper, with a hand-back
+//!   distance [`HybridParams::c_out`] above 0 it hands back to PD as soon as `d < C_out`
+//!   (hysteresis below `C`: docs/results.md, section 8).
+//!
+//! **Torque allocation** (beyond the paper, [`crate::allocation`], [`HybridParams::allocation`]):
+//! the output torques of the laws in its scope (the H-infinity law, or every law but the start's)
+//! go through a QP that keeps the contact forces of the set in force inside the friction cone and
+//! the sole, and the torques within `tau_max`; off by default.
 //!
 //! After the knee strike (phase 3, and 4, double support with the other knee locked, read as 3)
 //! the PD + gravity-compensation law acts. If `d > C` there, the
@@ -583,6 +590,44 @@ mod tests {
         // A robot at rest in phase: departure rates planned at the minimum ratio, finite.
         let p = h.plan(0.0, &q, &[0.0; 6]);
         assert!(p.eval(0.0, &q, &[0.0; 6], &h.cycle).qd.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn with_a_hand_back_distance_the_h_infinity_phase_ends_when_back_near_the_cycle() {
+        let mut h = controller();
+        h.settings.c_out = 0.05;
+        let mut q = [0.3; 6];
+        q[2] += 0.2; // d = 0.2 > C
+        let (s, out) = h.update(&SupervisorState::default(), 2.0, &q, &[0.5; 6], 2, 0);
+        assert_eq!(out.mode, modes::H_INFINITY);
+        // still off the cycle by more than C_out: H-infinity goes on
+        q[2] = 0.3 + 0.08;
+        let (s, out) = h.update(&s, 2.01, &q, &[0.5; 6], 2, 0);
+        assert!(matches!(s.mode, Mode::Hinf(_)) && out.mode == modes::H_INFINITY);
+        // within C_out: PD at once, in the same step; and not back to H-infinity below C
+        let (s, out) = h.update(&s, 2.02, &[0.3; 6], &[0.5; 6], 2, 0);
+        assert_eq!((s.mode, out.mode), (Mode::Pd, modes::PD_GRAVITY));
+        q[2] = 0.3 + 0.08;
+        let (s, out) = h.update(&s, 2.03, &q, &[0.5; 6], 2, 0);
+        assert_eq!((s.mode, out.mode, s.switches), (Mode::Pd, modes::PD_GRAVITY, 1));
+    }
+
+    #[test]
+    fn the_allocation_acts_on_the_laws_of_its_scope_only() {
+        let mut h = controller();
+        let mut q = [0.3; 6];
+        q[2] += 0.2;
+        let (_, off) = h.update(&SupervisorState::default(), 2.0, &q, &[0.5; 6], 2, 0);
+        assert_eq!((off.mode, off.allocation), (modes::H_INFINITY, None));
+        h.settings.allocation.apply = AllocationScope::HInfinity;
+        let (_, hinf) = h.update(&SupervisorState::default(), 2.0, &q, &[0.5; 6], 2, 0);
+        assert!(hinf.allocation.is_some() && hinf.tau.iter().all(|t| t.abs() <= h.settings.allocation.tau_max));
+        let (_, pd) = h.update(&SupervisorState::default(), 2.0, &[0.3; 6], &[0.1; 6], 2, 0);
+        assert_eq!((pd.mode, pd.allocation), (modes::PD_GRAVITY, None));
+        h.settings.allocation.apply = AllocationScope::All;
+        let (_, pd) = h.update(&SupervisorState::default(), 2.0, &[0.3; 6], &[0.1; 6], 2, 0);
+        assert_eq!(pd.mode, modes::PD_GRAVITY);
+        assert!(pd.allocation.is_some());
     }
 
     #[test]

@@ -184,13 +184,13 @@ pub fn run_zoh(
         if run.left_basin_at.is_none() && ctl.distance > c {
             run.left_basin_at = Some(t);
         }
-        if ctl.allocated {
-            let f = b.contact_forces(&ctl.tau, &disturbance(t));
-            let ratio = controller::allocation::friction_ratio(b.state.contact, &f);
+        // the plant's forces for the torque held from this point, where they are wanted
+        let forces = (ctl.allocated || record).then(|| b.contact_forces(&ctl.tau, &disturbance(t)));
+        if let (true, Some(f)) = (ctl.allocated, &forces) {
+            let ratio = controller::allocation::friction_ratio(b.state.contact, f);
             run.limits = Some(run.limits.unwrap_or_default().with(ratio, &ctl.tau));
         }
-        if record {
-            let f = b.contact_forces(&ctl.tau, &disturbance(t));
+        if let (true, Some(f)) = (record, forces) {
             run.samples.push(LoopSample {
                 contact: b.state.contact.0,
                 grf: f.foot,

@@ -118,8 +118,10 @@ impl AllocationParams {
         }
     }
 
-    /// Checks the values against the feet's length `foot` (m); the error names the FMU variable.
-    pub fn validate(&self, foot: f64) -> Result<(), ParamError> {
+    /// Checks the values against the model copy `model` (the shorter foot bounds `cop_margin`);
+    /// the error names the FMU variable.
+    pub fn validate(&self, model: &plant::params::Params) -> Result<(), ParamError> {
+        let foot = model.l[0].min(model.l[5]);
         let bad = |name, why: &str, v: f64| Err(ParamError::new(name, &format!("{why} (got {v})")));
         if !(self.mu_c.is_finite() && self.mu_c > 0.0) {
             return bad("mu_c", "friction ratio must be finite and > 0", self.mu_c);
@@ -289,22 +291,23 @@ pub fn allocate(
     let eval = |tau: &[f64; 6]| dynamics_q(model, set, q, qd, tau, &[0.0; 6], knee_locked).map(|d| d.forces);
     let mut law = *tau_law;
     law[0] = 0.0;
+    // the law's torques within tau_max (a non-finite one 0), and the model's ratio for them where
+    // the state can be evaluated
+    let finite_state = q.iter().chain(qd).all(|v| v.is_finite());
     let clamped = || {
-        let tau: [f64; 6] = std::array::from_fn(|i| if i == 0 { 0.0 } else { law[i].clamp(-p.tau_max, p.tau_max) });
-        let ratio = eval(&tau).map_or(f64::NAN, |f| friction_ratio(set, &f));
+        let tau: [f64; 6] =
+            std::array::from_fn(|i| if law[i].is_finite() { law[i].clamp(-p.tau_max, p.tau_max) } else { 0.0 });
+        let ratio = if finite_state { eval(&tau).map_or(f64::NAN, |f| friction_ratio(set, &f)) } else { f64::NAN };
         Allocation { tau, status: AllocationStatus::Clamped, friction_ratio: ratio }
     };
-    if !law.iter().all(|v| v.is_finite()) || !q.iter().chain(qd).all(|v| v.is_finite()) {
-        let tau: [f64; 6] =
-            std::array::from_fn(
-                |i| if i == 0 || !law[i].is_finite() { 0.0 } else { law[i].clamp(-p.tau_max, p.tau_max) },
-            );
-        return Allocation { tau, status: AllocationStatus::Clamped, friction_ratio: f64::NAN };
+    if !finite_state || !law.iter().all(|v| v.is_finite()) {
+        return clamped();
     }
     let feet = [model.params.l[0], model.params.l[5]];
     let conds = ContactCondition::of(p, set, feet);
     let Some(at_law) = eval(&law) else { return clamped() };
-    let tol = 1e-12 * model.mtot * model.params.g0;
+    let weight = model.mtot * model.params.g0;
+    let tol = 1e-12 * weight;
     if conds.iter().all(|g| g.value(&at_law) >= -tol) && law.iter().all(|t| t.abs() <= p.tau_max) {
         return Allocation {
             tau: law,
@@ -314,7 +317,6 @@ pub fn allocate(
     }
     // the affine map: the conditions at tau = 0 and their change per unit scaled torque
     let Some(at_zero) = eval(&[0.0; 6]) else { return clamped() };
-    let weight = model.mtot * model.params.g0;
     let mut rows: Vec<Condition> =
         conds.iter().map(|g| Condition { c: g.value(&at_zero) / weight, a: [0.0; 5] }).collect();
     for j in 0..5 {
@@ -512,13 +514,14 @@ mod tests {
         }
         assert_eq!(AllocationScope::from_code(3), None);
         let p = AllocationParams::default();
-        p.validate(0.1).unwrap();
+        let model = plant::params::Params::default(); // feet of 0.1 m
+        p.validate(&model).unwrap();
         for (i, name) in AllocationParams::NAMES.iter().enumerate() {
             let mut b = p;
             *b.value_mut(i) = -1.0;
-            assert_eq!(b.validate(0.1).unwrap_err().name, *name);
+            assert_eq!(b.validate(&model).unwrap_err().name, *name);
         }
         let b = AllocationParams { cop_margin: 0.06, ..p };
-        assert_eq!(b.validate(0.1).unwrap_err().name, "cop_margin");
+        assert_eq!(b.validate(&model).unwrap_err().name, "cop_margin");
     }
 }

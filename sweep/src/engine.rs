@@ -235,8 +235,7 @@ impl Runner for InProcessRunner<'_> {
         }
         s.plant.validate().map_err(|e| format!("plant: {e}"))?;
         s.controller.validate().map_err(|e| format!("controller: {e}"))?;
-        let feet = s.controller.model.l[0].min(s.controller.model.l[5]);
-        s.hybrid.allocation.validate(feet).map_err(|e| format!("controller: {e}"))?;
+        s.hybrid.allocation.validate(&s.controller.model).map_err(|e| format!("controller: {e}"))?;
         let none = |_t: f64| [0.0; 6];
         let eq28 = d.map(|d| move |t: f64| d.at(t));
         let dist: &dyn Fn(f64) -> [f64; 6] = match &eq28 {
@@ -474,8 +473,10 @@ impl Runner for FmuRunner<'_> {
                 }
                 let set = plant::multicontact::ContactSet::from_codes(codes[0], codes[1]);
                 let ratio = controller::allocation::friction_ratio(set, &forces);
-                let tau: [f64; 6] =
-                    std::array::from_fn(|i| c.controller_real(&format!("tau[{}]", i + 1)).unwrap_or(0.0));
+                let mut tau = [0.0; 6];
+                for (i, t) in tau.iter_mut().enumerate() {
+                    *t = c.controller_real(&format!("tau[{}]", i + 1))?;
+                }
                 limits = Some(limits.unwrap_or_default().with(ratio, &tau));
             }
             match watch.after_step(c)? {

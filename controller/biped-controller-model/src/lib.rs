@@ -71,30 +71,35 @@ pub const CYCLES_DIR: &str = "cycles";
 impl Resources {
     /// The first gains made with the parameters `c` ([`HinfGains::check_made_with`]).
     pub fn gains_for(&self, c: &ControllerParams) -> Result<(&str, Arc<HinfSchedule>), String> {
-        let mut why = Vec::new();
-        for (file, schedule, g) in &self.gains {
-            match g.check_made_with(c) {
-                Ok(()) => return Ok((file, schedule.clone())),
-                Err(e) => why.push(format!("{file}: {}", e.0)),
-            }
-        }
-        Err(format!("no gains in the resources were made with these controller parameters ({})", why.join("; ")))
+        first_made_with(self.gains.iter().map(|(f, s, g)| (f.as_str(), s, g.check_made_with(c))))
+            .map_err(|why| format!("no gains in the resources were made with these controller parameters ({why})"))
     }
 
     /// The first cycle made with the parameters `c` (`Err`: why each one is not).
     pub fn cycle_for(&self, c: &ControllerParams) -> Result<(&str, Arc<LimitCycleSamples>), String> {
-        let mut why = Vec::new();
-        for (file, cycle) in &self.cycles {
-            match cycle.check_made_with(c) {
-                Ok(()) => return Ok((file, cycle.clone())),
-                Err(e) => why.push(format!("{file}: {}", e.0)),
-            }
-        }
-        Err(format!(
-            "no limit cycle in the resources was made with these controller parameters ({}); make one with `biped limit-cycle --samples` and add it to resources/{CYCLES_DIR}/",
-            why.join("; ")
-        ))
+        first_made_with(self.cycles.iter().map(|(f, cycle)| (f.as_str(), cycle, cycle.check_made_with(c)))).map_err(
+            |why| {
+                format!(
+                    "no limit cycle in the resources was made with these controller parameters ({why}); make one with `biped limit-cycle --samples` and add it to resources/{CYCLES_DIR}/"
+                )
+            },
+        )
     }
+}
+
+/// The first resource (file, item, its check against the controller's parameters) whose check
+/// passed, or why each one failed (`file: reason; ...`).
+fn first_made_with<'a, T: 'a>(
+    items: impl Iterator<Item = (&'a str, &'a Arc<T>, Result<(), controller::ResourceError>)>,
+) -> Result<(&'a str, Arc<T>), String> {
+    let mut why = Vec::new();
+    for (file, item, check) in items {
+        match check {
+            Ok(()) => return Ok((file, item.clone())),
+            Err(e) => why.push(format!("{file}: {}", e.0)),
+        }
+    }
+    Err(why.join("; "))
 }
 
 fn load_resources(dir: &Path) -> Result<Arc<Resources>, String> {
@@ -326,7 +331,7 @@ impl ControllerFmu {
                 .map_err(|e| ModelError::error(format!("law = 2 (hybrid): {}: {}", e.name, e.message)))?;
             self.settings
                 .allocation
-                .validate(self.controller.params.model.l[0].min(self.controller.params.model.l[5]))
+                .validate(&self.controller.params.model)
                 .map_err(|e| ModelError::error(format!("law = 2 (hybrid): {}: {}", e.name, e.message)))?;
             if self.settings.reference == ReferenceKind::Phase && !cycle.phase_monotone() {
                 return Err(ModelError::error(format!("reference = 3 (phase-indexed) needs a limit cycle whose stance-leg angle q1+q2 is monotone before the knee strike; {file}'s is not")));
